@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Set up kinotamp on a fresh machine and run the default example.
+#   bash setup.sh            install into .venv, then run the default example
+#   bash setup.sh --no-demo  install only
+set -euo pipefail
+cd "$(dirname "$0")"
+PY=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  "$PY" -m venv .venv
+fi
+.venv/bin/python -m pip install --quiet --upgrade pip
+.venv/bin/python -m pip install --quiet -e '.[test]'
+if [ "${1:-}" != "--no-demo" ]; then
+  .venv/bin/kinotamp generate blocksworld --n 6 --seed 0 --out out/example
+  .venv/bin/kinotamp graph out/example/domain.pddl out/example/problem.pddl -k 30 \
+    --json out/example/graph.json --dot out/example/graph.dot
+fi

@@ -1,0 +1,86 @@
+"""Seeded random Blocksworld instances, as in the paper's experiments.
+
+``n`` blocks named by colour are divided at random into 2 or 3 stacks on the table; the goal is a
+new random arrangement (1 to 3 stacks), never equal to the initial one, stated in full with
+``on`` and ``on-table`` atoms like the paper's problem files.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kinotamp.errors import DomainError
+
+__all__ = ["COLOURS", "BlocksworldInstance", "generate"]
+
+# Colour names of the paper's blocks first, then more for larger instances.
+COLOURS = (
+    "red", "green", "blue", "yellow", "cyan", "magenta", "grey", "brown",
+    "white", "orange", "purple", "pink", "black", "olive", "navy", "teal",
+)  # fmt: skip
+
+MIN_N, MAX_N = 2, len(COLOURS)
+
+Stacks = tuple[tuple[str, ...], ...]  # each stack bottom to top
+
+
+@dataclass(frozen=True, slots=True)
+class BlocksworldInstance:
+    n: int
+    seed: int
+    blocks: tuple[str, ...]
+    init: Stacks
+    goal: Stacks
+
+    @property
+    def name(self) -> str:
+        return f"blocksworld-n{self.n}-s{self.seed}"
+
+    def to_pddl(self) -> str:
+        init = ["(arm-empty)"]
+        for stack in self.init:
+            init.append(f"(on-table {stack[0]})")
+            init.extend(f"(on {top} {below})" for below, top in zip(stack, stack[1:]))
+            init.append(f"(clear {stack[-1]})")
+        goal = []
+        for stack in self.goal:
+            goal.append(f"(on-table {stack[0]})")
+            goal.extend(f"(on {top} {below})" for below, top in zip(stack, stack[1:]))
+        return (
+            f"(define (problem {self.name})\n"
+            "  (:domain blocksworld-original)\n"
+            f"  (:objects {' '.join(self.blocks)})\n"
+            "  (:init\n" + "".join(f"    {a}\n" for a in init) + "  )\n"
+            "  (:goal (and\n" + "".join(f"    {a}\n" for a in goal) + "  ))\n"
+            ")\n"
+        )
+
+
+def _split(rng: np.random.Generator, blocks: list[str], stacks: int) -> Stacks:
+    """Cut a random permutation of ``blocks`` into ``stacks`` non-empty stacks."""
+    order = [blocks[i] for i in rng.permutation(len(blocks))]
+    cuts = sorted(int(c) for c in rng.choice(np.arange(1, len(blocks)), size=stacks - 1, replace=False))
+    bounds = [0, *cuts, len(blocks)]
+    return tuple(tuple(order[a:b]) for a, b in zip(bounds, bounds[1:]))
+
+
+def _canonical(stacks: Stacks) -> frozenset[tuple[str, ...]]:
+    return frozenset(stacks)
+
+
+def generate(n: int, seed: int) -> BlocksworldInstance:
+    if not MIN_N <= n <= MAX_N:
+        raise DomainError(f"blocksworld needs n between {MIN_N} and {MAX_N} blocks, got n={n}")
+    if seed < 0:
+        raise DomainError(f"seed must be a non-negative integer, got {seed}")
+    rng = np.random.default_rng([seed, n, 0xB10C])
+    blocks = [COLOURS[i] for i in sorted(rng.choice(len(COLOURS), size=n, replace=False))]
+    blocks = [blocks[i] for i in rng.permutation(n)]
+    init = _split(rng, blocks, int(rng.integers(2, min(3, n) + 1)))
+    while True:
+        goal = _split(rng, blocks, int(rng.integers(1, min(3, n) + 1)))
+        if _canonical(goal) != _canonical(init):
+            break
+    return BlocksworldInstance(n, seed, tuple(blocks), init, goal)

@@ -1,0 +1,210 @@
+"""The discrete state graph G: top-k plans replayed and merged into states and actions.
+
+Nodes are states (``frozenset[str]``), edges are ground actions. Every plan is replayed with the
+project's own successor function, so a plan that does not apply (or does not reach the goal) is an
+error, never silently skipped. Loops in plans are harmless: a revisited state is the same node.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import deque
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+from kinotamp.errors import PlanError
+from kinotamp.symbolic.pddl import Task, normalise_action
+from kinotamp.symbolic.topk import TopKResult, plan_topk
+
+__all__ = ["GraphEdge", "GraphResult", "StateGraph", "build_state_graph", "plan_state_graph"]
+
+
+@dataclass(frozen=True, slots=True)
+class GraphEdge:
+    source: int
+    target: int
+    action: str
+
+
+class StateGraph:
+    """States as integer ids (the initial state is 0), in the order the plans first reach them."""
+
+    def __init__(self, task: Task) -> None:
+        self.task = task
+        self.states: list[frozenset[str]] = []
+        self._ids: dict[frozenset[str], int] = {}
+        self._out: list[dict[str, GraphEdge]] = []  # per node: action -> edge
+        self.plans: list[tuple[str, ...]] = []
+        self._distance: list[int | None] | None = None
+        self.init = self._node(task.init)
+
+    # -- construction --------------------------------------------------------------------------
+
+    def _node(self, state: frozenset[str]) -> int:
+        nid = self._ids.get(state)
+        if nid is None:
+            nid = len(self.states)
+            self._ids[state] = nid
+            self.states.append(state)
+            self._out.append({})
+        return nid
+
+    def add_plan(self, plan: Sequence[str], label: str = "plan") -> None:
+        """Replay ``plan`` from the initial state and merge its states and actions."""
+        state = self.task.init
+        here = self.init
+        steps = tuple(normalise_action(a) for a in plan)
+        for i, name in enumerate(steps, start=1):
+            if not self.task.has_action(name):
+                schema = name.split(" ", 1)[0]
+                raise PlanError(
+                    f"{label} step {i}: unknown action '{name}' (no ground action of that name; "
+                    f"is '{schema}' declared with these argument types?)"
+                )
+            act = self.task.action(name)
+            if not act.applicable(state):
+                missing = sorted(act.pre_pos - state)
+                present = sorted(act.pre_neg & state)
+                why = ", ".join([f"{a} is false" for a in missing] + [f"{a} is true" for a in present])
+                raise PlanError(f"{label} step {i}: '{name}' is not applicable: {why}")
+            state = act.apply(state)
+            there = self._node(state)
+            self._out[here].setdefault(name, GraphEdge(here, there, name))
+            here = there
+        self._distance = None
+        if not self.task.is_goal(state):
+            unmet = sorted(self.task.goal_pos - state) + [f"(not {a})" for a in sorted(self.task.goal_neg & state)]
+            raise PlanError(f"{label} ends in a state that misses the goal: {', '.join(unmet)}")
+        self.plans.append(steps)
+
+    @property
+    def distance(self) -> list[int | None]:
+        """Fewest actions from each node to a goal node (``None``: no goal reachable in G)."""
+        if self._distance is None:
+            self._distance = self._distances()
+        return self._distance
+
+    def _distances(self) -> list[int | None]:
+        # A backward breadth-first search from every goal node.
+        into: list[list[int]] = [[] for _ in self.states]
+        for edges in self._out:
+            for e in edges.values():
+                into[e.target].append(e.source)
+        dist: list[int | None] = [None] * len(self.states)
+        queue = deque()
+        for nid in self.goal_nodes:
+            dist[nid] = 0
+            queue.append(nid)
+        while queue:
+            n = queue.popleft()
+            for m in into[n]:
+                if dist[m] is None:
+                    dist[m] = dist[n] + 1  # type: ignore[operator]
+                    queue.append(m)
+        return dist
+
+    # -- queries -------------------------------------------------------------------------------
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    def id_of(self, state: frozenset[str]) -> int | None:
+        return self._ids.get(state)
+
+    def out_edges(self, node: int) -> list[GraphEdge]:
+        return list(self._out[node].values())
+
+    @property
+    def edges(self) -> list[GraphEdge]:
+        return [e for edges in self._out for e in edges.values()]
+
+    @property
+    def goal_nodes(self) -> list[int]:
+        return [i for i, s in enumerate(self.states) if self.task.is_goal(s)]
+
+    def is_goal(self, node: int) -> bool:
+        return self.task.is_goal(self.states[node])
+
+    # -- export --------------------------------------------------------------------------------
+
+    def to_dict(self) -> dict:
+        return {
+            "problem": self.task.name,
+            "domain": self.task.domain_name,
+            "init": self.init,
+            "goal": sorted(self.task.goal_pos) + [f"(not {a})" for a in sorted(self.task.goal_neg)],
+            "plans": [list(p) for p in self.plans],
+            "nodes": [
+                {
+                    "id": i,
+                    "atoms": sorted(s),
+                    "goal": self.task.is_goal(s),
+                    "distance": self.distance[i],
+                }
+                for i, s in enumerate(self.states)
+            ],
+            "edges": [{"source": e.source, "target": e.target, "action": e.action} for e in self.edges],
+        }
+
+    def to_json(self, indent: int | None = 1) -> str:
+        return json.dumps(self.to_dict(), indent=indent, sort_keys=False) + "\n"
+
+    def to_dot(self) -> str:
+        """Graphviz DOT: the initial node is a box, goal nodes are double circles; each node's
+        tooltip lists the atoms that differ from the initial state."""
+        lines = [
+            "digraph state_graph {",
+            "  rankdir=LR;",
+            '  node [shape=circle, fontname="Helvetica", fontsize=10];',
+            '  edge [fontname="Helvetica", fontsize=8];',
+        ]
+        init = self.states[self.init]
+        for i, s in enumerate(self.states):
+            shape = "doublecircle" if self.task.is_goal(s) else ("box" if i == self.init else "circle")
+            d = self.distance[i]
+            label = f"{i}\\nd={d if d is not None else '-'}"
+            diff = sorted(f"+{a}" for a in s - init) + sorted(f"-{a}" for a in init - s)
+            tooltip = _dot_escape(" ".join(diff) or "initial state")
+            lines.append(f'  n{i} [label="{label}", shape={shape}, tooltip="{tooltip}"];')
+        for e in self.edges:
+            lines.append(f'  n{e.source} -> n{e.target} [label="{_dot_escape(e.action)}"];')
+        lines.append("}")
+        return "\n".join(lines) + "\n"
+
+
+def _dot_escape(text: str) -> str:
+    return text.replace("\\", "\\\\").replace('"', '\\"')
+
+
+def build_state_graph(task: Task, plans: Iterable[Sequence[str]]) -> StateGraph:
+    """Merge ``plans`` (each a sequence of action names) into a :class:`StateGraph`.
+
+    Duplicate plans are merged once. Raises :class:`PlanError` for a plan that does not replay.
+    """
+    graph = StateGraph(task)
+    seen: set[tuple[str, ...]] = set()
+    for k, plan in enumerate(plans, start=1):
+        key = tuple(normalise_action(a) for a in plan)
+        if key in seen:
+            continue
+        seen.add(key)
+        graph.add_plan(key, label=f"plan {k}")
+    return graph
+
+
+@dataclass(frozen=True, slots=True)
+class GraphResult:
+    """The state graph and the top-k call that produced it."""
+
+    graph: StateGraph
+    topk: TopKResult
+
+
+def plan_state_graph(task: Task, k: int = 30, timeout: float = 60.0) -> GraphResult:
+    """Run K* on the task's files and merge its plans into a :class:`StateGraph`.
+
+    Raises :class:`UnsolvableError`, :class:`PlannerTimeoutError` or :class:`PlannerCrashError`
+    when no plan came back; a timeout after some plans were found keeps those plans.
+    """
+    result = plan_topk(task.domain_file, task.problem_file, k=k, timeout=timeout).raise_for_status()
+    return GraphResult(build_state_graph(task, result.plans), result)
