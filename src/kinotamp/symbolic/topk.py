@@ -15,6 +15,7 @@ import enum
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -158,7 +159,14 @@ def run_query(query: TopKQuery) -> TopKResult:
     stdout, stderr = out.decode(errors="replace"), err.decode(errors="replace")
     code = proc.returncode
     search_code = _search_exit_code(stdout)
-    if "search::time limit" in stdout or code in _FD_OUT_OF_TIME or code in _FD_PLAN_FOUND_OUT_OF_TIME:
+    # A component killed by its CPU-time limit (SIGXCPU, -24) is a timeout too.
+    killed_by_limit = re.search(r"exit code: -(24|9)\b", stdout + stderr) is not None
+    if (
+        "search::time limit" in stdout
+        or code in _FD_OUT_OF_TIME
+        or code in _FD_PLAN_FOUND_OUT_OF_TIME
+        or killed_by_limit
+    ):
         return TopKResult(TopKStatus.TIMEOUT, plans, costs, seconds, f"{query.timeout:g} s")
     if code in _FD_UNSOLVABLE or search_code in _FD_UNSOLVABLE:
         return TopKResult(TopKStatus.UNSOLVABLE, (), (), seconds, "proved by K*")

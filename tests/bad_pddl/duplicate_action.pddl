@@ -1,0 +1,8 @@
+(define (domain d)
+  (:predicates (p ?x))
+  (:action a
+    :parameters (?x)
+    :effect (p ?x))
+  (:action a
+    :parameters (?x)
+    :effect (p ?x)))

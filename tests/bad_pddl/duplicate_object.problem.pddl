@@ -1,0 +1,5 @@
+(define (problem q)
+  (:domain blocksworld-original)
+  (:objects a b a)
+  (:init (arm-empty))
+  (:goal (on a b)))

@@ -1,0 +1,5 @@
+(define (problem q)
+  (:domain blocksworld-original)
+  (:objects a b)
+  (:init (arm-empty) (ontable a))
+  (:goal (on a b)))

@@ -1,0 +1,5 @@
+(define (problem q)
+  (:domain blocksworld-original)
+  (:objects a b)
+  (:init (arm-empty) (on-table a b))
+  (:goal (on a b)))

@@ -1,0 +1,5 @@
+(define (problem q)
+  (:domain kitchen)
+  (:objects)
+  (:init (hand-empty) (on egg mytable))
+  (:goal (cooked tomato)))

@@ -1,0 +1,5 @@
+(define (problem q)
+  (:domain kitchen)
+  (:objects pan - pot)
+  (:init (hand-empty))
+  (:goal (cooked egg)))

@@ -1,0 +1,4 @@
+(define (problem q)
+  (:domain blocksworld-original)
+  (:objects a b)
+  (:init (arm-empty)))

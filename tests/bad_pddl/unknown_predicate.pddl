@@ -1,0 +1,6 @@
+(define (domain d)
+  (:predicates (p ?x))
+  (:action a
+    :parameters (?x)
+    :precondition (q ?x)
+    :effect (not (p ?x))))

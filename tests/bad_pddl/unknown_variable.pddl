@@ -1,0 +1,5 @@
+(define (domain d)
+  (:predicates (p ?x ?y))
+  (:action a :parameters (?x)
+    :precondition (p ?x ?z)
+    :effect (not (p ?x ?x))))

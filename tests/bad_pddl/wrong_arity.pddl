@@ -1,0 +1,5 @@
+(define (domain d)
+  (:predicates (on ?x ?y))
+  (:action a :parameters (?x ?y)
+    :precondition (on ?x)
+    :effect (not (on ?x ?y))))

@@ -1,0 +1,24 @@
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def paper_instances() -> Path:
+    """The paper's instances: ``$KINOTAMP_PAPER_INSTANCES`` or ``../shared/paper-instances``."""
+    env = os.environ.get("KINOTAMP_PAPER_INSTANCES")
+    return Path(env) if env else ROOT.parent / "shared" / "paper-instances"
+
+
+@pytest.fixture(scope="session")
+def paper_dir() -> Path:
+    d = paper_instances()
+    if not d.is_dir():
+        if os.environ.get("CI"):
+            pytest.fail(f"paper instances not found at {d}")
+        pytest.skip(f"paper instances not found at {d}")
+    return d

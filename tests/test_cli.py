@@ -1,0 +1,111 @@
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+from kinotamp.cli import ExitCode, main
+
+KINOTAMP = [sys.executable, "-m", "kinotamp.cli"]
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([*KINOTAMP, *args], capture_output=True, text=True)
+
+
+def test_generate_then_graph(tmp_path):
+    out = tmp_path / "bw"
+    assert main(["generate", "blocksworld", "--n", "6", "--seed", "0", "--out", str(out)]) == 0
+    j, d = tmp_path / "g.json", tmp_path / "g.dot"
+    p = run("graph", str(out / "domain.pddl"), str(out / "problem.pddl"), "-k", "30", "--json", str(j), "--dot", str(d))
+    assert p.returncode == 0, p.stderr
+    for word in ("plans", "nodes", "edges", "goal nodes", "seconds"):
+        assert word in p.stdout
+    g = json.loads(j.read_text())
+    assert len(g["plans"]) == 30
+    assert g["nodes"][g["init"]]["distance"] == min(len(x) for x in g["plans"])
+    assert d.read_text().startswith("digraph")
+
+
+def test_generate_same_seed_byte_identical(tmp_path):
+    for sub in ("a", "b"):
+        assert run("generate", "kitchen", "--n", "4", "--seed", "7", "--out", str(tmp_path / sub)).returncode == 0
+    assert (tmp_path / "a/problem.pddl").read_bytes() == (tmp_path / "b/problem.pddl").read_bytes()
+
+
+def test_concurrent_graph_calls_match_sequential(tmp_path):
+    dirs = []
+    for i, (dom, n) in enumerate([("blocksworld", 5), ("blocksworld", 7), ("kitchen", 4), ("kitchen", 6)]):
+        d = tmp_path / f"p{i}"
+        assert main(["generate", dom, "--n", str(n), "--seed", str(i), "--out", str(d)]) == 0
+        dirs.append(d)
+    jobs = [(dirs[i % 4], tmp_path / f"conc{i}.json") for i in range(8)]
+
+    def go(job):
+        d, out = job
+        return run("graph", str(d / "domain.pddl"), str(d / "problem.pddl"), "--json", str(out)).returncode
+
+    with ThreadPoolExecutor(8) as pool:
+        assert list(pool.map(go, jobs)) == [0] * 8
+    for i, d in enumerate(dirs):
+        seq = tmp_path / f"seq{i}.json"
+        assert go((d, seq)) == 0
+        for j in (i, i + 4):
+            assert (tmp_path / f"conc{j}.json").read_text() == seq.read_text()
+
+
+def test_every_paper_problem_graphs(paper_dir, tmp_path):
+    cases = [("domain_blocksworld_pr.pddl", "blocksworld_pr"), ("domain_kitchen.pddl", "kitchen")]
+    count = 0
+    for dom, folder in cases:
+        for prob in sorted((paper_dir / "experiments" / folder / "problem").glob("*.pddl")):
+            out = tmp_path / f"{prob.stem}.json"
+            code = main(["graph", str(paper_dir / "domains" / dom), str(prob), "-k", "30", "--json", str(out)])
+            assert code == 0, prob
+            g = json.loads(out.read_text())
+            assert len(g["plans"]) == 30 and any(n["goal"] for n in g["nodes"])
+            count += 1
+    assert count == 25
+
+
+@pytest.mark.parametrize(
+    "argv,code",
+    [
+        (["generate", "towers", "--n", "3", "--out", "x"], ExitCode.USAGE),
+        (["generate", "blocksworld", "--n", "0", "--out", "x"], ExitCode.USAGE),
+        (["graph", "a.pddl"], ExitCode.USAGE),
+        (["graph", "missing.pddl", "missing2.pddl"], ExitCode.BAD_INPUT),
+        (["generate", "blocksworld", "--n", "40", "--out", "x"], ExitCode.BAD_INPUT),
+    ],
+)
+def test_exit_codes(argv, code, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == code
+
+
+def test_output_into_a_file_path_is_refused(tmp_path, capsys):
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert main(["generate", "kitchen", "--n", "2", "--out", str(f)]) == ExitCode.BAD_INPUT
+    assert "exists and is not a folder" in capsys.readouterr().err
+
+
+def test_help_lists_exit_codes_and_examples():
+    p = run("--help")
+    assert p.returncode == 0 and "exit codes:" in p.stdout and "4  unsolvable problem" in p.stdout
+
+
+def test_help_examples_run(tmp_path):
+    """The examples in ``kinotamp --help`` are real commands."""
+    from kinotamp.cli import EXAMPLES
+
+    lines = [l.strip() for l in EXAMPLES.splitlines() if l.strip().startswith("kinotamp ")]
+    assert len(lines) >= 2
+    for line in lines:
+        p = subprocess.run([*KINOTAMP, *line.split()[1:]], capture_output=True, text=True, cwd=tmp_path)
+        assert p.returncode == 0, (line, p.stderr)
+    assert (tmp_path / "out/bw6/graph.json").is_file()
