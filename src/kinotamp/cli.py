@@ -26,6 +26,8 @@ from pathlib import Path
 from kinotamp import __version__
 from kinotamp.errors import (
     DomainError,
+    SceneError,
+    RobotModelError,
     KinoTampError,
     PDDLError,
     PlanError,
@@ -134,6 +136,27 @@ def build_parser() -> argparse.ArgumentParser:
     gr.add_argument("--json", type=Path, metavar="FILE", help="write the graph as JSON")
     gr.add_argument("--dot", type=Path, metavar="FILE", help="write the graph as Graphviz DOT")
     gr.set_defaults(func=_cmd_graph)
+
+    sc = sub.add_parser(
+        "scene",
+        help="build and render a simulated scene",
+        description="Write DIR/scene.json, DIR/domain.pddl, DIR/problem.pddl, the four views "
+        "DIR/views/{front,top,left,right}.png and their composite DIR/views.png.",
+        epilog="examples:\n  kinotamp scene kitchen --n 3 --seed 0 --out out/k3\n"
+        "  kinotamp scene --scene out/k3/scene.json --problem out/k3/problem.pddl --out out/k3b\n\n"
+        + EXIT_CODES_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sc.add_argument("domain", nargs="?", choices=sorted(DOMAINS), metavar="DOMAIN", help="blocksworld or kitchen")
+    sc.add_argument("--n", type=_positive_int, help="blocks or foods to cook")
+    sc.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
+    sc.add_argument("--scene", type=Path, metavar="FILE", help="a scene.json to render instead of a generated one")
+    sc.add_argument("--problem", type=Path, metavar="FILE", help="the problem the scene belongs to (with --scene)")
+    sc.add_argument("--domain-file", type=Path, metavar="FILE", help="its domain (default: the shipped one named by the scene)")
+    sc.add_argument("--width", type=_positive_int, default=320)
+    sc.add_argument("--height", type=_positive_int, default=240)
+    sc.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    sc.set_defaults(func=_cmd_scene)
     return parser
 
 
@@ -194,6 +217,59 @@ def _cmd_graph(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
+def _cmd_scene(args: argparse.Namespace) -> int:
+    from kinotamp.domains import get_domain
+    from kinotamp.domains.registry import build_scene_for, check_scene_against
+    from kinotamp.symbolic.pddl import load_task
+    from kinotamp.world import build_world, load_scene
+    from kinotamp.world.render import VIEWS, Renderer, composite, save_png
+
+    if args.out.exists() and not args.out.is_dir():
+        raise _BadOutput(f"{args.out}: exists and is not a folder")
+    if args.scene is not None:
+        if args.domain or args.n:
+            raise _BadOutput("give either DOMAIN --n N or --scene FILE --problem FILE, not both")
+        if args.problem is None:
+            raise _BadOutput("--scene needs --problem FILE (the problem the scene belongs to)")
+        scene = load_scene(args.scene)
+        spec = get_domain(scene.domain) if scene.domain else None
+        if args.domain_file is None and spec is None:
+            raise _BadOutput(f"{args.scene}: the scene names no domain; give --domain-file")
+        domain_text = args.domain_file.read_text() if args.domain_file else spec.domain_text()  # type: ignore[union-attr]
+        problem_text = args.problem.read_text()
+        task = load_task(args.domain_file or _tmp_domain(domain_text), args.problem)
+        check_scene_against(scene, task)
+    else:
+        if args.domain is None or args.n is None:
+            raise _BadOutput("give DOMAIN --n N, or --scene FILE --problem FILE")
+        spec = get_domain(args.domain)
+        inst = spec.generate(args.n, args.seed)
+        scene = build_scene_for(args.domain, inst)
+        domain_text, problem_text = spec.domain_text(), inst.to_pddl()
+    world = build_world(scene)
+    with Renderer(world, args.width, args.height) as r:
+        views = r.views()
+    args.out.mkdir(parents=True, exist_ok=True)
+    for name in VIEWS:
+        save_png(views[name], args.out / "views" / f"{name}.png")
+    save_png(composite(views), args.out / "views.png")
+    _write_text(args.out / "domain.pddl", domain_text)
+    _write_text(args.out / "problem.pddl", problem_text)
+    _write_text(args.out / "scene.json", scene.to_json())
+    print(f"scene       {scene.domain or 'custom'}: {len(scene.objects)} objects, {len(scene.fixtures)} fixtures, robot {scene.robot}")
+    print(f"wrote       {args.out / 'scene.json'}, {args.out / 'views.png'} and {args.out / 'views'}/")
+    return ExitCode.OK
+
+
+def _tmp_domain(text: str) -> Path:
+    import tempfile
+
+    f = tempfile.NamedTemporaryFile("w", suffix=".pddl", delete=False, prefix="kinotamp-domain-")
+    f.write(text)
+    f.close()
+    return Path(f.name)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -202,7 +278,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return ExitCode.OK if exc.code == 0 else ExitCode.USAGE
     try:
         return int(args.func(args))
-    except (PDDLError, DomainError, PlanError, _BadOutput) as exc:
+    except (PDDLError, DomainError, PlanError, SceneError, RobotModelError, _BadOutput) as exc:
         print(f"kinotamp: error: {exc}", file=sys.stderr)
         return ExitCode.BAD_INPUT
     except UnsolvableError as exc:

@@ -18,6 +18,8 @@ __all__ = [
     "PlannerTimeoutError",
     "UnsolvableError",
     "DomainError",
+    "SceneError",
+    "RobotModelError",
 ]
 
 
@@ -75,3 +77,11 @@ class PlannerTimeoutError(PlannerError):
 
 class PlannerCrashError(PlannerError):
     """The planner process failed (a crash, a translator error, missing binaries)."""
+
+
+class SceneError(KinoTampError):
+    """A scene description that cannot be used: names the field and what would be valid."""
+
+
+class RobotModelError(KinoTampError):
+    """A robot model that cannot be found in the installed packages or does not compile."""

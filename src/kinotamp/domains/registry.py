@@ -12,7 +12,7 @@ from kinotamp.domains.blocksworld import generator as _bw
 from kinotamp.domains.kitchen import generator as _kitchen
 from kinotamp.errors import DomainError
 
-__all__ = ["Instance", "DomainSpec", "DOMAINS", "get_domain"]
+__all__ = ["Instance", "DomainSpec", "DOMAINS", "get_domain", "build_scene_for", "check_scene_against"]
 
 
 class Instance(Protocol):
@@ -76,3 +76,33 @@ def get_domain(name: str) -> DomainSpec:
         return DOMAINS[name]
     except KeyError:
         raise DomainError(f"unknown domain '{name}'; shipped domains: {', '.join(DOMAINS)}") from None
+
+
+def build_scene_for(domain: str, instance: Instance, seed: int | None = None):
+    """The initial scene x0 of a generated instance (imports MuJoCo-free scene code only)."""
+    if domain == "blocksworld":
+        from kinotamp.domains.blocksworld.scene import build_scene
+    elif domain == "kitchen":
+        from kinotamp.domains.kitchen.scene import build_scene
+    else:
+        raise DomainError(f"unknown domain '{domain}'; shipped domains: {', '.join(DOMAINS)}")
+    return build_scene(instance, seed)  # type: ignore[arg-type]
+
+
+def check_scene_against(scene, task) -> None:
+    """The scene's free objects are exactly the task's movable objects."""
+    from kinotamp.errors import SceneError
+
+    if scene.domain == "kitchen":
+        from kinotamp.domains.kitchen.generator import FOODS
+
+        movable = [o for o in task.objects if o in FOODS]
+    else:
+        movable = [o for o, t in task.objects.items()]
+    have = {o.name for o in scene.objects}
+    missing = sorted(set(movable) - have)
+    if missing:
+        raise SceneError(f"{scene.source or 'scene'}: objects: the problem names {', '.join(missing)}, which the scene lacks")
+    extra = sorted(have - set(movable))
+    if extra:
+        raise SceneError(f"{scene.source or 'scene'}: objects: {', '.join(extra)} is not an object of the problem")

@@ -1,0 +1,59 @@
+"""Blocksworld scenes for the PR2's left arm: 8 cm cubes in stacks on a 0.71 m table."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from kinotamp.domains.blocksworld.generator import BlocksworldInstance
+from kinotamp.errors import SceneError
+from kinotamp.world.scene import Box, Camera, Scene, yaw_quat
+
+__all__ = ["CUBE", "TABLE_TOP", "REACH", "COLOUR_RGBA", "build_scene"]
+
+CUBE = 0.08  # the paper's blocks
+TABLE_TOP = 0.71
+TABLE = Box("table", size=(0.7, 1.1, 0.05), pos=(0.7, 0.25, TABLE_TOP - 0.025))
+# Stack spots the left arm reaches from above (x forward, y to the robot's left).
+REACH = ((0.45, 0.70), (0.0, 0.55))
+MIN_GAP = 0.16  # centre to centre between stacks
+
+COLOUR_RGBA = {
+    "red": (0.85, 0.1, 0.1, 1), "green": (0.1, 0.7, 0.2, 1), "blue": (0.1, 0.25, 0.9, 1),
+    "yellow": (0.95, 0.85, 0.1, 1), "cyan": (0.1, 0.8, 0.85, 1), "magenta": (0.85, 0.1, 0.8, 1),
+    "grey": (0.5, 0.5, 0.5, 1), "brown": (0.5, 0.3, 0.12, 1), "white": (0.95, 0.95, 0.95, 1),
+    "orange": (1.0, 0.5, 0.0, 1), "purple": (0.45, 0.15, 0.65, 1), "pink": (1.0, 0.6, 0.75, 1),
+    "black": (0.08, 0.08, 0.08, 1), "olive": (0.5, 0.5, 0.1, 1), "navy": (0.05, 0.1, 0.45, 1),
+    "teal": (0.0, 0.5, 0.5, 1),
+}  # fmt: skip
+
+CAMERAS = (
+    Camera("front", pos=(1.75, 0.25, 1.45), lookat=(0.6, 0.25, 0.75)),
+    Camera("top", pos=(0.62, 0.25, 2.2), lookat=(0.62, 0.25, 0.71), fovy=45),
+    Camera("left", pos=(0.6, 1.45, 1.35), lookat=(0.6, 0.25, 0.75)),
+    Camera("right", pos=(0.6, -0.95, 1.35), lookat=(0.6, 0.25, 0.75)),
+)
+
+
+def _spots(rng: np.random.Generator, k: int) -> list[tuple[float, float]]:
+    (x0, x1), (y0, y1) = REACH
+    for _ in range(2000):
+        pts = [(float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1))) for _ in range(k)]
+        if all(math.dist(p, q) >= MIN_GAP for i, p in enumerate(pts) for q in pts[i + 1 :]):
+            return pts
+    raise SceneError(f"cannot place {k} stacks {MIN_GAP} m apart within reach {REACH}")
+
+
+def build_scene(inst: BlocksworldInstance, seed: int | None = None) -> Scene:
+    """x0 for the instance's initial stacks: each stack at a random spot with a random yaw."""
+    rng = np.random.default_rng([inst.seed if seed is None else seed, inst.n, 0x5CE])
+    objects = []
+    for (x, y), stack in zip(_spots(rng, len(inst.init)), inst.init):
+        yaw = float(rng.uniform(-math.pi / 4, math.pi / 4))
+        for level, name in enumerate(stack):
+            z = TABLE_TOP + CUBE / 2 + level * CUBE
+            objects.append(
+                Box(name, (CUBE, CUBE, CUBE), (x, y, z), yaw_quat(yaw), COLOUR_RGBA[name], mass=0.2, friction=1.0)
+            )
+    return Scene(robot="pr2", table=TABLE, objects=tuple(objects), cameras=CAMERAS, domain="blocksworld")

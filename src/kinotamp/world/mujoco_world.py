@@ -1,0 +1,247 @@
+"""A MuJoCo world built from a :class:`~kinotamp.world.scene.Scene`: the simulator of the planner.
+
+One :class:`World` holds one compiled model and one ``MjData``. A :class:`Snapshot` saves the
+full dynamic state (qpos, qvel, act, ctrl, the solver's warm start, time), so a hybrid node stores
+a snapshot, never a model.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from kinotamp.world.robots import OBJECT_GROUP, ROBOT_GROUP, WORLD_GROUP, RobotSpec, build_robot
+from kinotamp.world.scene import Scene
+
+__all__ = ["Snapshot", "World", "build_world", "TIMESTEP"]
+
+TIMESTEP = 0.002
+
+
+@dataclass(frozen=True, slots=True)
+class Snapshot:
+    """The full dynamic state of a world at one instant."""
+
+    time: float
+    qpos: np.ndarray
+    qvel: np.ndarray
+    act: np.ndarray
+    ctrl: np.ndarray
+    qacc_warmstart: np.ndarray
+    mocap_pos: np.ndarray
+    mocap_quat: np.ndarray
+
+
+def _look_at_quat(pos, target) -> np.ndarray:
+    """A camera orientation looking from ``pos`` at ``target`` with world +z up in the image."""
+    fwd = np.asarray(target, float) - np.asarray(pos, float)
+    fwd /= np.linalg.norm(fwd)
+    up = np.array([0.0, 0.0, 1.0])
+    if abs(fwd @ up) > 0.999:
+        up = np.array([1.0, 0.0, 0.0])  # looking straight down: image up is world +x
+    right = np.cross(fwd, up)
+    right /= np.linalg.norm(right)
+    cam_up = np.cross(right, fwd)
+    mat = np.stack([right, cam_up, -fwd], axis=1)  # camera looks along its -z
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, mat.flatten())
+    return q
+
+
+def _build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
+    spec, robot = build_robot(scene.robot)
+    spec.modelname = f"kinotamp-{scene.domain or 'scene'}"
+    opt = spec.option
+    opt.timestep = TIMESTEP
+    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    opt.impratio = 10.0
+    opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.visual.quality.offsamples = 0
+    spec.visual.global_.offwidth = 1280
+    spec.visual.global_.offheight = 960
+    spec.visual.headlight.ambient = [0.45, 0.45, 0.45]
+    spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
+    world = spec.worldbody
+    base = spec.body(robot.base_body)
+    base.pos = list(scene.robot_base)
+
+    light = world.add_light(name="sun", pos=[0.3, 0, 3.0], dir=[0, 0, -1])
+    light.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+    light.diffuse = [0.6, 0.6, 0.6]
+    world.add_geom(
+        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1],
+        pos=[0, 0, min(0.0, scene.table.pos[2] - scene.table.size[2] / 2)], rgba=[0.82, 0.82, 0.8, 1],
+        contype=WORLD_GROUP, conaffinity=OBJECT_GROUP,
+    )  # fmt: skip
+    t = scene.table
+    world.add_geom(
+        name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in t.size], pos=list(t.pos),
+        rgba=[0.76, 0.6, 0.42, 1], contype=WORLD_GROUP, conaffinity=OBJECT_GROUP | ROBOT_GROUP,
+        friction=[1.0, 0.005, 0.0001],
+    )  # fmt: skip
+    for r in scene.regions:
+        # A thin slab whose top is the region's surface; objects stand on it.
+        world.add_geom(
+            name=r.name, type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[r.size[0] / 2, r.size[1] / 2, r.height / 2],
+            pos=[r.center[0], r.center[1], scene.table_top + r.height / 2], rgba=list(r.rgba),
+            contype=WORLD_GROUP, conaffinity=OBJECT_GROUP | ROBOT_GROUP, friction=[1.0, 0.005, 0.0001],
+        )  # fmt: skip
+    for f in scene.fixtures:
+        world.add_geom(
+            name=f.name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in f.size], pos=list(f.pos),
+            quat=list(f.quat), rgba=list(f.rgba), contype=WORLD_GROUP, conaffinity=OBJECT_GROUP | ROBOT_GROUP,
+        )  # fmt: skip
+    for o in scene.objects:
+        b = world.add_body(name=o.name, pos=list(o.pos), quat=list(o.quat))
+        b.add_freejoint(name=f"{o.name}_free")
+        b.add_geom(
+            name=o.name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in o.size], rgba=list(o.rgba),
+            mass=o.mass, friction=[o.friction, 0.005, 0.0001], condim=4,
+            solref=[0.004, 1], solimp=[0.99, 0.999, 0.0005, 0.5, 2],
+            contype=OBJECT_GROUP, conaffinity=WORLD_GROUP | OBJECT_GROUP | ROBOT_GROUP,
+        )  # fmt: skip
+    for c in scene.cameras:
+        world.add_camera(name=c.name, pos=list(c.pos), quat=_look_at_quat(c.pos, c.lookat), fovy=c.fovy)
+    return spec, robot
+
+
+class World:
+    """A compiled scene and its simulation state, with helpers for the planner."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        spec, self.robot = _build_spec(scene)
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.arm_qpos = np.array([m.jnt_qposadr[m.joint(j).id] for j in self.robot.arm_joints])
+        self.arm_dof = np.array([m.jnt_dofadr[m.joint(j).id] for j in self.robot.arm_joints])
+        self.arm_act = np.array([m.actuator(f"act_{j}").id for j in self.robot.arm_joints])
+        self.grip_act = m.actuator(self.robot.gripper_actuator).id
+        self.finger_qpos = np.array([m.jnt_qposadr[m.joint(j).id] for j in self.robot.finger_joints])
+        self.tcp = m.site(self.robot.tcp_site).id
+        self.object_names = tuple(o.name for o in scene.objects)
+        self.object_body = {n: m.body(n).id for n in self.object_names}
+        self.object_qpos = {n: m.jnt_qposadr[m.joint(f"{n}_free").id] for n in self.object_names}
+        self.pad_geoms = (m.geom("pad_left").id, m.geom("pad_right").id)
+        self.object_geom = {n: m.geom(n).id for n in self.object_names}
+        self.hand_bodies = frozenset(
+            i for i in range(m.nbody) if self._under(i, m.body(self.robot.hand_body).id)
+        )
+        self.arm_limits = m.jnt_range[[m.joint(j).id for j in self.robot.arm_joints]].copy()
+        self.reset()
+
+    def _under(self, body: int, root: int) -> bool:
+        while body > 0:
+            if body == root:
+                return True
+            body = self.model.body_parentid[body]
+        return False
+
+    # -- state --------------------------------------------------------------------------------
+
+    def reset(self) -> None:
+        """The scene's initial state: objects where the scene puts them, the arm at home, the hand open."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.set_arm(self.robot.home)
+        self.data.ctrl[self.arm_act] = self.robot.home
+        self.data.ctrl[self.grip_act] = self.model.actuator_ctrlrange[self.grip_act][1]
+        self.data.qpos[self.finger_qpos] = self.model.actuator_ctrlrange[self.grip_act][1]
+        mujoco.mj_forward(self.model, self.data)
+
+    def snapshot(self) -> Snapshot:
+        d = self.data
+        return Snapshot(
+            d.time, d.qpos.copy(), d.qvel.copy(), d.act.copy(), d.ctrl.copy(), d.qacc_warmstart.copy(),
+            d.mocap_pos.copy(), d.mocap_quat.copy(),
+        )  # fmt: skip
+
+    def restore(self, snap: Snapshot) -> None:
+        d = self.data
+        d.time = snap.time
+        d.qpos[:] = snap.qpos
+        d.qvel[:] = snap.qvel
+        d.act[:] = snap.act
+        d.ctrl[:] = snap.ctrl
+        d.qacc_warmstart[:] = snap.qacc_warmstart
+        d.mocap_pos[:] = snap.mocap_pos
+        d.mocap_quat[:] = snap.mocap_quat
+        mujoco.mj_forward(self.model, self.data)
+
+    def step(self, n: int = 1) -> None:
+        mujoco.mj_step(self.model, self.data, nstep=n)
+
+    def simulate(self, seconds: float) -> None:
+        self.step(max(1, int(round(seconds / self.model.opt.timestep))))
+
+    # -- robot --------------------------------------------------------------------------------
+
+    @property
+    def arm_q(self) -> np.ndarray:
+        return self.data.qpos[self.arm_qpos].copy()
+
+    def set_arm(self, q) -> None:
+        self.data.qpos[self.arm_qpos] = q
+        self.data.qvel[self.arm_dof] = 0
+
+    def command_arm(self, q) -> None:
+        self.data.ctrl[self.arm_act] = q
+
+    def command_gripper(self, opening: float) -> None:
+        """Target opening of each finger in metres (0 closes with the bounded force)."""
+        lo, hi = self.model.actuator_ctrlrange[self.grip_act]
+        self.data.ctrl[self.grip_act] = float(np.clip(opening, lo, hi))
+
+    @property
+    def finger_opening(self) -> float:
+        return float(self.data.qpos[self.finger_qpos].mean())
+
+    def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Position (3,) and rotation matrix (3, 3) of the tool frame."""
+        return self.data.site_xpos[self.tcp].copy(), self.data.site_xmat[self.tcp].reshape(3, 3).copy()
+
+    # -- objects ------------------------------------------------------------------------------
+
+    def object_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Position (3,) and quaternion (w, x, y, z) of a free object."""
+        a = self.object_qpos[name]
+        return self.data.qpos[a : a + 3].copy(), self.data.qpos[a + 3 : a + 7].copy()
+
+    def object_poses(self) -> dict[str, np.ndarray]:
+        return {n: self.data.qpos[a : a + 7].copy() for n, a in self.object_qpos.items()}
+
+    def object_size(self, name: str) -> np.ndarray:
+        return 2 * self.model.geom_size[self.object_geom[name]]
+
+    def contacts_of(self, geom: int) -> set[int]:
+        """Geoms in contact with ``geom`` now."""
+        d = self.data
+        out = set()
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if c.geom1 == geom:
+                out.add(int(c.geom2))
+            elif c.geom2 == geom:
+                out.add(int(c.geom1))
+        return out
+
+    def held_objects(self) -> list[str]:
+        """Objects that both finger pads touch."""
+        left = self.contacts_of(self.pad_geoms[0])
+        right = self.contacts_of(self.pad_geoms[1])
+        return [n for n, g in self.object_geom.items() if g in left and g in right]
+
+    def tilt(self, name: str) -> float:
+        """Angle in radians between the object's z axis and the world's."""
+        _, q = self.object_pose(name)
+        w, x, y, z = q
+        zz = 1 - 2 * (x * x + y * y)
+        return math.acos(max(-1.0, min(1.0, zz)))
+
+
+def build_world(scene: Scene) -> World:
+    return World(scene)

@@ -1,0 +1,71 @@
+"""Offscreen rendering of the four exocentric views (front, top, left, right) and a 2x2 composite.
+
+``MUJOCO_GL=egl`` is set when nothing else is, before MuJoCo creates a GL context. Shadows and
+reflections are off by default (they cost 10x the time of a plain view).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from kinotamp.world.mujoco_world import World
+
+__all__ = ["VIEWS", "Renderer", "composite", "save_png"]
+
+VIEWS = ("front", "top", "left", "right")
+
+
+class Renderer:
+    """Renders a world's named cameras; one GL context per renderer, made on first use."""
+
+    def __init__(self, world: World, width: int = 320, height: int = 240, shadows: bool = False) -> None:
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        import mujoco
+
+        self.world = world
+        self._mj = mujoco
+        self._r = mujoco.Renderer(world.model, height, width)
+        self._opt = mujoco.MjvOption()
+        self._shadows = shadows
+
+    def render(self, camera: str) -> np.ndarray:
+        """An (H, W, 3) uint8 image from the named camera."""
+        mj = self._mj
+        self._r.update_scene(self.world.data, camera=camera, scene_option=self._opt)
+        self._r.scene.flags[mj.mjtRndFlag.mjRND_SHADOW] = self._shadows
+        self._r.scene.flags[mj.mjtRndFlag.mjRND_REFLECTION] = False
+        return self._r.render().copy()
+
+    def views(self, cameras=VIEWS) -> dict[str, np.ndarray]:
+        return {c: self.render(c) for c in cameras}
+
+    def close(self) -> None:
+        self._r.close()
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def composite(views: dict[str, np.ndarray], order=VIEWS) -> np.ndarray:
+    """A 2x2 grid: front and top above, left and right below."""
+    imgs = [views[k] for k in order]
+    top = np.concatenate(imgs[:2], axis=1)
+    bottom = np.concatenate(imgs[2:4], axis=1)
+    return np.concatenate([top, bottom], axis=0)
+
+
+def save_png(image: np.ndarray, path: str | Path) -> Path:
+    from PIL import Image
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    Image.fromarray(image).save(tmp)
+    tmp.replace(path)
+    return path

@@ -1,0 +1,380 @@
+"""Scene descriptions: what a world contains, independent of MuJoCo, readable from and writable to JSON.
+
+A scene is what a perception system would report: a table, fixed fixtures, flat regions on the
+table (sink, stove), free objects (size, pose, colour, mass, friction), the robot and the cameras.
+Sizes are full extents in metres; quaternions are (w, x, y, z) as in MuJoCo.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from kinotamp.errors import SceneError
+
+__all__ = ["Box", "Region", "Camera", "Scene", "ROBOTS", "SCENE_VERSION", "load_scene", "yaw_quat"]
+
+SCENE_VERSION = 1
+ROBOTS = ("pr2", "iiwa")
+# Objects may touch (a stack) but not interpenetrate by more than this.
+OVERLAP_TOL = 0.002
+# An object's bottom must be within this of a support (table or another object).
+SUPPORT_TOL = 0.005
+
+
+def yaw_quat(yaw: float) -> tuple[float, float, float, float]:
+    return (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+
+
+def _vec(value, n: int, where: str) -> tuple[float, ...]:
+    if not isinstance(value, (list, tuple)) or len(value) != n:
+        raise SceneError(f"{where}: expected a list of {n} numbers, got {value!r}")
+    try:
+        out = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise SceneError(f"{where}: expected numbers, got {value!r}") from None
+    if not all(math.isfinite(v) for v in out):
+        raise SceneError(f"{where}: expected finite numbers, got {value!r}")
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class Box:
+    """A box-shaped object or fixture; ``pos`` is its centre."""
+
+    name: str
+    size: tuple[float, float, float]
+    pos: tuple[float, float, float]
+    quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    rgba: tuple[float, float, float, float] = (0.6, 0.6, 0.6, 1.0)
+    mass: float = 0.1
+    friction: float = 1.0
+
+    def __post_init__(self) -> None:
+        for f in ("size", "pos", "quat", "rgba"):  # plain floats, so JSON round-trips exactly
+            object.__setattr__(self, f, tuple(float(v) for v in getattr(self, f)))
+        object.__setattr__(self, "mass", float(self.mass))
+        object.__setattr__(self, "friction", float(self.friction))
+        if not self.name or not self.name.replace("-", "").replace("_", "").isalnum():
+            raise SceneError(f"object name {self.name!r}: use letters, digits, '-' and '_'")
+        if any(s <= 0 for s in self.size):
+            raise SceneError(f"object '{self.name}': size must be positive, got {self.size}")
+        if self.mass <= 0:
+            raise SceneError(f"object '{self.name}': mass must be positive, got {self.mass}")
+        if self.friction <= 0:
+            raise SceneError(f"object '{self.name}': friction must be positive, got {self.friction}")
+        norm = math.sqrt(sum(q * q for q in self.quat))
+        if abs(norm - 1) > 1e-3:
+            raise SceneError(f"object '{self.name}': quat must be a unit quaternion (w, x, y, z), got {self.quat}")
+
+    @property
+    def yaw(self) -> float:
+        w, x, y, z = self.quat
+        return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+    @property
+    def upright(self) -> bool:
+        w, x, y, z = self.quat
+        return abs(1 - 2 * (x * x + y * y) - 1) < 1e-3  # the box's z axis is the world's
+
+    def footprint(self) -> tuple[float, float]:
+        """Half-extents of the axis-aligned footprint of an upright box."""
+        c, s = abs(math.cos(self.yaw)), abs(math.sin(self.yaw))
+        hx, hy = self.size[0] / 2, self.size[1] / 2
+        return (c * hx + s * hy, s * hx + c * hy)
+
+
+@dataclass(frozen=True, slots=True)
+class Region:
+    """A flat area on the table (a sink, a stove): a thin coloured slab."""
+
+    name: str
+    center: tuple[float, float]
+    size: tuple[float, float]
+    rgba: tuple[float, float, float, float] = (0.8, 0.2, 0.2, 1.0)
+    height: float = 0.01
+
+    def __post_init__(self) -> None:
+        for f in ("center", "size", "rgba"):
+            object.__setattr__(self, f, tuple(float(v) for v in getattr(self, f)))
+        object.__setattr__(self, "height", float(self.height))
+
+    def contains(self, x: float, y: float, margin: float = 0.0) -> bool:
+        return (
+            abs(x - self.center[0]) <= self.size[0] / 2 - margin
+            and abs(y - self.center[1]) <= self.size[1] / 2 - margin
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class Camera:
+    name: str
+    pos: tuple[float, float, float]
+    lookat: tuple[float, float, float]
+    fovy: float = 50.0
+
+    def __post_init__(self) -> None:
+        for f in ("pos", "lookat"):
+            object.__setattr__(self, f, tuple(float(v) for v in getattr(self, f)))
+        object.__setattr__(self, "fovy", float(self.fovy))
+
+
+@dataclass(frozen=True, slots=True)
+class Scene:
+    """Everything in a world. ``table`` is a box whose top face is the working surface."""
+
+    robot: str
+    table: Box
+    objects: tuple[Box, ...]
+    fixtures: tuple[Box, ...] = ()
+    regions: tuple[Region, ...] = ()
+    cameras: tuple[Camera, ...] = ()
+    robot_base: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    domain: str = ""
+    source: str = field(default="", compare=False)
+
+    def __post_init__(self) -> None:
+        if self.robot not in ROBOTS:
+            raise SceneError(f"{self._where('robot')}: unknown robot '{self.robot}'; valid: {', '.join(ROBOTS)}")
+        names: set[str] = set()
+        for b in (*self.objects, *self.fixtures, *self.regions):
+            if b.name in names:
+                raise SceneError(f"{self._where('objects')}: name '{b.name}' is used twice")
+            names.add(b.name)
+        self.validate_layout()
+
+    def _where(self, key: str) -> str:
+        return f"{self.source}: {key}" if self.source else key
+
+    @property
+    def table_top(self) -> float:
+        return self.table.pos[2] + self.table.size[2] / 2
+
+    def object(self, name: str) -> Box:
+        for o in self.objects:
+            if o.name == name:
+                return o
+        raise KeyError(name)
+
+    def region(self, name: str) -> Region:
+        for r in self.regions:
+            if r.name == name:
+                return r
+        raise KeyError(name)
+
+    def validate_layout(self) -> None:
+        """Upright, on the table, resting on a support, and no two boxes interpenetrating."""
+        tx, ty = self.table.pos[0], self.table.pos[1]
+        hx, hy = self.table.size[0] / 2, self.table.size[1] / 2
+        top = self.table_top
+        boxes = [*self.objects, *self.fixtures]
+        for i, a in enumerate(boxes):
+            for b in boxes[i + 1 :]:
+                if _penetration(a, b) > OVERLAP_TOL:
+                    raise SceneError(f"{self._where('objects')}: '{a.name}' and '{b.name}' overlap")
+        for i, b in enumerate(boxes):
+            kind = "objects" if i < len(self.objects) else "fixtures"
+            where = self._where(f"{kind}[{b.name}]")
+            if not b.upright:
+                raise SceneError(f"{where}.quat: only upright boxes (a rotation about z) are supported, got {b.quat}")
+            fx, fy = b.footprint()
+            if abs(b.pos[0] - tx) + fx > hx + 1e-9 or abs(b.pos[1] - ty) + fy > hy + 1e-9:
+                raise SceneError(
+                    f"{where}.pos: ({b.pos[0]:.3f}, {b.pos[1]:.3f}) is outside the table "
+                    f"(x {tx - hx:.3f}..{tx + hx:.3f}, y {ty - hy:.3f}..{ty + hy:.3f})"
+                )
+            bottom = b.pos[2] - b.size[2] / 2
+            if bottom < top - OVERLAP_TOL:
+                raise SceneError(f"{where}.pos: bottom z={bottom:.4f} is below the table top z={top:.4f}")
+            supported = abs(bottom - top) <= SUPPORT_TOL or any(
+                o is not b
+                and abs(bottom - (o.pos[2] + o.size[2] / 2)) <= SUPPORT_TOL
+                and _overlap_xy(b, o) > 0
+                for o in boxes
+            )
+            if not supported:
+                raise SceneError(
+                    f"{where}.pos: the object floats (bottom z={bottom:.4f}); it must rest on the table "
+                    f"top z={top:.4f} or on another object"
+                )
+
+    # -- JSON ---------------------------------------------------------------------------------
+
+    def to_dict(self) -> dict:
+        def box(b: Box, full: bool) -> dict:
+            d = asdict(b)
+            if not full:
+                d.pop("mass")
+                d.pop("friction")
+            return d
+
+        return {
+            "version": SCENE_VERSION,
+            "domain": self.domain,
+            "robot": self.robot,
+            "robot_base": list(self.robot_base),
+            "table": box(self.table, False),
+            "objects": [box(o, True) for o in self.objects],
+            "fixtures": [box(f, False) for f in self.fixtures],
+            "regions": [asdict(r) for r in self.regions],
+            "cameras": [asdict(c) for c in self.cameras],
+        }
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=1) + "\n"
+
+    def write(self, path: str | Path) -> Path:
+        path = Path(path)
+        tmp = path.with_name(f".{path.name}.tmp")
+        tmp.write_text(self.to_json(), encoding="utf-8")
+        tmp.replace(path)
+        return path
+
+    @classmethod
+    def from_dict(cls, data: Mapping, source: str = "") -> Scene:
+        pre = f"{source}: " if source else ""
+        if not isinstance(data, Mapping):
+            raise SceneError(f"{pre}expected a JSON object at the top level")
+        keys = {"version", "domain", "robot", "robot_base", "table", "objects", "fixtures", "regions", "cameras"}
+        _no_unknown(data, keys, f"{pre}scene")
+        if data.get("version", SCENE_VERSION) != SCENE_VERSION:
+            raise SceneError(f"{pre}version: {data.get('version')!r} is not supported; expected {SCENE_VERSION}")
+        for req in ("robot", "table", "objects"):
+            if req not in data:
+                raise SceneError(f"{pre}missing field '{req}'")
+        table = _box(data["table"], f"{pre}table", full=False, name_default="table")
+        objects = tuple(_box(o, f"{pre}objects[{i}]", full=True) for i, o in enumerate(_list(data["objects"], f"{pre}objects")))
+        fixtures = tuple(_box(o, f"{pre}fixtures[{i}]", full=False) for i, o in enumerate(_list(data.get("fixtures", []), f"{pre}fixtures")))
+        regions = tuple(_region(r, f"{pre}regions[{i}]") for i, r in enumerate(_list(data.get("regions", []), f"{pre}regions")))
+        cameras = tuple(_camera(c, f"{pre}cameras[{i}]") for i, c in enumerate(_list(data.get("cameras", []), f"{pre}cameras")))
+        base = _vec(data.get("robot_base", [0, 0, 0]), 3, f"{pre}robot_base")
+        return cls(
+            robot=str(data["robot"]),
+            table=table,
+            objects=objects,
+            fixtures=fixtures,
+            regions=regions,
+            cameras=cameras,
+            robot_base=base,  # type: ignore[arg-type]
+            domain=str(data.get("domain", "")),
+            source=source,
+        )
+
+    def check_names(self, names: Iterable[str], what: str = "the problem") -> None:
+        """Every PDDL object that must be a physical thing is in the scene, and no extra ones."""
+        have = {o.name for o in self.objects} | {r.name for r in self.regions}
+        missing = sorted(set(names) - have)
+        if missing:
+            raise SceneError(f"{self._where('objects')}: {what} names {', '.join(missing)}, which the scene lacks")
+        extra = sorted({o.name for o in self.objects} - set(names))
+        if extra:
+            raise SceneError(f"{self._where('objects')}: {', '.join(extra)} not in {what}")
+
+
+def _no_unknown(d: Mapping, allowed: set[str], where: str) -> None:
+    unknown = sorted(set(d) - allowed)
+    if unknown:
+        raise SceneError(f"{where}: unknown field '{unknown[0]}'; valid fields: {', '.join(sorted(allowed))}")
+
+
+def _list(v, where: str) -> list:
+    if not isinstance(v, list):
+        raise SceneError(f"{where}: expected a list, got {type(v).__name__}")
+    return v
+
+
+def _box(d, where: str, full: bool, name_default: str | None = None) -> Box:
+    if not isinstance(d, Mapping):
+        raise SceneError(f"{where}: expected an object with name, size, pos, ...")
+    allowed = {"name", "size", "pos", "quat", "rgba"} | ({"mass", "friction"} if full else set())
+    _no_unknown(d, allowed, where)
+    name = d.get("name", name_default)
+    if name is None:
+        raise SceneError(f"{where}: missing field 'name'")
+    for req in ("size", "pos"):
+        if req not in d:
+            raise SceneError(f"{where}: missing field '{req}'")
+    kw = {}
+    if full:
+        for k in ("mass", "friction"):
+            if k in d:
+                try:
+                    kw[k] = float(d[k])
+                except (TypeError, ValueError):
+                    raise SceneError(f"{where}.{k}: expected a number, got {d[k]!r}") from None
+    try:
+        return Box(
+            name=str(name),
+            size=_vec(d["size"], 3, f"{where}.size"),  # type: ignore[arg-type]
+            pos=_vec(d["pos"], 3, f"{where}.pos"),  # type: ignore[arg-type]
+            quat=_vec(d.get("quat", [1, 0, 0, 0]), 4, f"{where}.quat"),  # type: ignore[arg-type]
+            rgba=_vec(d.get("rgba", [0.6, 0.6, 0.6, 1]), 4, f"{where}.rgba"),  # type: ignore[arg-type]
+            **kw,
+        )
+    except SceneError as exc:
+        if str(exc).startswith(where):
+            raise
+        raise SceneError(f"{where}: {exc}") from None
+
+
+def _region(d, where: str) -> Region:
+    if not isinstance(d, Mapping):
+        raise SceneError(f"{where}: expected an object with name, center, size")
+    _no_unknown(d, {"name", "center", "size", "rgba", "height"}, where)
+    for req in ("name", "center", "size"):
+        if req not in d:
+            raise SceneError(f"{where}: missing field '{req}'")
+    return Region(
+        str(d["name"]),
+        _vec(d["center"], 2, f"{where}.center"),  # type: ignore[arg-type]
+        _vec(d["size"], 2, f"{where}.size"),  # type: ignore[arg-type]
+        _vec(d.get("rgba", [0.8, 0.2, 0.2, 1]), 4, f"{where}.rgba"),  # type: ignore[arg-type]
+        float(d.get("height", 0.01)),
+    )
+
+
+def _camera(d, where: str) -> Camera:
+    if not isinstance(d, Mapping):
+        raise SceneError(f"{where}: expected an object with name, pos, lookat")
+    _no_unknown(d, {"name", "pos", "lookat", "fovy"}, where)
+    for req in ("name", "pos", "lookat"):
+        if req not in d:
+            raise SceneError(f"{where}: missing field '{req}'")
+    return Camera(
+        str(d["name"]),
+        _vec(d["pos"], 3, f"{where}.pos"),  # type: ignore[arg-type]
+        _vec(d["lookat"], 3, f"{where}.lookat"),  # type: ignore[arg-type]
+        float(d.get("fovy", 50.0)),
+    )
+
+
+def _overlap_xy(a: Box, b: Box) -> float:
+    ax, ay = a.footprint()
+    bx, by = b.footprint()
+    ox = min(a.pos[0] + ax, b.pos[0] + bx) - max(a.pos[0] - ax, b.pos[0] - bx)
+    oy = min(a.pos[1] + ay, b.pos[1] + by) - max(a.pos[1] - ay, b.pos[1] - by)
+    return min(ox, oy)
+
+
+def _penetration(a: Box, b: Box) -> float:
+    """Depth of overlap of the two boxes' axis-aligned bounds (<= 0: apart or touching)."""
+    oz = min(a.pos[2] + a.size[2] / 2, b.pos[2] + b.size[2] / 2) - max(a.pos[2] - a.size[2] / 2, b.pos[2] - b.size[2] / 2)
+    return min(_overlap_xy(a, b), oz)
+
+
+def load_scene(path: str | Path) -> Scene:
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SceneError(f"{path}: file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SceneError(f"{path}: cannot read a JSON scene: {exc}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise SceneError(f"{path}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}") from None
+    return Scene.from_dict(data, source=str(path))
