@@ -3,6 +3,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+# Headless rendering: MuJoCo picks its GL back end when it is first imported.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,10 +1,16 @@
 """kinotamp: kinodynamic task and motion planning with a hybrid state tree.
 
 After Kwon & Kim, "Kinodynamic Task and Motion Planning using VLM-guided and Interleaved
-Sampling". Importing this package has no side effects.
+Sampling". Importing this package has one side effect: it sets ``MUJOCO_GL=egl`` when nothing
+else is set, since MuJoCo chooses its GL back end when it is first imported and the default
+(GLFW) needs a display.
 """
 
-from kinotamp.errors import (
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from kinotamp.errors import (  # noqa: E402
     DomainError,
     KinoTampError,
     PDDLError,

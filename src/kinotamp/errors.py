@@ -20,6 +20,7 @@ __all__ = [
     "DomainError",
     "SceneError",
     "RobotModelError",
+    "RenderError",
 ]
 
 
@@ -85,3 +86,7 @@ class SceneError(KinoTampError):
 
 class RobotModelError(KinoTampError):
     """A robot model that cannot be found in the installed packages or does not compile."""
+
+
+class RenderError(KinoTampError):
+    """Offscreen rendering is not available (no GL context could be made)."""

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from kinotamp.errors import RenderError
 from kinotamp.world.mujoco_world import World
 
 __all__ = ["VIEWS", "Renderer", "composite", "save_png"]
@@ -27,7 +28,13 @@ class Renderer:
 
         self.world = world
         self._mj = mujoco
-        self._r = mujoco.Renderer(world.model, height, width)
+        try:
+            self._r = mujoco.Renderer(world.model, height, width)
+        except Exception as exc:  # MuJoCo raises FatalError without a usable GL context
+            raise RenderError(
+                f"cannot create an offscreen GL context (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {exc}. "
+                "Set MUJOCO_GL=egl (or osmesa) before MuJoCo is first imported, e.g. import kinotamp.world first"
+            ) from None
         self._opt = mujoco.MjvOption()
         self._shadows = shadows
 
