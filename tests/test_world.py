@@ -12,7 +12,7 @@ from kinotamp.domains.registry import build_scene_for
 from kinotamp.errors import SceneError
 from kinotamp.symbolic.pddl import ground, parse_domain, parse_problem
 from kinotamp.world import Box, Scene, build_world, load_scene
-from kinotamp.world.abstraction import disagreement
+from kinotamp.world.abstraction import consistent, disagreement
 from kinotamp.world.render import VIEWS, Renderer, composite
 
 BINDINGS = {"blocksworld": bw_binding, "kitchen": k_binding}
@@ -31,7 +31,7 @@ def test_initial_state_abstracts_to_s0_and_stays_still(domain, n):
         inst = DOMAINS[domain].generate(n, seed)
         world = build_world(build_scene_for(domain, inst))
         task = _task(domain, inst)
-        assert disagreement(binding.abstract(world), task.init, binding.GEOMETRIC) == [], (n, seed)
+        assert consistent(world, task.init, binding) == [], (n, seed)
         before = world.object_poses()
         world.simulate(2.0)
         after = world.object_poses()

@@ -19,6 +19,7 @@ import argparse
 import enum
 import os
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -237,7 +238,13 @@ def _cmd_scene(args: argparse.Namespace) -> int:
             raise _BadOutput(f"{args.scene}: the scene names no domain; give --domain-file")
         domain_text = args.domain_file.read_text() if args.domain_file else spec.domain_text()  # type: ignore[union-attr]
         problem_text = args.problem.read_text()
-        task = load_task(args.domain_file or _tmp_domain(domain_text), args.problem)
+        if args.domain_file is not None:
+            task = load_task(args.domain_file, args.problem)
+        else:
+            with tempfile.TemporaryDirectory(prefix="kinotamp-") as tmp:
+                shipped = Path(tmp) / "domain.pddl"
+                shipped.write_text(domain_text, encoding="utf-8")
+                task = load_task(shipped, args.problem)
         check_scene_against(scene, task)
     else:
         if args.domain is None or args.n is None:
@@ -259,15 +266,6 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     print(f"scene       {scene.domain or 'custom'}: {len(scene.objects)} objects, {len(scene.fixtures)} fixtures, robot {scene.robot}")
     print(f"wrote       {args.out / 'scene.json'}, {args.out / 'views.png'} and {args.out / 'views'}/")
     return ExitCode.OK
-
-
-def _tmp_domain(text: str) -> Path:
-    import tempfile
-
-    f = tempfile.NamedTemporaryFile("w", suffix=".pddl", delete=False, prefix="kinotamp-domain-")
-    f.write(text)
-    f.close()
-    return Path(f.name)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

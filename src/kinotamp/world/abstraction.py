@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from typing import Protocol
 
 from kinotamp.world.mujoco_world import World
 
@@ -30,6 +31,8 @@ __all__ = [
     "held_objects",
     "world_yaw",
     "disagreement",
+    "Binding",
+    "consistent",
 ]
 
 Z_TOL = 0.01
@@ -116,3 +119,16 @@ def disagreement(
     obs = {a for a in observed if keep(a)}
     sym = {a for a in symbolic if keep(a)}
     return sorted(f"+{a}" for a in obs - sym) + sorted(f"-{a}" for a in sym - obs)
+
+
+class Binding(Protocol):
+    """What a domain's binding module provides (see ``kinotamp.domains.<d>.binding``)."""
+
+    GEOMETRIC: tuple[str, ...]
+
+    def abstract(self, world: World) -> frozenset[str]: ...
+
+
+def consistent(world: World, state: Iterable[str], binding: Binding) -> list[str]:
+    """The geometric atoms on which ``world`` and the symbolic ``state`` disagree (empty: consistent)."""
+    return disagreement(binding.abstract(world), state, binding.GEOMETRIC)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -262,16 +262,6 @@ class Scene:
             domain=str(data.get("domain", "")),
             source=source,
         )
-
-    def check_names(self, names: Iterable[str], what: str = "the problem") -> None:
-        """Every PDDL object that must be a physical thing is in the scene, and no extra ones."""
-        have = {o.name for o in self.objects} | {r.name for r in self.regions}
-        missing = sorted(set(names) - have)
-        if missing:
-            raise SceneError(f"{self._where('objects')}: {what} names {', '.join(missing)}, which the scene lacks")
-        extra = sorted({o.name for o in self.objects} - set(names))
-        if extra:
-            raise SceneError(f"{self._where('objects')}: {', '.join(extra)} not in {what}")
 
 
 def _no_unknown(d: Mapping, allowed: set[str], where: str) -> None:
