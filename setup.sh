@@ -14,4 +14,5 @@ if [ "${1:-}" != "--no-demo" ]; then
   .venv/bin/kinotamp generate blocksworld --n 6 --seed 0 --out out/example
   .venv/bin/kinotamp graph out/example/domain.pddl out/example/problem.pddl -k 30 \
     --json out/example/graph.json --dot out/example/graph.dot
+  .venv/bin/kinotamp scene blocksworld --n 6 --seed 0 --out out/example
 fi

@@ -62,15 +62,17 @@ def _build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
     spec.visual.quality.offsamples = 0
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
-    spec.visual.headlight.ambient = [0.45, 0.45, 0.45]
-    spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
+    spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
+    spec.visual.headlight.diffuse = [0.35, 0.35, 0.35]
+    spec.visual.headlight.specular = [0.0, 0.0, 0.0]
     world = spec.worldbody
     base = spec.body(robot.base_body)
     base.pos = list(scene.robot_base)
 
     light = world.add_light(name="sun", pos=[0.3, 0, 3.0], dir=[0, 0, -1])
     light.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
-    light.diffuse = [0.6, 0.6, 0.6]
+    light.diffuse = [0.45, 0.45, 0.45]
+    light.specular = [0.05, 0.05, 0.05]
     world.add_geom(
         name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1],
         pos=[0, 0, min(0.0, scene.table.pos[2] - scene.table.size[2] / 2)], rgba=[0.82, 0.82, 0.8, 1],
