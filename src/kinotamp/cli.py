@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import enum
-import os
 import sys
 import tempfile
 import time
@@ -36,6 +35,7 @@ from kinotamp.errors import (
     PlannerTimeoutError,
     UnsolvableError,
 )
+from kinotamp.fileio import write_text_atomic
 
 __all__ = ["ExitCode", "main"]
 
@@ -162,14 +162,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _write_text(path: Path, text: str) -> None:
-    """Write all or nothing: a temporary file beside ``path``, renamed into place."""
+    """Write all or nothing; a path that cannot be written is bad input."""
     if path.exists() and path.is_dir():
         raise _BadOutput(f"{path}: is a directory, expected a file path")
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(path)
+        write_text_atomic(path, text)
     except OSError as exc:
         raise _BadOutput(f"{path}: cannot write: {exc.strerror}") from None
 

@@ -11,6 +11,7 @@ from typing import Protocol
 from kinotamp.domains.blocksworld import generator as _bw
 from kinotamp.domains.kitchen import generator as _kitchen
 from kinotamp.errors import DomainError
+from kinotamp.fileio import write_text_atomic
 
 __all__ = ["Instance", "DomainSpec", "DOMAINS", "get_domain", "build_scene_for", "check_scene_against"]
 
@@ -44,15 +45,9 @@ class DomainSpec:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         dom, prob = out / "domain.pddl", out / "problem.pddl"
-        _write_atomic(dom, self.domain_text())
-        _write_atomic(prob, inst.to_pddl())
+        write_text_atomic(dom, self.domain_text())
+        write_text_atomic(prob, inst.to_pddl())
         return dom, prob
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
 
 
 DOMAINS: dict[str, DomainSpec] = {

@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from kinotamp.errors import SceneError
+from kinotamp.fileio import write_text_atomic
 
 __all__ = ["Box", "Region", "Camera", "Scene", "ROBOTS", "SCENE_VERSION", "load_scene", "yaw_quat"]
 
@@ -227,11 +228,7 @@ class Scene:
         return json.dumps(self.to_dict(), indent=1) + "\n"
 
     def write(self, path: str | Path) -> Path:
-        path = Path(path)
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_text(self.to_json(), encoding="utf-8")
-        tmp.replace(path)
-        return path
+        return write_text_atomic(path, self.to_json())
 
     @classmethod
     def from_dict(cls, data: Mapping, source: str = "") -> Scene:
