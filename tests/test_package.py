@@ -11,7 +11,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("module", ["kinotamp", "kinotamp.symbolic", "kinotamp.domains", "kinotamp.world"])
+@pytest.mark.parametrize("module", ["kinotamp", "kinotamp.symbolic", "kinotamp.domains", "kinotamp.world", "kinotamp.motion"])
 def test_all_resolves(module):
     mod = importlib.import_module(module)
     assert mod.__all__

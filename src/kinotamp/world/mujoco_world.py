@@ -16,7 +16,7 @@ import numpy as np
 from kinotamp.world.robots import OBJECT_GROUP, ROBOT_GROUP, WORLD_GROUP, RobotSpec, build_robot
 from kinotamp.world.scene import Scene
 
-__all__ = ["Snapshot", "World", "build_world", "TIMESTEP"]
+__all__ = ["Snapshot", "World", "build_world", "build_spec", "TIMESTEP"]
 
 TIMESTEP = 0.002
 
@@ -51,7 +51,7 @@ def _look_at_quat(pos, target) -> np.ndarray:
     return q
 
 
-def _build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
+def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
     spec, robot = build_robot(scene.robot)
     spec.modelname = f"kinotamp-{scene.domain or 'scene'}"
     opt = spec.option
@@ -116,7 +116,7 @@ class World:
 
     def __init__(self, scene: Scene) -> None:
         self.scene = scene
-        spec, self.robot = _build_spec(scene)
+        spec, self.robot = build_spec(scene)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model

@@ -15,6 +15,7 @@ hand approaches along the site's +z axis and closes along its y axis.
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -54,6 +55,8 @@ class RobotSpec:
     kp: tuple[float, ...]
     kv: tuple[float, ...]
     base_body: str
+    vel_limits: tuple[float, ...] = ()  # rad/s per arm joint
+    acc_limits: tuple[float, ...] = ()  # rad/s^2 per arm joint
     hand_body: str = "hand"
     tcp_site: str = "tcp"
     finger_joints: tuple[str, str] = ("finger_left", "finger_right")
@@ -189,6 +192,29 @@ PR2_FIXED = {
 IIWA_ARM = tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8))
 
 
+def _urdf_velocities(text: str, joints: tuple[str, ...]) -> tuple[float, ...]:
+    """The ``<limit velocity=...>`` of each named joint of a URDF."""
+    root = ET.fromstring(text)
+    found = {}
+    for j in root.iter("joint"):
+        lim = j.find("limit")
+        if lim is not None and lim.get("velocity") is not None:
+            found[j.get("name")] = float(lim.get("velocity"))
+    missing = [j for j in joints if j not in found]
+    if missing:
+        raise RobotModelError(f"the URDF gives no velocity limit for {', '.join(missing)}")
+    return tuple(found[j] for j in joints)
+
+
+# Acceleration limits are not part of a URDF. These are conservative values for smooth, grasp-safe
+# motion (the PR2's arm is light; the iiwa's figures are well inside KUKA's own).
+PR2_ACC = (3.0, 3.0, 4.0, 4.0, 6.0, 6.0, 6.0)
+# pybullet's iiwa URDF gives a placeholder 10 rad/s for every joint: the LBR iiwa 14 R820 data
+# sheet's axis speeds (85, 85, 100, 75, 130, 135, 135 deg/s) are used instead.
+IIWA_VEL = tuple(round(math.radians(v), 4) for v in (85, 85, 100, 75, 130, 135, 135))
+IIWA_ACC = (3.0, 3.0, 4.0, 4.0, 6.0, 6.0, 6.0)
+
+
 def _pr2() -> tuple[mujoco.MjSpec, RobotSpec]:
     robots = _dist_path("example-robot-data", "cmeel.prefix/share/example-robot-data/robots")
     urdf = robots / "pr2_description" / "urdf" / "pr2.urdf"
@@ -209,10 +235,12 @@ def _pr2() -> tuple[mujoco.MjSpec, RobotSpec]:
     robot = RobotSpec(
         name="pr2",
         arm_joints=PR2_ARM,
-        home=(1.1, 0.35, 1.3, -1.9, 0.0, -1.0, 0.0),
+        home=(1.5, -0.4, 0.0, -2.0, 0.0, -0.5, 0.0),  # folded up, clear of the tallest stacks
         kp=(800.0, 800.0, 400.0, 400.0, 150.0, 150.0, 80.0),
         kv=(80.0, 80.0, 40.0, 40.0, 15.0, 15.0, 8.0),
         base_body="base_footprint",
+        vel_limits=_urdf_velocities(text, PR2_ARM),
+        acc_limits=PR2_ACC,
     )
     palm = spec.body("l_gripper_palm_link")
     _add_hand(palm, pos=[0.09, 0, 0], quat=[math.cos(math.pi / 4), 0, math.sin(math.pi / 4), 0])
@@ -235,6 +263,8 @@ def _iiwa() -> tuple[mujoco.MjSpec, RobotSpec]:
         kp=(1500.0, 1500.0, 800.0, 800.0, 300.0, 200.0, 100.0),
         kv=(150.0, 150.0, 80.0, 80.0, 30.0, 20.0, 10.0),
         base_body="lbr_iiwa_link_0",
+        vel_limits=tuple(min(a, b) for a, b in zip(IIWA_VEL, _urdf_velocities(text, IIWA_ARM))),
+        acc_limits=IIWA_ACC,
     )
     _add_hand(spec.body("lbr_iiwa_link_7"), pos=[0, 0, 0.045], quat=[1, 0, 0, 0])
     _robot_collisions(spec, "lbr_iiwa_link_1")

@@ -27,3 +27,24 @@ def abstract(world: World) -> frozenset[str]:
                 covered.add(b)
     atoms |= {f"(clear {a})" for a in names if a not in covered and a not in held}
     return frozenset(atoms)
+
+
+# Where put-down places a block: the reachable part of the table in front of the PR2's left arm.
+TABLE_AREA = ((0.55, 0.33), (0.15, 0.26))
+
+
+def primitive(action, world: World):
+    """The motion primitive of a ground Blocksworld action."""
+    from kinotamp.motion.placements import object_top, table_area
+    from kinotamp.motion.refine import Primitive, PrimitiveKind
+
+    schema, args = action.schema, action.args
+    if schema == "pickup":
+        return Primitive(PrimitiveKind.PICK, args[0], support="table")
+    if schema == "unstack":
+        return Primitive(PrimitiveKind.PICK, args[0], support=args[1])
+    if schema == "putdown":
+        return Primitive(PrimitiveKind.PLACE, args[0], target=table_area(world, *TABLE_AREA))
+    if schema == "stack":
+        return Primitive(PrimitiveKind.PLACE, args[0], target=object_top(world, args[1]))
+    raise ValueError(f"blocksworld has no motion for action '{action.name}'")

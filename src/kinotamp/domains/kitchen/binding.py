@@ -24,3 +24,24 @@ def abstract(world: World) -> frozenset[str]:
             if geo.rests_in_region(world, food, region, held):
                 atoms.add(f"(on {food} {obj})")
     return frozenset(atoms)
+
+
+# Where putdown_table places a food: the free table between the sink and the stove.
+TABLE_AREA = ((0.45, 0.0), (0.1, 0.085))
+
+
+def primitive(action, world: World):
+    """The motion primitive of a ground Kitchen action."""
+    from kinotamp.motion.placements import region_top, table_area
+    from kinotamp.motion.refine import Primitive, PrimitiveKind
+
+    schema, args = action.schema, action.args
+    if schema == "pickup":
+        return Primitive(PrimitiveKind.PICK, args[0], support=REGIONS.get(args[1], "table"))
+    if schema == "putdown_table":
+        return Primitive(PrimitiveKind.PLACE, args[0], target=table_area(world, *TABLE_AREA))
+    if schema in ("putdown_sink", "putdown_stove"):
+        return Primitive(PrimitiveKind.PLACE, args[0], target=region_top(world, REGIONS[args[1]]))
+    if schema in ("clean", "cook"):
+        return Primitive(PrimitiveKind.NONE, args[0])
+    raise ValueError(f"kitchen has no motion for action '{action.name}'")

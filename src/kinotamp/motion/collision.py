@@ -1,0 +1,273 @@
+"""Collision checking of robot configurations on a scratch copy of the world.
+
+A :class:`CollisionChecker` compiles its own copy of the scene's model with collision bits of its
+own, so MuJoCo's broad and narrow phase generate only the pairs that matter and any generated
+contact means "in collision" (after the allowed pairs a query names):
+
+====================  =======  ==============================
+geoms                 contype  collide with
+====================  =======  ==============================
+world (table, fixtures, regions, the robot's fixed parts)   W      arm, hand, carried
+free objects          O        arm, hand, carried
+arm links             A|S      world, objects, carried, self
+hand (palm, fingers)  H|S      world, objects, self
+the carried object    C        world, objects, arm
+====================  =======  ==============================
+
+Every robot geom carries a margin of ``ROBOT_MARGIN`` (3 mm): a configuration is valid when the
+robot keeps that far from everything, so a path checked at a fine joint step does not graze an
+obstacle between two checked states.
+
+Self-collision: every pair of moving robot bodies is checked except those that touch by
+construction (measured once per robot: in contact at the home configuration, or at most two
+joints apart along the chain).
+
+The simulated world is never touched: :meth:`CollisionChecker.sync` copies the world's object
+poses into the checker's own ``MjData``; queries then set the arm (and a carried object, moved
+along with the tool frame) there.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from kinotamp.geometry import Pose
+from kinotamp.world.mujoco_world import World, build_spec
+from kinotamp.world.robots import ROBOT_GROUP
+
+__all__ = ["Carry", "Contact", "CollisionChecker", "CARRY_MARGIN"]
+
+W, O, A, H, C, S = 1, 2, 4, 8, 16, 32
+CARRY_MARGIN = 0.003  # a carried object is inflated by 3 mm
+ROBOT_MARGIN = 0.003  # the arm and hand must stay 3 mm clear of everything
+_EXCLUDES: dict[str, tuple[tuple[str, str], ...]] = {}  # per robot, measured once per process
+
+
+@dataclass(frozen=True, slots=True)
+class Carry:
+    """An object carried in the hand: its pose in the tool frame, and how far the fingers are open."""
+
+    name: str
+    tcp_T_obj: Pose
+    opening: float
+
+
+@dataclass(frozen=True, slots=True)
+class Contact:
+    """The first offending contact of a configuration, by body or geom names."""
+
+    a: str
+    b: str
+    depth: float
+
+    def __str__(self) -> str:
+        if self.depth < 0:
+            return f"{self.a} comes within {-self.depth * 1000:.1f} mm of {self.b}"
+        return f"{self.a} touches {self.b} ({self.depth * 1000:.1f} mm deep)"
+
+
+class CollisionChecker:
+    """Is a joint configuration of the arm free of collisions in a world's current state?"""
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        spec, _ = build_spec(world.scene)
+        hand_bodies = _subtree(spec.body(world.robot.hand_body))
+        object_bodies = set(world.object_names)
+        for g in spec.geoms:
+            body = g.parent.name
+            if body in object_bodies:
+                g.contype, g.conaffinity = O, A | H | C
+            elif g.contype == ROBOT_GROUP and body in hand_bodies:
+                g.contype, g.conaffinity, g.margin = H | S, W | O | S, ROBOT_MARGIN
+            elif g.contype == ROBOT_GROUP:
+                g.contype, g.conaffinity, g.margin = A | S, W | O | C | S, ROBOT_MARGIN
+            else:  # table, regions, fixtures, floor, and the robot's fixed parts
+                g.contype, g.conaffinity = W, A | H | C
+        for a, b in _self_excludes(world, spec):
+            spec.add_exclude(bodyname1=a, bodyname2=b)
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        if m.nq != world.model.nq:  # pragma: no cover - the two builds share one builder
+            raise RuntimeError("collision model does not mirror the world model")
+        # geom ids differ from the world's (the world discards the robot's non-colliding parts)
+        self.object_geom = {n: m.geom(n).id for n in world.object_names}
+        self._carried_geom = -1
+        self._allowed: frozenset[frozenset[int]] = frozenset()
+        self.checks = 0
+        self.sync()
+
+    # -- state --------------------------------------------------------------------------------
+
+    def sync(self, qpos: np.ndarray | None = None) -> None:
+        """Take the object poses (and everything else) from the world, or from ``qpos``."""
+        self.data.qpos[:] = self.world.data.qpos if qpos is None else qpos
+
+    def _set_bits(self, g: int, contype: int, conaffinity: int, margin: float) -> None:
+        """Change a free object's collision bits. MuJoCo's broad phase filters body pairs by
+        per-body bits compiled from the geoms', so the body's bits must change too."""
+        m = self.model
+        m.geom_contype[g], m.geom_conaffinity[g], m.geom_margin[g] = contype, conaffinity, margin
+        b = m.geom_bodyid[g]
+        m.body_contype[b], m.body_conaffinity[b] = contype, conaffinity
+        m.body_margin[b] = margin
+
+    def name_of(self, geom: int) -> str:
+        m = self.model
+        g = m.geom(geom)
+        if g.name:
+            return g.name
+        return m.body(m.geom_bodyid[geom]).name
+
+    def geom_id(self, name: str) -> int:
+        return self.model.geom(name).id
+
+    # -- queries ------------------------------------------------------------------------------
+
+    def set_query(
+        self, carry: Carry | None = None, opening: float | None = None, allow: tuple[tuple[str, str], ...] = ()
+    ) -> None:
+        """Fix what the next :meth:`contact` calls assume: the carried object, the finger opening
+        and pairs of geoms allowed to touch (e.g. a lifted object and its support)."""
+        m = self.model
+        if self._carried_geom >= 0:
+            self._set_bits(self._carried_geom, O, A | H | C, 0.0)
+        self._carried_geom = -1
+        self._carry = carry
+        if carry is not None:
+            g = self.object_geom[carry.name]
+            self._set_bits(g, C, W | O | A, CARRY_MARGIN)
+            self._carried_geom = g
+            opening = carry.opening
+        if opening is None:
+            opening = float(m.actuator_ctrlrange[self.world.grip_act][1])
+        self.data.qpos[self.world.finger_qpos] = opening
+        self._allowed = frozenset(frozenset((self.geom_id(a), self.geom_id(b))) for a, b in allow)
+
+    def contact(self, q) -> Contact | None:
+        """The first offending contact at arm configuration ``q``, or None when it is free."""
+        m, d, w = self.model, self.data, self.world
+        self.checks += 1
+        d.qpos[w.arm_qpos] = q
+        mujoco.mj_kinematics(m, d)
+        if self._carry is not None:
+            tcp = Pose(d.site_xpos[w.tcp], d.site_xmat[w.tcp].reshape(3, 3))
+            obj = tcp @ self._carry.tcp_T_obj
+            a = w.object_qpos[self._carry.name]
+            d.qpos[a : a + 3] = obj.pos
+            d.qpos[a + 3 : a + 7] = obj.quat
+            mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if self._allowed and frozenset((int(c.geom1), int(c.geom2))) in self._allowed:
+                continue
+            return Contact(self.name_of(c.geom1), self.name_of(c.geom2), float(-c.dist))
+        return None
+
+    def valid(self, q) -> bool:
+        return self.contact(q) is None
+
+    def segment_contact(self, q0, q1, resolution: float = 0.01) -> Contact | None:
+        """The first offending contact on the straight joint-space segment q0 -> q1, checked at
+        steps of at most ``resolution`` radians per joint (both ends included)."""
+        q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+        n = max(1, math.ceil(float(np.abs(q1 - q0).max()) / resolution))
+        for i in range(n + 1):
+            hit = self.contact(q0 + (q1 - q0) * (i / n))
+            if hit is not None:
+                return hit
+        return None
+
+    def path_contact(self, path: np.ndarray, resolution: float = 0.01) -> Contact | None:
+        for a, b in zip(path[:-1], path[1:]):
+            hit = self.segment_contact(a, b, resolution)
+            if hit is not None:
+                return hit
+        return None
+
+    def object_contact(self, name: str, pose: Pose, clearance: float = 0.0,
+                       allow: tuple[str, ...] = ()) -> Contact | None:
+        """Would the free object ``name`` at ``pose`` touch another object or a fixture (within
+        ``clearance``)? The robot is left where it is and ignored; ``allow`` names geoms it may touch."""
+        m, d, w = self.model, self.data, self.world
+        g = self.object_geom[name]
+        a = w.object_qpos[name]
+        saved = d.qpos[a : a + 7].copy()
+        ct, ca, mg = m.geom_contype[g], m.geom_conaffinity[g], m.geom_margin[g]
+        self._set_bits(g, C, W | O, clearance)
+        try:
+            d.qpos[a : a + 3] = pose.pos
+            d.qpos[a + 3 : a + 7] = pose.quat
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_collision(m, d)
+            allowed = {self.geom_id(x) for x in allow}
+            for i in range(d.ncon):
+                c = d.contact[i]
+                other = c.geom2 if c.geom1 == g else c.geom1
+                if (c.geom1 == g or c.geom2 == g) and other not in allowed:
+                    return Contact(name, self.name_of(other), float(clearance - c.dist))
+            return None
+        finally:
+            self._set_bits(g, ct, ca, mg)
+            d.qpos[a : a + 7] = saved
+
+
+def _subtree(body) -> set[str]:
+    out = {body.name}
+    for c in body.bodies:
+        out |= _subtree(c)
+    return out
+
+
+def _self_excludes(world: World, spec: mujoco.MjSpec) -> tuple[tuple[str, str], ...]:
+    """Robot body pairs that touch by construction: at most two joints apart along the chain, or in
+    contact at the home configuration. Measured on a robot-only copy, once per robot and process."""
+    name = world.robot.name
+    if name in _EXCLUDES:
+        return _EXCLUDES[name]
+    m = world.model
+    moving = {m.body(m.geom_bodyid[g]).name for g in range(m.ngeom) if m.geom_contype[g] == ROBOT_GROUP}
+    robot_bodies = {m.body(b).name for b in range(1, m.nbody) if m.body(b).name not in world.object_names}
+    pairs: set[tuple[str, str]] = set()
+
+    def chain(b: int) -> list[int]:
+        out = []
+        while b > 0:
+            out.append(b)
+            b = m.body_parentid[b]
+        return out
+
+    for bname in moving:
+        up = chain(m.body(bname).id)
+        for k in (1, 2, 3):  # parent, grandparent and great-grandparent: welded or two joints apart
+            if k < len(up):
+                other = m.body(up[k]).name
+                pairs.add(tuple(sorted((bname, other))))
+    # whatever touches at home (e.g. the shoulder against the torso) touches by construction
+    probe = mujoco.MjData(m)
+    probe.qpos[:] = world.data.qpos
+    probe.qpos[world.arm_qpos] = world.robot.home
+    mujoco.mj_kinematics(m, probe)
+    saved = (m.geom_contype.copy(), m.geom_conaffinity.copy())
+    try:
+        for g in range(m.ngeom):
+            bname = m.body(m.geom_bodyid[g]).name
+            in_robot = bname in robot_bodies and m.geom_bodyid[g] > 0
+            m.geom_contype[g] = S if in_robot else 0
+            m.geom_conaffinity[g] = S if in_robot else 0
+        mujoco.mj_collision(m, probe)
+        for i in range(probe.ncon):
+            c = probe.contact[i]
+            a, b = m.body(m.geom_bodyid[c.geom1]).name, m.body(m.geom_bodyid[c.geom2]).name
+            if a != b and (a in moving or b in moving):
+                pairs.add(tuple(sorted((a, b))))
+    finally:
+        m.geom_contype[:], m.geom_conaffinity[:] = saved
+    _EXCLUDES[name] = tuple(sorted(pairs))
+    return _EXCLUDES[name]

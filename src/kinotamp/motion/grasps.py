@@ -1,0 +1,108 @@
+"""Grasp poses for a box-shaped object, from its bounding box.
+
+The hand approaches along its tool frame's +z axis and closes along the tool frame's y axis (see
+:mod:`kinotamp.world.robots`). A *top* grasp comes down along the object's -z axis; a *side* grasp
+comes in horizontally through one of its side faces. The roll about the approach axis is drawn at
+random among the face-aligned ones whose width fits between the open fingers (pads must lie flat
+on two opposite faces), with a small random offset of the grasp point along the pads.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kinotamp.geometry import Pose
+
+__all__ = ["Grasp", "APPROACHES", "sample_grasp", "pre_opening"]
+
+APPROACHES = ("top", "side")
+CLEARANCE = 0.015  # each pad stays this far from the object until the hand closes
+
+
+@dataclass(frozen=True, slots=True)
+class Grasp:
+    """A grasp of ``obj``: the tool frame at the grasp and before it, in the world and in the
+    object's frame, and the object's width between the pads."""
+
+    obj: str
+    approach: str
+    tcp: Pose
+    pregrasp: Pose
+    obj_T_tcp: Pose
+    width: float
+
+    def to_dict(self) -> dict:
+        return {
+            "object": self.obj, "approach": self.approach, "tcp": self.tcp.to_dict(),
+            "pregrasp": self.pregrasp.to_dict(), "width": round(self.width, 6),
+        }  # fmt: skip
+
+
+def pre_opening(width: float, travel: float) -> float:
+    """Each finger's opening before closing on an object ``width`` wide (clipped to its travel)."""
+    return float(min(travel, width / 2 + CLEARANCE))
+
+
+def sample_grasp(
+    obj: str,
+    obj_pose: Pose,
+    size,
+    rng: np.random.Generator,
+    max_width: float,
+    approach: str = "top",
+    depth: float = 0.022,
+    retreat: float = 0.08,
+    jitter: float = 0.005,
+) -> Grasp | None:
+    """One random grasp of a box of ``size`` (3,) at ``obj_pose``; None when no face pair of the
+    box fits ``max_width`` for this approach.
+
+    ``depth``: how far below the top face (top grasp) or into the side face (side grasp) the tool
+    frame goes; ``retreat``: the pre-grasp stands this far back along the approach axis.
+    """
+    if approach not in APPROACHES:
+        raise ValueError(f"unknown approach '{approach}'; valid: {', '.join(APPROACHES)}")
+    size = np.asarray(size, float)
+    half = size / 2
+    if approach == "top":
+        # tool z = object -z; tool y along +-x or +-y of the object
+        options = []
+        for k in range(4):
+            axis = k % 2  # 0: close along object x, 1: along object y
+            if size[axis] <= max_width:
+                options.append(k)
+        if not options:
+            return None
+        k = int(rng.choice(options))
+        ang = k * np.pi / 2
+        y = np.array([np.cos(ang), np.sin(ang), 0.0])
+        z = np.array([0.0, 0.0, -1.0])
+        x = np.cross(y, z)
+        rot = np.stack([x, y, z], axis=1)
+        width = float(size[k % 2])
+        pos = np.array([0.0, 0.0, half[2] - depth]) + x * rng.uniform(-jitter, jitter)
+    else:
+        # tool z = inward normal of a side face; tool y along the other horizontal axis
+        options = []
+        for k in range(4):
+            other = 1 - (k % 2)
+            if size[other] <= max_width:
+                options.append(k)
+        if not options:
+            return None
+        k = int(rng.choice(options))
+        ang = k * np.pi / 2
+        n = np.array([np.cos(ang), np.sin(ang), 0.0])  # outward normal of the face approached
+        z = -n
+        x = np.array([0.0, 0.0, 1.0])
+        y = np.cross(z, x)
+        rot = np.stack([x, y, z], axis=1)
+        width = float(size[1 - (k % 2)])
+        face = half[k % 2]
+        pos = n * (face - depth) + x * rng.uniform(-jitter, jitter)
+    obj_T_tcp = Pose(pos, rot)
+    tcp = obj_pose @ obj_T_tcp
+    pre = tcp.translated(-tcp.rot[:, 2] * retreat)
+    return Grasp(obj, approach, tcp, pre, obj_T_tcp, width)

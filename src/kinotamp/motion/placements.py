@@ -1,0 +1,120 @@
+"""Placement poses: where a carried object is put down, and where the hand must be to put it there.
+
+A :class:`PlaceTarget` is a rectangle of a supporting surface: a table area, a region (sink,
+stove) or the top face of another object. A placement draws the object's centre uniformly inside
+the rectangle (shrunk so the object's footprint stays on it), and a random roll of the hand about
+the vertical within +-45 degrees of its current heading; the object keeps its pose in the hand, so
+its pose at release follows from the hand's, lowered until its lowest corner is ``gap`` above the
+surface.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from kinotamp.geometry import Pose, rot_z
+
+__all__ = ["PlaceTarget", "Placement", "sample_placement", "lowest_corner"]
+
+
+@dataclass(frozen=True, slots=True)
+class PlaceTarget:
+    """A supporting rectangle: centre (x, y), half-extents, yaw, height of the surface, and the
+    geom it belongs to (which the placed object may touch)."""
+
+    kind: str  # "area", "region" or "object"
+    name: str  # the region, object or area name
+    support_geom: str
+    center: tuple[float, float]
+    half: tuple[float, float]
+    yaw: float
+    top: float
+
+    def contains(self, x: float, y: float) -> bool:
+        dx, dy = x - self.center[0], y - self.center[1]
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return abs(c * dx + s * dy) <= self.half[0] and abs(-s * dx + c * dy) <= self.half[1]
+
+
+@dataclass(frozen=True, slots=True)
+class Placement:
+    obj: str
+    target: PlaceTarget
+    obj_pose: Pose  # at release
+    tcp: Pose
+    preplace: Pose
+
+    def to_dict(self) -> dict:
+        return {
+            "object": self.obj, "on": self.target.name, "object_pose": self.obj_pose.to_dict(),
+            "tcp": self.tcp.to_dict(), "preplace": self.preplace.to_dict(),
+        }  # fmt: skip
+
+
+def lowest_corner(pose: Pose, size) -> float:
+    """z of the lowest corner of a box of ``size`` (3,) at ``pose``."""
+    half = np.asarray(size, float) / 2
+    return float(pose.pos[2] - np.abs(pose.rot[2, :]) @ half)
+
+
+def sample_placement(
+    obj: str,
+    size,
+    tcp_T_obj: Pose,
+    hand_yaw: float,
+    target: PlaceTarget,
+    rng: np.random.Generator,
+    gap: float = 0.004,
+    retreat: float = 0.08,
+    jitter: float = 0.0,
+) -> Placement | None:
+    """One random placement of the carried ``obj`` on ``target``; None when it cannot fit.
+
+    ``jitter``: for a target that is an object's top, how far (m) the centre may stray from the
+    middle; 0 uses the whole face less the object's footprint."""
+    size = np.asarray(size, float)
+    foot = np.linalg.norm(size[:2]) / 2  # any roll: the footprint's circumradius
+    if target.kind == "object":
+        hx = hy = jitter
+    else:
+        hx, hy = target.half[0] - foot, target.half[1] - foot
+        if hx < 0 or hy < 0:
+            return None
+    u = np.array([rng.uniform(-hx, hx), rng.uniform(-hy, hy)])
+    c, s = math.cos(target.yaw), math.sin(target.yaw)
+    xy = np.array(target.center) + np.array([c * u[0] - s * u[1], s * u[0] + c * u[1]])
+    yaw = hand_yaw + rng.uniform(-math.pi / 4, math.pi / 4)
+    down = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+    tcp_rot = rot_z(yaw) @ down
+    # object pose for a hand at the origin with that rotation, then shift to the sampled spot
+    obj0 = Pose(np.zeros(3), tcp_rot) @ tcp_T_obj
+    shift = np.array([xy[0] - obj0.pos[0], xy[1] - obj0.pos[1], target.top + gap - lowest_corner(obj0, size)])
+    obj_pose = Pose(obj0.pos + shift, obj0.rot)
+    tcp = Pose(shift, tcp_rot)
+    pre = tcp.translated([0.0, 0.0, retreat])
+    return Placement(obj, target, obj_pose, tcp, pre)
+
+
+def object_top(world, name: str) -> PlaceTarget:
+    """The top face of the free object ``name`` as it stands now."""
+    from kinotamp.world.abstraction import top_z, world_yaw
+
+    pos, _ = world.object_pose(name)
+    size = world.object_size(name)
+    return PlaceTarget("object", name, name, (float(pos[0]), float(pos[1])), (float(size[0] / 2), float(size[1] / 2)),
+                       world_yaw(world, name), top_z(world, name))  # fmt: skip
+
+
+def region_top(world, name: str) -> PlaceTarget:
+    """A region (sink, stove) of the world's scene."""
+    r = world.scene.region(name)
+    return PlaceTarget("region", name, name, tuple(r.center), (r.size[0] / 2, r.size[1] / 2), 0.0,
+                       world.scene.table_top + r.height)  # fmt: skip
+
+
+def table_area(world, center, half) -> PlaceTarget:
+    """A rectangle of the bare table top."""
+    return PlaceTarget("area", "table", "table", tuple(center), tuple(half), 0.0, world.scene.table_top)

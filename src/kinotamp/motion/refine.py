@@ -1,0 +1,366 @@
+"""One refinement of a pick or a place: goal sampling, IK, collision checks, RRT-Connect, timing,
+execution in the simulator and the execution checks (the paper's Sec. IV-B.1 and IV-B.2).
+
+A :class:`Refiner` owns, for one world, the collision checker and the IK solver; it is built once
+per process. :meth:`Refiner.pick` and :meth:`Refiner.place` start from the world's current state
+and leave the world in the state the primitive ends in; each returns a :class:`Refinement`, whose
+``violation`` says why it failed (or None), with the time spent in each stage.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from kinotamp.geometry import Pose
+from kinotamp.motion.collision import Carry, CollisionChecker
+from kinotamp.motion.execute import Segment, check_pick, check_place, run
+from kinotamp.motion.feedback import Violation, ViolationKind
+from kinotamp.motion.grasps import Grasp, pre_opening, sample_grasp
+from kinotamp.motion.ik import IKSolver
+from kinotamp.motion.placements import Placement, PlaceTarget, sample_placement
+from kinotamp.motion.rrt import RRTQuery, plan_path
+from kinotamp.motion.timing import hold, time_parameterise
+from kinotamp.world.mujoco_world import World
+from kinotamp.world.robots import HAND
+
+__all__ = ["MotionConfig", "Primitive", "PrimitiveKind", "Refinement", "Refiner", "STAGES"]
+
+STAGES = ("sampling", "ik", "collision", "motion_planning", "timing", "simulation")
+
+
+class PrimitiveKind(str, Enum):
+    PICK = "pick"
+    PLACE = "place"
+    NONE = "none"  # a symbolic-only action (clean, cook): the world does not change
+
+
+@dataclass(frozen=True, slots=True)
+class Primitive:
+    """What a domain's binding makes of one ground action."""
+
+    kind: PrimitiveKind
+    obj: str = ""
+    support: str | None = None  # pick: the geom the object stands on
+    target: PlaceTarget | None = None  # place: where it goes
+    approaches: tuple[str, ...] = ("top",)
+
+    def __post_init__(self) -> None:
+        if self.kind is PrimitiveKind.PLACE and self.target is None:
+            raise ValueError("a place primitive needs a target")
+
+
+@dataclass(frozen=True, slots=True)
+class MotionConfig:
+    goal_samples: int = 12  # grasp or placement poses tried per refinement
+    rrt_goals: int = 3  # collision-free goal configurations handed to RRT-Connect before giving up
+    ik_restarts: int = 3
+    ik_collision_restarts: int = 3  # fresh IK postures tried when a goal configuration collides
+    rrt_time: float = 1.0  # s per RRT-Connect call
+    retreat: float = 0.08  # pre-grasp / pre-place distance, m
+    speed: float = 0.8  # fraction of the joint limits for free and carrying motion
+    slow: float = 0.3  # fraction for the short approach, descent, lift and retreat
+    close_time: float = 0.3  # s for the fingers to close (or open) with the arm still
+    settle_time: float = 0.15  # s to let the scene settle after a primitive
+    clearance: float = 0.01  # m between a placed object and its neighbours
+    control_dt: float = 0.004  # s between trajectory samples (two physics steps)
+
+    def __post_init__(self) -> None:
+        for f in ("goal_samples", "rrt_goals"):
+            if getattr(self, f) < 1:
+                raise ValueError(f"MotionConfig.{f} must be at least 1, got {getattr(self, f)}")
+        for f in ("speed", "slow"):
+            if not 0 < getattr(self, f) <= 1:
+                raise ValueError(f"MotionConfig.{f} must be in (0, 1], got {getattr(self, f)}")
+
+
+@dataclass(slots=True)
+class Refinement:
+    """One attempt at a primitive: its sampled parameters, its segments, and its outcome."""
+
+    primitive: str  # "pick" or "place"
+    obj: str
+    params: dict = field(default_factory=dict)
+    segments: list[Segment] = field(default_factory=list)
+    violation: Violation | None = None
+    times: dict[str, float] = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
+    sim_seconds: float = 0.0
+    motion_cost: float = 0.0  # joint-space length of the planned motion, rad
+
+    @property
+    def ok(self) -> bool:
+        return self.violation is None
+
+    def to_dict(self, trajectories: bool = True) -> dict:
+        out = {
+            "primitive": self.primitive, "object": self.obj, "params": self.params,
+            "violation": None if self.violation is None else self.violation.to_dict(),
+            "times": {k: round(v, 6) for k, v in self.times.items()},
+            "sim_seconds": round(self.sim_seconds, 4), "motion_cost": round(self.motion_cost, 4),
+        }  # fmt: skip
+        if trajectories:
+            out["segments"] = [s.to_dict() for s in self.segments]
+        return out
+
+
+class _Clock:
+    def __init__(self, times: dict[str, float]) -> None:
+        self.times = times
+        self.t = time.perf_counter()
+
+    def lap(self, stage: str) -> None:
+        now = time.perf_counter()
+        self.times[stage] += now - self.t
+        self.t = now
+
+
+def _yaw(rot: np.ndarray) -> float:
+    return math.atan2(rot[1, 0], rot[0, 0])
+
+
+def _path_length(path: np.ndarray) -> float:
+    return float(np.abs(np.diff(path, axis=0)).sum()) if len(path) > 1 else 0.0
+
+
+class Refiner:
+    """Refines picks and places in one world; reuses its checker and IK solver across calls."""
+
+    def __init__(self, world: World, config: MotionConfig = MotionConfig()) -> None:
+        self.world = world
+        self.config = config
+        self.checker = CollisionChecker(world)
+        self.ik = IKSolver(world)
+        self.vel = np.array(world.robot.vel_limits)
+        self.acc = np.array(world.robot.acc_limits)
+        self.travel = HAND.finger_travel
+        self._last_goal_failure: Violation | None = None
+
+    # -- shared pieces ------------------------------------------------------------------------
+
+    def _timed(self, path, slow: bool = False):
+        c = self.config
+        return time_parameterise(path, self.vel, self.acc, c.control_dt, c.slow if slow else c.speed)
+
+    def _goal_configs(self, samples, seed_q, rng, ref: Refinement, clock: _Clock, carry=None, allow=(), after=None):
+        """IK and collision checks of (pose, pre-pose, payload) samples, in order; yields the
+        (q_goal, q_pre, payload) that pass, and records why the others failed. ``after(q_goal,
+        q_pre, payload)`` checks what follows the goal (the lift, the back-off) and returns the
+        offending contact or None."""
+        failures: Counter = Counter()
+        examples: dict[ViolationKind, Violation] = {}
+        for pose, pre, payload in samples:
+            clock.lap("sampling")
+            r_pre = self.ik.solve(pre, seed_q, rng, self.config.ik_restarts)
+            r_goal = self.ik.solve(pose, r_pre.q, rng, 1) if r_pre.converged else None
+            clock.lap("ik")
+            if r_goal is None or not r_goal.converged:
+                which = "pre-pose" if r_goal is None else "pose"
+                err = r_pre.pos_error if r_goal is None else r_goal.pos_error
+                failures[ViolationKind.NO_IK] += 1
+                examples.setdefault(ViolationKind.NO_IK, Violation(ViolationKind.NO_IK,
+                    f"no IK solution for the {which} at {np.round((pre if r_goal is None else pose).pos, 3).tolist()} "
+                    f"(closest {err * 100:.1f} cm away)", (ref.obj,)))  # fmt: skip
+                continue
+            hit = self._goal_contact(r_goal.q, r_pre.q, payload, carry, allow, after)
+            clock.lap("collision")
+            for _ in range(self.config.ik_collision_restarts):
+                if hit is None:
+                    break
+                # another arm posture for the same pose may be free (elbow up, shoulder turned)
+                r_pre2 = self.ik.solve(pre, rng.uniform(self.ik.limits[:, 0], self.ik.limits[:, 1]), rng, 0)
+                r_goal2 = self.ik.solve(pose, r_pre2.q, rng, 0) if r_pre2.converged else None
+                clock.lap("ik")
+                if r_goal2 is None or not r_goal2.converged:
+                    continue
+                hit2 = self._goal_contact(r_goal2.q, r_pre2.q, payload, carry, allow, after)
+                clock.lap("collision")
+                if hit2 is None:
+                    r_goal, r_pre, hit = r_goal2, r_pre2, None
+            if hit is not None:
+                failures[ViolationKind.GOAL_IN_COLLISION] += 1
+                examples.setdefault(ViolationKind.GOAL_IN_COLLISION, Violation(
+                    ViolationKind.GOAL_IN_COLLISION, f"at the {ref.primitive} pose for {ref.obj}: {hit}",
+                    tuple(x for x in (ref.obj, hit.a, hit.b) if x)))  # fmt: skip
+                continue
+            yield r_goal.q, r_pre.q, payload
+        ref.params.setdefault("goal_failures", {k.value: v for k, v in failures.items()})
+        if failures:
+            kind = ViolationKind.GOAL_IN_COLLISION if ViolationKind.GOAL_IN_COLLISION in failures else ViolationKind.NO_IK
+            v = examples[kind]
+            n = sum(failures.values())
+            counts = ", ".join(f"{k.label} x{c}" for k, c in failures.items())
+            self._last_goal_failure = Violation(kind, f"{v.detail} [{n} samples: {counts}]", v.objects)
+        else:
+            self._last_goal_failure = None
+
+    def _goal_contact(self, q_goal, q_pre, payload, carry, allow, after):
+        self.checker.set_query(carry, None if carry else payload.get("opening"), allow)
+        hit = self.checker.contact(q_goal) or self.checker.contact(q_pre)
+        if hit is None:
+            hit = self.checker.segment_contact(q_pre, q_goal)
+        if hit is None and after is not None:
+            hit = after(q_goal, q_pre, payload)
+        return hit
+
+    def _plan(self, start, goals, ref: Refinement, clock: _Clock, seed: int, carry=None, opening=None):
+        """RRT-Connect from ``start`` to the first goal configuration it can reach."""
+        last = None
+        for k, (q_goal, q_pre, payload) in enumerate(goals):
+            if k >= self.config.rrt_goals:
+                break
+            self.checker.set_query(carry, opening)
+            res = plan_path(RRTQuery(start, q_pre, self.world.arm_limits, seed + k, self.config.rrt_time), self.checker)
+            clock.lap("motion_planning")
+            if res.path is not None:
+                return res.path, q_goal, q_pre, payload
+            last = res
+        if last is not None:
+            return Violation(ViolationKind.NO_MOTION_PLAN, f"to the {ref.primitive} of {ref.obj}: {last.reason}",
+                             tuple(x for x in (ref.obj, *(() if last.contact is None else (last.contact.a, last.contact.b))) if x))  # fmt: skip
+        return self._last_goal_failure or Violation(
+            ViolationKind.NO_GOAL_SAMPLE, f"no {ref.primitive} pose for {ref.obj} could be sampled", (ref.obj,)
+        )
+
+    def refine(self, primitive: Primitive, rng: np.random.Generator) -> Refinement:
+        """Refine and execute one primitive from the world's current state."""
+        if primitive.kind is PrimitiveKind.PICK:
+            return self.pick(primitive.obj, rng, primitive.support, primitive.approaches)
+        if primitive.kind is PrimitiveKind.PLACE:
+            return self.place(primitive.obj, primitive.target, rng)
+        return Refinement("none", primitive.obj)
+
+    # -- pick -----------------------------------------------------------------------------------
+
+    def pick(self, obj: str, rng: np.random.Generator, support: str | None = None,
+             approaches: tuple[str, ...] = ("top",)) -> Refinement:  # fmt: skip
+        """Grasp ``obj`` (standing on the geom ``support``) and lift it by the retreat distance."""
+        w, c = self.world, self.config
+        ref = Refinement("pick", obj)
+        clock = _Clock(ref.times)
+        self.checker.sync()
+        pos, quat = w.object_pose(obj)
+        obj_pose = Pose.from_pos_quat(pos, quat)
+        size = w.object_size(obj)
+        max_width = 2 * (self.travel - 0.005)
+
+        def samples():
+            for _ in range(c.goal_samples):
+                g = sample_grasp(obj, obj_pose, size, rng, max_width, str(rng.choice(approaches)), retreat=c.retreat)
+                if g is not None:
+                    yield g.tcp, g.pregrasp, {"grasp": g, "opening": pre_opening(g.width, self.travel)}
+
+        allow = ((obj, support),) if support else ()
+
+        def lift(q_grasp, q_pre, payload):
+            # the lift carries the object off its support: that contact is expected
+            g = payload["grasp"]
+            self.checker.set_query(Carry(obj, g.obj_T_tcp.inverse(), g.width / 2), allow=allow)
+            return self.checker.segment_contact(q_grasp, q_pre)
+
+        start = w.arm_q
+        got = self._plan(start, self._goal_configs(samples(), start, rng, ref, clock, after=lift), ref, clock,
+                         int(rng.integers(1 << 30)), opening=None)  # fmt: skip
+        if isinstance(got, Violation):
+            ref.violation = got
+            return ref
+        path, q_grasp, q_pre, payload = got
+        grasp: Grasp = payload["grasp"]
+        opening = payload["opening"]
+        ref.params.update(grasp=grasp.to_dict(), q_pregrasp=q_pre.round(6).tolist(), q_grasp=q_grasp.round(6).tolist())
+        dt = c.control_dt
+        ref.segments = [
+            Segment("transit", self._timed(path), opening),
+            Segment("approach", self._timed(np.stack([q_pre, q_grasp]), slow=True), opening),
+            Segment("grasp", hold(q_grasp, c.close_time, dt), 0.0),
+            Segment("lift", self._timed(np.stack([q_grasp, q_pre]), slow=True), 0.0, obj),
+            Segment("settle", hold(q_pre, c.settle_time, dt), 0.0, obj),
+        ]
+        ref.motion_cost = _path_length(path) + 2 * _path_length(np.stack([q_pre, q_grasp]))
+        clock.lap("timing")
+        log = run(w, ref.segments)
+        ref.sim_seconds = log.sim_seconds
+        ref.violation = check_pick(w, log, obj)
+        clock.lap("simulation")
+        return ref
+
+    # -- place ----------------------------------------------------------------------------------
+
+    def carried(self, obj: str) -> Carry:
+        """How ``obj`` sits in the hand now (as measured in the simulator)."""
+        p, r = self.world.tcp_pose()
+        pos, quat = self.world.object_pose(obj)
+        tcp_T_obj = Pose(p, r).inverse() @ Pose.from_pos_quat(pos, quat)
+        return Carry(obj, tcp_T_obj, self.world.finger_opening)
+
+    def place(self, obj: str, target: PlaceTarget, rng: np.random.Generator, jitter: float = 0.004) -> Refinement:
+        """Put the carried ``obj`` down on ``target``, open the hand and back off."""
+        w, c = self.world, self.config
+        ref = Refinement("place", obj)
+        clock = _Clock(ref.times)
+        self.checker.sync()
+        carry = self.carried(obj)
+        size = w.object_size(obj)
+        _, hand_rot = w.tcp_pose()
+        opening = pre_opening(2 * carry.opening, self.travel)
+        blocked: Counter = Counter()
+
+        def samples():
+            for _ in range(c.goal_samples):
+                pl = sample_placement(obj, size, carry.tcp_T_obj, _yaw(hand_rot), target, rng,
+                                      retreat=c.retreat, jitter=jitter)  # fmt: skip
+                if pl is None:
+                    continue
+                hit = self.checker.object_contact(obj, pl.obj_pose, c.clearance, allow=(target.support_geom,))
+                if hit is not None:
+                    blocked[hit.b] += 1
+                    ref.params["blocked"] = dict(blocked)
+                    continue
+                yield pl.tcp, pl.preplace, {"placement": pl}
+
+        def back_off(q_place, q_pre, payload):
+            # after release the object stands at its placement and the hand opens around it
+            pl = payload["placement"]
+            qpos = self.checker.data.qpos.copy()
+            a = w.object_qpos[obj]
+            qpos[a : a + 3], qpos[a + 3 : a + 7] = pl.obj_pose.pos, pl.obj_pose.quat
+            self.checker.sync(qpos)
+            self.checker.set_query(None, opening)
+            hit = self.checker.segment_contact(q_place, q_pre)
+            self.checker.sync()
+            return hit
+
+        start = w.arm_q
+        got = self._plan(start, self._goal_configs(samples(), start, rng, ref, clock, carry=carry,
+                                                   allow=((obj, target.support_geom),), after=back_off),
+                         ref, clock, int(rng.integers(1 << 30)), carry=carry)  # fmt: skip
+        if isinstance(got, Violation):
+            if got.kind is ViolationKind.NO_GOAL_SAMPLE and blocked:
+                names = ", ".join(f"{n} (x{k})" for n, k in blocked.most_common())
+                got = Violation(ViolationKind.NO_GOAL_SAMPLE,
+                                f"no free spot for {obj} on {target.name}: blocked by {names}",
+                                (obj, target.name, *blocked))  # fmt: skip
+            ref.violation = got
+            return ref
+        path, q_place, q_pre, payload = got
+        pl: Placement = payload["placement"]
+        ref.params.update(placement=pl.to_dict(), q_preplace=q_pre.round(6).tolist(), q_place=q_place.round(6).tolist())
+        dt = c.control_dt
+        ref.segments = [
+            Segment("transfer", self._timed(path), 0.0, obj),
+            Segment("descend", self._timed(np.stack([q_pre, q_place]), slow=True), 0.0, obj),
+            Segment("release", hold(q_place, c.close_time, dt), opening),
+            Segment("retreat", self._timed(np.stack([q_place, q_pre]), slow=True), opening),
+            Segment("settle", hold(q_pre, c.settle_time, dt), opening),
+        ]
+        ref.motion_cost = _path_length(path) + 2 * _path_length(np.stack([q_pre, q_place]))
+        clock.lap("timing")
+        log = run(w, ref.segments)
+        ref.sim_seconds = log.sim_seconds
+        ref.violation = check_place(w, log, obj, target.name)
+        clock.lap("simulation")
+        return ref

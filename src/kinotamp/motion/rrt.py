@@ -1,0 +1,105 @@
+"""Joint-space motion planning with OMPL's RRT-Connect and a MuJoCo validity checker.
+
+An :class:`RRTQuery` is built first (start, goal, bounds, time limit, seed), then run with
+:func:`plan_path`. OMPL checks motions at ``resolution`` of the space's extent; the simplified path
+is then checked again, edge by edge, at ``edge_step`` radians per joint by the same checker, so a
+returned path never grazes an obstacle between OMPL's samples.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+
+from kinotamp.motion.collision import CollisionChecker, Contact
+
+__all__ = ["RRTQuery", "RRTResult", "plan_path"]
+
+ou.setLogLevel(ou.LogLevel.LOG_NONE)
+
+
+@dataclass(frozen=True, slots=True)
+class RRTQuery:
+    start: np.ndarray
+    goal: np.ndarray
+    bounds: np.ndarray  # (dof, 2)
+    seed: int
+    time_limit: float = 1.0
+    simplify_time: float = 0.05
+    step_range: float = 0.5  # RRT-Connect's extension length, rad
+    resolution: float = 0.004  # OMPL's motion-check resolution, as a fraction of the extent
+    edge_step: float = 0.01  # the final re-check, rad per joint
+
+
+@dataclass(frozen=True, slots=True)
+class RRTResult:
+    path: np.ndarray | None  # (M, dof), start and goal included; None when no path was found
+    seconds: float
+    reason: str = ""  # why there is no path
+    contact: Contact | None = None
+
+
+def plan_path(query: RRTQuery, checker: CollisionChecker, attempts: int = 2) -> RRTResult:
+    """Plan with the checker's current query set-up (see :meth:`CollisionChecker.set_query`).
+
+    When the simplified path fails the fine re-check, planning is tried again (up to ``attempts``
+    times in all) with a four times finer OMPL resolution and the next seed."""
+    t0 = time.perf_counter()
+    result = _plan_once(query, checker)
+    for k in range(1, attempts):
+        if result.path is not None or result.contact is None or "smoothed" not in result.reason:
+            break
+        finer = dataclasses.replace(query, seed=query.seed + k, resolution=query.resolution / 4)
+        result = _plan_once(finer, checker)
+    return dataclasses.replace(result, seconds=time.perf_counter() - t0)
+
+
+def _plan_once(query: RRTQuery, checker: CollisionChecker) -> RRTResult:
+    t0 = time.perf_counter()
+    start, goal = np.asarray(query.start, float), np.asarray(query.goal, float)
+    for label, q in (("start", start), ("goal", goal)):
+        hit = checker.contact(q)
+        if hit is not None:
+            return RRTResult(None, time.perf_counter() - t0, f"the {label} configuration is in collision: {hit}", hit)
+    if checker.segment_contact(start, goal, query.edge_step) is None:  # the straight line is free
+        return RRTResult(np.stack([start, goal]), time.perf_counter() - t0)
+    dof = len(start)
+    ou.RNG.setSeed(int(query.seed) % (2**31 - 1) + 1)
+    space = ob.RealVectorStateSpace(dof)
+    bounds = ob.RealVectorBounds(dof)
+    for i, (lo, hi) in enumerate(query.bounds):
+        bounds.setLow(i, float(lo))
+        bounds.setHigh(i, float(hi))
+    space.setBounds(bounds)
+    setup = og.SimpleSetup(space)
+    setup.setStateValidityChecker(lambda s: checker.valid([s[i] for i in range(dof)]))
+    si = setup.getSpaceInformation()
+    si.setStateValidityCheckingResolution(query.resolution)
+    a, b = space.allocState(), space.allocState()
+    for i in range(dof):
+        a[i], b[i] = float(start[i]), float(goal[i])
+    setup.setStartAndGoalStates(a, b)
+    planner = og.RRTConnect(si)
+    planner.setRange(query.step_range)
+    setup.setPlanner(planner)
+    try:
+        solved = setup.solve(query.time_limit)
+        if not (solved and setup.haveExactSolutionPath()):
+            return RRTResult(None, time.perf_counter() - t0, f"RRT-Connect found no path in {query.time_limit:g} s")
+        setup.simplifySolution(query.simplify_time)
+        p = setup.getSolutionPath()
+        path = np.array([[p.getState(k)[i] for i in range(dof)] for k in range(p.getStateCount())])
+    finally:
+        setup.clear()
+        del setup, planner, si, space, bounds, a, b
+    path[0], path[-1] = start, goal
+    hit = checker.path_contact(path, query.edge_step)
+    if hit is not None:
+        return RRTResult(None, time.perf_counter() - t0, f"the smoothed path touches an obstacle: {hit}", hit)
+    return RRTResult(path, time.perf_counter() - t0)

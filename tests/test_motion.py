@@ -1,0 +1,217 @@
+"""The motion layer: IK, collision checking, RRT-Connect, timing, refinement and execution."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from kinotamp.domains import DOMAINS
+from kinotamp.domains.registry import build_scene_for
+from kinotamp.geometry import Pose, rotation_angle
+from kinotamp.motion.collision import CollisionChecker
+from kinotamp.motion.feedback import ViolationKind
+from kinotamp.motion.ik import POS_TOL, ROT_TOL, IKSolver
+from kinotamp.motion.placements import PlaceTarget, table_area
+from kinotamp.motion.refine import Primitive, PrimitiveKind, Refiner
+from kinotamp.motion.rrt import RRTQuery, plan_path
+from kinotamp.motion.timing import time_parameterise
+from kinotamp.world import Box, build_world
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _world(domain, n=3, seed=0):
+    return build_world(build_scene_for(domain, DOMAINS[domain].generate(n, seed)))
+
+
+@pytest.fixture(scope="module", params=["blocksworld", "kitchen"])
+def world(request):
+    return _world(request.param)
+
+
+def test_fk_of_ik_is_within_tolerance(world):
+    ik = IKSolver(world)
+    rng = np.random.default_rng(0)
+    solved = 0
+    for _ in range(30):
+        target = ik.fk(rng.uniform(world.arm_limits[:, 0], world.arm_limits[:, 1]))
+        r = ik.solve(target, world.robot.home, rng)
+        if not r.converged:
+            continue
+        solved += 1
+        got = ik.fk(r.q)
+        assert np.linalg.norm(got.pos - target.pos) < POS_TOL
+        assert rotation_angle(got.rot, target.rot) < ROT_TOL
+        assert np.all(r.q >= world.arm_limits[:, 0] - 1e-6) and np.all(r.q <= world.arm_limits[:, 1] + 1e-6)
+    assert solved >= 25
+
+
+def test_ik_reports_an_unreachable_pose():
+    world = _world("kitchen")
+    r = IKSolver(world).solve(Pose([3.0, 0.0, 0.5], np.eye(3)), world.robot.home, np.random.default_rng(0))
+    assert not r.converged and r.pos_error > 1.0
+
+
+def test_checker_sees_the_table_and_leaves_the_world_alone(world):
+    cc = CollisionChecker(world)
+    cc.set_query()
+    assert cc.contact(np.array(world.robot.home)) is None
+    before = world.data.qpos.copy()
+    rng = np.random.default_rng(1)
+    hits = [cc.contact(rng.uniform(world.arm_limits[:, 0], world.arm_limits[:, 1])) for _ in range(200)]
+    assert any(h is not None for h in hits)  # random postures do collide with something
+    assert np.array_equal(world.data.qpos, before)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_every_state_of_an_rrt_path_is_collision_free(world, seed):
+    cc = CollisionChecker(world)
+    cc.set_query()
+    rng = np.random.default_rng(seed)
+    while True:
+        goal = rng.uniform(world.arm_limits[:, 0], world.arm_limits[:, 1])
+        if cc.valid(goal):
+            break
+    res = plan_path(RRTQuery(np.array(world.robot.home), goal, world.arm_limits, seed, time_limit=2.0), cc)
+    if res.path is None:
+        assert res.reason
+        return
+    assert np.allclose(res.path[0], world.robot.home) and np.allclose(res.path[-1], goal)
+    fresh = CollisionChecker(world)  # an independent checker, at a finer step than the planner's
+    fresh.set_query()
+    assert fresh.path_contact(res.path, resolution=0.005) is None
+
+
+def test_rrt_is_repeatable_for_a_seed(world):
+    cc = CollisionChecker(world)
+    cc.set_query()
+    rng = np.random.default_rng(7)
+    goals = [g for g in (rng.uniform(world.arm_limits[:, 0], world.arm_limits[:, 1]) for _ in range(50)) if cc.valid(g)]
+    q = RRTQuery(np.array(world.robot.home), goals[0], world.arm_limits, 3)
+    a, b = plan_path(q, cc), plan_path(q, cc)
+    assert (a.path is None) == (b.path is None)
+    if a.path is not None:
+        assert np.array_equal(a.path, b.path)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(st.lists(st.floats(-3, 3), min_size=3, max_size=3), min_size=2, max_size=6),
+    st.floats(0.1, 1.0),
+)
+def test_timed_trajectory_respects_velocity_and_acceleration_limits(points, speed):
+    path = np.array(points)
+    vel, acc, dt = np.array([1.0, 2.0, 0.5]), np.array([2.0, 5.0, 1.0]), 0.004
+    tr = time_parameterise(path, vel, acc, dt, speed)
+    assert np.allclose(tr.q[0], path[0]) and np.allclose(tr.q[-1], path[-1])
+    assert np.all(np.abs(tr.qd) <= vel * speed + 1e-9)
+    fd_v = np.diff(tr.q, axis=0) / dt
+    assert np.all(np.abs(fd_v) <= vel * speed + 1e-6)
+    fd_a = np.diff(fd_v, axis=0) / dt
+    assert np.all(np.abs(fd_a) <= acc * speed * (1 + 1e-6) + 1e-6)
+    # the geometry is the path's: every sample lies on one of its segments
+    for q in tr.q[:: max(1, len(tr.q) // 50)]:
+        d = min(_dist_to_segment(q, a, b) for a, b in zip(path[:-1], path[1:]))
+        assert d < 1e-9
+
+
+def _dist_to_segment(p, a, b):
+    ab = b - a
+    n2 = float(ab @ ab)
+    t = 0.0 if n2 < 1e-18 else float(np.clip((p - a) @ ab / n2, 0, 1))
+    return float(np.linalg.norm(p - (a + t * ab)))
+
+
+def test_a_block_boxed_in_by_fixtures_gives_a_violation_not_an_exception():
+    base = build_scene_for("blocksworld", DOMAINS["blocksworld"].generate(3, 0))
+    name = base.objects[0].name
+    obj = dataclasses.replace(base.objects[0], pos=(0.55, 0.3, base.table_top + 0.04), quat=(1, 0, 0, 0))
+    walls = tuple(
+        Box(f"wall{i}", (0.02, 0.08, 0.2) if i < 2 else (0.08, 0.02, 0.2),
+            (0.55 + dx, 0.3 + dy, base.table_top + 0.1))
+        for i, (dx, dy) in enumerate([(0.052, 0), (-0.052, 0), (0, 0.052), (0, -0.052)])
+    )  # fmt: skip
+    scene = dataclasses.replace(base, objects=(obj,), fixtures=walls)
+    world = build_world(scene)
+    ref = Refiner(world).refine(Primitive(PrimitiveKind.PICK, name, support="table"), np.random.default_rng(0))
+    assert not ref.ok
+    assert ref.violation.kind in (ViolationKind.GOAL_IN_COLLISION, ViolationKind.NO_IK)
+    assert name in ref.violation.objects and "wall" in ref.violation.detail
+
+
+def _scene_with_support(support: Box):
+    base = build_scene_for("blocksworld", DOMAINS["blocksworld"].generate(3, 0))
+    block = dataclasses.replace(base.objects[0], pos=(0.5, 0.15, base.table_top + 0.04), quat=(1, 0, 0, 0))
+    return dataclasses.replace(base, objects=(block,), fixtures=(support,)), block.name
+
+
+def _pick_then_place(scene, name, target, tilt_fixture=None):
+    world = build_world(scene)
+    refiner = Refiner(world)
+    if tilt_fixture is not None:  # scenes hold upright boxes only: tilt the compiled fixture
+        fixture, quat = tilt_fixture
+        for m in (world.model, refiner.checker.model):
+            m.geom_quat[m.geom(fixture).id] = quat
+        world.restore(world.snapshot())
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        snap = world.snapshot()
+        if refiner.refine(Primitive(PrimitiveKind.PICK, name, support="table"), rng).ok:
+            break
+        world.restore(snap)
+    else:
+        pytest.fail("could not pick the block")
+    for _ in range(5):
+        snap = world.snapshot()
+        ref = refiner.refine(Primitive(PrimitiveKind.PLACE, name, target=target), rng)
+        if ref.violation is None or ref.violation.kind is ViolationKind.EXECUTION_VIOLATION:
+            return ref
+        world.restore(snap)
+    pytest.fail(f"no placement was executed: {ref.violation}")
+
+
+def test_releasing_onto_a_tilted_support_is_an_execution_violation():
+    top = 0.71
+    ramp = Box("ramp", (0.16, 0.16, 0.10), (0.58, 0.35, top + 0.05))
+    scene, name = _scene_with_support(ramp)
+    # tilted 0.5 rad about x; the block is let go just above its highest point under the block
+    target = PlaceTarget("region", "ramp", "ramp", (0.58, 0.35), (0.06, 0.06), 0.0, top + 0.118)
+    ref = _pick_then_place(scene, name, target, ("ramp", [np.cos(0.25), np.sin(0.25), 0, 0]))
+    assert ref.violation is not None and ref.violation.kind is ViolationKind.EXECUTION_VIOLATION
+    assert name in ref.violation.objects and "ramp" in ref.violation.detail
+
+
+def test_releasing_onto_a_support_too_small_is_an_execution_violation():
+    top = 0.71
+    post = Box("post", (0.015, 0.015, 0.08), (0.58, 0.35, top + 0.04))
+    scene, name = _scene_with_support(post)
+    # let go with the block's centre 3 cm off the post: nothing holds it up
+    target = PlaceTarget("object", "post", "post", (0.58 + 0.03, 0.35), (0.0075, 0.0075), 0.0, top + 0.08)
+    ref = _pick_then_place(scene, name, target)
+    assert ref.violation is not None and ref.violation.kind is ViolationKind.EXECUTION_VIOLATION
+    assert name in ref.violation.objects and "post" in ref.violation.detail
+
+
+def test_pick_and_place_round_trips_with_both_robots():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import motion_speed
+    finally:
+        sys.path.pop(0)
+    stats = {"actions": [], "failures": __import__("collections").Counter(), "examples": {}}
+    assert motion_speed.blocksworld_trial(0, stats)
+    assert motion_speed.kitchen_trial(0, stats)
+    picks = [a for a in stats["actions"] if a[0] == "pick" and a[3]]
+    assert picks and all(a[1] > 0 for a in picks)
+
+
+def test_the_table_area_placement_lands_on_the_table():
+    world = _world("blocksworld", 3, 1)
+    t = table_area(world, (0.55, 0.33), (0.15, 0.26))
+    assert t.contains(0.55, 0.33) and not t.contains(0.0, 0.0)
