@@ -10,6 +10,8 @@ Exit codes (also in ``kinotamp --help`` and the README):
 4     the problem is unsolvable (the planner proved it has no plan)
 5     out of time before a plan was found
 6     the planner itself failed
+7     the search ended without a solution before its time limit (every node
+      was tried as often as allowed)
 ====  =====================================================================
 """
 
@@ -48,6 +50,7 @@ class ExitCode(enum.IntEnum):
     UNSOLVABLE = 4
     TIMEOUT = 5
     PLANNER_FAILED = 6
+    NOT_SOLVED = 7
 
 
 EXIT_CODES_HELP = """exit codes:
@@ -58,11 +61,14 @@ EXIT_CODES_HELP = """exit codes:
   4  unsolvable problem
   5  out of time before a plan was found
   6  the planner itself failed
+  7  the search ended without a solution before its time limit
 """
 
 EXAMPLES = """examples:
   kinotamp generate blocksworld --n 6 --seed 0 --out out/bw6
   kinotamp graph out/bw6/domain.pddl out/bw6/problem.pddl -k 30 --json out/bw6/graph.json
+  kinotamp solve kitchen --n 2 --seed 1 --workers 1 --out out/k2
+  kinotamp solve --domain-file out/bw6/domain.pddl --problem-file out/bw6/problem.pddl --workers 1 --out out/bw6/solve
 """
 
 
@@ -93,6 +99,16 @@ def _seed(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a non-negative whole number, got '{text}'") from None
     if v < 0:
         raise argparse.ArgumentTypeError(f"expected a non-negative whole number, got {text}")
+    return v
+
+
+def _nonneg_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got '{text}'") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number of 0 or more, got {text}")
     return v
 
 
@@ -158,6 +174,39 @@ def build_parser() -> argparse.ArgumentParser:
     sc.add_argument("--height", type=_positive_int, default=240)
     sc.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     sc.set_defaults(func=_cmd_scene)
+
+    so = sub.add_parser(
+        "solve",
+        help="plan a problem end to end in simulation",
+        description="Plan with the hybrid state tree: K* top-k plans, the state graph, and every action "
+        "refined (grasp/placement sampling, IK, RRT-Connect, timing) and executed in MuJoCo. Writes "
+        "DIR/solution.json (actions, continuous parameters, timed joint trajectories, gripper commands), "
+        "DIR/tree.json, DIR/stats.json, DIR/final.png and DIR/final/*.png, and the inputs (domain.pddl, "
+        "problem.pddl, scene.json). With only a DOMAIN it solves a small default instance.",
+        epilog="examples:\n  kinotamp solve blocksworld\n  kinotamp solve kitchen --n 3 --seed 2 --guide bfs --out out/k3\n"
+        "  kinotamp solve --domain-file d.pddl --problem-file p.pddl --scene scene.json --out out/mine\n\n"
+        + EXIT_CODES_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    so.add_argument("domain", nargs="?", choices=sorted(DOMAINS), metavar="DOMAIN", help="blocksworld or kitchen")
+    so.add_argument("--n", type=_positive_int, help="blocks or foods to cook (default 4 blocks, 2 foods)")
+    so.add_argument("--seed", type=_seed, default=0, help="instance and planner seed (default 0)")
+    so.add_argument("--domain-file", type=Path, metavar="FILE", help="your own domain (with --problem-file)")
+    so.add_argument("--problem-file", type=Path, metavar="FILE", help="your own problem")
+    so.add_argument("--scene", type=Path, metavar="FILE", help="its scene.json (default: laid out from the problem)")
+    so.add_argument("--guide", choices=("heuristic", "bfs", "vlm"), help="successor/backtrack guide (default heuristic)")
+    so.add_argument("--timeout", type=_positive_float, metavar="S", help="search time limit (default 600)")
+    so.add_argument("--workers", type=_nonneg_int, metavar="N", help="refinement processes (default: one per core; 1: none)")
+    so.add_argument("-k", type=_positive_int, help="top-k plans (default 30)")
+    so.add_argument("--retries", type=_nonneg_int, metavar="K", help="retries at a node before backtracking (default 5)")
+    so.add_argument("--config", type=Path, metavar="FILE", help="a TOML planner configuration (options override it)")
+    so.add_argument("--vlm-base-url", metavar="URL", help="OpenAI-compatible endpoint (or $KINOTAMP_VLM_BASE_URL)")
+    so.add_argument("--vlm-model", metavar="NAME", help="model name (or $KINOTAMP_VLM_MODEL)")
+    so.add_argument("--vlm-cache", type=Path, metavar="DIR", help="cache model requests and answers here")
+    so.add_argument("--vlm-replay", action="store_true", help="answer only from the cache")
+    so.add_argument("--out", type=Path, metavar="DIR", help="output folder (default out/solve-DOMAIN-nN-sS)")
+    so.add_argument("--quiet", action="store_true", help="no progress lines")
+    so.set_defaults(func=_cmd_solve)
     return parser
 
 
@@ -263,6 +312,107 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     print(f"scene       {scene.domain or 'custom'}: {len(scene.objects)} objects, {len(scene.fixtures)} fixtures, robot {scene.robot}")
     print(f"wrote       {args.out / 'scene.json'}, {args.out / 'views.png'} and {args.out / 'views'}/")
     return ExitCode.OK
+
+
+DEFAULT_N = {"blocksworld": 4, "kitchen": 2}
+
+
+def _solve_config(args: argparse.Namespace):
+    import dataclasses
+
+    from kinotamp.config import PlannerConfig
+
+    cfg = PlannerConfig.from_toml(args.config) if args.config else PlannerConfig()
+    over = {"seed": args.seed}
+    for opt, field in (("guide", "guide"), ("timeout", "timeout"), ("workers", "workers"), ("k", "k"), ("retries", "retries")):
+        if getattr(args, opt) is not None:
+            over[field] = getattr(args, opt)
+    vlm = {}
+    if args.vlm_base_url:
+        vlm["base_url"] = args.vlm_base_url
+    if args.vlm_model:
+        vlm["model"] = args.vlm_model
+    if args.vlm_cache:
+        vlm["cache_dir"] = str(args.vlm_cache)
+    if args.vlm_replay:
+        vlm["replay_only"] = True
+    if vlm:
+        over["vlm"] = dataclasses.replace(cfg.vlm, **vlm)
+    return dataclasses.replace(cfg, **over)
+
+
+def _cmd_solve(args: argparse.Namespace) -> int:
+    import json
+
+    from kinotamp.domains import get_domain
+    from kinotamp.domains.registry import build_scene_for
+    from kinotamp.search.planner import solve
+    from kinotamp.world.render import VIEWS, Renderer, composite, save_png
+
+    own = args.domain_file is not None or args.problem_file is not None
+    if own and args.domain:
+        raise _BadOutput("give either DOMAIN [--n N] or --domain-file FILE --problem-file FILE, not both")
+    if own and (args.domain_file is None or args.problem_file is None):
+        raise _BadOutput("--domain-file and --problem-file go together")
+    if not own and args.domain is None:
+        raise _BadOutput("give a DOMAIN (blocksworld or kitchen), or --domain-file FILE --problem-file FILE")
+    if not own and args.scene is not None:
+        raise _BadOutput("--scene goes with --domain-file and --problem-file")
+    config = _solve_config(args)
+    with tempfile.TemporaryDirectory(prefix="kinotamp-") as tmp:
+        if own:
+            dom, prob, scene = args.domain_file, args.problem_file, args.scene
+            out = args.out or Path("out") / f"solve-{args.problem_file.stem}"
+        else:
+            spec = get_domain(args.domain)
+            n = args.n or DEFAULT_N[args.domain]
+            inst = spec.generate(n, args.seed)
+            dom, prob = spec.write(n, args.seed, tmp)
+            scene = build_scene_for(args.domain, inst)
+            out = args.out or Path("out") / f"solve-{inst.name}"
+        if out.exists() and not out.is_dir():
+            raise _BadOutput(f"{out}: exists and is not a folder")
+        start = time.perf_counter()
+
+        def progress(p) -> None:
+            if not args.quiet:
+                dist = "?" if p.distance is None else p.distance
+                print(f"[{p.elapsed:6.1f} s] nodes {p.nodes:4d}  depth {p.depth:3d}  to goal {dist:>3}  "
+                      f"backtracks {p.backtracks:3d}  {p.message}", file=sys.stderr, flush=True)  # fmt: skip
+
+        sol = solve(dom, prob, scene=scene, config=config, progress=progress)
+        seconds = time.perf_counter() - start
+        final = sol.tree[sol.final_node] if sol.final_node is not None else sol.tree.root
+        from kinotamp.world import build_world
+
+        world = build_world(sol.scene)
+        world.restore(final.snapshot)
+        with Renderer(world) as r:
+            views = r.views()
+        out.mkdir(parents=True, exist_ok=True)
+        _write_text(out / "solution.json", json.dumps(sol.to_dict(), indent=1))
+        _write_text(out / "tree.json", sol.tree.to_json())
+        _write_text(out / "stats.json", json.dumps({"status": sol.status.value, **sol.stats.to_dict()}, indent=1))
+        _write_text(out / "domain.pddl", Path(dom).read_text(encoding="utf-8"))
+        _write_text(out / "problem.pddl", Path(prob).read_text(encoding="utf-8"))
+        _write_text(out / "scene.json", sol.scene.to_json())
+        for name in VIEWS:
+            save_png(views[name], out / "final" / f"{name}.png")
+        save_png(composite(views), out / "final.png")
+    st = sol.stats
+    print(f"problem     {sol.task.name} ({sol.scene.robot}, {len(sol.scene.objects)} objects)")
+    print(f"status      {sol.status.value}" + ("" if sol.solved else f" (goal atoms missing: {' '.join(sol.goal_missing)})"))
+    print(f"plan        {len(sol.steps)} actions, {sum(s.refinement.sim_seconds for s in sol.steps):.1f} s of robot motion")
+    print(f"search      {st.nodes} nodes, {st.refinements} refinements ({st.feasible_refinements} feasible), "
+          f"{st.retries} retries, {st.backtracks} backtracks")  # fmt: skip
+    bad = ", ".join(f"{k} {v}" for k, v in st.violations.items() if v) or "none"
+    print(f"violations  {bad}")
+    print(f"seconds     {seconds:.1f} (simulation {st.stages['simulation']:.1f}, motion planning "
+          f"{st.stages['motion_planning']:.1f}, symbolic {st.stages['symbolic']:.1f})")  # fmt: skip
+    print(f"wrote       {out}/solution.json, tree.json, stats.json, final.png")
+    if sol.solved:
+        return ExitCode.OK
+    return ExitCode.TIMEOUT if sol.status.value == "timeout" else ExitCode.NOT_SOLVED
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -21,6 +21,8 @@ __all__ = [
     "SceneError",
     "RobotModelError",
     "RenderError",
+    "ConfigError",
+    "GuideError",
 ]
 
 
@@ -90,3 +92,11 @@ class RobotModelError(KinoTampError):
 
 class RenderError(KinoTampError):
     """Offscreen rendering is not available (no GL context could be made)."""
+
+
+class ConfigError(KinoTampError):
+    """A planner configuration value or file that is not valid."""
+
+
+class GuideError(KinoTampError):
+    """A guide that cannot run as configured (e.g. a model guide with no endpoint)."""

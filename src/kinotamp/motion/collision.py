@@ -41,7 +41,7 @@ from kinotamp.world.robots import ROBOT_GROUP
 
 __all__ = ["Carry", "Contact", "CollisionChecker", "CARRY_MARGIN"]
 
-W, O, A, H, C, S = 1, 2, 4, 8, 16, 32
+W, O, A, H, C, S, P = 1, 2, 4, 8, 16, 32, 64  # P: an object probed alone, robot ignored
 CARRY_MARGIN = 0.003  # a carried object is inflated by 3 mm
 ROBOT_MARGIN = 0.003  # the arm and hand must stay 3 mm clear of everything
 _EXCLUDES: dict[str, tuple[tuple[str, str], ...]] = {}  # per robot, measured once per process
@@ -200,7 +200,7 @@ class CollisionChecker:
         a = w.object_qpos[name]
         saved = d.qpos[a : a + 7].copy()
         ct, ca, mg = m.geom_contype[g], m.geom_conaffinity[g], m.geom_margin[g]
-        self._set_bits(g, C, W | O, clearance)
+        self._set_bits(g, P, W | O, clearance)
         try:
             d.qpos[a : a + 3] = pose.pos
             d.qpos[a + 3 : a + 7] = pose.quat

@@ -2,10 +2,12 @@
 
 A :class:`PlaceTarget` is a rectangle of a supporting surface: a table area, a region (sink,
 stove) or the top face of another object. A placement draws the object's centre uniformly inside
-the rectangle (shrunk so the object's footprint stays on it), and a random roll of the hand about
-the vertical within +-45 degrees of its current heading; the object keeps its pose in the hand, so
-its pose at release follows from the hand's, lowered until its lowest corner is ``gap`` above the
-surface.
+the rectangle (shrunk so the object's footprint stays on it), and a roll of the hand about the
+vertical drawn at random among those that square the object with the rectangle (the four
+quarter turns within 90 degrees of the hand's heading, plus a small random jitter), so objects
+pack neatly on a crowded stove and stack squarely. The object keeps its pose in the hand, so its
+pose at release follows from the hand's, lowered until its lowest corner is ``gap`` above the
+surface. :func:`packing_order` sorts sampled spots corner-first, so free room stays in one piece.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import numpy as np
 
 from kinotamp.geometry import Pose, rot_z
 
-__all__ = ["PlaceTarget", "Placement", "sample_placement", "lowest_corner"]
+__all__ = ["PlaceTarget", "Placement", "sample_placement", "lowest_corner", "packing_order"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,6 +56,29 @@ class Placement:
         }  # fmt: skip
 
 
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def _heading(rot: np.ndarray) -> float:
+    return math.atan2(rot[1, 0], rot[0, 0])
+
+
+def packing_order(placements: list[Placement]) -> list[Placement]:
+    """Spots nearest a corner of their rectangle first (ties keep the sampled order)."""
+
+    def corner_distance(p: Placement) -> float:
+        t = p.target
+        if t.kind == "object":
+            return 0.0
+        dx, dy = p.obj_pose.pos[0] - t.center[0], p.obj_pose.pos[1] - t.center[1]
+        c, s = math.cos(t.yaw), math.sin(t.yaw)
+        lx, ly = c * dx + s * dy, -s * dx + c * dy
+        return math.hypot(t.half[0] - abs(lx), t.half[1] - abs(ly))
+
+    return sorted(placements, key=corner_distance)
+
+
 def lowest_corner(pose: Pose, size) -> float:
     """z of the lowest corner of a box of ``size`` (3,) at ``pose``."""
     half = np.asarray(size, float) / 2
@@ -68,26 +93,36 @@ def sample_placement(
     target: PlaceTarget,
     rng: np.random.Generator,
     gap: float = 0.004,
-    retreat: float = 0.08,
+    retreat: float = 0.06,
     jitter: float = 0.0,
+    yaw_jitter: float = 0.05,
 ) -> Placement | None:
     """One random placement of the carried ``obj`` on ``target``; None when it cannot fit.
 
     ``jitter``: for a target that is an object's top, how far (m) the centre may stray from the
     middle; 0 uses the whole face less the object's footprint."""
     size = np.asarray(size, float)
-    foot = np.linalg.norm(size[:2]) / 2  # any roll: the footprint's circumradius
+    down = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+    # the object's heading for a hand heading of 0, then the hand headings that square it up
+    offset = _heading((Pose(np.zeros(3), down) @ tcp_T_obj).rot)
+    options = [
+        a for a in (target.yaw + k * math.pi / 2 - offset for k in range(-4, 5))
+        if abs(_wrap(a - hand_yaw)) <= math.pi / 2 + 1e-9
+    ]  # fmt: skip
+    yaw = float(options[int(rng.integers(len(options)))]) + rng.uniform(-yaw_jitter, yaw_jitter)
+    obj_yaw = yaw + offset - target.yaw
+    c_, s_ = abs(math.cos(obj_yaw)), abs(math.sin(obj_yaw))
+    fx = (c_ * size[0] + s_ * size[1]) / 2  # footprint half-extents in the target's frame
+    fy = (s_ * size[0] + c_ * size[1]) / 2
     if target.kind == "object":
         hx = hy = jitter
     else:
-        hx, hy = target.half[0] - foot, target.half[1] - foot
+        hx, hy = target.half[0] - fx, target.half[1] - fy
         if hx < 0 or hy < 0:
             return None
     u = np.array([rng.uniform(-hx, hx), rng.uniform(-hy, hy)])
     c, s = math.cos(target.yaw), math.sin(target.yaw)
     xy = np.array(target.center) + np.array([c * u[0] - s * u[1], s * u[0] + c * u[1]])
-    yaw = hand_yaw + rng.uniform(-math.pi / 4, math.pi / 4)
-    down = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
     tcp_rot = rot_z(yaw) @ down
     # object pose for a hand at the origin with that rotation, then shift to the sampled spot
     obj0 = Pose(np.zeros(3), tcp_rot) @ tcp_T_obj

@@ -23,7 +23,7 @@ from kinotamp.motion.execute import Segment, check_pick, check_place, run
 from kinotamp.motion.feedback import Violation, ViolationKind
 from kinotamp.motion.grasps import Grasp, pre_opening, sample_grasp
 from kinotamp.motion.ik import IKSolver
-from kinotamp.motion.placements import Placement, PlaceTarget, sample_placement
+from kinotamp.motion.placements import Placement, PlaceTarget, packing_order, sample_placement
 from kinotamp.motion.rrt import RRTQuery, plan_path
 from kinotamp.motion.timing import hold, time_parameterise
 from kinotamp.world.mujoco_world import World
@@ -61,8 +61,9 @@ class MotionConfig:
     rrt_goals: int = 3  # collision-free goal configurations handed to RRT-Connect before giving up
     ik_restarts: int = 3
     ik_collision_restarts: int = 3  # fresh IK postures tried when a goal configuration collides
-    rrt_time: float = 1.0  # s per RRT-Connect call
-    retreat: float = 0.08  # pre-grasp / pre-place distance, m
+    rrt_checks: int = 20000  # collision checks per RRT-Connect call
+    retreat: float = 0.06  # pre-grasp / pre-place distance, m
+    spot_samples: int = 64  # placement spots drawn (and checked for room) per refinement
     speed: float = 0.8  # fraction of the joint limits for free and carrying motion
     slow: float = 0.3  # fraction for the short approach, descent, lift and retreat
     close_time: float = 0.3  # s for the fingers to close (or open) with the arm still
@@ -96,13 +97,16 @@ class Refinement:
     def ok(self) -> bool:
         return self.violation is None
 
-    def to_dict(self, trajectories: bool = True) -> dict:
+    def to_dict(self, trajectories: bool = True, timings: bool = False) -> dict:
+        """Plain data; wall-clock ``timings`` are left out by default so that the same seed gives
+        the same document."""
         out = {
             "primitive": self.primitive, "object": self.obj, "params": self.params,
             "violation": None if self.violation is None else self.violation.to_dict(),
-            "times": {k: round(v, 6) for k, v in self.times.items()},
             "sim_seconds": round(self.sim_seconds, 4), "motion_cost": round(self.motion_cost, 4),
         }  # fmt: skip
+        if timings:
+            out["times"] = {k: round(v, 6) for k, v in self.times.items()}
         if trajectories:
             out["segments"] = [s.to_dict() for s in self.segments]
         return out
@@ -214,7 +218,7 @@ class Refiner:
             if k >= self.config.rrt_goals:
                 break
             self.checker.set_query(carry, opening)
-            res = plan_path(RRTQuery(start, q_pre, self.world.arm_limits, seed + k, self.config.rrt_time), self.checker)
+            res = plan_path(RRTQuery(start, q_pre, self.world.arm_limits, seed + k, max_checks=self.config.rrt_checks), self.checker)
             clock.lap("motion_planning")
             if res.path is not None:
                 return res.path, q_goal, q_pre, payload
@@ -310,7 +314,8 @@ class Refiner:
         blocked: Counter = Counter()
 
         def samples():
-            for _ in range(c.goal_samples):
+            free = []
+            for _ in range(c.spot_samples):
                 pl = sample_placement(obj, size, carry.tcp_T_obj, _yaw(hand_rot), target, rng,
                                       retreat=c.retreat, jitter=jitter)  # fmt: skip
                 if pl is None:
@@ -318,8 +323,13 @@ class Refiner:
                 hit = self.checker.object_contact(obj, pl.obj_pose, c.clearance, allow=(target.support_geom,))
                 if hit is not None:
                     blocked[hit.b] += 1
-                    ref.params["blocked"] = dict(blocked)
                     continue
+                free.append(pl)
+                if len(free) >= 2 * c.goal_samples:
+                    break
+            if blocked:
+                ref.params["blocked"] = dict(blocked)
+            for pl in packing_order(free)[: c.goal_samples]:
                 yield pl.tcp, pl.preplace, {"placement": pl}
 
         def back_off(q_place, q_pre, payload):

@@ -1,7 +1,9 @@
 """Joint-space motion planning with OMPL's RRT-Connect and a MuJoCo validity checker.
 
-An :class:`RRTQuery` is built first (start, goal, bounds, time limit, seed), then run with
-:func:`plan_path`. OMPL checks motions at ``resolution`` of the space's extent; the simplified path
+An :class:`RRTQuery` is built first (start, goal, bounds, budgets, seed), then run with
+:func:`plan_path`. Both the search and the path simplification stop after a budget of collision
+checks rather than of seconds, so the same seed gives the same path on a fast or a busy machine;
+a wall-clock cap (``time_limit``) only guards against a runaway query. OMPL checks motions at ``resolution`` of the space's extent; the simplified path
 is then checked again, edge by edge, at ``edge_step`` radians per joint by the same checker, so a
 returned path never grazes an obstacle between OMPL's samples.
 """
@@ -30,8 +32,9 @@ class RRTQuery:
     goal: np.ndarray
     bounds: np.ndarray  # (dof, 2)
     seed: int
-    time_limit: float = 1.0
-    simplify_time: float = 0.05
+    time_limit: float = 5.0  # s, a safety cap only
+    max_checks: int = 20000  # collision checks RRT-Connect may spend
+    simplify_checks: int = 1500  # and the shortcutting after it
     step_range: float = 0.5  # RRT-Connect's extension length, rad
     resolution: float = 0.004  # OMPL's motion-check resolution, as a fraction of the extent
     edge_step: float = 0.01  # the final re-check, rad per joint
@@ -88,11 +91,18 @@ def _plan_once(query: RRTQuery, checker: CollisionChecker) -> RRTResult:
     planner = og.RRTConnect(si)
     planner.setRange(query.step_range)
     setup.setPlanner(planner)
+    deadline = t0 + query.time_limit
+
+    def budget(n: int):
+        c0 = checker.checks
+        return ob.PlannerTerminationCondition(lambda: checker.checks - c0 >= n or time.perf_counter() > deadline)
+
     try:
-        solved = setup.solve(query.time_limit)
+        solved = setup.solve(budget(query.max_checks))
         if not (solved and setup.haveExactSolutionPath()):
-            return RRTResult(None, time.perf_counter() - t0, f"RRT-Connect found no path in {query.time_limit:g} s")
-        setup.simplifySolution(query.simplify_time)
+            return RRTResult(None, time.perf_counter() - t0,
+                             f"RRT-Connect found no path within {query.max_checks} collision checks")  # fmt: skip
+        setup.simplifySolution(budget(query.simplify_checks))
         p = setup.getSolutionPath()
         path = np.array([[p.getState(k)[i] for i in range(dof)] for k in range(p.getStateCount())])
     finally:

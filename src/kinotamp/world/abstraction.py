@@ -88,6 +88,8 @@ def rests_on_table(world: World, a: str, held: Iterable[str] = ()) -> bool:
     if abs(bottom_z(world, a) - world.scene.table_top) > Z_TOL:
         return False
     pos, _ = world.object_pose(a)
+    if any(r.contains(float(pos[0]), float(pos[1])) for r in world.scene.regions):
+        return False  # it stands on a region's slab, not on the bare table
     t = world.scene.table
     return abs(pos[0] - t.pos[0]) <= t.size[0] / 2 and abs(pos[1] - t.pos[1]) <= t.size[1] / 2
 

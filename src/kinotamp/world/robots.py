@@ -182,9 +182,10 @@ PR2_ARM = (
     "l_shoulder_pan_joint", "l_shoulder_lift_joint", "l_upper_arm_roll_joint", "l_elbow_flex_joint",
     "l_forearm_roll_joint", "l_wrist_flex_joint", "l_wrist_roll_joint",
 )  # fmt: skip
-# The PR2's usual tucked right arm, and the torso raised to reach a 0.71 m table from above.
+# The PR2's usual tucked right arm, and the torso near its top (0.31 m) so a top-down grasp reaches
+# from a 0.71 m table to the top of a six-block tower.
 PR2_FIXED = {
-    "torso_lift_joint": 0.25,
+    "torso_lift_joint": 0.30,
     "r_shoulder_pan_joint": -0.0236, "r_shoulder_lift_joint": 1.1073, "r_upper_arm_roll_joint": -1.5567,
     "r_elbow_flex_joint": -2.1244, "r_forearm_roll_joint": -1.4175, "r_wrist_flex_joint": -1.8417,
     "r_wrist_roll_joint": 0.2144, "head_tilt_joint": 0.6,

@@ -33,12 +33,12 @@ def abstract(world: World) -> frozenset[str]:
 TABLE_AREA = ((0.55, 0.33), (0.15, 0.26))
 
 
-def primitive(action, world: World):
+def primitive(action: str, world: World):
     """The motion primitive of a ground Blocksworld action."""
     from kinotamp.motion.placements import object_top, table_area
     from kinotamp.motion.refine import Primitive, PrimitiveKind
 
-    schema, args = action.schema, action.args
+    schema, *args = action.split()
     if schema == "pickup":
         return Primitive(PrimitiveKind.PICK, args[0], support="table")
     if schema == "unstack":
@@ -47,4 +47,4 @@ def primitive(action, world: World):
         return Primitive(PrimitiveKind.PLACE, args[0], target=table_area(world, *TABLE_AREA))
     if schema == "stack":
         return Primitive(PrimitiveKind.PLACE, args[0], target=object_top(world, args[1]))
-    raise ValueError(f"blocksworld has no motion for action '{action.name}'")
+    raise ValueError(f"blocksworld has no motion for action '{action}'")

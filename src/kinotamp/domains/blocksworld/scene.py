@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import zlib
 
 import numpy as np
 
@@ -45,6 +46,14 @@ def _spots(rng: np.random.Generator, k: int) -> list[tuple[float, float]]:
     raise SceneError(f"cannot place {k} stacks {MIN_GAP} m apart within reach {REACH}")
 
 
+def _rgba(name: str) -> tuple[float, float, float, float]:
+    """A block's colour: its name's when it is one, else a fixed colour picked by its name."""
+    if name in COLOUR_RGBA:
+        return COLOUR_RGBA[name]
+    palette = list(COLOUR_RGBA.values())
+    return palette[zlib.crc32(name.encode()) % len(palette)]
+
+
 def build_scene(inst: BlocksworldInstance, seed: int | None = None) -> Scene:
     """x0 for the instance's initial stacks: each stack at a random spot with a random yaw."""
     rng = np.random.default_rng([inst.seed if seed is None else seed, inst.n, 0x5CE])
@@ -54,6 +63,6 @@ def build_scene(inst: BlocksworldInstance, seed: int | None = None) -> Scene:
         for level, name in enumerate(stack):
             z = TABLE_TOP + CUBE / 2 + level * CUBE
             objects.append(
-                Box(name, (CUBE, CUBE, CUBE), (x, y, z), yaw_quat(yaw), COLOUR_RGBA[name], mass=0.2, friction=1.0)
+                Box(name, (CUBE, CUBE, CUBE), (x, y, z), yaw_quat(yaw), _rgba(name), mass=0.2, friction=1.0)
             )
     return Scene(robot="pr2", table=TABLE, objects=tuple(objects), cameras=CAMERAS, domain="blocksworld")

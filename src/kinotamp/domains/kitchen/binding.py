@@ -30,12 +30,12 @@ def abstract(world: World) -> frozenset[str]:
 TABLE_AREA = ((0.45, 0.0), (0.1, 0.085))
 
 
-def primitive(action, world: World):
+def primitive(action: str, world: World):
     """The motion primitive of a ground Kitchen action."""
     from kinotamp.motion.placements import region_top, table_area
     from kinotamp.motion.refine import Primitive, PrimitiveKind
 
-    schema, args = action.schema, action.args
+    schema, *args = action.split()
     if schema == "pickup":
         return Primitive(PrimitiveKind.PICK, args[0], support=REGIONS.get(args[1], "table"))
     if schema == "putdown_table":
@@ -44,4 +44,4 @@ def primitive(action, world: World):
         return Primitive(PrimitiveKind.PLACE, args[0], target=region_top(world, REGIONS[args[1]]))
     if schema in ("clean", "cook"):
         return Primitive(PrimitiveKind.NONE, args[0])
-    raise ValueError(f"kitchen has no motion for action '{action.name}'")
+    raise ValueError(f"kitchen has no motion for action '{action}'")

@@ -1,0 +1,65 @@
+"""The default, offline guide: no network, no images.
+
+Successor: the child nearest to a goal in the state graph, then the cheapest motion, then the
+first made. Backtrack: use the violation feedback. The objects a failed refinement names besides
+the one being moved (the block that occupies a placement, the food in the way) are the blockers;
+prefer a node whose discrete state can act on a blocker (an outgoing action of the state graph
+names it), so that object can be moved first; then the deepest node (the most recent decision, so
+little work is thrown away), then the nearest to a goal, then the least often resumed.
+"""
+
+from __future__ import annotations
+
+from kinotamp.guide.base import Choice, GuideContext, GuideStats
+from kinotamp.motion.feedback import Violation
+from kinotamp.search.tree import HybridNode
+
+__all__ = ["HeuristicGuide", "blockers"]
+
+
+def blockers(feedback: list[Violation], movable: frozenset[str]) -> set[str]:
+    """Movable objects that violations name besides the one each refinement was moving."""
+    out: set[str] = set()
+    for v in feedback:
+        out |= {o for o in v.objects[1:] if o in movable and o != v.objects[0]}
+    return out
+
+
+class HeuristicGuide:
+    name = "heuristic"
+
+    def __init__(self) -> None:
+        self.stats = GuideStats()
+
+    def choose_successor(self, ctx: GuideContext, node: HybridNode, children: list[HybridNode]) -> Choice:
+        self.stats.calls += 1
+        best = min(children, key=lambda c: (_dist(c), _cost(node, c), c.id))
+        return Choice(best.id, f"{best.name}: {_dist(best)} actions from a goal, motion cost {_cost(node, best):.2f} rad")
+
+    def choose_backtrack(
+        self, ctx: GuideContext, stuck: HybridNode, candidates: list[HybridNode], feedback: list[Violation]
+    ) -> Choice:
+        self.stats.calls += 1
+        block = blockers(feedback, ctx.movable)
+
+        def can_move_blocker(n: HybridNode) -> bool:
+            return bool(block) and any(
+                set(e.action.split()[1:]) & block for e in ctx.graph.out_edges(n.state)
+            )
+
+        best = min(candidates, key=lambda n: (not can_move_blocker(n), -n.depth, _dist(n), n.backtracked_to, n.id))
+        why = f"{best.name} (depth {best.depth})"
+        if can_move_blocker(best):
+            why += f": from here {', '.join(sorted(block))} can be moved first"
+        return Choice(best.id, why)
+
+
+def _dist(n: HybridNode) -> int:
+    return 10**6 if n.distance is None else n.distance
+
+
+def _cost(parent: HybridNode, child: HybridNode) -> float:
+    for a in parent.attempts:
+        if a.child == child.id:
+            return a.motion_cost
+    return 0.0

@@ -1,0 +1,457 @@
+"""The hybrid state tree search (the paper's Sec. IV-B and IV-C) and ``kinotamp.solve``.
+
+From the root h0 = (s0, x0) it expands the current node (refining every outgoing action of s_t in
+the state graph), lets the guide pick one consistent successor, and goes on. When a node has no
+successor, its refinement is retried (new samples) up to ``retries`` times; then the guide picks a
+node to back up to and the search resumes there with a fresh retry budget. It stops at a node of
+a goal state whose simulated state satisfies the PDDL goal (solved), when no node can be resumed
+any more (exhausted), or at the timeout.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import Enum
+from pathlib import Path
+
+import numpy as np
+
+from kinotamp.config import PlannerConfig
+from kinotamp.domains.registry import (
+    check_scene_against,
+    domain_for_pddl,
+    get_binding,
+    goal_scene_for_task,
+    scene_for_task,
+)
+from kinotamp.errors import GuideError, SceneError
+from kinotamp.guide.base import Choice, GuideContext
+from kinotamp.motion.feedback import ViolationKind
+from kinotamp.motion.refine import STAGES
+from kinotamp.search.expand import RefineJob, job_seed, make_expander
+from kinotamp.search.tree import Attempt, HybridNode, HybridTree
+from kinotamp.symbolic.graph import StateGraph, plan_state_graph
+from kinotamp.symbolic.pddl import Task, load_task
+from kinotamp.world.abstraction import disagreement
+from kinotamp.world.mujoco_world import World
+from kinotamp.world.scene import Scene
+
+__all__ = ["SolveStatus", "PlanStep", "SearchStats", "Solution", "Progress", "Planner", "solve", "make_guide"]
+
+MAIN_STAGES = ("setup", "symbolic", *STAGES, "guide", "render", "bookkeeping")
+
+
+class SolveStatus(str, Enum):
+    SOLVED = "solved"
+    TIMEOUT = "timeout"  # the time limit came first
+    EXHAUSTED = "exhausted"  # no node could be resumed any more
+
+
+@dataclass(slots=True)
+class PlanStep:
+    index: int
+    action: str
+    node: int  # the tree node it leads to
+    refinement: object  # kinotamp.motion.refine.Refinement
+
+    def to_dict(self) -> dict:
+        r = self.refinement
+        return {"index": self.index, "action": self.action, "node": f"h{self.node}", **r.to_dict(trajectories=True)}
+
+
+@dataclass(slots=True)
+class SearchStats:
+    wall: float = 0.0
+    stages: dict[str, float] = field(default_factory=lambda: dict.fromkeys(MAIN_STAGES, 0.0))
+    refinement_cpu: dict[str, float] = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
+    nodes: int = 0
+    expansions: int = 0
+    refinements: int = 0
+    feasible_refinements: int = 0
+    retries: int = 0
+    backtracks: int = 0
+    violations: dict[str, int] = field(default_factory=lambda: {k.value: 0 for k in ViolationKind})
+    sim_seconds: float = 0.0
+    plans: int = 0
+    graph_nodes: int = 0
+    graph_edges: int = 0
+    workers: int = 1
+    guide: dict = field(default_factory=dict)
+
+    @property
+    def accounted(self) -> float:
+        return sum(self.stages.values()) / self.wall if self.wall > 0 else 1.0
+
+    def to_dict(self) -> dict:
+        return {
+            "wall_s": round(self.wall, 4),
+            "stages_s": {k: round(v, 4) for k, v in self.stages.items()},
+            "accounted_fraction": round(self.accounted, 4),
+            "refinement_cpu_s": {k: round(v, 4) for k, v in self.refinement_cpu.items()},
+            "nodes": self.nodes, "expansions": self.expansions, "refinements": self.refinements,
+            "feasible_refinements": self.feasible_refinements, "retries": self.retries,
+            "backtracks": self.backtracks, "violations": dict(self.violations),
+            "simulated_s": round(self.sim_seconds, 3), "plans": self.plans, "graph_nodes": self.graph_nodes,
+            "graph_edges": self.graph_edges, "workers": self.workers, "guide": self.guide,
+        }  # fmt: skip
+
+
+@dataclass(slots=True)
+class Solution:
+    status: SolveStatus
+    steps: list[PlanStep]
+    tree: HybridTree
+    stats: SearchStats
+    final_node: int | None
+    goal_missing: list[str]  # goal atoms the final simulated state lacks (empty when solved)
+    task: Task
+    scene: Scene
+    graph: StateGraph
+    config: PlannerConfig
+
+    @property
+    def solved(self) -> bool:
+        return self.status is SolveStatus.SOLVED
+
+    @property
+    def actions(self) -> list[str]:
+        return [s.action for s in self.steps]
+
+    def to_dict(self) -> dict:
+        """``solution.json``: every action with its continuous parameters, timed joint
+        trajectories and gripper commands, ready for a robot executor."""
+        robot = self.scene.robot
+        final = None if self.final_node is None else self.tree[self.final_node]
+        return {
+            "format": "kinotamp-solution/1",
+            "status": self.status.value,
+            "domain": self.task.domain_name,
+            "problem": self.task.name,
+            "robot": robot,
+            "arm_joints": list(_arm_joints(robot)),
+            "gripper": "finger opening per finger, m (0 closes with a bounded force)",
+            "control_dt": self.config.motion.control_dt,
+            "seed": self.config.seed,
+            "actions": [s.to_dict() for s in self.steps],
+            "final_state": None if final is None else final.to_dict()["continuous_state"],
+            "goal_missing": self.goal_missing,
+        }
+
+
+def _arm_joints(robot: str) -> tuple[str, ...]:
+    from kinotamp.world.robots import IIWA_ARM, PR2_ARM
+
+    return {"pr2": PR2_ARM, "iiwa": IIWA_ARM}[robot]
+
+
+@dataclass(frozen=True, slots=True)
+class Progress:
+    elapsed: float
+    nodes: int
+    depth: int
+    distance: int | None
+    backtracks: int
+    message: str
+
+
+class _Clock:
+    def __init__(self, stages: dict[str, float]) -> None:
+        self.stages = stages
+        self.t = time.perf_counter()
+
+    def lap(self, stage: str) -> float:
+        now = time.perf_counter()
+        dt = now - self.t
+        self.stages[stage] += dt
+        self.t = now
+        return dt
+
+
+def make_guide(config: PlannerConfig):
+    if config.guide == "heuristic":
+        from kinotamp.guide.heuristic import HeuristicGuide
+
+        return HeuristicGuide()
+    if config.guide == "bfs":
+        from kinotamp.guide.bfs import BFSGuide
+
+        return BFSGuide()
+    from kinotamp.guide.vlm import VLMGuide
+
+    return VLMGuide(config.vlm)
+
+
+class Planner:
+    """One search, set up (task, graph, world, guide, workers) before it runs."""
+
+    def __init__(
+        self,
+        task: Task,
+        scene: Scene,
+        config: PlannerConfig = PlannerConfig(),
+        graph: StateGraph | None = None,
+        guide=None,
+        progress: Callable[[Progress], None] | None = None,
+        domain_text: str = "",
+        problem_text: str = "",
+        started: float | None = None,
+    ) -> None:
+        self.t0 = time.perf_counter() if started is None else started
+        self.stats = SearchStats()
+        self.clock = _Clock(self.stats.stages)
+        self.clock.t = self.t0  # reading the files before counts as set-up
+        self.task, self.scene, self.config = task, scene, config
+        self.domain = domain_for_pddl(task.domain_name, scene.domain)
+        self.binding = get_binding(self.domain)
+        check_scene_against(scene, task)
+        self.clock.lap("setup")
+        if graph is None:
+            graph = plan_state_graph(task, config.k, config.topk_timeout).graph
+        self.graph = graph
+        self.stats.plans = len(graph.plans)
+        self.stats.graph_nodes = len(graph)
+        self.stats.graph_edges = len(graph.edges)
+        self.clock.lap("symbolic")
+        self.world = World(scene)
+        off = disagreement(self.binding.abstract(self.world), task.init, self.binding.GEOMETRIC)
+        if off:
+            raise SceneError(
+                f"{scene.source or 'scene'}: the initial scene disagrees with the problem's :init on "
+                f"{', '.join(off)} (+: true in the scene only, -: in the problem only)"
+            )
+        self.guide = guide if guide is not None else make_guide(config)
+        self.progress = progress
+        self.tree = HybridTree()
+        self._renderer = None
+        self._views: dict[int, dict] = {}
+        self._goal_views: dict | None = None
+        self.ctx = GuideContext(
+            self.tree, graph, domain_text, problem_text, self._node_views, self._goal_scene_views,
+            frozenset(self.world.object_names),
+        )  # fmt: skip
+        self.expander = make_expander(self.world, scene, self.domain, self.binding, config.motion,
+                                      config.worker_count)  # fmt: skip
+        self.stats.workers = config.worker_count if config.worker_count > 1 else 1
+        self.clock.lap("setup")
+
+    # -- views ----------------------------------------------------------------------------------
+
+    def _render(self, snapshot) -> dict:
+        from kinotamp.world.render import Renderer
+
+        if self._renderer is None:
+            v = self.config.vlm
+            self._renderer = Renderer(self.world, v.image_width, v.image_height)
+        self.world.restore(snapshot)
+        return self._renderer.views()
+
+    def _node_views(self, node: HybridNode) -> dict:
+        if node.id not in self._views:
+            t = time.perf_counter()
+            self._views[node.id] = self._render(node.snapshot)
+            self.stats.stages["render"] += time.perf_counter() - t
+            self.stats.stages["guide"] -= time.perf_counter() - t  # rendered while the guide waits
+        return self._views[node.id]
+
+    def _goal_scene_views(self):
+        if self._goal_views is None:
+            from kinotamp.world.render import Renderer
+
+            t = time.perf_counter()
+            gs = goal_scene_for_task(self.domain, self.task, self.scene)
+            if gs is None:
+                return None
+            w = World(gs)
+            v = self.config.vlm
+            with Renderer(w, v.image_width, v.image_height) as r:
+                self._goal_views = r.views()
+            self.stats.stages["render"] += time.perf_counter() - t
+            self.stats.stages["guide"] -= time.perf_counter() - t
+        return self._goal_views
+
+    # -- the search -----------------------------------------------------------------------------
+
+    def _make_node(self, state: int, snapshot, parent: HybridNode | None, action: str | None, params: dict):
+        w = self.world
+        w.restore(snapshot)
+        node = HybridNode(
+            id=len(self.tree), state=state, atoms=self.graph.states[state],
+            objects={n: w.object_poses()[n].tolist() for n in w.object_names}, robot=w.arm_q.tolist(),
+            gripper=w.finger_opening, parent=None if parent is None else parent.id, action=action, params=params,
+            depth=0 if parent is None else parent.depth + 1, distance=self.graph.distance[state], snapshot=snapshot,
+        )  # fmt: skip
+        return self.tree.add(node)
+
+    def _notify(self, node: HybridNode, message: str) -> None:
+        if self.progress is not None:
+            self.progress(Progress(time.perf_counter() - self.t0, len(self.tree), node.depth, node.distance,
+                                   self.stats.backtracks, message))  # fmt: skip
+
+    def goal_missing(self, node: HybridNode) -> list[str]:
+        """Goal atoms the node's simulated state (geometric atoms) or discrete state (the others)
+        does not satisfy."""
+        self.world.restore(node.snapshot)
+        observed = self.binding.abstract(self.world)
+        geometric = set(self.binding.GEOMETRIC)
+
+        def holds(atom: str) -> bool:
+            pred = atom.strip("()").split()[0]
+            return atom in (observed if pred in geometric else node.atoms)
+
+        missing = [a for a in sorted(self.task.goal_pos) if not holds(a)]
+        missing += [f"(not {a})" for a in sorted(self.task.goal_neg) if holds(a)]
+        return missing
+
+    def _expand(self, node: HybridNode) -> list[HybridNode]:
+        """One expansion round at ``node``: refine every candidate action; the children made."""
+        cfg = self.config
+        jobs = [
+            RefineJob(node.id, e.action, e.target, self.graph.states[e.target], node.snapshot,
+                      job_seed(cfg.seed, node.id, e.action, node.total_rounds), node.total_rounds)  # fmt: skip
+            for e in self.graph.out_edges(node.state)
+        ]
+        node.rounds += 1
+        node.total_rounds += 1
+        self.stats.expansions += 1
+        self.clock.lap("bookkeeping")
+        outcomes = self.expander.run(jobs)
+        wall = self.clock.lap("simulation")  # provisional: split over the motion stages below
+        self.stats.stages["simulation"] -= wall
+        cpu = Counter()
+        for o in outcomes:
+            for k, v in o.refinement.times.items():
+                cpu[k] += v
+        total = sum(cpu.values()) or 1.0
+        for k in STAGES:
+            self.stats.refinement_cpu[k] += cpu[k]
+            self.stats.stages[k] += wall * cpu[k] / total
+        children = []
+        for o in outcomes:
+            ref = o.refinement
+            self.stats.refinements += 1
+            self.stats.sim_seconds += ref.sim_seconds
+            att = Attempt(o.job.action, o.job.target_state, o.job.round, ref.params, ref.violation,
+                          motion_cost=ref.motion_cost, sim_seconds=ref.sim_seconds)  # fmt: skip
+            node.attempts.append(att)
+            if ref.ok:
+                self.stats.feasible_refinements += 1
+                child = self._make_node(o.job.target_state, o.snapshot, node, o.job.action, ref.params)
+                child.refinement = ref
+                att.child = child.id
+                children.append(child)
+            else:
+                self.stats.violations[ref.violation.kind.value] += 1
+        self.stats.nodes = len(self.tree)
+        self.clock.lap("bookkeeping")
+        return children
+
+    def run(self) -> Solution:
+        cfg = self.config
+        try:
+            root = self._make_node(self.graph.init, self.world.snapshot(), None, None, {})
+            current = root
+            status = SolveStatus.EXHAUSTED
+            final = None
+            missing: list[str] = []
+            self._notify(root, f"search starts: {len(self.graph)} discrete states, {self.stats.plans} plans")
+            while True:
+                if time.perf_counter() - self.t0 > cfg.timeout:
+                    status = SolveStatus.TIMEOUT
+                    break
+                node = current
+                if self.graph.is_goal(node.state):
+                    missing = self.goal_missing(node)
+                    self.clock.lap("bookkeeping")
+                    if not missing:
+                        status, final = SolveStatus.SOLVED, node.id
+                        self._notify(node, f"goal reached at {node.name}")
+                        break
+                    node.exhausted = True
+                    node.backtracked_to = cfg.max_backtracks
+                else:
+                    children = self._expand(node)
+                    if children:
+                        choice = self._ask(lambda: self.guide.choose_successor(self.ctx, node, children),
+                                           lambda: min(children, key=lambda c: (c.distance or 0, c.id)).id)  # fmt: skip
+                        current = self.tree[choice.node]
+                        self._notify(current, f"{current.action}  -> {current.name}")
+                        continue
+                    if node.rounds <= cfg.retries:
+                        self.stats.retries += 1
+                        self._notify(node, f"no successor at {node.name}: retry {node.rounds}/{cfg.retries}")
+                        continue
+                    node.exhausted = True
+                candidates = [n for n in self.tree.nodes if n.id != node.id and n.backtracked_to < cfg.max_backtracks
+                              and not (self.graph.is_goal(n.state) and n.exhausted)]  # fmt: skip
+                if not candidates:
+                    status = SolveStatus.EXHAUSTED
+                    final = None
+                    break
+                feedback = [a.violation for a in node.attempts if a.violation is not None and a.round == node.total_rounds - 1]
+                choice = self._ask(lambda: self.guide.choose_backtrack(self.ctx, node, candidates, feedback),
+                                   lambda: max(candidates, key=lambda n: (n.depth, -n.id)).id)  # fmt: skip
+                back = self.tree[choice.node]
+                back.backtracked_to += 1
+                back.rounds = 0
+                back.exhausted = False
+                self.stats.backtracks += 1
+                current = back
+                self._notify(back, f"backtrack from {node.name} to {back.name}: {choice.reason}")
+            if final is None and status is not SolveStatus.SOLVED:
+                best = min(self.tree.nodes, key=lambda n: (n.distance if n.distance is not None else 10**6, -n.depth))
+                missing = self.goal_missing(best)
+                final = best.id
+            steps = []
+            if status is SolveStatus.SOLVED:
+                for i, n in enumerate(self.tree.path_to(final)[1:]):
+                    steps.append(PlanStep(i, n.action, n.id, n.refinement))
+            self.clock.lap("bookkeeping")
+        finally:
+            self.expander.close()
+            if self._renderer is not None:
+                self._renderer.close()
+            self.clock.lap("bookkeeping")
+        self.stats.wall = time.perf_counter() - self.t0
+        self.stats.guide = {"name": self.guide.name, **self.guide.stats.to_dict()}
+        return Solution(status, steps, self.tree, self.stats, final, missing, self.task, self.scene, self.graph, cfg)
+
+    def _ask(self, call, fallback) -> Choice:
+        self.clock.lap("bookkeeping")
+        try:
+            choice = call()
+        except GuideError:
+            raise
+        self.clock.lap("guide")
+        if not 0 <= choice.node < len(self.tree):  # a guide must name a node of the tree
+            choice = Choice(fallback(), f"guide named unknown node {choice.node}", True)
+        return choice
+
+
+def solve(
+    domain_file: str | Path,
+    problem_file: str | Path,
+    scene: Scene | str | Path | None = None,
+    config: PlannerConfig = PlannerConfig(),
+    progress: Callable[[Progress], None] | None = None,
+    guide=None,
+) -> Solution:
+    """Plan a problem end to end: parse, K* top-k, state graph, hybrid tree search in simulation.
+
+    ``scene``: a :class:`Scene`, a scene JSON file, or None to lay one out from the problem's
+    initial state (shipped domains only), seeded by ``config.seed``.
+    """
+    from kinotamp.world.scene import load_scene
+
+    t0 = time.perf_counter()
+    task = load_task(domain_file, problem_file)
+    if scene is None:
+        scene = scene_for_task(domain_for_pddl(task.domain_name), task, config.seed)
+    elif not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    planner = Planner(task, scene, config, guide=guide, progress=progress,
+                      domain_text=Path(domain_file).read_text(encoding="utf-8"),
+                      problem_text=Path(problem_file).read_text(encoding="utf-8"), started=t0)  # fmt: skip
+    return planner.run()
