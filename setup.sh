@@ -11,8 +11,5 @@ fi
 .venv/bin/python -m pip install --quiet --upgrade pip
 .venv/bin/python -m pip install --quiet -e '.[test]'
 if [ "${1:-}" != "--no-demo" ]; then
-  .venv/bin/kinotamp generate blocksworld --n 6 --seed 0 --out out/example
-  .venv/bin/kinotamp graph out/example/domain.pddl out/example/problem.pddl -k 30 \
-    --json out/example/graph.json --dot out/example/graph.dot
-  .venv/bin/kinotamp scene blocksworld --n 6 --seed 0 --out out/example
+  .venv/bin/kinotamp solve blocksworld --out out/example
 fi

@@ -109,3 +109,34 @@ def test_help_examples_run(tmp_path):
         p = subprocess.run([*KINOTAMP, *line.split()[1:]], capture_output=True, text=True, cwd=tmp_path)
         assert p.returncode == 0, (line, p.stderr)
     assert (tmp_path / "out/bw6/graph.json").is_file()
+
+
+def test_solve_writes_solution_tree_stats_and_views(tmp_path):
+    out = tmp_path / "k2"
+    p = run("solve", "kitchen", "--n", "2", "--seed", "3", "--workers", "1", "--out", str(out))
+    assert p.returncode == ExitCode.OK, p.stderr
+    assert "status      solved" in p.stdout and "nodes" in p.stderr  # progress goes to stderr
+    sol = json.loads((out / "solution.json").read_text())
+    assert sol["status"] == "solved" and sol["robot"] == "iiwa" and len(sol["arm_joints"]) == 7
+    moves = [a for a in sol["actions"] if a["primitive"] != "none"]
+    seg = moves[0]["segments"][0]
+    assert seg["label"] == "transit" and len(seg["trajectory"]["q"][0]) == 7
+    stats = json.loads((out / "stats.json").read_text())
+    assert stats["accounted_fraction"] >= 0.95 and stats["nodes"] >= len(sol["actions"])
+    assert json.loads((out / "tree.json").read_text())["nodes"][0]["name"] == "h0"
+    for f in ("final.png", "final/front.png", "final/top.png", "scene.json", "problem.pddl"):
+        assert (out / f).is_file(), f
+
+
+def test_solve_exit_codes_for_timeout_and_bad_input(tmp_path):
+    p = run("solve", "kitchen", "--n", "3", "--workers", "1", "--timeout", "0.3", "--quiet", "--out", str(tmp_path / "t"))
+    assert p.returncode == ExitCode.TIMEOUT, p.stderr
+    assert "status      timeout" in p.stdout
+    p = run("solve", "--domain-file", str(tmp_path / "missing.pddl"), "--problem-file", str(tmp_path / "p.pddl"),
+            "--out", str(tmp_path / "m"))  # fmt: skip
+    assert p.returncode == ExitCode.BAD_INPUT and "missing.pddl" in p.stderr
+    assert not (tmp_path / "m").exists()  # nothing half-written
+    p = run("solve", "kitchen", "--problem-file", "x.pddl")
+    assert p.returncode == ExitCode.BAD_INPUT and "not both" in p.stderr
+    p = run("solve", "kitchen", "--guide", "vlm", "--out", str(tmp_path / "v"))
+    assert p.returncode == ExitCode.BAD_INPUT and "needs an endpoint" in p.stderr

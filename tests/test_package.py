@@ -11,7 +11,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("module", ["kinotamp", "kinotamp.symbolic", "kinotamp.domains", "kinotamp.world", "kinotamp.motion"])
+@pytest.mark.parametrize(
+    "module",
+    ["kinotamp", "kinotamp.symbolic", "kinotamp.domains", "kinotamp.world", "kinotamp.motion", "kinotamp.search", "kinotamp.guide"],
+)
 def test_all_resolves(module):
     mod = importlib.import_module(module)
     assert mod.__all__
@@ -33,11 +36,11 @@ def test_readme_example_commands_run(tmp_path):
 def test_readme_python_example_runs(tmp_path):
     text = (ROOT / "README.md").read_text()
     (code,) = re.findall(r"```python\n(.*?)```", text, flags=re.S)
-    subprocess.run([sys.executable, "-m", "kinotamp.cli", "generate", "blocksworld", "--n", "6", "--out", "out/bw6"], cwd=tmp_path, check=True)
     p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
-    plans, nodes, dist = map(int, p.stdout.split())
-    assert plans == 30 and nodes > dist > 0
+    first, *steps = p.stdout.splitlines()
+    assert first.startswith("solved ") and len(steps) == 3
+    assert (tmp_path / "out/k2/problem.pddl").is_file()
 
 
 def test_readme_test_command_matches_ci():

@@ -11,19 +11,46 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from kinotamp.errors import (  # noqa: E402
+    ConfigError,
     DomainError,
+    GuideError,
     KinoTampError,
     PDDLError,
     PlanError,
     PlannerCrashError,
     PlannerError,
     PlannerTimeoutError,
+    SceneError,
     UnsolvableError,
 )
 
 __version__ = "0.1.0"
 
+# The planner's public entry points, imported on first use (they load MuJoCo, OMPL and mink).
+_LAZY = {
+    "solve": "kinotamp.search.planner",
+    "Solution": "kinotamp.search.planner",
+    "SearchStats": "kinotamp.search.planner",
+    "SolveStatus": "kinotamp.search.planner",
+    "PlannerConfig": "kinotamp.config",
+    "VLMConfig": "kinotamp.config",
+    "MotionConfig": "kinotamp.motion.refine",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'kinotamp' has no attribute '{name}'")
+
+
 __all__ = [
+    *_LAZY,
+    "ConfigError",
+    "GuideError",
+    "SceneError",
     "DomainError",
     "KinoTampError",
     "PDDLError",

@@ -68,7 +68,8 @@ EXAMPLES = """examples:
   kinotamp generate blocksworld --n 6 --seed 0 --out out/bw6
   kinotamp graph out/bw6/domain.pddl out/bw6/problem.pddl -k 30 --json out/bw6/graph.json
   kinotamp solve kitchen --n 2 --seed 1 --workers 1 --out out/k2
-  kinotamp solve --domain-file out/bw6/domain.pddl --problem-file out/bw6/problem.pddl --workers 1 --out out/bw6/solve
+  kinotamp generate blocksworld --n 3 --seed 1 --out out/bw3
+  kinotamp solve --domain-file out/bw3/domain.pddl --problem-file out/bw3/problem.pddl --workers 1 --out out/bw3/solve
 """
 
 

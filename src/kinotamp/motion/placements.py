@@ -34,6 +34,8 @@ class PlaceTarget:
     half: tuple[float, float]
     yaw: float
     top: float
+    clearance: float = 0.01  # m of free room kept around the placed object
+    pack: bool = False  # fill from the corners (a crowded stove) rather than anywhere
 
     def contains(self, x: float, y: float) -> bool:
         dx, dy = x - self.center[0], y - self.center[1]
@@ -69,7 +71,7 @@ def packing_order(placements: list[Placement]) -> list[Placement]:
 
     def corner_distance(p: Placement) -> float:
         t = p.target
-        if t.kind == "object":
+        if t.kind == "object" or not t.pack:
             return 0.0
         dx, dy = p.obj_pose.pos[0] - t.center[0], p.obj_pose.pos[1] - t.center[1]
         c, s = math.cos(t.yaw), math.sin(t.yaw)
@@ -147,9 +149,11 @@ def region_top(world, name: str) -> PlaceTarget:
     """A region (sink, stove) of the world's scene."""
     r = world.scene.region(name)
     return PlaceTarget("region", name, name, tuple(r.center), (r.size[0] / 2, r.size[1] / 2), 0.0,
-                       world.scene.table_top + r.height)  # fmt: skip
+                       world.scene.table_top + r.height, clearance=0.01, pack=True)  # fmt: skip
 
 
-def table_area(world, center, half) -> PlaceTarget:
-    """A rectangle of the bare table top."""
-    return PlaceTarget("area", "table", "table", tuple(center), tuple(half), 0.0, world.scene.table_top)
+def table_area(world, center, half, clearance: float = 0.04) -> PlaceTarget:
+    """A rectangle of the bare table top; objects put there keep ``clearance`` from the others,
+    so that the arm can reach down beside them later."""
+    return PlaceTarget("area", "table", "table", tuple(center), tuple(half), 0.0, world.scene.table_top,
+                       clearance=clearance)  # fmt: skip

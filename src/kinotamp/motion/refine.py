@@ -63,12 +63,11 @@ class MotionConfig:
     ik_collision_restarts: int = 3  # fresh IK postures tried when a goal configuration collides
     rrt_checks: int = 20000  # collision checks per RRT-Connect call
     retreat: float = 0.06  # pre-grasp / pre-place distance, m
-    spot_samples: int = 64  # placement spots drawn (and checked for room) per refinement
+    spot_samples: int = 128  # placement spots drawn (and checked for room) per refinement
     speed: float = 0.8  # fraction of the joint limits for free and carrying motion
     slow: float = 0.3  # fraction for the short approach, descent, lift and retreat
     close_time: float = 0.3  # s for the fingers to close (or open) with the arm still
     settle_time: float = 0.15  # s to let the scene settle after a primitive
-    clearance: float = 0.01  # m between a placed object and its neighbours
     control_dt: float = 0.004  # s between trajectory samples (two physics steps)
 
     def __post_init__(self) -> None:
@@ -320,7 +319,7 @@ class Refiner:
                                       retreat=c.retreat, jitter=jitter)  # fmt: skip
                 if pl is None:
                     continue
-                hit = self.checker.object_contact(obj, pl.obj_pose, c.clearance, allow=(target.support_geom,))
+                hit = self.checker.object_contact(obj, pl.obj_pose, target.clearance, allow=(target.support_geom,))
                 if hit is not None:
                     blocked[hit.b] += 1
                     continue

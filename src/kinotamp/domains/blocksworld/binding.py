@@ -29,8 +29,9 @@ def abstract(world: World) -> frozenset[str]:
     return frozenset(atoms)
 
 
-# Where put-down places a block: the reachable part of the table in front of the PR2's left arm.
-TABLE_AREA = ((0.55, 0.33), (0.15, 0.26))
+# Where put-down places a block: the part of the table in front of the PR2's left arm that it
+# reaches from above at table height, kept off the torso (measured: x 0.34-0.70, y 0.07-0.61).
+TABLE_AREA = ((0.575, 0.35), (0.125, 0.24))
 
 
 def primitive(action: str, world: World):
