@@ -1,11 +1,15 @@
 """The default, offline guide: no network, no images.
 
 Successor: the child nearest to a goal in the state graph, then the cheapest motion, then the
-first made. Backtrack: use the violation feedback. The objects a failed refinement names besides
-the one being moved (the block that occupies a placement, the food in the way) are the blockers;
-prefer a node whose discrete state can act on a blocker (an outgoing action of the state graph
-names it), so that object can be moved first; then the deepest node (the most recent decision, so
-little work is thrown away), then the nearest to a goal, then the least often resumed.
+first made. Backtrack: use the violation feedback. The objects the failed refinements name (the one being
+moved, and the blockers: the block that occupies a placement, the tower the forearm hits) are in
+conflict, and where each of them stands is decided by the bottom of its stack (its *root*). The
+search backs up to just before the most recent action on the current branch that moved a root,
+so that placement is sampled afresh (the block put down too close to where the tower now stands
+goes elsewhere, and what stands on it follows). Failing that: a node whose discrete state can act
+on a blocker (an outgoing action names it), so that object can be moved first; then the deepest
+node (the most recent decision, so little work is thrown away), then the nearest to a goal, then
+the least often resumed.
 """
 
 from __future__ import annotations
@@ -14,7 +18,7 @@ from kinotamp.guide.base import Choice, GuideContext, GuideStats
 from kinotamp.motion.feedback import Violation
 from kinotamp.search.tree import HybridNode
 
-__all__ = ["HeuristicGuide", "blockers"]
+__all__ = ["HeuristicGuide", "blockers", "root"]
 
 
 def blockers(feedback: list[Violation], movable: frozenset[str]) -> set[str]:
@@ -23,6 +27,20 @@ def blockers(feedback: list[Violation], movable: frozenset[str]) -> set[str]:
     for v in feedback:
         out |= {o for o in v.objects[1:] if o in movable and o != v.objects[0]}
     return out
+
+
+def root(atoms, obj: str, movable: frozenset[str]) -> str:
+    """The bottom of the stack ``obj`` stands in (``(on a b)`` atoms, movable supports only)."""
+    below = {}
+    for a in atoms:
+        parts = a.strip("()").split()
+        if parts[0] == "on" and len(parts) == 3 and parts[2] in movable:
+            below[parts[1]] = parts[2]
+    seen = {obj}
+    while obj in below and below[obj] not in seen:
+        obj = below[obj]
+        seen.add(obj)
+    return obj
 
 
 class HeuristicGuide:
@@ -41,6 +59,15 @@ class HeuristicGuide:
     ) -> Choice:
         self.stats.calls += 1
         block = blockers(feedback, ctx.movable)
+        conflict = set(block) | {v.objects[0] for v in feedback if v.objects and v.objects[0] in ctx.movable}
+        roots = {root(stuck.atoms, o, ctx.movable) for o in conflict}
+        allowed = {n.id for n in candidates}
+        for n in reversed(ctx.tree.path_to(stuck.id)[1:]):
+            moved = set(n.action.split()[1:]) & roots if n.action else set()
+            if moved and n.parent in allowed:
+                p = ctx.tree[n.parent]
+                return Choice(p.id, f"{p.name}: undo '{n.action}', the latest move of {', '.join(sorted(moved))}, "
+                                    f"under {', '.join(sorted(conflict))} (in conflict)")  # fmt: skip
 
         def can_move_blocker(n: HybridNode) -> bool:
             return bool(block) and any(

@@ -7,7 +7,9 @@ vertical drawn at random among those that square the object with the rectangle (
 quarter turns within 90 degrees of the hand's heading, plus a small random jitter), so objects
 pack neatly on a crowded stove and stack squarely. The object keeps its pose in the hand, so its
 pose at release follows from the hand's, lowered until its lowest corner is ``gap`` above the
-surface. :func:`packing_order` sorts sampled spots corner-first, so free room stays in one piece.
+surface. :func:`packing_order` sorts sampled spots corner-first, so free room on a crowded region
+stays in one piece, or farthest from the other objects first, so stacks on a table stay apart and
+the arm can reach down between them.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ class PlaceTarget:
     yaw: float
     top: float
     clearance: float = 0.01  # m of free room kept around the placed object
-    pack: bool = False  # fill from the corners (a crowded stove) rather than anywhere
+    pack: str = "none"  # order of the sampled spots: "corner" first (a crowded stove), "spread" out, or "none"
 
     def contains(self, x: float, y: float) -> bool:
         dx, dy = x - self.center[0], y - self.center[1]
@@ -66,19 +68,26 @@ def _heading(rot: np.ndarray) -> float:
     return math.atan2(rot[1, 0], rot[0, 0])
 
 
-def packing_order(placements: list[Placement]) -> list[Placement]:
-    """Spots nearest a corner of their rectangle first (ties keep the sampled order)."""
+def packing_order(placements: list[Placement], others=()) -> list[Placement]:
+    """The sampled spots in the target's packing order (ties keep the sampled order).
 
-    def corner_distance(p: Placement) -> float:
+    ``others``: (x, y) of the objects already standing around, for ``pack="spread"``."""
+    others = [np.asarray(o, float)[:2] for o in others]
+
+    def key(p: Placement) -> float:
         t = p.target
-        if t.kind == "object" or not t.pack:
+        if t.kind == "object" or t.pack == "none":
             return 0.0
+        if t.pack == "spread":
+            if not others:
+                return 0.0
+            return -min(float(np.linalg.norm(p.obj_pose.pos[:2] - o)) for o in others)
         dx, dy = p.obj_pose.pos[0] - t.center[0], p.obj_pose.pos[1] - t.center[1]
         c, s = math.cos(t.yaw), math.sin(t.yaw)
         lx, ly = c * dx + s * dy, -s * dx + c * dy
         return math.hypot(t.half[0] - abs(lx), t.half[1] - abs(ly))
 
-    return sorted(placements, key=corner_distance)
+    return sorted(placements, key=key)
 
 
 def lowest_corner(pose: Pose, size) -> float:
@@ -149,11 +158,11 @@ def region_top(world, name: str) -> PlaceTarget:
     """A region (sink, stove) of the world's scene."""
     r = world.scene.region(name)
     return PlaceTarget("region", name, name, tuple(r.center), (r.size[0] / 2, r.size[1] / 2), 0.0,
-                       world.scene.table_top + r.height, clearance=0.01, pack=True)  # fmt: skip
+                       world.scene.table_top + r.height, clearance=0.01, pack="corner")  # fmt: skip
 
 
-def table_area(world, center, half, clearance: float = 0.04) -> PlaceTarget:
-    """A rectangle of the bare table top; objects put there keep ``clearance`` from the others,
-    so that the arm can reach down beside them later."""
+def table_area(world, center, half, clearance: float = 0.04, pack: str = "spread") -> PlaceTarget:
+    """A rectangle of the bare table top; objects put there keep ``clearance`` from the others and
+    by default go as far from them as the samples allow, so the arm can reach down between."""
     return PlaceTarget("area", "table", "table", tuple(center), tuple(half), 0.0, world.scene.table_top,
-                       clearance=clearance)  # fmt: skip
+                       clearance=clearance, pack=pack)  # fmt: skip

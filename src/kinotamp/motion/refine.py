@@ -328,7 +328,8 @@ class Refiner:
                     break
             if blocked:
                 ref.params["blocked"] = dict(blocked)
-            for pl in packing_order(free)[: c.goal_samples]:
+            others = [w.object_pose(n)[0] for n in w.object_names if n != obj]
+            for pl in packing_order(free, others)[: c.goal_samples]:
                 yield pl.tcp, pl.preplace, {"placement": pl}
 
         def back_off(q_place, q_pre, payload):

@@ -15,7 +15,8 @@ __all__ = ["CUBE", "TABLE_TOP", "REACH", "COLOUR_RGBA", "build_scene"]
 
 CUBE = 0.08  # the paper's blocks
 TABLE_TOP = 0.71
-TABLE = Box("table", size=(0.7, 1.1, 0.05), pos=(0.7, 0.25, TABLE_TOP - 0.025))
+# Its near edge at x = 0.30 so that the paper's layouts (blocks from x = 0.35) stand on it.
+TABLE = Box("table", size=(0.75, 1.1, 0.05), pos=(0.675, 0.25, TABLE_TOP - 0.025))
 # Stack spots the left arm reaches from above (x forward, y to the robot's left).
 REACH = ((0.42, 0.68), (0.08, 0.58))  # left of the tucked right arm, as in the paper's layouts
 MIN_GAP = 0.16  # centre to centre between stacks
