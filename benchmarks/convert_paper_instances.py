@@ -7,7 +7,8 @@ kitchen's sink, stove and distractors are kinotamp's own (the source gives no la
 
     .venv/bin/python benchmarks/convert_paper_instances.py [--src ../shared/paper-instances]
 
-writes ``benchmarks/instances/paper/{blocksworld,kitchen}/`` with ``problems/*.pddl``,
+writes ``benchmarks/instances/paper/{blocksworld,kitchen}/`` with ``domain.pddl`` (kinotamp's
+shipped domain, which the paper's problem files run against), ``problems/*.pddl``,
 ``scenes/<problem>_t<trial>.json`` and ``index.json`` (one entry per trial).
 """
 
@@ -74,7 +75,6 @@ def convert(src: Path, domain: str) -> list[dict]:
             "name": f"{name}_t{trial['trial']}", "problem": f"problems/{name}.pddl",
             "scene": f"scenes/{scene_file.name}",
         })  # fmt: skip
-    (out / "domain.pddl").unlink()
     index.sort(key=lambda e: (e["n"], e["problem_index"], e["trial"]))
     write_text_atomic(out / "index.json", json.dumps(index, indent=1) + "\n")
     return index

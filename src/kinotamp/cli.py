@@ -27,7 +27,9 @@ from pathlib import Path
 
 from kinotamp import __version__
 from kinotamp.errors import (
+    ConfigError,
     DomainError,
+    GuideError,
     SceneError,
     RobotModelError,
     KinoTampError,
@@ -208,6 +210,34 @@ def build_parser() -> argparse.ArgumentParser:
     so.add_argument("--out", type=Path, metavar="DIR", help="output folder (default out/solve-DOMAIN-nN-sS)")
     so.add_argument("--quiet", action="store_true", help="no progress lines")
     so.set_defaults(func=_cmd_solve)
+
+    be = sub.add_parser(
+        "bench",
+        help="run the paper's benchmark protocol, or report on its results",
+        description="Run domains x n x instances x methods, one process per run with a hard time limit, in "
+        "parallel; append one row per run to DIR/results.csv (rows already there are not run again), then "
+        "write DIR/table.md (laid out like the paper's Table I, the paper's numbers beside ours) and DIR/plot.png. "
+        "'kinotamp bench report CSV' writes the table and the plot for an existing results file.",
+        epilog="examples:\n  kinotamp bench --domain blocksworld --n 3 --instances 2 --methods ours --out out/bench\n"
+        "  kinotamp bench report out/bench/results.csv --out out/bench\n\n" + EXIT_CODES_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    be.add_argument("words", nargs="*", metavar="report CSV", help="'report' and a results.csv to report on")
+    be.add_argument("--domain", choices=("blocksworld", "kitchen", "both"), default="both")
+    be.add_argument("--n", type=_positive_int, nargs="+", default=[3, 4, 5, 6], help="sizes (default 3 4 5 6)")
+    be.add_argument("--instances", type=_positive_int, default=10, help="instances per n (default 10)")
+    be.add_argument("--set", dest="instance_set", choices=("paper", "generated"), default="paper",
+                    help="the paper's own trials (default) or seeded fresh instances")  # fmt: skip
+    be.add_argument("--instances-dir", type=Path, metavar="DIR", help="where the paper's converted trials are")
+    be.add_argument("--methods", default="ours,ours-bfs,sequencing-first",
+                    help="comma-separated: ours, ours-bfs, ours-vlm, sequencing-first, llm3")  # fmt: skip
+    be.add_argument("--timeout", type=_positive_float, default=600.0, metavar="S", help="per run (default 600)")
+    be.add_argument("--jobs", type=_positive_int, help="runs in parallel (default: one per core)")
+    be.add_argument("--vlm-base-url", metavar="URL")
+    be.add_argument("--vlm-model", metavar="NAME")
+    be.add_argument("--paper", type=Path, metavar="CSV", help="the paper's table1.csv (default: beside the instances)")
+    be.add_argument("--out", type=Path, default=Path("out/bench"), metavar="DIR")
+    be.set_defaults(func=_cmd_bench)
     return parser
 
 
@@ -416,6 +446,74 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     return ExitCode.TIMEOUT if sol.status.value == "timeout" else ExitCode.NOT_SOLVED
 
 
+def _bench_report(csv_path: Path, out: Path, paper_csv: Path | None) -> tuple[Path, Path]:
+    from kinotamp.bench.report import markdown_table, plot, read_paper, read_rows
+
+    if not csv_path.is_file():
+        raise _BadOutput(f"{csv_path}: no such results file")
+    rows = read_rows(csv_path)
+    if not rows:
+        raise _BadOutput(f"{csv_path}: has no rows yet")
+    paper = read_paper(paper_csv) if paper_csv and paper_csv.is_file() else None
+    out.mkdir(parents=True, exist_ok=True)
+    _write_text(out / "table.md", markdown_table(rows, paper))
+    return out / "table.md", plot(rows, out / "plot.png", paper)
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    import os
+
+    from kinotamp.bench.methods import METHODS, needs_endpoint
+    from kinotamp.bench.runner import RunSpec, default_instances_dir, generated_instances, paper_instances, run_benchmark
+    from kinotamp.config import VLMConfig
+
+    paper_csv = args.paper or (args.instances_dir or default_instances_dir()) / "table1.csv"
+    if args.words:
+        if len(args.words) != 2 or args.words[0] != "report":
+            raise _BadOutput(f"expected 'kinotamp bench report RESULTS.csv', got '{' '.join(args.words)}'")
+        table, png = _bench_report(Path(args.words[1]), args.out, paper_csv)
+        print(table.read_text(), end="")
+        print(f"wrote       {table} and {png}")
+        return ExitCode.OK
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    bad = [m for m in methods if m not in METHODS]
+    if bad:
+        raise _BadOutput(f"unknown method '{bad[0]}'; valid: {', '.join(METHODS)}")
+    vlm = {k: v for k, v in (("base_url", args.vlm_base_url), ("model", args.vlm_model)) if v}
+    resolved = VLMConfig(**vlm).resolved()
+    for m in [m for m in methods if needs_endpoint(m)]:
+        if not (resolved.base_url and resolved.model):
+            print(f"kinotamp: skipping {m}: it needs a model endpoint (--vlm-base-url and --vlm-model, or "
+                  "KINOTAMP_VLM_BASE_URL and KINOTAMP_VLM_MODEL)", file=sys.stderr)  # fmt: skip
+            methods.remove(m)
+    if not methods:
+        raise _BadOutput("no method left to run")
+    domains = ["blocksworld", "kitchen"] if args.domain == "both" else [args.domain]
+    instances = []
+    for d in domains:
+        if args.instance_set == "paper":
+            instances += paper_instances(d, args.n, args.instances, args.instances_dir)
+        else:
+            instances += generated_instances(d, args.n, args.instances, args.out / "instances")
+    specs = [RunSpec(i, m, args.timeout) for i in instances for m in methods]
+    jobs = args.jobs or os.cpu_count() or 1
+    csv_path = args.out / "results.csv"
+    print(f"benchmark   {len(specs)} runs ({len(instances)} instances x {len(methods)} methods), {jobs} at a time, "
+          f"timeout {args.timeout:g} s -> {csv_path}", file=sys.stderr)  # fmt: skip
+
+    def progress(done: int, total: int, eta: float, spec, row) -> None:
+        bar = "#" * int(30 * done / total) + "." * (30 - int(30 * done / total))
+        print(f"[{bar}] {done}/{total} ETA {eta / 60:5.1f} min  {spec.instance.name} {spec.method}: "
+              f"{row.get('status')} {float(row.get('planning_time_s', 0)):.1f} s", file=sys.stderr, flush=True)  # fmt: skip
+
+    ran, skipped = run_benchmark(specs, csv_path, jobs, vlm, progress)
+    table, png = _bench_report(csv_path, args.out, paper_csv)
+    print(table.read_text(), end="")
+    print(f"runs        {ran} run now, {skipped} already in {csv_path}")
+    print(f"wrote       {csv_path}, {table} and {png}")
+    return ExitCode.OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -424,7 +522,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return ExitCode.OK if exc.code == 0 else ExitCode.USAGE
     try:
         return int(args.func(args))
-    except (PDDLError, DomainError, PlanError, SceneError, RobotModelError, _BadOutput) as exc:
+    except (PDDLError, DomainError, PlanError, SceneError, RobotModelError, ConfigError, GuideError, _BadOutput) as exc:
         print(f"kinotamp: error: {exc}", file=sys.stderr)
         return ExitCode.BAD_INPUT
     except UnsolvableError as exc:

@@ -13,6 +13,7 @@ draw comes from the job's seed), so both give the same outcomes in the same orde
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import time
 import zlib
@@ -45,6 +46,7 @@ class RefineJob:
     snapshot: Snapshot
     seed: int
     round: int
+    place_at: tuple[float, float] | None = None  # narrow a table put-down to a square around this
 
 
 @dataclass(slots=True)
@@ -81,6 +83,9 @@ class _Worker:
         w = self.world
         w.restore(job.snapshot)
         primitive = self.binding.primitive(job.action, w)
+        if job.place_at is not None and primitive.target is not None and primitive.target.kind == "area":
+            spot = dataclasses.replace(primitive.target, center=tuple(job.place_at), half=(0.06, 0.06), pack="none")
+            primitive = dataclasses.replace(primitive, target=spot)
         ref = self.refiner.refine(primitive, np.random.default_rng(job.seed))
         snap = None
         if ref.ok:

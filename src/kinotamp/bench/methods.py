@@ -1,0 +1,236 @@
+"""The benchmark's methods, each run on one instance in the process that calls it.
+
+- ``ours``: the hybrid state tree with the offline heuristic guide (the default planner).
+- ``ours-bfs``: the same with the paper's "w/o VLM backtrack" ablation (:class:`BFSGuide`).
+- ``ours-vlm``: the same with the VLM guide (needs an endpoint).
+- ``sequencing-first``: a plan-then-refine baseline after PDDLStream's adaptive algorithm: take
+  the K* plans best first and refine one skeleton action by action with the same samplers,
+  motion planner and simulator (each action up to K=5 refinements from the state the previous
+  one left); when an action cannot be refined, drop the skeleton and start the next one from the
+  initial state. No state graph, no tree, no backtracking within a skeleton.
+- ``llm3``: after LLM^3 (needs an endpoint): the model proposes the whole action sequence with a
+  placement position for every put-down; the actions are refined and executed in order; on a
+  failure the violation is fed back as text and the model re-plans from the failed step.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from kinotamp.config import PlannerConfig, VLMConfig
+from kinotamp.errors import GuideError
+from kinotamp.motion.feedback import ViolationKind
+from kinotamp.motion.refine import STAGES
+
+__all__ = ["METHODS", "MethodResult", "run_method", "needs_endpoint"]
+
+METHODS = ("ours", "ours-bfs", "ours-vlm", "sequencing-first", "llm3")
+GUIDE = {"ours": "heuristic", "ours-bfs": "bfs", "ours-vlm": "vlm"}
+
+
+def needs_endpoint(method: str) -> bool:
+    return method in ("ours-vlm", "llm3")
+
+
+@dataclass(slots=True)
+class MethodResult:
+    success: bool
+    status: str
+    planning_time: float
+    nodes: int = 0
+    retries: int = 0
+    backtracks: int = 0
+    actions: int = 0
+    violations: dict[str, int] = field(default_factory=lambda: {k.value: 0 for k in ViolationKind})
+    stages: dict[str, float] = field(default_factory=dict)
+    guide_calls: int = 0
+    detail: str = ""
+
+
+def run_method(method: str, domain_file, problem_file, scene, seed: int, timeout: float, vlm: VLMConfig) -> MethodResult:
+    if method in GUIDE:
+        return _ours(method, domain_file, problem_file, scene, seed, timeout, vlm)
+    if method == "sequencing-first":
+        return _sequencing_first(domain_file, problem_file, scene, seed, timeout)
+    if method == "llm3":
+        return _llm3(domain_file, problem_file, scene, seed, timeout, vlm)
+    raise ValueError(f"unknown method '{method}'; valid: {', '.join(METHODS)}")
+
+
+def _ours(method, domain_file, problem_file, scene, seed, timeout, vlm) -> MethodResult:
+    from kinotamp.search.planner import solve
+
+    cfg = PlannerConfig(seed=seed, timeout=timeout, workers=1, guide=GUIDE[method], vlm=vlm)
+    sol = solve(domain_file, problem_file, scene=scene, config=cfg)
+    st = sol.stats
+    return MethodResult(
+        sol.solved, sol.status.value, st.wall, st.nodes, st.retries, st.backtracks, len(sol.steps),
+        dict(st.violations), dict(st.stages), int(st.guide.get("calls", 0)),
+        "" if sol.solved else "missing " + " ".join(sol.goal_missing),
+    )  # fmt: skip
+
+
+class _Refining:
+    """Shared set-up of the baselines: the task, the world, a refiner, and stage clocks."""
+
+    def __init__(self, domain_file, problem_file, scene, seed: int) -> None:
+        from kinotamp.domains.registry import check_scene_against, domain_for_pddl, get_binding
+        from kinotamp.search.expand import _Worker
+        from kinotamp.symbolic.pddl import load_task
+        from kinotamp.world.mujoco_world import World
+
+        self.t0 = time.perf_counter()
+        self.task = load_task(domain_file, problem_file)
+        check_scene_against(scene, self.task)
+        self.domain = domain_for_pddl(self.task.domain_name, scene.domain)
+        self.binding = get_binding(self.domain)
+        self.world = World(scene)
+        self.worker = _Worker(self.world, self.binding, PlannerConfig().motion)
+        self.x0 = self.world.snapshot()
+        self.seed = seed
+        self.stages = dict.fromkeys(("setup", "symbolic", *STAGES, "guide"), 0.0)
+        self.violations = {k.value: 0 for k in ViolationKind}
+        self.refinements = 0
+        self.stages["setup"] = time.perf_counter() - self.t0
+
+    def refine(self, snapshot, state, action: str, attempt: int, key: int, place_at=None):
+        """Refine ``action`` from (state, snapshot): (next state, next snapshot) or the violation."""
+        from kinotamp.search.expand import RefineJob, job_seed
+
+        nxt = self.task.action(action).apply(state)
+        job = RefineJob(key, action, 0, nxt, snapshot, job_seed(self.seed, key, action, attempt), attempt,
+                        None if place_at is None else (float(place_at[0]), float(place_at[1])))  # fmt: skip
+        out = self.worker.run(job)
+        self.refinements += 1
+        for k, v in out.refinement.times.items():
+            self.stages[k] += v
+        if out.ok:
+            return nxt, out.snapshot, None
+        self.violations[out.refinement.violation.kind.value] += 1
+        return None, None, out.refinement.violation
+
+    def goal_reached(self, state, snapshot) -> bool:
+        self.world.restore(snapshot)
+        observed = self.binding.abstract(self.world)
+        geo = set(self.binding.GEOMETRIC)
+        return all((a in observed) if a.strip("()").split()[0] in geo else (a in state) for a in self.task.goal_pos)
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.t0
+
+
+def _sequencing_first(domain_file, problem_file, scene, seed, timeout, retries: int = 5) -> MethodResult:
+    from kinotamp.symbolic.topk import plan_topk
+
+    r = _Refining(domain_file, problem_file, scene, seed)
+    t = time.perf_counter()
+    top = plan_topk(domain_file, problem_file, k=30, timeout=60)
+    top.raise_for_status()
+    r.stages["symbolic"] += time.perf_counter() - t
+    skeletons = sorted(range(len(top.plans)), key=lambda i: (top.costs[i], i))
+    tried = 0
+    for si in skeletons:
+        if r.elapsed() > timeout:
+            break
+        tried += 1
+        state, snap = r.task.init, r.x0
+        ok = True
+        for step, action in enumerate(top.plans[si]):
+            for attempt in range(retries + 1):
+                if r.elapsed() > timeout:
+                    ok = False
+                    break
+                nxt, nsnap, _ = r.refine(snap, state, action, attempt, key=1000 * si + step)
+                if nxt is not None:
+                    state, snap = nxt, nsnap
+                    break
+            else:
+                ok = False
+            if not ok:
+                break
+        if ok and r.task.is_goal(state) and r.goal_reached(state, snap):
+            return MethodResult(True, "solved", r.elapsed(), r.refinements, 0, tried - 1, len(top.plans[si]),
+                                r.violations, r.stages, 0)  # fmt: skip
+    status = "timeout" if r.elapsed() > timeout else "exhausted"
+    return MethodResult(False, status, r.elapsed(), r.refinements, 0, tried, 0, r.violations, r.stages, 0,
+                        f"{tried} of {len(top.plans)} skeletons tried")  # fmt: skip
+
+
+LLM3_PROMPT = """You plan for a robot arm. Domain (PDDL):
+{domain}
+Problem (PDDL):
+{problem}
+The current state holds these atoms: {state}
+Objects and their positions (x, y, z in metres): {poses}
+Table area for put-downs: {area}
+Answer with JSON only: {{"plan": [{{"action": "<ground action, e.g. stack a b>", "xy": [x, y] or null}}, ...]}}
+from the current state to the goal; give "xy" for every put-down on the table (where the object's
+centre should go).{feedback}"""
+
+
+def _llm3(domain_file, problem_file, scene, seed, timeout, vlm: VLMConfig, replans: int = 10) -> MethodResult:
+    """The model proposes action sequences with placement positions, and re-plans on failures."""
+    from pathlib import Path
+
+    from kinotamp.guide.vlm import parse_answer
+
+    cfg = vlm.resolved()
+    if not cfg.base_url or not cfg.model:
+        raise GuideError("llm3 needs a model endpoint: set KINOTAMP_VLM_BASE_URL and KINOTAMP_VLM_MODEL")
+    from openai import OpenAI
+
+    client = OpenAI(base_url=cfg.base_url, api_key=cfg.api_key or "not-needed", timeout=cfg.timeout, max_retries=0)
+    r = _Refining(domain_file, problem_file, scene, seed)
+    dom_text, prob_text = Path(domain_file).read_text(), Path(problem_file).read_text()
+    state, snap = r.task.init, r.x0
+    feedback = ""
+    calls = 0
+    done: list[str] = []
+    area = getattr(r.binding, "TABLE_AREA", None)
+    for _ in range(replans):
+        if r.elapsed() > timeout:
+            break
+        r.world.restore(snap)
+        poses = {n: np.round(r.world.object_pose(n)[0], 3).tolist() for n in r.world.object_names}
+        prompt = LLM3_PROMPT.format(domain=dom_text, problem=prob_text, state=" ".join(sorted(state)),
+                                    poses=json.dumps(poses), area=area, feedback=feedback)  # fmt: skip
+        t = time.perf_counter()
+        calls += 1
+        try:
+            resp = client.chat.completions.create(model=cfg.model, temperature=cfg.temperature,
+                                                  messages=[{"role": "user", "content": prompt}])  # fmt: skip
+            plan = parse_answer(resp.choices[0].message.content or "").get("plan", [])
+        except Exception as e:  # a failed or malformed answer counts as a failed round
+            r.stages["guide"] += time.perf_counter() - t
+            feedback = f"\nYour previous answer could not be used: {e}"
+            continue
+        r.stages["guide"] += time.perf_counter() - t
+        failed = None
+        for i, step in enumerate(plan):
+            action = str(step.get("action", "")).strip().lower()
+            if not r.task.has_action(action) or not r.task.action(action).applicable(state):
+                failed = f"step {i + 1} '{action}' is not applicable in the current state"
+                break
+            nxt, nsnap, v = _llm3_refine(r, snap, state, action, step.get("xy"), len(done))
+            if nxt is None:
+                failed = f"step {i + 1} '{action}' failed: {v}"
+                break
+            state, snap = nxt, nsnap
+            done.append(action)
+        if failed is None and r.task.is_goal(state) and r.goal_reached(state, snap):
+            return MethodResult(True, "solved", r.elapsed(), r.refinements, 0, calls - 1, len(done), r.violations,
+                                r.stages, calls)  # fmt: skip
+        feedback = f"\nThe last plan failed ({failed or 'it did not reach the goal'}). Plan again from the current state."
+    status = "timeout" if r.elapsed() > timeout else "exhausted"
+    return MethodResult(False, status, r.elapsed(), r.refinements, 0, calls, len(done), r.violations, r.stages, calls,
+                        feedback.strip()[:200])  # fmt: skip
+
+
+def _llm3_refine(r: _Refining, snap, state, action: str, xy, key: int):
+    """Refine one proposed action; a table put-down goes to a small square around the proposed spot."""
+    ok_xy = isinstance(xy, (list, tuple)) and len(xy) == 2 and all(isinstance(v, (int, float)) for v in xy)
+    return r.refine(snap, state, action, 0, key, place_at=xy if ok_xy else None)
