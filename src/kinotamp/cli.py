@@ -209,6 +209,7 @@ def build_parser() -> argparse.ArgumentParser:
     so.add_argument("--vlm-replay", action="store_true", help="answer only from the cache")
     so.add_argument("--out", type=Path, metavar="DIR", help="output folder (default out/solve-DOMAIN-nN-sS)")
     so.add_argument("--quiet", action="store_true", help="no progress lines")
+    so.add_argument("--report", action="store_true", help="also write DIR/report.html and DIR/plan.mp4")
     so.set_defaults(func=_cmd_solve)
 
     be = sub.add_parser(
@@ -238,6 +239,31 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--paper", type=Path, metavar="CSV", help="the paper's table1.csv (default: beside the instances)")
     be.add_argument("--out", type=Path, default=Path("out/bench"), metavar="DIR")
     be.set_defaults(func=_cmd_bench)
+
+    rp = sub.add_parser(
+        "report",
+        help="write report.html for a finished solve run",
+        description="Write DIR/report.html, one self-contained page (images embedded, no network): the problem, "
+        "the state graph with the path taken, the hybrid tree (every node's views, edges coloured by outcome, "
+        "details on click, search), the plan with per-action timings and the stats.",
+        epilog="example:\n  kinotamp report out/k2\n\n" + EXIT_CODES_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    rp.add_argument("run", type=Path, metavar="DIR", help="the --out folder of kinotamp solve")
+    rp.set_defaults(func=_cmd_report)
+
+    rv = sub.add_parser(
+        "render-plan",
+        help="replay a finished solve run's plan as a video",
+        description="Replay the executed plan in the simulator from one camera at real time and write DIR/plan.mp4 "
+        "(DIR/plan.gif where no video encoder is installed).",
+        epilog="example:\n  kinotamp render-plan out/k2 --camera front --fps 25\n\n" + EXIT_CODES_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    rv.add_argument("run", type=Path, metavar="DIR", help="the --out folder of kinotamp solve")
+    rv.add_argument("--camera", default="front", help="front, top, left or right (default front)")
+    rv.add_argument("--fps", type=_positive_float, default=25.0, help="frames per second of robot time (default 25)")
+    rv.set_defaults(func=_cmd_render_plan)
     return parser
 
 
@@ -423,6 +449,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
         _write_text(out / "solution.json", json.dumps(sol.to_dict(), indent=1))
         _write_text(out / "tree.json", sol.tree.to_json())
+        _write_text(out / "graph.json", sol.graph.to_json())
         _write_text(out / "stats.json", json.dumps({"status": sol.status.value, **sol.stats.to_dict()}, indent=1))
         _write_text(out / "domain.pddl", Path(dom).read_text(encoding="utf-8"))
         _write_text(out / "problem.pddl", Path(prob).read_text(encoding="utf-8"))
@@ -440,7 +467,9 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     print(f"violations  {bad}")
     print(f"seconds     {seconds:.1f} (simulation {st.stages['simulation']:.1f}, motion planning "
           f"{st.stages['motion_planning']:.1f}, symbolic {st.stages['symbolic']:.1f})")  # fmt: skip
-    print(f"wrote       {out}/solution.json, tree.json, stats.json, final.png")
+    print(f"wrote       {out}/solution.json, tree.json, stats.json, graph.json, final.png")
+    if args.report:
+        _make_report(out, args.quiet)
     if sol.solved:
         return ExitCode.OK
     return ExitCode.TIMEOUT if sol.status.value == "timeout" else ExitCode.NOT_SOLVED
@@ -511,6 +540,33 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     print(table.read_text(), end="")
     print(f"runs        {ran} run now, {skipped} already in {csv_path}")
     print(f"wrote       {csv_path}, {table} and {png}")
+    return ExitCode.OK
+
+
+def _make_report(run: Path, quiet: bool = False) -> None:
+    from kinotamp.viz.html import write_report
+    from kinotamp.viz.video import render_plan
+
+    def progress(done: int, total: int) -> None:
+        if not quiet and (done == total or done % 25 == 0):
+            print(f"report      rendered {done}/{total} nodes", file=sys.stderr, flush=True)
+
+    page = write_report(run, progress=progress)
+    video = render_plan(run)
+    print(f"wrote       {page} and {video}")
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from kinotamp.viz.html import write_report
+
+    print(f"wrote       {write_report(args.run)}")
+    return ExitCode.OK
+
+
+def _cmd_render_plan(args: argparse.Namespace) -> int:
+    from kinotamp.viz.video import render_plan
+
+    print(f"wrote       {render_plan(args.run, args.camera, args.fps)}")
     return ExitCode.OK
 
 

@@ -377,6 +377,9 @@ class Planner:
                         choice = self._ask(lambda: self.guide.choose_successor(self.ctx, node, children),
                                            lambda: min(children, key=lambda c: (c.distance or 0, c.id)).id)  # fmt: skip
                         current = self.tree[choice.node]
+                        fb = " (fallback)" if choice.fallback else ""
+                        current.notes.append(f"successor chosen by {self.guide.name}{fb} among "
+                                             f"{', '.join(c.name for c in children)}: {choice.reason}")  # fmt: skip
                         self._notify(current, f"{current.action}  -> {current.name}")
                         continue
                     if node.rounds <= cfg.retries:
@@ -394,6 +397,8 @@ class Planner:
                 choice = self._ask(lambda: self.guide.choose_backtrack(self.ctx, node, candidates, feedback),
                                    lambda: max(candidates, key=lambda n: (n.depth, -n.id)).id)  # fmt: skip
                 back = self.tree[choice.node]
+                fb = " (fallback)" if choice.fallback else ""
+                back.notes.append(f"backtracked to from {node.name} by {self.guide.name}{fb}: {choice.reason}")
                 back.backtracked_to += 1
                 back.rounds = 0
                 back.exhausted = False

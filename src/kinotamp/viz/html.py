@@ -1,0 +1,212 @@
+"""``report.html``: one self-contained page about a finished ``kinotamp solve`` run.
+
+It reads the run folder (``tree.json``, ``solution.json``, ``stats.json``, ``graph.json``,
+``scene.json``, the PDDL) and renders every tree node's four views again from its continuous
+state, so a report can be made at any time after the run. Everything is embedded (images as
+data URLs, the script and style inline): the page needs no network and no other file.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+
+from kinotamp.errors import KinoTampError
+from kinotamp.fileio import write_text_atomic
+
+__all__ = ["write_report", "graph_svg", "OUTCOME_COLOURS"]
+
+OUTCOME_COLOURS = {
+    "ok": "#2e9b4f", "no_goal_sample": "#8e6bbf", "goal_in_collision": "#e08a1e", "no_ik": "#c0392b",
+    "no_motion_plan": "#2874a6", "execution_violation": "#d4458f",
+}  # fmt: skip
+
+
+def _jpeg(image: np.ndarray, width: int | None = None, quality: int = 72) -> str:
+    from PIL import Image
+
+    im = Image.fromarray(image)
+    if width is not None and im.width != width:
+        im = im.resize((width, int(im.height * width / im.width)))
+    buf = io.BytesIO()
+    im.save(buf, format="JPEG", quality=quality)
+    return "data:image/jpeg;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def _load(run: Path, name: str) -> dict:
+    p = run / name
+    if not p.is_file():
+        raise KinoTampError(f"{p}: missing; is {run} the output folder of 'kinotamp solve'?")
+    return json.loads(p.read_text(encoding="utf-8"))
+
+
+def graph_svg(graph: dict, path_states: list[int], width: int = 900) -> str:
+    """The state graph laid out by distance to the goal (initial state left, goal right), with
+    the discrete states the plan went through highlighted."""
+    nodes = graph["nodes"]
+    dist = {n["id"]: (n["distance"] if n["distance"] is not None else -1) for n in nodes}
+    far = max(max(dist.values()), 1)
+    layers: dict[int, list[int]] = {}
+    for n in nodes:
+        layers.setdefault(dist[n["id"]], []).append(n["id"])
+    tall = max(len(v) for v in layers.values())
+    h = max(120, 22 * tall + 40)
+    pos = {}
+    for d, ids in layers.items():
+        for i, nid in enumerate(ids):
+            x = 30 + (width - 60) * (1 - d / far) if d >= 0 else 15
+            y = 20 + (h - 40) * (i + 0.5) / len(ids)
+            pos[nid] = (x, y)
+    on_path = set(path_states)
+    steps = set(zip(path_states, path_states[1:]))
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{h}" class="graph">']
+    for e in graph["edges"]:
+        (x1, y1), (x2, y2) = pos[e["source"]], pos[e["target"]]
+        hot = (e["source"], e["target"]) in steps
+        out.append(f'<line x1="{x1:.1f}" y1="{y1:.1f}" x2="{x2:.1f}" y2="{y2:.1f}" stroke="{"#d62728" if hot else "#bbb"}" '
+                   f'stroke-width="{3 if hot else 1}"><title>{html.escape(e["action"])}</title></line>')  # fmt: skip
+    for n in nodes:
+        x, y = pos[n["id"]]
+        fill = "#2e9b4f" if n.get("goal") else ("#d62728" if n["id"] in on_path else "#fff")
+        atoms = html.escape(" ".join(n["atoms"]))
+        out.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="6" fill="{fill}" stroke="#333"><title>s{n["id"]} '
+                   f'({n["distance"]} to goal): {atoms}</title></circle>')  # fmt: skip
+    out.append("</svg>")
+    return "".join(out)
+
+
+STYLE = """
+body{font-family:system-ui,sans-serif;margin:1.2em;color:#222} h1{font-size:1.4em} h2{font-size:1.15em;margin-top:1.4em}
+table{border-collapse:collapse} td,th{border:1px solid #ccc;padding:2px 6px;font-size:.9em} pre{background:#f6f6f6;padding:.5em;overflow:auto;max-height:20em}
+#layout{display:flex;gap:1em;align-items:flex-start} #treeview{flex:1 1 55%;max-height:80vh;overflow:auto;border:1px solid #ddd;padding:.4em}
+#details{flex:1 1 45%;position:sticky;top:0;border:1px solid #ddd;padding:.6em;min-height:10em} #details img{width:49%}
+ul.tree{list-style:none;padding-left:1.1em;margin:0} .tnode{margin:2px 0} .node-el{cursor:pointer;display:inline-flex;align-items:center;gap:.4em;padding:1px 3px;border-radius:3px}
+.node-el:hover{background:#eef} .node-el.sel{background:#cde} .node-el img{width:80px;height:60px;border:1px solid #999}
+.goal{font-weight:bold;color:#2e9b4f} .hidden{display:none} .edge{font-size:.8em;margin-left:1.2em} .sw{display:inline-block;width:.8em;height:.8em;border-radius:2px;margin-right:.3em;vertical-align:middle}
+summary{cursor:pointer}
+"""
+
+SCRIPT = """
+function show(name){
+  const n = NODES[name]; if(!n) return;
+  document.querySelectorAll('.node-el.sel').forEach(e=>e.classList.remove('sel'));
+  const el = document.getElementById('node-'+name); if(el) el.classList.add('sel');
+  const d = document.getElementById('details');
+  let h = '<h3>'+name+(n.goal?' (goal)':'')+'</h3><div class="action">action: <b>'+(n.action||'(root)')+'</b></div>';
+  h += '<div>'+n.views.map((v,i)=>'<img class="view" alt="'+VIEWS[i]+'" title="'+VIEWS[i]+'" src="'+v+'">').join('')+'</div>';
+  if(n.params) h += '<details><summary>sampled parameters</summary><pre>'+esc(JSON.stringify(n.params,null,1))+'</pre></details>';
+  if(n.notes.length) h += '<div><b>guide</b><ul>'+n.notes.map(t=>'<li>'+esc(t)+'</li>').join('')+'</ul></div>';
+  if(n.edges.length) h += '<div><b>refinements tried here</b><ul>'+n.edges.map(e=>'<li><span class="sw" style="background:'+COLOURS[e.outcome]+'"></span>'+esc(e.action)+' (round '+e.round+'): '+esc(e.text)+'</li>').join('')+'</ul></div>';
+  d.innerHTML = h;
+}
+function esc(t){return String(t).replace(/&/g,'&amp;').replace(/</g,'&lt;').replace(/>/g,'&gt;');}
+function search(q){
+  q = q.trim().toLowerCase();
+  document.querySelectorAll('.tnode').forEach(li=>{
+    const hit = !q || li.dataset.name.toLowerCase()===q || li.dataset.action.toLowerCase().includes(q);
+    li.querySelector('.node-el').style.outline = (q && hit) ? '2px solid #d62728' : '';
+    if(q && hit){ let p = li.parentElement; while(p){ if(p.tagName==='DETAILS') p.open = true; p = p.parentElement; } }
+  });
+}
+function expandAll(open){ document.querySelectorAll('#treeview details').forEach(d=>d.open=open); }
+"""
+
+
+def write_report(run: str | Path, out: str | Path | None = None, progress=None) -> Path:
+    """Write ``run/report.html`` (or ``out``) for a finished solve run; returns its path."""
+    import kinotamp.world  # noqa: F401  (MUJOCO_GL before MuJoCo)
+    from kinotamp.viz.state import pose_world
+    from kinotamp.world.mujoco_world import World
+    from kinotamp.world.render import VIEWS, Renderer, composite
+    from kinotamp.world.scene import load_scene
+
+    run = Path(run)
+    tree = _load(run, "tree.json")["nodes"]
+    sol = _load(run, "solution.json")
+    stats = _load(run, "stats.json")
+    graph = _load(run, "graph.json")
+    scene = load_scene(run / "scene.json")
+    world = World(scene)
+    by_id = {n["id"]: n for n in tree}
+    final_name = sol["actions"][-1]["node"] if sol["actions"] else "h0"
+    path_ids = []
+    nid = int(final_name[1:])
+    while nid is not None:
+        path_ids.append(nid)
+        nid = by_id[nid]["parent"]
+    path_ids.reverse()
+    on_path = set(path_ids)
+    data = {}
+    with Renderer(world, 320, 240) as r:
+        for k, n in enumerate(tree):
+            pose_world(world, n["continuous_state"])
+            views = r.views()
+            edges = []
+            for e in n["edges"]:
+                v = e["violation"]
+                edges.append({"action": e["action"], "round": e["round"], "outcome": "ok" if v is None else v["kind"],
+                              "text": f"feasible, leads to h{e['child']}" if v is None else v["detail"]})  # fmt: skip
+            data[n["name"]] = {
+                "action": n["action"], "params": n["params"] or None, "notes": n.get("notes", []),
+                "goal": n["distance_to_goal"] == 0, "edges": edges,
+                "views": [_jpeg(views[v], 240) for v in VIEWS], "thumb": _jpeg(composite(views), 80, 60),
+            }  # fmt: skip
+            if progress is not None:
+                progress(k + 1, len(tree))
+
+    def li(n: dict) -> str:
+        d = data[n["name"]]
+        label = f'{n["name"]} {html.escape(n["action"] or "(root)")}'
+        cls = "goal" if d["goal"] else ""
+        swatches = "".join(f'<span class="sw" title="{html.escape(e["action"])}: {html.escape(e["text"])}" '
+                           f'style="background:{OUTCOME_COLOURS[e["outcome"]]}"></span>' for e in d["edges"])  # fmt: skip
+        head = (f'<span class="node-el {cls}" id="node-{n["name"]}" onclick="show(\'{n["name"]}\')">'
+                f'<img src="{d["thumb"]}" alt="{n["name"]}"><span>{label}</span></span><span class="edge">{swatches}</span>')  # fmt: skip
+        attrs = f'class="tnode" data-name="{n["name"]}" data-action="{html.escape(n["action"] or "")}"'
+        if not n["children"]:
+            return f"<li {attrs}>{head}</li>"
+        kids = "".join(li(by_id[c]) for c in n["children"])
+        opened = " open" if n["id"] in on_path else ""
+        return f'<li {attrs}><details{opened}><summary>{head}</summary><ul class="tree">{kids}</ul></details></li>'
+
+    legend = " ".join(f'<span class="sw" style="background:{c}"></span>{k.replace("_", " ")}' for k, c in OUTCOME_COLOURS.items())
+    plan_rows = "".join(
+        f"<tr><td>{a['index'] + 1}</td><td>{html.escape(a['action'])}</td><td>{a['node']}</td><td>{a['sim_seconds']:.2f}</td>"
+        f"<td>{a['motion_cost']:.2f}</td><td>{sum(s['trajectory']['duration'] for s in a.get('segments', [])):.2f}</td></tr>"
+        for a in sol["actions"]
+    )  # fmt: skip
+    stage_rows = "".join(f"<tr><td>{k}</td><td>{v:.3f}</td></tr>" for k, v in stats["stages_s"].items())
+    pose_world(world, by_id[path_ids[-1]]["continuous_state"])
+    with Renderer(world, 320, 240) as r:
+        final = composite(r.views())
+    domain_text = (run / "domain.pddl").read_text(encoding="utf-8") if (run / "domain.pddl").is_file() else ""
+    problem_text = (run / "problem.pddl").read_text(encoding="utf-8") if (run / "problem.pddl").is_file() else ""
+    path_states = [by_id[i]["discrete_state"]["graph_node"] for i in path_ids]
+    page = f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>kinotamp: {html.escape(sol['problem'])}</title><style>{STYLE}</style></head>
+<body>
+<h1>kinotamp: {html.escape(sol['problem'])} ({html.escape(sol['domain'])}, {html.escape(sol['robot'])}): {html.escape(sol['status'])}</h1>
+<p>{len(sol['actions'])} actions; {stats['nodes']} tree nodes, {stats['refinements']} refinements ({stats['feasible_refinements']} feasible),
+{stats['retries']} retries, {stats['backtracks']} backtracks; {stats['wall_s']:.1f} s. Violations: {html.escape(json.dumps(stats['violations']))}.</p>
+<h2>Problem</h2><details><summary>domain and problem PDDL</summary><pre>{html.escape(domain_text)}</pre><pre>{html.escape(problem_text)}</pre></details>
+<h2>Final state</h2><img alt="final views" src="{_jpeg(final)}">
+<h2>Discrete state graph</h2><p>Initial state on the left, goal (green) on the right; the plan's states and actions in red.</p>{graph_svg(graph, path_states)}
+<h2>Hybrid tree</h2><p>Click a node for its four views, action, parameters and the guide's words. Refinements: {legend}</p>
+<p><input id="search" placeholder="search: node name or action" oninput="search(this.value)" size="40">
+<button onclick="expandAll(true)">expand all</button> <button onclick="expandAll(false)">collapse all</button></p>
+<div id="layout"><div id="treeview"><ul class="tree">{li(by_id[0])}</ul></div><div id="details">Click a node.</div></div>
+<h2>Plan</h2><table><tr><th>#</th><th>action</th><th>node</th><th>simulated s</th><th>motion cost (rad)</th><th>trajectory s</th></tr>{plan_rows}</table>
+<h2>Time by stage</h2><table><tr><th>stage</th><th>s</th></tr>{stage_rows}</table>
+<script>const VIEWS = {json.dumps(list(VIEWS))}; const COLOURS = {json.dumps(OUTCOME_COLOURS)};
+const NODES = {json.dumps({k: {kk: vv for kk, vv in v.items() if kk != "thumb"} for k, v in data.items()})};
+{SCRIPT}</script>
+</body></html>
+"""
+    out = Path(out) if out is not None else run / "report.html"
+    write_text_atomic(out, page)
+    return out

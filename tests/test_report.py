@@ -1,0 +1,92 @@
+"""The HTML report (opened in a real headless Chromium) and the plan video."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+KINOTAMP = [sys.executable, "-m", "kinotamp.cli"]
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report") / "k2"
+    p = subprocess.run([*KINOTAMP, "solve", "kitchen", "--n", "2", "--seed", "0", "--workers", "1", "--quiet",
+                        "--report", "--out", str(out)], capture_output=True, text=True)  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    return out
+
+
+def _chromium() -> str:
+    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    if exe is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium is not installed (.ci/run installs Debian's chromium)")
+        pytest.skip("chromium is not installed")
+    return exe
+
+
+def test_report_loads_cleanly_shows_every_node_and_details_on_click(run_dir):
+    from playwright.sync_api import sync_playwright
+
+    tree = json.loads((run_dir / "tree.json").read_text())["nodes"]
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=_chromium(), args=["--no-sandbox"])
+        page = browser.new_page()
+        problems: list[str] = []
+        page.on("console", lambda m: problems.append(m.text) if m.type in ("error", "warning") else None)
+        page.on("pageerror", lambda e: problems.append(str(e)))
+        page.on("request", lambda r: problems.append(f"network: {r.url}") if not r.url.startswith(("file:", "data:")) else None)
+        page.goto((run_dir / "report.html").as_uri())
+        assert page.locator(".tnode").count() == len(tree)
+        target = next(n for n in tree if n["action"] and n["action"].startswith("putdown"))
+        page.click(f"#node-{target['name']}")
+        assert page.locator("#details img.view").count() == 4
+        assert target["action"] in page.inner_text("#details")
+        page.fill("#search", target["name"])
+        assert page.locator(f"#node-{target['name']}").is_visible()
+        browser.close()
+    assert problems == []
+
+
+def test_plan_video_has_one_frame_per_interval_and_matches_the_first_and_last_views(run_dir):
+    import imageio.v2 as imageio
+
+    from kinotamp.viz.video import plan_duration
+
+    sol = json.loads((run_dir / "solution.json").read_text())
+    video = run_dir / "plan.mp4"
+    assert video.is_file()
+    frames = [f for f in imageio.get_reader(video)]
+    assert len(frames) == math.floor(plan_duration(sol) * 25 + 1e-9) + 1
+    final = np.asarray(Image.open(run_dir / "final" / "front.png").convert("RGB"), float)
+    assert np.abs(frames[-1].astype(float) - final).mean() < 6
+    from kinotamp.viz.state import pose_world
+    from kinotamp.world import build_world, load_scene
+    from kinotamp.world.render import Renderer
+
+    world = build_world(load_scene(run_dir / "scene.json"))
+    pose_world(world, json.loads((run_dir / "tree.json").read_text())["nodes"][0]["continuous_state"])
+    with Renderer(world) as r:
+        first = r.render("front").astype(float)
+    assert np.abs(frames[0].astype(float) - first).mean() < 6
+    assert np.abs(frames[0].astype(float) - frames[len(frames) // 2].astype(float)).mean() > 0.5  # the arm moved
+
+
+def test_render_plan_other_camera_and_a_bad_one(run_dir, tmp_path):
+    shutil.copytree(run_dir, tmp_path / "r")
+    p = subprocess.run([*KINOTAMP, "render-plan", str(tmp_path / "r"), "--camera", "top", "--fps", "10"],
+                       capture_output=True, text=True)  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    p = subprocess.run([*KINOTAMP, "render-plan", str(tmp_path / "r"), "--camera", "ceiling"], capture_output=True, text=True)
+    assert p.returncode == 3 and "no camera 'ceiling'" in p.stderr and "front" in p.stderr
+    p = subprocess.run([*KINOTAMP, "report", str(tmp_path / "nothing")], capture_output=True, text=True)
+    assert p.returncode == 3 and "tree.json: missing" in p.stderr
