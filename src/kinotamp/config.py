@@ -50,6 +50,7 @@ class PlannerConfig:
     topk_timeout: float = 60.0  # s for K*
     retries: int = 5  # refinement retries at a node before backtracking (the paper's K)
     max_backtracks: int = 3  # times one node may be resumed from
+    max_revisits: int = 1  # times a branch may return to a discrete state it has been in
     timeout: float = 600.0  # s for the whole search
     workers: int = 0  # processes refining candidates; 0: one per core, 1: in this process
     seed: int = 0

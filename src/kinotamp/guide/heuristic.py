@@ -1,12 +1,13 @@
 """The default, offline guide: no network, no images.
 
 Successor: the child nearest to a goal in the state graph, then the cheapest motion, then the
-first made. Backtrack: use the violation feedback. The objects the failed refinements name (the one being
-moved, and the blockers: the block that occupies a placement, the tower the forearm hits) are in
-conflict, and where each of them stands is decided by the bottom of its stack (its *root*). The
-search backs up to just before the most recent action on the current branch that moved a root,
-so that placement is sampled afresh (the block put down too close to where the tower now stands
-goes elsewhere, and what stands on it follows). Failing that: a node whose discrete state can act
+first made. Backtrack: use the violation feedback. The blockers the failed refinements name (the block that
+occupies a placement, the tower the forearm hits) are in conflict, and where each of them stands
+is decided by the bottom of its stack (its *root*). The search backs up to just before the most
+recent action on the current branch that moved a blocker's root, so that placement is sampled
+afresh (the block put down too close to where the tower now stands goes elsewhere, and what
+stands on it follows; the food that took the stove's last good spot moves over). With no blocker
+named, the same for the object that was being moved. Failing that: a node whose discrete state can act
 on a blocker (an outgoing action names it), so that object can be moved first; then the deepest
 node (the most recent decision, so little work is thrown away), then the nearest to a goal, then
 the least often resumed.
@@ -59,15 +60,17 @@ class HeuristicGuide:
     ) -> Choice:
         self.stats.calls += 1
         block = blockers(feedback, ctx.movable)
-        conflict = set(block) | {v.objects[0] for v in feedback if v.objects and v.objects[0] in ctx.movable}
-        roots = {root(stuck.atoms, o, ctx.movable) for o in conflict}
+        moving = {v.objects[0] for v in feedback if v.objects and v.objects[0] in ctx.movable}
         allowed = {n.id for n in candidates}
-        for n in reversed(ctx.tree.path_to(stuck.id)[1:]):
-            moved = set(n.action.split()[1:]) & roots if n.action else set()
-            if moved and n.parent in allowed:
-                p = ctx.tree[n.parent]
-                return Choice(p.id, f"{p.name}: undo '{n.action}', the latest move of {', '.join(sorted(moved))}, "
-                                    f"under {', '.join(sorted(conflict))} (in conflict)")  # fmt: skip
+        # first what stands in the way, then what was being moved
+        for conflict in (block, moving):
+            roots = {root(stuck.atoms, o, ctx.movable) for o in conflict}
+            for n in reversed(ctx.tree.path_to(stuck.id)[1:]):
+                moved = set(n.action.split()[1:]) & roots if n.action else set()
+                if moved and n.parent in allowed:
+                    p = ctx.tree[n.parent]
+                    return Choice(p.id, f"{p.name}: undo '{n.action}', the latest move of {', '.join(sorted(moved))}, "
+                                        f"under {', '.join(sorted(conflict))} (in conflict)")  # fmt: skip
 
         def can_move_blocker(n: HybridNode) -> bool:
             return bool(block) and any(

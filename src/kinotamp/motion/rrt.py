@@ -11,6 +11,7 @@ returned path never grazes an obstacle between OMPL's samples.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from dataclasses import dataclass
 
@@ -24,6 +25,8 @@ from kinotamp.motion.collision import CollisionChecker, Contact
 __all__ = ["RRTQuery", "RRTResult", "plan_path"]
 
 ou.setLogLevel(ou.LogLevel.LOG_NONE)
+
+ESCAPE = 0.05  # rad around a start that lies inside the safety margin
 
 
 @dataclass(frozen=True, slots=True)
@@ -66,11 +69,19 @@ def plan_path(query: RRTQuery, checker: CollisionChecker, attempts: int = 2) -> 
 def _plan_once(query: RRTQuery, checker: CollisionChecker) -> RRTResult:
     t0 = time.perf_counter()
     start, goal = np.asarray(query.start, float), np.asarray(query.goal, float)
-    for label, q in (("start", start), ("goal", goal)):
-        hit = checker.contact(q)
-        if hit is not None:
-            return RRTResult(None, time.perf_counter() - t0, f"the {label} configuration is in collision: {hit}", hit)
-    if checker.segment_contact(start, goal, query.edge_step) is None:  # the straight line is free
+    hit = checker.contact(goal)
+    if hit is not None:
+        return RRTResult(None, time.perf_counter() - t0, f"the goal configuration is in collision: {hit}", hit)
+    hit = checker.contact(start)
+    escape = 0.0
+    if hit is not None:
+        if hit.depth >= 0:  # a real contact: the arm is stuck
+            return RRTResult(None, time.perf_counter() - t0, f"the start configuration is in collision: {hit}", hit)
+        # The executed arm ended a little off its plan, inside the safety margin but touching nothing:
+        # let the path leave through the margin (states within ESCAPE rad of the start that touch nothing).
+        escape = ESCAPE
+    valid = _validity(checker, start, escape)
+    if _segment_ok(valid, start, goal, query.edge_step):  # the straight line is free
         return RRTResult(np.stack([start, goal]), time.perf_counter() - t0)
     dof = len(start)
     ou.RNG.setSeed(int(query.seed) % (2**31 - 1) + 1)
@@ -81,7 +92,7 @@ def _plan_once(query: RRTQuery, checker: CollisionChecker) -> RRTResult:
         bounds.setHigh(i, float(hi))
     space.setBounds(bounds)
     setup = og.SimpleSetup(space)
-    setup.setStateValidityChecker(lambda s: checker.valid([s[i] for i in range(dof)]))
+    setup.setStateValidityChecker(lambda s: valid([s[i] for i in range(dof)]))
     si = setup.getSpaceInformation()
     si.setStateValidityCheckingResolution(query.resolution)
     a, b = space.allocState(), space.allocState()
@@ -109,7 +120,29 @@ def _plan_once(query: RRTQuery, checker: CollisionChecker) -> RRTResult:
         setup.clear()
         del setup, planner, si, space, bounds, a, b
     path[0], path[-1] = start, goal
-    hit = checker.path_contact(path, query.edge_step)
-    if hit is not None:
-        return RRTResult(None, time.perf_counter() - t0, f"the smoothed path touches an obstacle: {hit}", hit)
+    for a, b in zip(path[:-1], path[1:]):
+        if not _segment_ok(valid, a, b, query.edge_step):
+            hit = checker.path_contact(np.stack([a, b]), query.edge_step)
+            return RRTResult(None, time.perf_counter() - t0, f"the smoothed path touches an obstacle: {hit}", hit)
     return RRTResult(path, time.perf_counter() - t0)
+
+
+def _validity(checker: CollisionChecker, start: np.ndarray, escape: float):
+    """The state validity test: collision-free, or (with ``escape`` > 0) near the start and
+    within the margin only, touching nothing."""
+    if escape <= 0:
+        return checker.valid
+
+    def valid(q) -> bool:
+        hit = checker.contact(q)
+        if hit is None:
+            return True
+        return hit.depth < 0 and float(np.abs(np.asarray(q) - start).max()) <= escape
+
+    return valid
+
+
+def _segment_ok(valid, q0, q1, step: float) -> bool:
+    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+    n = max(1, math.ceil(float(np.abs(q1 - q0).max()) / step))
+    return all(valid(q0 + (q1 - q0) * (i / n)) for i in range(n + 1))

@@ -373,6 +373,10 @@ class Planner:
                     node.backtracked_to = cfg.max_backtracks
                 else:
                     children = self._expand(node)
+                    # a child back in a discrete state this branch has already been in often enough
+                    # goes round a loop (stack, unstack, stack...): it counts as no successor
+                    seen = Counter(n.state for n in self.tree.path_to(node.id))
+                    children = [c for c in children if seen[c.state] <= cfg.max_revisits]
                     if children:
                         choice = self._ask(lambda: self.guide.choose_successor(self.ctx, node, children),
                                            lambda: min(children, key=lambda c: (c.distance or 0, c.id)).id)  # fmt: skip

@@ -30,7 +30,8 @@ def abstract(world: World) -> frozenset[str]:
 
 
 # Where put-down places a block: the part of the table in front of the PR2's left arm that it
-# reaches from above at table height, kept off the torso (measured: x 0.34-0.70, y 0.07-0.61).
+# reaches from above at table height (measured: x 0.34-0.70, y 0.07-0.61), kept 4 cm further off
+# the torso than that (a block put down at x = 0.40 can be out of reach later).
 TABLE_AREA = ((0.575, 0.35), (0.125, 0.24))
 
 

@@ -66,6 +66,21 @@ def _split(rng: np.random.Generator, blocks: list[str], stacks: int) -> Stacks:
     return tuple(tuple(order[a:b]) for a, b in zip(bounds, bounds[1:]))
 
 
+# The PR2 reaches the top of a six-block tower from above, no higher (see the scene's torso).
+MAX_HEIGHT = 6
+
+
+def _split_capped(rng: np.random.Generator, blocks: list[str], lo: int, hi: int) -> Stacks:
+    """Like :func:`_split` with between ``lo`` and ``hi`` stacks, none taller than MAX_HEIGHT
+    (redrawn until so; for n <= 6 the first draw always is, so those instances are unchanged)."""
+    need = -(-len(blocks) // MAX_HEIGHT)
+    lo, hi = max(lo, need), max(hi, need)
+    while True:
+        stacks = _split(rng, blocks, int(rng.integers(lo, hi + 1)))
+        if max(len(x) for x in stacks) <= MAX_HEIGHT:
+            return stacks
+
+
 def _canonical(stacks: Stacks) -> frozenset[tuple[str, ...]]:
     return frozenset(stacks)
 
@@ -78,9 +93,9 @@ def generate(n: int, seed: int) -> BlocksworldInstance:
     rng = np.random.default_rng([seed, n, 0xB10C])
     blocks = [COLOURS[i] for i in sorted(rng.choice(len(COLOURS), size=n, replace=False))]
     blocks = [blocks[i] for i in rng.permutation(n)]
-    init = _split(rng, blocks, int(rng.integers(2, min(3, n) + 1)))
+    init = _split_capped(rng, blocks, 2, min(3, n))
     while True:
-        goal = _split(rng, blocks, int(rng.integers(1, min(3, n) + 1)))
+        goal = _split_capped(rng, blocks, 1, min(3, n))
         if _canonical(goal) != _canonical(init):
             break
     return BlocksworldInstance(n, seed, tuple(blocks), init, goal)
