@@ -16,7 +16,6 @@ from kinotamp.search.planner import Planner, SolveStatus, solve
 from kinotamp.search.tree import HybridTree
 from kinotamp.symbolic.pddl import load_task
 from kinotamp.world import build_world
-from kinotamp.world.abstraction import disagreement
 from vlm_server import ScriptedVLM
 
 

@@ -10,7 +10,6 @@ and leave the world in the state the primitive ends in; each returns a :class:`R
 from __future__ import annotations
 
 import math
-import time
 from collections import Counter
 from dataclasses import dataclass, field
 from enum import Enum
@@ -26,6 +25,7 @@ from kinotamp.motion.ik import IKSolver
 from kinotamp.motion.placements import Placement, PlaceTarget, packing_order, sample_placement
 from kinotamp.motion.rrt import RRTQuery, plan_path
 from kinotamp.motion.timing import hold, time_parameterise
+from kinotamp.stopwatch import Stopwatch
 from kinotamp.world.mujoco_world import World
 from kinotamp.world.robots import HAND
 
@@ -111,17 +111,6 @@ class Refinement:
         return out
 
 
-class _Clock:
-    def __init__(self, times: dict[str, float]) -> None:
-        self.times = times
-        self.t = time.perf_counter()
-
-    def lap(self, stage: str) -> None:
-        now = time.perf_counter()
-        self.times[stage] += now - self.t
-        self.t = now
-
-
 def _yaw(rot: np.ndarray) -> float:
     return math.atan2(rot[1, 0], rot[0, 0])
 
@@ -149,7 +138,7 @@ class Refiner:
         c = self.config
         return time_parameterise(path, self.vel, self.acc, c.control_dt, c.slow if slow else c.speed)
 
-    def _goal_configs(self, samples, seed_q, rng, ref: Refinement, clock: _Clock, carry=None, allow=(), after=None):
+    def _goal_configs(self, samples, seed_q, rng, ref: Refinement, clock: Stopwatch, carry=None, allow=(), after=None):
         """IK and collision checks of (pose, pre-pose, payload) samples, in order; yields the
         (q_goal, q_pre, payload) that pass, and records why the others failed. ``after(q_goal,
         q_pre, payload)`` checks what follows the goal (the lift, the back-off) and returns the
@@ -210,7 +199,7 @@ class Refiner:
             hit = after(q_goal, q_pre, payload)
         return hit
 
-    def _plan(self, start, goals, ref: Refinement, clock: _Clock, seed: int, carry=None, opening=None):
+    def _plan(self, start, goals, ref: Refinement, clock: Stopwatch, seed: int, carry=None, opening=None):
         """RRT-Connect from ``start`` to the first goal configuration it can reach."""
         last = None
         for k, (q_goal, q_pre, payload) in enumerate(goals):
@@ -244,7 +233,7 @@ class Refiner:
         """Grasp ``obj`` (standing on the geom ``support``) and lift it by the retreat distance."""
         w, c = self.world, self.config
         ref = Refinement("pick", obj)
-        clock = _Clock(ref.times)
+        clock = Stopwatch(ref.times)
         self.checker.sync()
         pos, quat = w.object_pose(obj)
         obj_pose = Pose.from_pos_quat(pos, quat)
@@ -304,7 +293,7 @@ class Refiner:
         """Put the carried ``obj`` down on ``target``, open the hand and back off."""
         w, c = self.world, self.config
         ref = Refinement("place", obj)
-        clock = _Clock(ref.times)
+        clock = Stopwatch(ref.times)
         self.checker.sync()
         carry = self.carried(obj)
         size = w.object_size(obj)

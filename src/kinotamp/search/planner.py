@@ -17,7 +17,6 @@ from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
 
-import numpy as np
 
 from kinotamp.config import PlannerConfig
 from kinotamp.domains.registry import (
@@ -33,6 +32,7 @@ from kinotamp.motion.feedback import ViolationKind
 from kinotamp.motion.refine import STAGES
 from kinotamp.search.expand import RefineJob, job_seed, make_expander
 from kinotamp.search.tree import Attempt, HybridNode, HybridTree
+from kinotamp.stopwatch import Stopwatch
 from kinotamp.symbolic.graph import StateGraph, plan_state_graph
 from kinotamp.symbolic.pddl import Task, load_task
 from kinotamp.world.abstraction import disagreement
@@ -157,19 +157,6 @@ class Progress:
     message: str
 
 
-class _Clock:
-    def __init__(self, stages: dict[str, float]) -> None:
-        self.stages = stages
-        self.t = time.perf_counter()
-
-    def lap(self, stage: str) -> float:
-        now = time.perf_counter()
-        dt = now - self.t
-        self.stages[stage] += dt
-        self.t = now
-        return dt
-
-
 def make_guide(config: PlannerConfig):
     if config.guide == "heuristic":
         from kinotamp.guide.heuristic import HeuristicGuide
@@ -201,8 +188,7 @@ class Planner:
     ) -> None:
         self.t0 = time.perf_counter() if started is None else started
         self.stats = SearchStats()
-        self.clock = _Clock(self.stats.stages)
-        self.clock.t = self.t0  # reading the files before counts as set-up
+        self.clock = Stopwatch(self.stats.stages, start=self.t0)  # reading the files counts as set-up
         self.task, self.scene, self.config = task, scene, config
         self.domain = domain_for_pddl(task.domain_name, scene.domain)
         self.binding = get_binding(self.domain)
