@@ -11,5 +11,5 @@ fi
 .venv/bin/python -m pip install --quiet --upgrade pip
 .venv/bin/python -m pip install --quiet -e '.[test]'
 if [ "${1:-}" != "--no-demo" ]; then
-  .venv/bin/kinotamp solve blocksworld --out out/example
+  .venv/bin/kinotamp solve blocksworld --report --out out/example
 fi

@@ -107,8 +107,10 @@ def plot(rows: list[dict], path: str | Path, paper: dict | None = None) -> Path:
         axes[1][j].set_ylabel("mean planning time of successes (s)")
         axes[1][j].set_yscale("log")
         axes[1][j].set_xlabel("n")
+        sizes = sorted({n for (_, dd, n) in s if dd == d})
         for ax in axes[:, j]:
             ax.grid(alpha=0.3)
+            ax.set_xticks(sizes)
     axes[0][0].legend(fontsize=8)
     fig.tight_layout()
     path = Path(path)
