@@ -26,7 +26,7 @@ from kinotamp.domains.registry import (
     goal_scene_for_task,
     scene_for_task,
 )
-from kinotamp.errors import GuideError, SceneError
+from kinotamp.errors import SceneError
 from kinotamp.guide.base import Choice, GuideContext
 from kinotamp.motion.feedback import ViolationKind
 from kinotamp.motion.refine import STAGES
@@ -415,10 +415,7 @@ class Planner:
 
     def _ask(self, call, fallback) -> Choice:
         self.clock.lap("bookkeeping")
-        try:
-            choice = call()
-        except GuideError:
-            raise
+        choice = call()
         self.clock.lap("guide")
         if not 0 <= choice.node < len(self.tree):  # a guide must name a node of the tree
             choice = Choice(fallback(), f"guide named unknown node {choice.node}", True)
