@@ -66,3 +66,14 @@ def test_table_marks_cells_where_nothing_succeeded_as_timeout():
     text = markdown_table(rows, paper)
     assert "| kinotamp ours | 0% / Timeout (0/1) |" in text
     assert "PDDLStream (paper) | 0% / Timeout |" in text
+
+
+def test_generated_kitchen_with_extra_distractors(tmp_path):
+    from kinotamp.bench.runner import generated_instances
+    from kinotamp.world import load_scene
+
+    (inst,) = generated_instances("kitchen", [6], 1, tmp_path, extra_distractors=8)
+    scene = load_scene(inst.scene_file)
+    assert len(scene.fixtures) == 20 and inst.name.endswith("-x8")  # 12 of the paper's layout + 8
+    p = run("bench", "--extra-distractors", "3", "--out", str(tmp_path / "b"))
+    assert p.returncode == ExitCode.BAD_INPUT and "--set generated --domain kitchen" in p.stderr

@@ -230,6 +230,8 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--set", dest="instance_set", choices=("paper", "generated"), default="paper",
                     help="the paper's own trials (default) or seeded fresh instances")  # fmt: skip
     be.add_argument("--instances-dir", type=Path, metavar="DIR", help="where the paper's converted trials are")
+    be.add_argument("--extra-distractors", type=_nonneg_int, default=0, metavar="K",
+                    help="with --set generated --domain kitchen: K more grey distractors on the table")  # fmt: skip
     be.add_argument("--methods", default="ours,ours-bfs,sequencing-first",
                     help="comma-separated: ours, ours-bfs, ours-vlm, sequencing-first, llm3")  # fmt: skip
     be.add_argument("--timeout", type=_positive_float, default=600.0, metavar="S", help="per run (default 600)")
@@ -521,9 +523,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     instances = []
     for d in domains:
         if args.instance_set == "paper":
+            if args.extra_distractors:
+                raise _BadOutput("--extra-distractors goes with --set generated --domain kitchen")
             instances += paper_instances(d, args.n, args.instances, args.instances_dir)
         else:
-            instances += generated_instances(d, args.n, args.instances, args.out / "instances")
+            instances += generated_instances(d, args.n, args.instances, args.out / "instances", args.extra_distractors)
     specs = [RunSpec(i, m, args.timeout) for i in instances for m in methods]
     jobs = args.jobs or os.cpu_count() or 1
     csv_path = args.out / "results.csv"

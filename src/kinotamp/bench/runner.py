@@ -83,8 +83,9 @@ def paper_instances(domain: str, ns, count: int, root: Path | None = None) -> li
     return out
 
 
-def generated_instances(domain: str, ns, count: int, folder: Path) -> list[Instance]:
-    """Seeded fresh instances (seeds 0..count-1), written under ``folder``."""
+def generated_instances(domain: str, ns, count: int, folder: Path, extra_distractors: int = 0) -> list[Instance]:
+    """Seeded fresh instances (seeds 0..count-1), written under ``folder``; for the kitchen,
+    ``extra_distractors`` more grey blocks at random free spots."""
     from kinotamp.domains import get_domain
     from kinotamp.domains.registry import build_scene_for
     from kinotamp.fileio import write_text_atomic
@@ -94,12 +95,20 @@ def generated_instances(domain: str, ns, count: int, folder: Path) -> list[Insta
     for n in ns:
         for seed in range(count):
             inst = spec.generate(n, seed)
-            d = Path(folder) / inst.name
+            name = inst.name + (f"-x{extra_distractors}" if extra_distractors else "")
+            d = Path(folder) / name
             dom, prob = spec.write(n, seed, d)
             scene = d / "scene.json"
             if not scene.exists():
-                write_text_atomic(scene, build_scene_for(domain, inst).to_json())
-            out.append(Instance(domain, n, inst.name, seed, str(dom), str(prob), str(scene)))
+                x0 = build_scene_for(domain, inst)
+                if extra_distractors:
+                    if domain != "kitchen":
+                        raise ConfigError("extra distractors are for the kitchen only")
+                    from kinotamp.domains.kitchen.scene import with_extra_distractors
+
+                    x0 = with_extra_distractors(x0, extra_distractors, seed)
+                write_text_atomic(scene, x0.to_json())
+            out.append(Instance(domain, n, name, seed, str(dom), str(prob), str(scene)))
     return out
 
 

@@ -59,3 +59,40 @@ def build_scene(inst: KitchenInstance, seed: int | None = None) -> Scene:
         robot="iiwa", table=TABLE, objects=objects, fixtures=_distractors(), regions=(SINK, STOVE),
         cameras=CAMERAS, domain="kitchen",
     )  # fmt: skip
+
+
+def with_extra_distractors(scene: Scene, count: int, seed: int) -> Scene:
+    """``scene`` with ``count`` more grey distractors at random free spots of the table: clear of
+    the robot's base, the food slots, the sink, the stove and the put-down area, and of each other
+    (the paper's Kitchen, made harder)."""
+    from kinotamp.domains.kitchen.binding import TABLE_AREA
+    from kinotamp.errors import SceneError
+
+    rng = np.random.default_rng([seed, count, 0xD15])
+    (ax, ay), (ahx, ahy) = TABLE_AREA
+    boxes = [*scene.objects, *scene.fixtures]
+    extra: list[Box] = []
+    half = DISTRACTOR[0] / 2
+    for _ in range(2000):
+        if len(extra) == count:
+            break
+        x, y = float(rng.uniform(-0.35, 0.75)), float(rng.uniform(-0.68, 0.68))
+        if np.hypot(x, y) < 0.25:  # the iiwa's base
+            continue
+        if abs(x - ax) < ahx + half + 0.06 and abs(y - ay) < ahy + half + 0.06:
+            continue
+        if any(abs(x - r.center[0]) < r.size[0] / 2 + half + 0.05 and abs(y - r.center[1]) < r.size[1] / 2 + half + 0.05
+               for r in scene.regions):  # fmt: skip
+            continue
+        if any(np.hypot(x - sx, y - sy) < 0.12 for sx, sy in SLOTS):
+            continue
+        if any(abs(x - b.pos[0]) < b.size[0] / 2 + half + 0.04 and abs(y - b.pos[1]) < b.size[1] / 2 + half + 0.04
+               for b in [*boxes, *extra]):  # fmt: skip
+            continue
+        extra.append(Box(f"distractor{len(scene.fixtures) + len(extra)}", DISTRACTOR, (x, y, DISTRACTOR[2] / 2),
+                         rgba=(0.45, 0.45, 0.45, 1)))  # fmt: skip
+    if len(extra) < count:
+        raise SceneError(f"room for only {len(extra)} more distractors on the kitchen table, asked for {count}")
+    import dataclasses
+
+    return dataclasses.replace(scene, fixtures=(*scene.fixtures, *extra))
