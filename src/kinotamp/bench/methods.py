@@ -114,10 +114,9 @@ class _Refining:
         return None, None, out.refinement.violation
 
     def goal_reached(self, state, snapshot) -> bool:
-        self.world.restore(snapshot)
-        observed = self.binding.abstract(self.world)
-        geo = set(self.binding.GEOMETRIC)
-        return all((a in observed) if a.strip("()").split()[0] in geo else (a in state) for a in self.task.goal_pos)
+        from kinotamp.search.planner import goal_missing
+
+        return not goal_missing(self.task, self.binding, self.world, snapshot, state)
 
     def elapsed(self) -> float:
         return time.perf_counter() - self.t0

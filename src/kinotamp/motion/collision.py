@@ -39,7 +39,7 @@ from kinotamp.geometry import Pose
 from kinotamp.world.mujoco_world import World, build_spec
 from kinotamp.world.robots import ROBOT_GROUP
 
-__all__ = ["Carry", "Contact", "CollisionChecker", "CARRY_MARGIN"]
+__all__ = ["Carry", "Contact", "CollisionChecker", "CARRY_MARGIN", "segment_states"]
 
 W, O, A, H, C, S, P = 1, 2, 4, 8, 16, 32, 64  # P: an object probed alone, robot ignored
 CARRY_MARGIN = 0.003  # a carried object is inflated by 3 mm
@@ -176,10 +176,8 @@ class CollisionChecker:
     def segment_contact(self, q0, q1, resolution: float = 0.01) -> Contact | None:
         """The first offending contact on the straight joint-space segment q0 -> q1, checked at
         steps of at most ``resolution`` radians per joint (both ends included)."""
-        q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
-        n = max(1, math.ceil(float(np.abs(q1 - q0).max()) / resolution))
-        for i in range(n + 1):
-            hit = self.contact(q0 + (q1 - q0) * (i / n))
+        for q in segment_states(q0, q1, resolution):
+            hit = self.contact(q)
             if hit is not None:
                 return hit
         return None
@@ -216,6 +214,15 @@ class CollisionChecker:
         finally:
             self._set_bits(g, ct, ca, mg)
             d.qpos[a : a + 7] = saved
+
+
+def segment_states(q0, q1, step: float):
+    """States along the straight joint-space segment q0 -> q1, both ends included, at most
+    ``step`` radians apart per joint."""
+    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+    n = max(1, math.ceil(float(np.abs(q1 - q0).max()) / step))
+    for i in range(n + 1):
+        yield q0 + (q1 - q0) * (i / n)
 
 
 def _subtree(body) -> set[str]:

@@ -21,7 +21,7 @@ import numpy as np
 
 from kinotamp.geometry import Pose, rot_z
 
-__all__ = ["PlaceTarget", "Placement", "sample_placement", "lowest_corner", "packing_order"]
+__all__ = ["PlaceTarget", "Placement", "sample_placement", "lowest_corner", "packing_order", "heading"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,7 +64,8 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-def _heading(rot: np.ndarray) -> float:
+def heading(rot: np.ndarray) -> float:
+    """The heading (yaw) of a frame's x axis about the world's vertical."""
     return math.atan2(rot[1, 0], rot[0, 0])
 
 
@@ -115,7 +116,7 @@ def sample_placement(
     size = np.asarray(size, float)
     down = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
     # the object's heading for a hand heading of 0, then the hand headings that square it up
-    offset = _heading((Pose(np.zeros(3), down) @ tcp_T_obj).rot)
+    offset = heading((Pose(np.zeros(3), down) @ tcp_T_obj).rot)
     options = [
         a for a in (target.yaw + k * math.pi / 2 - offset for k in range(-4, 5))
         if abs(_wrap(a - hand_yaw)) <= math.pi / 2 + 1e-9

@@ -9,7 +9,6 @@ and leave the world in the state the primitive ends in; each returns a :class:`R
 
 from __future__ import annotations
 
-import math
 from collections import Counter
 from dataclasses import dataclass, field
 from enum import Enum
@@ -22,7 +21,7 @@ from kinotamp.motion.execute import Segment, check_pick, check_place, run
 from kinotamp.motion.feedback import Violation, ViolationKind
 from kinotamp.motion.grasps import Grasp, pre_opening, sample_grasp
 from kinotamp.motion.ik import IKSolver
-from kinotamp.motion.placements import Placement, PlaceTarget, packing_order, sample_placement
+from kinotamp.motion.placements import Placement, PlaceTarget, heading, packing_order, sample_placement
 from kinotamp.motion.rrt import RRTQuery, plan_path
 from kinotamp.motion.timing import hold, time_parameterise
 from kinotamp.stopwatch import Stopwatch
@@ -109,10 +108,6 @@ class Refinement:
         if trajectories:
             out["segments"] = [s.to_dict() for s in self.segments]
         return out
-
-
-def _yaw(rot: np.ndarray) -> float:
-    return math.atan2(rot[1, 0], rot[0, 0])
 
 
 def _path_length(path: np.ndarray) -> float:
@@ -304,7 +299,7 @@ class Refiner:
         def samples():
             free = []
             for _ in range(c.spot_samples):
-                pl = sample_placement(obj, size, carry.tcp_T_obj, _yaw(hand_rot), target, rng,
+                pl = sample_placement(obj, size, carry.tcp_T_obj, heading(hand_rot), target, rng,
                                       retreat=c.retreat, jitter=jitter)  # fmt: skip
                 if pl is None:
                     continue

@@ -11,7 +11,6 @@ returned path never grazes an obstacle between OMPL's samples.
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from dataclasses import dataclass
 
@@ -20,7 +19,7 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from kinotamp.motion.collision import CollisionChecker, Contact
+from kinotamp.motion.collision import CollisionChecker, Contact, segment_states
 
 __all__ = ["RRTQuery", "RRTResult", "plan_path"]
 
@@ -143,6 +142,4 @@ def _validity(checker: CollisionChecker, start: np.ndarray, escape: float):
 
 
 def _segment_ok(valid, q0, q1, step: float) -> bool:
-    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
-    n = max(1, math.ceil(float(np.abs(q1 - q0).max()) / step))
-    return all(valid(q0 + (q1 - q0) * (i / n)) for i in range(n + 1))
+    return all(valid(q) for q in segment_states(q0, q1, step))

@@ -39,7 +39,9 @@ from kinotamp.world.abstraction import disagreement
 from kinotamp.world.mujoco_world import World
 from kinotamp.world.scene import Scene
 
-__all__ = ["SolveStatus", "PlanStep", "SearchStats", "Solution", "Progress", "Planner", "solve", "make_guide"]
+__all__ = [
+    "SolveStatus", "PlanStep", "SearchStats", "Solution", "Progress", "Planner", "solve", "make_guide", "goal_missing",
+]  # fmt: skip
 
 MAIN_STAGES = ("setup", "symbolic", *STAGES, "guide", "render", "bookkeeping")
 
@@ -155,6 +157,22 @@ class Progress:
     distance: int | None
     backtracks: int
     message: str
+
+
+def goal_missing(task: Task, binding, world: World, snapshot, atoms) -> list[str]:
+    """Goal atoms that the simulated state ``snapshot`` (for geometric predicates) or the discrete
+    state ``atoms`` (for the others) does not satisfy; empty when the goal holds."""
+    world.restore(snapshot)
+    observed = binding.abstract(world)
+    geometric = set(binding.GEOMETRIC)
+
+    def holds(atom: str) -> bool:
+        pred = atom.strip("()").split()[0]
+        return atom in (observed if pred in geometric else atoms)
+
+    missing = [a for a in sorted(task.goal_pos) if not holds(a)]
+    missing += [f"(not {a})" for a in sorted(task.goal_neg) if holds(a)]
+    return missing
 
 
 def make_guide(config: PlannerConfig):
@@ -277,19 +295,7 @@ class Planner:
                                    self.stats.backtracks, message))  # fmt: skip
 
     def goal_missing(self, node: HybridNode) -> list[str]:
-        """Goal atoms the node's simulated state (geometric atoms) or discrete state (the others)
-        does not satisfy."""
-        self.world.restore(node.snapshot)
-        observed = self.binding.abstract(self.world)
-        geometric = set(self.binding.GEOMETRIC)
-
-        def holds(atom: str) -> bool:
-            pred = atom.strip("()").split()[0]
-            return atom in (observed if pred in geometric else node.atoms)
-
-        missing = [a for a in sorted(self.task.goal_pos) if not holds(a)]
-        missing += [f"(not {a})" for a in sorted(self.task.goal_neg) if holds(a)]
-        return missing
+        return goal_missing(self.task, self.binding, self.world, node.snapshot, node.atoms)
 
     def _expand(self, node: HybridNode) -> list[HybridNode]:
         """One expansion round at ``node``: refine every candidate action; the children made."""
