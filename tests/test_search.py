@@ -63,6 +63,30 @@ def test_same_seed_gives_an_identical_solution_in_one_or_two_processes(tmp_path)
     assert a.tree.to_json() == b.tree.to_json()
 
 
+def test_lazy_expansion_refines_a_distance_level_at_a_time_and_still_solves(tmp_path):
+    dom, prob, scene = _instance(tmp_path, "blocksworld", 4, 2)
+    lazy = solve(dom, prob, scene=scene, config=PlannerConfig(seed=2, workers=1, expansion="lazy"))
+    full = solve(dom, prob, scene=scene, config=PlannerConfig(seed=2, workers=1, expansion="all"))
+    assert lazy.solved and full.solved and lazy.goal_missing == []
+    assert lazy.stats.refinements < full.stats.refinements
+    # every edge of s_t was tried at each expansion of "all"; with "lazy" a round goes on to a
+    # farther level only when every attempt of the nearer levels failed
+    dist = lazy.graph.distance
+    for node in lazy.tree.nodes:
+        rounds = {}
+        for a in node.attempts:
+            rounds.setdefault(a.round, []).append(a)
+        for atts in rounds.values():
+            levels = sorted({dist[a.target_state] for a in atts})
+            nearer = [a for a in atts if dist[a.target_state] < levels[-1]]
+            assert not any(a.feasible for a in nearer)
+    root = full.tree[0]
+    assert {a.action for a in root.attempts if a.round == 0} == {e.action for e in full.graph.out_edges(root.state)}
+    with pytest.raises(ConfigError, match="expansion must be one of auto, all, lazy"):
+        PlannerConfig(expansion="greedy")
+    assert PlannerConfig().lazy and not PlannerConfig(guide="bfs").lazy and PlannerConfig(guide="bfs", expansion="lazy").lazy
+
+
 def test_tree_json_round_trips(tmp_path):
     dom, prob, scene = _instance(tmp_path, "kitchen", 2, 0)
     sol = solve(dom, prob, scene=scene, config=PlannerConfig(workers=1))

@@ -202,6 +202,9 @@ def build_parser() -> argparse.ArgumentParser:
     so.add_argument("--workers", type=_nonneg_int, metavar="N", help="refinement processes (default: one per core; 1: none)")
     so.add_argument("-k", type=_positive_int, help="top-k plans (default 30)")
     so.add_argument("--retries", type=_nonneg_int, metavar="K", help="retries at a node before backtracking (default 5)")
+    so.add_argument("--expansion", choices=("auto", "all", "lazy"),
+                    help="refine every candidate action of a node (all, as the paper) or the nearest-to-goal "
+                         "ones first (lazy); default auto: lazy with the heuristic guide, all otherwise")  # fmt: skip
     so.add_argument("--config", type=Path, metavar="FILE", help="a TOML planner configuration (options override it)")
     so.add_argument("--vlm-base-url", metavar="URL", help="OpenAI-compatible endpoint (or $KINOTAMP_VLM_BASE_URL)")
     so.add_argument("--vlm-model", metavar="NAME", help="model name (or $KINOTAMP_VLM_MODEL)")
@@ -383,7 +386,8 @@ def _solve_config(args: argparse.Namespace):
 
     cfg = PlannerConfig.from_toml(args.config) if args.config else PlannerConfig()
     over = {"seed": args.seed}
-    for opt, field in (("guide", "guide"), ("timeout", "timeout"), ("workers", "workers"), ("k", "k"), ("retries", "retries")):
+    for opt, field in (("guide", "guide"), ("timeout", "timeout"), ("workers", "workers"), ("k", "k"), ("retries", "retries"),
+                       ("expansion", "expansion")):
         if getattr(args, opt) is not None:
             over[field] = getattr(args, opt)
     vlm = {}

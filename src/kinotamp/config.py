@@ -12,9 +12,10 @@ from pathlib import Path
 from kinotamp.errors import ConfigError
 from kinotamp.motion.refine import MotionConfig
 
-__all__ = ["ConfigError", "GUIDES", "VLMConfig", "PlannerConfig"]
+__all__ = ["ConfigError", "GUIDES", "EXPANSIONS", "VLMConfig", "PlannerConfig"]
 
 GUIDES = ("heuristic", "bfs", "vlm")
+EXPANSIONS = ("auto", "all", "lazy")
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,12 +56,19 @@ class PlannerConfig:
     workers: int = 0  # processes refining candidates; 0: one per core, 1: in this process
     seed: int = 0
     guide: str = "heuristic"
+    # "all": refine every candidate action of a node, as the paper does, so the guide chooses among
+    # every consistent successor; "lazy": refine them a distance-to-goal level at a time (nearest
+    # first) and stop at the first level with a consistent successor; "auto": lazy for the
+    # heuristic guide (which picks the nearest child anyway), all for bfs and vlm
+    expansion: str = "auto"
     motion: MotionConfig = field(default_factory=MotionConfig)
     vlm: VLMConfig = field(default_factory=VLMConfig)
 
     def __post_init__(self) -> None:
         if self.guide not in GUIDES:
             raise ConfigError(f"guide must be one of {', '.join(GUIDES)}, got '{self.guide}'")
+        if self.expansion not in EXPANSIONS:
+            raise ConfigError(f"expansion must be one of {', '.join(EXPANSIONS)}, got '{self.expansion}'")
         for name in ("k", "max_backtracks"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}")
@@ -70,6 +78,11 @@ class PlannerConfig:
             raise ConfigError(f"timeout must be positive, got {self.timeout}")
         if self.workers < 0:
             raise ConfigError(f"workers must be 0 (one per core) or more, got {self.workers}")
+
+    @property
+    def lazy(self) -> bool:
+        """Whether a node's candidates are refined a distance level at a time."""
+        return self.expansion == "lazy" or (self.expansion == "auto" and self.guide == "heuristic")
 
     @property
     def worker_count(self) -> int:

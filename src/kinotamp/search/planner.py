@@ -297,17 +297,45 @@ class Planner:
     def goal_missing(self, node: HybridNode) -> list[str]:
         return goal_missing(self.task, self.binding, self.world, node.snapshot, node.atoms)
 
-    def _expand(self, node: HybridNode) -> list[HybridNode]:
-        """One expansion round at ``node``: refine every candidate action; the children made."""
+    def _candidates(self, node: HybridNode) -> list[list]:
+        """The out-edges of ``node``'s discrete state worth refining, in the batches they are
+        refined in: one batch with ``expansion="all"``, one per distance-to-goal level (nearest
+        first) when lazy. An edge back into a discrete state this branch has already been in
+        often enough goes round a loop (stack, unstack, stack...) and is left out."""
+        seen = Counter(n.state for n in self.tree.path_to(node.id))
+        edges = [e for e in self.graph.out_edges(node.state) if seen[e.target] <= self.config.max_revisits]
+        if not self.config.lazy:
+            return [edges] if edges else []
+        far = 10**9
+        levels: dict[int, list] = {}
+        for e in edges:
+            d = self.graph.distance[e.target]
+            levels.setdefault(far if d is None else d, []).append(e)
+        return [levels[d] for d in sorted(levels)]
+
+    def _expand(self, node: HybridNode, batches: list[list]) -> list[HybridNode]:
+        """One expansion round at ``node``: refine the candidate actions batch by batch until a
+        batch gives a consistent successor; the children made."""
         cfg = self.config
-        jobs = [
-            RefineJob(node.id, e.action, e.target, self.graph.states[e.target], node.snapshot,
-                      job_seed(cfg.seed, node.id, e.action, node.total_rounds), node.total_rounds)  # fmt: skip
-            for e in self.graph.out_edges(node.state)
-        ]
+        round_ = node.total_rounds
         node.rounds += 1
         node.total_rounds += 1
         self.stats.expansions += 1
+        children = []
+        for batch in batches:
+            jobs = [
+                RefineJob(node.id, e.action, e.target, self.graph.states[e.target], node.snapshot,
+                          job_seed(cfg.seed, node.id, e.action, round_), round_)  # fmt: skip
+                for e in batch
+            ]
+            children += self._refine(node, jobs)
+            if children:
+                break
+        self.stats.nodes = len(self.tree)
+        return children
+
+    def _refine(self, node: HybridNode, jobs: list[RefineJob]) -> list[HybridNode]:
+        """Run ``jobs`` from ``node``, record every attempt, and make a child of each consistent one."""
         self.clock.lap("bookkeeping")
         outcomes = self.expander.run(jobs)
         wall = self.clock.lap("simulation")  # provisional: split over the motion stages below
@@ -336,7 +364,6 @@ class Planner:
                 children.append(child)
             else:
                 self.stats.violations[ref.violation.kind.value] += 1
-        self.stats.nodes = len(self.tree)
         self.clock.lap("bookkeeping")
         return children
 
@@ -364,11 +391,8 @@ class Planner:
                     node.exhausted = True
                     node.backtracked_to = cfg.max_backtracks
                 else:
-                    children = self._expand(node)
-                    # a child back in a discrete state this branch has already been in often enough
-                    # goes round a loop (stack, unstack, stack...): it counts as no successor
-                    seen = Counter(n.state for n in self.tree.path_to(node.id))
-                    children = [c for c in children if seen[c.state] <= cfg.max_revisits]
+                    batches = self._candidates(node)
+                    children = self._expand(node, batches) if batches else []
                     if children:
                         choice = self._ask(lambda: self.guide.choose_successor(self.ctx, node, children),
                                            lambda: min(children, key=lambda c: (c.distance or 0, c.id)).id)  # fmt: skip
@@ -378,7 +402,7 @@ class Planner:
                                              f"{', '.join(c.name for c in children)}: {choice.reason}")  # fmt: skip
                         self._notify(current, f"{current.action}  -> {current.name}")
                         continue
-                    if node.rounds <= cfg.retries:
+                    if batches and node.rounds <= cfg.retries:
                         self.stats.retries += 1
                         self._notify(node, f"no successor at {node.name}: retry {node.rounds}/{cfg.retries}")
                         continue
