@@ -63,7 +63,7 @@ def blocksworld_trial(seed: int, stats) -> bool:
         b = support
     steps = [
         lambda: Primitive(PrimitiveKind.PICK, a, support=support),
-        lambda: Primitive(PrimitiveKind.PLACE, a, target=table_area(world, *bw.TABLE_AREA)),
+        lambda: Primitive(PrimitiveKind.PLACE, a, target=table_area(world, *bw.TABLE_AREA, reach=bw.TABLE_REACH)),
         lambda: Primitive(PrimitiveKind.PICK, a, support="table"),
         lambda: Primitive(PrimitiveKind.PLACE, a, target=object_top(world, b)),
     ]

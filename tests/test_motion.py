@@ -17,7 +17,7 @@ from kinotamp.geometry import Pose, rotation_angle
 from kinotamp.motion.collision import CollisionChecker
 from kinotamp.motion.feedback import ViolationKind
 from kinotamp.motion.ik import POS_TOL, ROT_TOL, IKSolver
-from kinotamp.motion.placements import PlaceTarget, table_area
+from kinotamp.motion.placements import PlaceTarget, sample_placement, table_area
 from kinotamp.motion.refine import Primitive, PrimitiveKind, Refiner
 from kinotamp.motion.rrt import RRTQuery, plan_path
 from kinotamp.motion.timing import time_parameterise
@@ -215,3 +215,26 @@ def test_the_table_area_placement_lands_on_the_table():
     world = _world("blocksworld", 3, 1)
     t = table_area(world, (0.55, 0.33), (0.15, 0.26))
     assert t.contains(0.55, 0.33) and not t.contains(0.0, 0.0)
+
+
+def test_a_table_area_with_a_reach_disk_keeps_every_placement_inside_it():
+    world = _world("blocksworld", 3, 1)
+    reach = (-0.05, 0.34, 0.60)
+    t = table_area(world, (0.505, 0.35), (0.185, 0.28), reach=reach)
+    rng = np.random.default_rng(0)
+    down = Pose(np.zeros(3), np.diag([1.0, -1.0, -1.0]))
+    got = [sample_placement("red", (0.08, 0.08, 0.08), down.inverse(), 0.0, t, rng) for _ in range(400)]
+    inside = [p for p in got if p is not None]
+    assert 0 < len(inside) < len(got)  # the disk cuts off the rectangle's far side
+    for p in inside:
+        x, y = p.obj_pose.pos[:2]
+        assert np.hypot(x - reach[0], y - reach[1]) <= reach[2] + 1e-9 and t.contains(x, y)
+
+
+@given(st.integers(0, 10_000), st.integers(3, 10))
+@settings(max_examples=30, deadline=None)
+def test_generated_blocksworld_stacks_stand_where_a_six_block_tower_is_reachable(seed, n):
+    from kinotamp.domains.blocksworld.scene import reachable
+
+    scene = build_scene_for("blocksworld", DOMAINS["blocksworld"].generate(n, seed))
+    assert all(reachable(o.pos[0], o.pos[1]) for o in scene.objects)

@@ -9,7 +9,8 @@ pack neatly on a crowded stove and stack squarely. The object keeps its pose in 
 pose at release follows from the hand's, lowered until its lowest corner is ``gap`` above the
 surface. :func:`packing_order` sorts sampled spots corner-first, so free room on a crowded region
 stays in one piece, or farthest from the other objects first, so stacks on a table stay apart and
-the arm can reach down between them.
+the arm can reach down between them. A target may also keep to a disk (``reach``): the part of a
+table that an arm reaches from above even when a tower has grown on the spot.
 """
 
 from __future__ import annotations
@@ -38,6 +39,9 @@ class PlaceTarget:
     top: float
     clearance: float = 0.01  # m of free room kept around the placed object
     pack: str = "none"  # order of the sampled spots: "corner" first (a crowded stove), "spread" out, or "none"
+    # (x, y, r): the placed object's centre also stays within r of (x, y), the part of the
+    # rectangle an arm reaches; None: the whole rectangle
+    reach: tuple[float, float, float] | None = None
 
     def contains(self, x: float, y: float) -> bool:
         dx, dy = x - self.center[0], y - self.center[1]
@@ -135,6 +139,8 @@ def sample_placement(
     u = np.array([rng.uniform(-hx, hx), rng.uniform(-hy, hy)])
     c, s = math.cos(target.yaw), math.sin(target.yaw)
     xy = np.array(target.center) + np.array([c * u[0] - s * u[1], s * u[0] + c * u[1]])
+    if target.reach is not None and math.dist(xy, target.reach[:2]) > target.reach[2]:
+        return None
     tcp_rot = rot_z(yaw) @ down
     # object pose for a hand at the origin with that rotation, then shift to the sampled spot
     obj0 = Pose(np.zeros(3), tcp_rot) @ tcp_T_obj
@@ -162,8 +168,9 @@ def region_top(world, name: str) -> PlaceTarget:
                        world.scene.table_top + r.height, clearance=0.01, pack="corner")  # fmt: skip
 
 
-def table_area(world, center, half, clearance: float = 0.04, pack: str = "spread") -> PlaceTarget:
-    """A rectangle of the bare table top; objects put there keep ``clearance`` from the others and
-    by default go as far from them as the samples allow, so the arm can reach down between."""
+def table_area(world, center, half, clearance: float = 0.04, pack: str = "spread", reach=None) -> PlaceTarget:
+    """A rectangle of the bare table top (within ``reach``, (x, y, r), of a point when given);
+    objects put there keep ``clearance`` from the others and by default go as far from them as
+    the samples allow, so the arm can reach down between."""
     return PlaceTarget("area", "table", "table", tuple(center), tuple(half), 0.0, world.scene.table_top,
-                       clearance=clearance, pack=pack)  # fmt: skip
+                       clearance=clearance, pack=pack, reach=None if reach is None else tuple(reach))  # fmt: skip

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from kinotamp.domains.blocksworld.scene import REACH_DISK
 from kinotamp.world import abstraction as geo
 from kinotamp.world.mujoco_world import World
 
@@ -29,10 +30,12 @@ def abstract(world: World) -> frozenset[str]:
     return frozenset(atoms)
 
 
-# Where put-down places a block: the part of the table in front of the PR2's left arm that it
-# reaches from above at table height (measured: x 0.34-0.70, y 0.07-0.61), kept 4 cm further off
-# the torso than that (a block put down at x = 0.40 can be out of reach later).
-TABLE_AREA = ((0.575, 0.35), (0.125, 0.24))
+# Where put-down places a block: the part of the table in front of the PR2's left arm where it
+# reaches the top of a six-block tower from above (block centres x 0.36-0.65, y 0.11-0.59, and
+# within 0.70 m of a point behind the shoulder: scene.REACH_DISK), so that whatever is stacked
+# there later stays in reach.
+TABLE_AREA = ((0.505, 0.35), (0.185, 0.28))
+TABLE_REACH = REACH_DISK
 
 
 def primitive(action: str, world: World):
@@ -46,7 +49,7 @@ def primitive(action: str, world: World):
     if schema == "unstack":
         return Primitive(PrimitiveKind.PICK, args[0], support=args[1])
     if schema == "putdown":
-        return Primitive(PrimitiveKind.PLACE, args[0], target=table_area(world, *TABLE_AREA))
+        return Primitive(PrimitiveKind.PLACE, args[0], target=table_area(world, *TABLE_AREA, reach=TABLE_REACH))
     if schema == "stack":
         return Primitive(PrimitiveKind.PLACE, args[0], target=object_top(world, args[1]))
     raise ValueError(f"blocksworld has no motion for action '{action}'")

@@ -11,14 +11,18 @@ from kinotamp.domains.blocksworld.generator import BlocksworldInstance
 from kinotamp.errors import SceneError
 from kinotamp.world.scene import Box, Camera, Scene, yaw_quat
 
-__all__ = ["CUBE", "TABLE_TOP", "REACH", "COLOUR_RGBA", "build_scene"]
+__all__ = ["CUBE", "TABLE_TOP", "REACH", "REACH_DISK", "COLOUR_RGBA", "build_scene", "reachable"]
 
 CUBE = 0.08  # the paper's blocks
 TABLE_TOP = 0.71
 # Its near edge at x = 0.30 so that the paper's layouts (blocks from x = 0.35) stand on it.
 TABLE = Box("table", size=(0.75, 1.1, 0.05), pos=(0.675, 0.25, TABLE_TOP - 0.025))
-# Stack spots the left arm reaches from above (x forward, y to the robot's left).
-REACH = ((0.42, 0.68), (0.08, 0.58))  # left of the tucked right arm, as in the paper's layouts
+# Where the left arm reaches the top of a six-block tower from above (x forward, y to the robot's
+# left), measured by benchmarks/reach_map.py: a rectangle, and in it a disk about a point behind
+# the left shoulder. Beyond x = 0.63 near y = 0.1 the shoulder meets the tucked right arm; at the
+# far corners the arm is too short.
+REACH = ((0.40, 0.66), (0.10, 0.60))
+REACH_DISK = (-0.05, 0.34, 0.70)
 MIN_GAP = 0.16  # centre to centre between stacks
 
 COLOUR_RGBA = {
@@ -38,13 +42,27 @@ CAMERAS = (
 )
 
 
-def _spots(rng: np.random.Generator, k: int) -> list[tuple[float, float]]:
+def reachable(x: float, y: float) -> bool:
+    """Whether a stack at (x, y) stays within the arm's reach however tall it grows (six blocks)."""
     (x0, x1), (y0, y1) = REACH
+    cx, cy, r = REACH_DISK
+    return x0 <= x <= x1 and y0 <= y <= y1 and math.dist((x, y), (cx, cy)) <= r
+
+
+def _spot(rng: np.random.Generator) -> tuple[float, float]:
+    (x0, x1), (y0, y1) = REACH
+    while True:
+        p = (float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)))
+        if reachable(*p):
+            return p
+
+
+def _spots(rng: np.random.Generator, k: int) -> list[tuple[float, float]]:
     for _ in range(2000):
-        pts = [(float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1))) for _ in range(k)]
+        pts = [_spot(rng) for _ in range(k)]
         if all(math.dist(p, q) >= MIN_GAP for i, p in enumerate(pts) for q in pts[i + 1 :]):
             return pts
-    raise SceneError(f"cannot place {k} stacks {MIN_GAP} m apart within reach {REACH}")
+    raise SceneError(f"cannot place {k} stacks {MIN_GAP} m apart within reach {REACH}, {REACH_DISK}")
 
 
 def _rgba(name: str) -> tuple[float, float, float, float]:

@@ -1,0 +1,82 @@
+"""Where the PR2's left arm can pick the top block of a tower: a map over the Blocksworld table.
+
+For each spot of a grid it builds a scene with one tower of ``--height`` blocks there and tries
+the real pick (grasp sampling, IK, collision checks, RRT-Connect, execution in MuJoCo) up to
+``--tries`` times. Inside the region that the put-down area and the generator's stack spots keep
+to (``domains/blocksworld/scene.py``: REACH and REACH_DISK, chosen from these maps), ``#`` is a
+spot where a pick succeeded and a letter one where none did, saying why the last try failed
+(i: no IK, c: goal in collision, m: no motion plan, e: execution). Outside it, ``o`` is a spot
+where a pick succeeded and ``-`` one where none did.
+
+    .venv/bin/python benchmarks/reach_map.py --height 6
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+
+import numpy as np
+
+from kinotamp.domains import DOMAINS
+from kinotamp.domains.blocksworld import scene as bs
+from kinotamp.domains.registry import build_scene_for
+from kinotamp.motion.refine import Primitive, PrimitiveKind, Refiner
+from kinotamp.world import build_world
+
+NAMES = ("red", "green", "blue", "olive", "pink", "teal", "navy", "grey")
+CODE = {"no_ik": "i", "goal_in_collision": "c", "no_motion_plan": "m", "execution_violation": "e"}
+
+
+def tower_scene(base, x: float, y: float, height: int):
+    cube = base.objects[0]
+    objs = tuple(
+        dataclasses.replace(cube, name=n, pos=(x, y, bs.TABLE_TOP + bs.CUBE / 2 + i * bs.CUBE), quat=(1, 0, 0, 0))
+        for i, n in enumerate(NAMES[:height])
+    )
+    return dataclasses.replace(base, objects=objs)
+
+
+def pick_top(x: float, y: float, height: int, tries: int, seed: int, base) -> tuple[bool, str]:
+    world = build_world(tower_scene(base, x, y, height))
+    refiner = Refiner(world)
+    rng = np.random.default_rng(seed)
+    snap = world.snapshot()
+    why = ""
+    top, below = NAMES[height - 1], (NAMES[height - 2] if height > 1 else "table")
+    for _ in range(tries):
+        world.restore(snap)
+        ref = refiner.refine(Primitive(PrimitiveKind.PICK, top, support=below), rng)
+        if ref.ok:
+            return True, ""
+        why = CODE.get(ref.violation.kind.value, "?")
+    return False, why
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--height", type=int, default=6, help="blocks in the tower (1..8)")
+    ap.add_argument("--tries", type=int, default=3)
+    ap.add_argument("--step", type=float, default=0.03, help="grid step, m")
+    ap.add_argument("--seed", type=int, default=1)
+    args = ap.parse_args(argv)
+    if not 1 <= args.height <= len(NAMES):
+        ap.error(f"--height must be 1..{len(NAMES)}, got {args.height}")
+    base = build_scene_for("blocksworld", DOMAINS["blocksworld"].generate(3, 0))
+    xs = np.arange(0.36, 0.725, args.step)
+    ys = np.arange(0.08, 0.625, args.step + 0.01)
+    print(f"tower of {args.height}; columns x = {xs[0]:.2f} .. {xs[-1]:.2f} step {args.step}", flush=True)
+    for y in ys:
+        row = ""
+        for x in xs:
+            ok, why = pick_top(float(x), float(y), args.height, args.tries, args.seed, base)
+            row += ("#" if ok else why or ".") if bs.reachable(float(x), float(y)) else ("o" if ok else "-")
+        print(f"y = {y:.2f}  {row}", flush=True)
+    print("#: picked inside REACH, i/c/m/e: failed inside REACH (why), o: picked outside, -: failed outside",
+          file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
