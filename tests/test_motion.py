@@ -238,3 +238,24 @@ def test_generated_blocksworld_stacks_stand_where_a_six_block_tower_is_reachable
 
     scene = build_scene_for("blocksworld", DOMAINS["blocksworld"].generate(n, seed))
     assert all(reachable(o.pos[0], o.pos[1]) for o in scene.objects)
+
+
+def test_spread_packing_prefers_room_then_spots_far_from_the_arm():
+    from kinotamp.motion.placements import ROOM_ENOUGH, Placement, packing_order
+
+    world = _world("blocksworld", 3, 1)
+    t = table_area(world, (0.505, 0.35), (0.185, 0.28), reach=(-0.05, 0.34, 0.70))
+    flat = dataclasses.replace(t, reach=None)
+
+    def spot(x, y, target):
+        pose = Pose(np.array([x, y, 0.75]), np.eye(3))
+        return Placement("red", target, pose, pose, pose)
+
+    other = (0.40, 0.15)
+    for target in (t, flat):
+        near, far, crowded = spot(0.40, 0.50, target), spot(0.60, 0.45, target), spot(0.45, 0.15 + ROOM_ENOUGH / 2, target)
+        order = packing_order([crowded, near, far], [other])
+        if target.reach is not None:  # both have room enough: the one farther from the arm first
+            assert order == [far, near, crowded]
+        else:  # no reach disk: simply the most room first
+            assert order[-1] is crowded and order[0] is max((near, far), key=lambda p: np.hypot(*(p.obj_pose.pos[:2] - other)))

@@ -63,27 +63,35 @@ def test_same_seed_gives_an_identical_solution_in_one_or_two_processes(tmp_path)
     assert a.tree.to_json() == b.tree.to_json()
 
 
-def test_lazy_expansion_refines_a_distance_level_at_a_time_and_still_solves(tmp_path):
+@pytest.mark.parametrize("batch", [1, 0])
+def test_lazy_expansion_refines_the_nearest_candidates_first_and_still_solves(tmp_path, batch):
     dom, prob, scene = _instance(tmp_path, "blocksworld", 4, 2)
-    lazy = solve(dom, prob, scene=scene, config=PlannerConfig(seed=2, workers=1, expansion="lazy"))
+    lazy = solve(dom, prob, scene=scene, config=PlannerConfig(seed=2, workers=1, expansion="lazy", lazy_batch=batch))
     full = solve(dom, prob, scene=scene, config=PlannerConfig(seed=2, workers=1, expansion="all"))
     assert lazy.solved and full.solved and lazy.goal_missing == []
     assert lazy.stats.refinements < full.stats.refinements
-    # every edge of s_t was tried at each expansion of "all"; with "lazy" a round goes on to a
-    # farther level only when every attempt of the nearer levels failed
+    # "all" tries every edge of s_t at each expansion; "lazy" goes on to farther candidates
+    # (the next of a level with batch 1, the next level with batch 0) only when every attempt
+    # before them in that round failed
     dist = lazy.graph.distance
     for node in lazy.tree.nodes:
         rounds = {}
         for a in node.attempts:
             rounds.setdefault(a.round, []).append(a)
         for atts in rounds.values():
-            levels = sorted({dist[a.target_state] for a in atts})
-            nearer = [a for a in atts if dist[a.target_state] < levels[-1]]
-            assert not any(a.feasible for a in nearer)
+            levels = [dist[a.target_state] for a in atts]
+            assert levels == sorted(levels)
+            earlier = atts[:-1] if batch == 1 else [a for a in atts if dist[a.target_state] < levels[-1]]
+            assert not any(a.feasible for a in earlier)
     root = full.tree[0]
     assert {a.action for a in root.attempts if a.round == 0} == {e.action for e in full.graph.out_edges(root.state)}
+
+
+def test_expansion_options_are_validated():
     with pytest.raises(ConfigError, match="expansion must be one of auto, all, lazy"):
         PlannerConfig(expansion="greedy")
+    with pytest.raises(ConfigError, match="lazy_batch must be 0"):
+        PlannerConfig(lazy_batch=-1)
     assert PlannerConfig().lazy and not PlannerConfig(guide="bfs").lazy and PlannerConfig(guide="bfs", expansion="lazy").lazy
 
 
@@ -194,3 +202,26 @@ def test_vlm_backtrack_prompt_names_a_candidate(tmp_path):
     assert choice.node == 2 and not choice.fallback and "other food" in choice.reason
     text = " ".join(p.get("text", "") for p in srv.requests[0]["body"]["messages"][1]["content"])
     assert "search tree (JSON)" in text and "h1" in text
+
+
+def test_heuristic_backtrack_undoes_the_move_of_the_blockers_root_not_a_stack_onto_it():
+    from kinotamp.guide.base import GuideContext
+    from kinotamp.guide.heuristic import HeuristicGuide
+    from kinotamp.motion.feedback import Violation, ViolationKind
+    from kinotamp.motion.refine import Refinement
+    from kinotamp.search.tree import HybridNode
+
+    tree = HybridTree()
+    steps = [(None, None, "none"), ("putdown blue", "blue", "place"), ("pickup teal", "teal", "pick"),
+             ("stack teal blue", "teal", "place"), ("pickup black", "black", "pick")]  # fmt: skip
+    for i, (action, obj, prim) in enumerate(steps):
+        node = HybridNode(i, i, frozenset({"(on teal blue)", "(on-table blue)"}), {}, [], 0.0,
+                          parent=None if i == 0 else i - 1, action=action, depth=i)  # fmt: skip
+        node.refinement = None if action is None else Refinement(prim, obj)
+        tree.add(node)
+    ctx = GuideContext(tree, None, "", "", lambda n: {}, lambda: None, frozenset({"blue", "teal", "black"}))
+    hit = Violation(ViolationKind.GOAL_IN_COLLISION, "teal touches l_forearm_link", ("black", "teal", "l_forearm_link"))
+    choice = HeuristicGuide().choose_backtrack(ctx, tree[4], list(tree.nodes[:4]), [hit])
+    # teal's stack stands where blue was put down: resample that put-down (resume at h0), rather
+    # than undoing 'stack teal blue', which does not move blue
+    assert choice.node == 0 and "putdown blue" in choice.reason

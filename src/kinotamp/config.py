@@ -61,6 +61,10 @@ class PlannerConfig:
     # first) and stop at the first level with a consistent successor; "auto": lazy for the
     # heuristic guide (which picks the nearest child anyway), all for bfs and vlm
     expansion: str = "auto"
+    # lazy: how many candidates of a level are refined together (the next ones only when these all
+    # fail); 0: the whole level. Fixed here, not taken from the worker count, so that the result
+    # does not depend on how many processes refine
+    lazy_batch: int = 1
     motion: MotionConfig = field(default_factory=MotionConfig)
     vlm: VLMConfig = field(default_factory=VLMConfig)
 
@@ -72,6 +76,8 @@ class PlannerConfig:
         for name in ("k", "max_backtracks"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if self.lazy_batch < 0:
+            raise ConfigError(f"lazy_batch must be 0 (a whole distance level) or more, got {self.lazy_batch}")
         if self.retries < 0:
             raise ConfigError(f"retries must be 0 or more, got {self.retries}")
         if not self.timeout > 0:

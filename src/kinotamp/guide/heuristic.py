@@ -19,7 +19,7 @@ from kinotamp.guide.base import Choice, GuideContext, GuideStats
 from kinotamp.motion.feedback import Violation
 from kinotamp.search.tree import HybridNode
 
-__all__ = ["HeuristicGuide", "blockers", "root"]
+__all__ = ["HeuristicGuide", "blockers", "moved_object", "root"]
 
 
 def blockers(feedback: list[Violation], movable: frozenset[str]) -> set[str]:
@@ -66,7 +66,7 @@ class HeuristicGuide:
         for conflict in (block, moving):
             roots = {root(stuck.atoms, o, ctx.movable) for o in conflict}
             for n in reversed(ctx.tree.path_to(stuck.id)[1:]):
-                moved = set(n.action.split()[1:]) & roots if n.action else set()
+                moved = {moved_object(n)} & roots
                 if moved and n.parent in allowed:
                     p = ctx.tree[n.parent]
                     return Choice(p.id, f"{p.name}: undo '{n.action}', the latest move of {', '.join(sorted(moved))}, "
@@ -82,6 +82,19 @@ class HeuristicGuide:
         if can_move_blocker(best):
             why += f": from here {', '.join(sorted(block))} can be moved first"
         return Choice(best.id, why)
+
+
+def moved_object(n: HybridNode) -> str | None:
+    """The object that the action leading to ``n`` moved: the one its refinement picked or placed
+    (None for a symbolic-only action such as clean or cook); for a node without its refinement
+    (read back from JSON), the action's first argument, as in both shipped domains. An object
+    that is only a support (``stack teal blue`` does not move ``blue``) does not count."""
+    if not n.action:
+        return None
+    ref = getattr(n, "refinement", None)
+    if ref is not None:
+        return ref.obj if ref.primitive != "none" else None
+    return n.action.split()[1] if len(n.action.split()) > 1 else None
 
 
 def _dist(n: HybridNode) -> int:

@@ -9,7 +9,8 @@ pack neatly on a crowded stove and stack squarely. The object keeps its pose in 
 pose at release follows from the hand's, lowered until its lowest corner is ``gap`` above the
 surface. :func:`packing_order` sorts sampled spots corner-first, so free room on a crowded region
 stays in one piece, or farthest from the other objects first, so stacks on a table stay apart and
-the arm can reach down between them. A target may also keep to a disk (``reach``): the part of a
+the arm can reach down between them (on a target with a reach disk: among spots with room enough,
+the farthest from the arm first, so a tower does not stand between the arm and the others). A target may also keep to a disk (``reach``): the part of a
 table that an arm reaches from above even when a tower has grown on the spot.
 """
 
@@ -73,24 +74,31 @@ def heading(rot: np.ndarray) -> float:
     return math.atan2(rot[1, 0], rot[0, 0])
 
 
+ROOM_ENOUGH = 0.18  # m from the nearest other object beyond which "spread" prefers spots far from the arm
+
+
 def packing_order(placements: list[Placement], others=()) -> list[Placement]:
     """The sampled spots in the target's packing order (ties keep the sampled order).
 
     ``others``: (x, y) of the objects already standing around, for ``pack="spread"``."""
     others = [np.asarray(o, float)[:2] for o in others]
 
-    def key(p: Placement) -> float:
+    def key(p: Placement) -> tuple[float, float]:
         t = p.target
         if t.kind == "object" or t.pack == "none":
-            return 0.0
+            return 0.0, 0.0
+        xy = p.obj_pose.pos[:2]
         if t.pack == "spread":
-            if not others:
-                return 0.0
-            return -min(float(np.linalg.norm(p.obj_pose.pos[:2] - o)) for o in others)
-        dx, dy = p.obj_pose.pos[0] - t.center[0], p.obj_pose.pos[1] - t.center[1]
+            room = min((float(np.linalg.norm(xy - o)) for o in others), default=math.inf)
+            if t.reach is None:
+                return -room, 0.0
+            # with room enough, the farther from the arm the better: a tower near the arm's base
+            # stands between the arm and everything behind it
+            return -min(room, ROOM_ENOUGH), -math.dist(xy, t.reach[:2])
+        dx, dy = xy[0] - t.center[0], xy[1] - t.center[1]
         c, s = math.cos(t.yaw), math.sin(t.yaw)
         lx, ly = c * dx + s * dy, -s * dx + c * dy
-        return math.hypot(t.half[0] - abs(lx), t.half[1] - abs(ly))
+        return math.hypot(t.half[0] - abs(lx), t.half[1] - abs(ly)), 0.0
 
     return sorted(placements, key=key)
 

@@ -311,7 +311,9 @@ class Planner:
         for e in edges:
             d = self.graph.distance[e.target]
             levels.setdefault(far if d is None else d, []).append(e)
-        return [levels[d] for d in sorted(levels)]
+        size = self.config.lazy_batch
+        return [lv[i : i + size] if size else lv for d in sorted(levels) for lv in (levels[d],)
+                for i in (range(0, len(lv), size) if size else (0,))]  # fmt: skip
 
     def _expand(self, node: HybridNode, batches: list[list]) -> list[HybridNode]:
         """One expansion round at ``node``: refine the candidate actions batch by batch until a
