@@ -225,3 +225,34 @@ def test_heuristic_backtrack_undoes_the_move_of_the_blockers_root_not_a_stack_on
     # teal's stack stands where blue was put down: resample that put-down (resume at h0), rather
     # than undoing 'stack teal blue', which does not move blue
     assert choice.node == 0 and "putdown blue" in choice.reason
+
+
+def test_heuristic_backtrack_defers_the_action_that_built_up_an_unmoved_stack():
+    from kinotamp.guide.base import GuideContext
+    from kinotamp.guide.heuristic import HeuristicGuide
+    from kinotamp.motion.feedback import Violation, ViolationKind
+    from kinotamp.motion.refine import Refinement
+    from kinotamp.search.tree import HybridNode
+
+    # grey stands where the scene put it; navy went onto it, and the tall stack is in the way
+    atoms = frozenset({"(on-table grey)", "(on navy grey)", "(holding blue)"})
+    tree = HybridTree()
+    steps = [(None, None, "none"), ("pickup navy", "navy", "pick"), ("stack navy grey", "navy", "place"),
+             ("pickup blue", "blue", "pick")]  # fmt: skip
+    for i, (action, obj, prim) in enumerate(steps):
+        node = HybridNode(i, i, atoms, {}, [], 0.0, parent=None if i == 0 else i - 1, action=action, depth=i)
+        node.refinement = None if action is None else Refinement(prim, obj)
+        tree.add(node)
+    ctx = GuideContext(tree, None, "", "", lambda n: {}, lambda: None, frozenset({"grey", "navy", "blue"}))
+    hit = Violation(ViolationKind.GOAL_IN_COLLISION, "navy touches l_forearm_link", ("blue", "navy", "l_forearm_link"))
+    choice = HeuristicGuide().choose_backtrack(ctx, tree[3], list(tree.nodes[:3]), [hit])
+    assert choice.node == 1 and choice.avoid == ("stack navy grey",)
+    # resumed there, the deferred action is the last successor the guide takes
+    tree[1].deferred.append("stack navy grey")
+    kids = []
+    for j, action in enumerate(("stack navy grey", "putdown navy")):
+        kid = HybridNode(4 + j, 10 + j, atoms, {}, [], 0.0, parent=1, action=action, depth=2,
+                         distance=3 if j == 0 else 5)  # fmt: skip
+        kids.append(tree.add(kid))
+    assert HeuristicGuide().choose_successor(ctx, tree[1], kids).node == kids[1].id
+    assert HybridTree.from_json(tree.to_json())[1].deferred == ["stack navy grey"]

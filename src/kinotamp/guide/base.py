@@ -26,6 +26,9 @@ class Choice:
     node: int
     reason: str
     fallback: bool = False
+    # for a backtrack: actions the search should try last when it resumes at the node (they led
+    # into the conflict however they are sampled)
+    avoid: tuple[str, ...] = ()
 
 
 @dataclass(slots=True)

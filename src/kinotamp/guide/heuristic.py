@@ -6,8 +6,12 @@ occupies a placement, the tower the forearm hits) are in conflict, and where eac
 is decided by the bottom of its stack (its *root*). The search backs up to just before the most
 recent action on the current branch that moved a blocker's root, so that placement is sampled
 afresh (the block put down too close to where the tower now stands goes elsewhere, and what
-stands on it follows; the food that took the stove's last good spot moves over). With no blocker
-named, the same for the object that was being moved. Failing that: a node whose discrete state can act
+stands on it follows; the food that took the stove's last good spot moves over). When that bottom
+has not moved on this branch (a stack of the initial scene), it backs up to just before the
+latest action that built the stack up under the blocker, and has that action tried last there
+(``Choice.avoid``), so the block goes elsewhere. With no blocker named, the same for the object
+that was being moved. Successors of a node come nearest-to-goal first, deferred actions last.
+Failing that: a node whose discrete state can act
 on a blocker (an outgoing action names it), so that object can be moved first; then the deepest
 node (the most recent decision, so little work is thrown away), then the nearest to a goal, then
 the least often resumed.
@@ -19,7 +23,7 @@ from kinotamp.guide.base import Choice, GuideContext, GuideStats
 from kinotamp.motion.feedback import Violation
 from kinotamp.search.tree import HybridNode
 
-__all__ = ["HeuristicGuide", "blockers", "moved_object", "root"]
+__all__ = ["HeuristicGuide", "blockers", "moved_object", "root", "stack_below"]
 
 
 def blockers(feedback: list[Violation], movable: frozenset[str]) -> set[str]:
@@ -30,18 +34,24 @@ def blockers(feedback: list[Violation], movable: frozenset[str]) -> set[str]:
     return out
 
 
-def root(atoms, obj: str, movable: frozenset[str]) -> str:
-    """The bottom of the stack ``obj`` stands in (``(on a b)`` atoms, movable supports only)."""
+def stack_below(atoms, obj: str, movable: frozenset[str]) -> list[str]:
+    """``obj`` and what it stands on, down to the bottom of its stack (``(on a b)`` atoms,
+    movable supports only)."""
     below = {}
     for a in atoms:
         parts = a.strip("()").split()
         if parts[0] == "on" and len(parts) == 3 and parts[2] in movable:
             below[parts[1]] = parts[2]
-    seen = {obj}
-    while obj in below and below[obj] not in seen:
+    out = [obj]
+    while obj in below and below[obj] not in out:
         obj = below[obj]
-        seen.add(obj)
-    return obj
+        out.append(obj)
+    return out
+
+
+def root(atoms, obj: str, movable: frozenset[str]) -> str:
+    """The bottom of the stack ``obj`` stands in."""
+    return stack_below(atoms, obj, movable)[-1]
 
 
 class HeuristicGuide:
@@ -52,7 +62,7 @@ class HeuristicGuide:
 
     def choose_successor(self, ctx: GuideContext, node: HybridNode, children: list[HybridNode]) -> Choice:
         self.stats.calls += 1
-        best = min(children, key=lambda c: (_dist(c), _cost(node, c), c.id))
+        best = min(children, key=lambda c: (c.action in node.deferred, _dist(c), _cost(node, c), c.id))
         return Choice(best.id, f"{best.name}: {_dist(best)} actions from a goal, motion cost {_cost(node, best):.2f} rad")
 
     def choose_backtrack(
@@ -62,15 +72,30 @@ class HeuristicGuide:
         block = blockers(feedback, ctx.movable)
         moving = {v.objects[0] for v in feedback if v.objects and v.objects[0] in ctx.movable}
         allowed = {n.id for n in candidates}
-        # first what stands in the way, then what was being moved
+        path = ctx.tree.path_to(stuck.id)[1:]
+
+        def latest_move(objs: set[str]) -> HybridNode | None:
+            for n in reversed(path):
+                if moved_object(n) in objs and n.parent in allowed:
+                    return n
+            return None
+
+        # first where the stacks in the way stand, then what made them tall, then what was being moved
         for conflict in (block, moving):
             roots = {root(stuck.atoms, o, ctx.movable) for o in conflict}
-            for n in reversed(ctx.tree.path_to(stuck.id)[1:]):
-                moved = {moved_object(n)} & roots
-                if moved and n.parent in allowed:
+            n = latest_move(roots)
+            if n is not None:
+                p = ctx.tree[n.parent]
+                return Choice(p.id, f"{p.name}: undo '{n.action}', the latest move of {moved_object(n)}, "
+                                    f"under {', '.join(sorted(conflict))} (in conflict)")  # fmt: skip
+            if conflict is block:
+                stacked = set().union(*(stack_below(stuck.atoms, o, ctx.movable) for o in block)) if block else set()
+                n = latest_move(stacked)
+                if n is not None:
                     p = ctx.tree[n.parent]
-                    return Choice(p.id, f"{p.name}: undo '{n.action}', the latest move of {', '.join(sorted(moved))}, "
-                                        f"under {', '.join(sorted(conflict))} (in conflict)")  # fmt: skip
+                    return Choice(p.id, f"{p.name}: undo '{n.action}' and try it last: it built up the stack of "
+                                        f"{', '.join(sorted(block))} (in conflict), whose bottom has not moved",
+                                  avoid=(n.action,))  # fmt: skip
 
         def can_move_blocker(n: HybridNode) -> bool:
             return bool(block) and any(

@@ -1,6 +1,7 @@
-"""Expansion of a hybrid node: refine every candidate action, keep the consistent results.
+"""Expansion of a hybrid node: refine candidate actions, keep the consistent results.
 
-At node h_t the outgoing edges of s_t in the state graph are the candidate actions. Each becomes a
+At node h_t the outgoing edges of s_t in the state graph are the candidate actions (the planner
+decides which of them, and in which batches: ``PlannerConfig.expansion``). Each becomes a
 :class:`RefineJob` (the node's snapshot, the action, the symbolic successor state and a seed
 derived from the run's seed, the node, the action and the round), and an expander runs the jobs:
 

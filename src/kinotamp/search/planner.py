@@ -1,7 +1,8 @@
 """The hybrid state tree search (the paper's Sec. IV-B and IV-C) and ``kinotamp.solve``.
 
-From the root h0 = (s0, x0) it expands the current node (refining every outgoing action of s_t in
-the state graph), lets the guide pick one consistent successor, and goes on. When a node has no
+From the root h0 = (s0, x0) it expands the current node (refining the outgoing actions of s_t in
+the state graph: all of them, or nearest-to-goal first until one is consistent), lets the guide
+pick one consistent successor, and goes on. When a node has no
 successor, its refinement is retried (new samples) up to ``retries`` times; then the guide picks a
 node to back up to and the search resumes there with a fresh retry budget. It stops at a node of
 a goal state whose simulated state satisfies the PDDL goal (solved), when no node can be resumed
@@ -306,11 +307,12 @@ class Planner:
         edges = [e for e in self.graph.out_edges(node.state) if seen[e.target] <= self.config.max_revisits]
         if not self.config.lazy:
             return [edges] if edges else []
+        # actions a guide deferred at this node (they led into a conflict) come after all others
         far = 10**9
-        levels: dict[int, list] = {}
+        levels: dict[tuple[bool, int], list] = {}
         for e in edges:
             d = self.graph.distance[e.target]
-            levels.setdefault(far if d is None else d, []).append(e)
+            levels.setdefault((e.action in node.deferred, far if d is None else d), []).append(e)
         size = self.config.lazy_batch
         return [lv[i : i + size] if size else lv for d in sorted(levels) for lv in (levels[d],)
                 for i in (range(0, len(lv), size) if size else (0,))]  # fmt: skip
@@ -422,6 +424,7 @@ class Planner:
                 fb = " (fallback)" if choice.fallback else ""
                 back.notes.append(f"backtracked to from {node.name} by {self.guide.name}{fb}: {choice.reason}")
                 back.backtracked_to += 1
+                back.deferred += [a for a in choice.avoid if a not in back.deferred]
                 back.rounds = 0
                 back.exhausted = False
                 self.stats.backtracks += 1
