@@ -2,8 +2,9 @@
 
 For each spot of a grid it builds a scene with one tower of ``--height`` blocks there and tries
 the real pick (grasp sampling, IK, collision checks, RRT-Connect, execution in MuJoCo) up to
-``--tries`` times. Inside the region that the put-down area and the generator's stack spots keep
-to (``domains/blocksworld/scene.py``: REACH and REACH_DISK, chosen from these maps), ``#`` is a
+``--tries`` times. Inside the region where put-down places a block's centre
+(``domains/blocksworld/binding.py``: TABLE_AREA within REACH_DISK, chosen from these maps; the
+generator's stack spots keep to the part of it from x = 0.40, ``scene.REACH``), ``#`` is a
 spot where a pick succeeded and a letter one where none did, saying why the last try failed
 (i: no IK, c: goal in collision, m: no motion plan, e: execution). Outside it, ``o`` is a spot
 where a pick succeeded and ``-`` one where none did.
@@ -20,6 +21,7 @@ import sys
 import numpy as np
 
 from kinotamp.domains import DOMAINS
+from kinotamp.domains.blocksworld import binding as bb
 from kinotamp.domains.blocksworld import scene as bs
 from kinotamp.domains.registry import build_scene_for
 from kinotamp.motion.refine import Primitive, PrimitiveKind, Refiner
@@ -36,6 +38,15 @@ def tower_scene(base, x: float, y: float, height: int):
         for i, n in enumerate(NAMES[:height])
     )
     return dataclasses.replace(base, objects=objs)
+
+
+def in_put_down_area(x: float, y: float) -> bool:
+    """Whether put-down may place a cube's centre at (x, y)."""
+    (cx, cy), (hx, hy) = bb.TABLE_AREA
+    dx, dy, r = bb.TABLE_REACH
+    m = bs.CUBE / 2
+    eps = 1e-9
+    return abs(x - cx) <= hx - m + eps and abs(y - cy) <= hy - m + eps and np.hypot(x - dx, y - dy) <= r + eps
 
 
 def pick_top(x: float, y: float, height: int, tries: int, seed: int, base) -> tuple[bool, str]:
@@ -71,9 +82,9 @@ def main(argv=None) -> int:
         row = ""
         for x in xs:
             ok, why = pick_top(float(x), float(y), args.height, args.tries, args.seed, base)
-            row += ("#" if ok else why or ".") if bs.reachable(float(x), float(y)) else ("o" if ok else "-")
+            row += ("#" if ok else why or ".") if in_put_down_area(float(x), float(y)) else ("o" if ok else "-")
         print(f"y = {y:.2f}  {row}", flush=True)
-    print("#: picked inside REACH, i/c/m/e: failed inside REACH (why), o: picked outside, -: failed outside",
+    print("#: picked inside the put-down area, i/c/m/e: failed inside it (why), o: picked outside, -: failed outside",
           file=sys.stderr)
     return 0
 

@@ -259,3 +259,16 @@ def test_spread_packing_prefers_room_then_spots_far_from_the_arm():
             assert order == [far, near, crowded]
         else:  # no reach disk: simply the most room first
             assert order[-1] is crowded and order[0] is max((near, far), key=lambda p: np.hypot(*(p.obj_pose.pos[:2] - other)))
+
+
+def test_reach_map_picks_a_tall_tower_inside_the_put_down_area_and_not_beyond_the_arm():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import reach_map
+    finally:
+        sys.path.pop(0)
+    base = build_scene_for("blocksworld", DOMAINS["blocksworld"].generate(3, 0))
+    assert reach_map.in_put_down_area(0.60, 0.45) and not reach_map.in_put_down_area(0.72, 0.60)
+    assert reach_map.pick_top(0.60, 0.45, 6, 3, 1, base) == (True, "")
+    ok, why = reach_map.pick_top(0.72, 0.60, 6, 2, 1, base)
+    assert not ok and why in "icme"
