@@ -272,3 +272,50 @@ def test_reach_map_picks_a_tall_tower_inside_the_put_down_area_and_not_beyond_th
     assert reach_map.pick_top(0.60, 0.45, 6, 3, 1, base) == (True, "")
     ok, why = reach_map.pick_top(0.72, 0.60, 6, 2, 1, base)
     assert not ok and why in "icme"
+
+
+@pytest.mark.parametrize("domain", ["blocksworld", "kitchen"])
+def test_carried_object_checks_agree_with_moving_the_object_body(domain):
+    """The checker moves a carried object's geom straight from the tool frame; the answer must
+    be the one given by putting the object's body there and running MuJoCo's kinematics."""
+    import mujoco
+
+    from kinotamp.world.abstraction import rests_on_object
+
+    world = _world(domain, 3, 0)
+    refiner = Refiner(world)
+    rng = np.random.default_rng(3)
+    names = world.object_names
+    obj = next(n for n in names if not any(rests_on_object(world, o, n) for o in names))
+    under = [n for n in names if rests_on_object(world, obj, n)]
+    for _ in range(5):
+        if refiner.refine(Primitive(PrimitiveKind.PICK, obj, support=under[0] if under else "table"), rng).ok:
+            break
+    else:
+        pytest.fail(f"could not pick {obj}")
+    checker = refiner.checker
+    checker.sync()
+    carry = refiner.carried(obj)
+    checker.set_query(carry)
+    m = checker.model
+    ref_data = mujoco.MjData(m)
+    lo, hi = world.arm_limits[:, 0], world.arm_limits[:, 1]
+    q0 = world.arm_q
+    agree, hits = 0, 0
+    for i in range(300):
+        q = q0 + rng.normal(0, 0.25 + 0.5 * (i % 3), size=q0.shape)
+        q = np.clip(q, lo, hi)
+        got = checker.contact(q)
+        ref_data.qpos[:] = checker.data.qpos
+        ref_data.qpos[world.arm_qpos] = q
+        mujoco.mj_kinematics(m, ref_data)
+        tcp = Pose(ref_data.site_xpos[world.tcp].copy(), ref_data.site_xmat[world.tcp].reshape(3, 3).copy())
+        pose = tcp @ carry.tcp_T_obj
+        a = world.object_qpos[obj]
+        ref_data.qpos[a : a + 3], ref_data.qpos[a + 3 : a + 7] = pose.pos, pose.quat
+        mujoco.mj_kinematics(m, ref_data)
+        mujoco.mj_collision(m, ref_data)
+        expected = ref_data.ncon > 0
+        agree += (got is not None) == expected
+        hits += expected
+    assert agree == 300 and 0 < hits < 300

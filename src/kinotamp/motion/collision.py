@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from kinotamp.geometry import Pose
+from kinotamp.geometry import Pose, quat_to_mat
 from kinotamp.world.mujoco_world import World, build_spec
 from kinotamp.world.robots import ROBOT_GROUP
 
@@ -144,6 +144,16 @@ class CollisionChecker:
             self._set_bits(g, C, W | O | A, CARRY_MARGIN)
             self._carried_geom = g
             opening = carry.opening
+            # the carried body's frames in the tool frame: each query sets their world poses
+            # straight from the tool frame's, with no second kinematics pass (the broad phase
+            # reads the body's inertial frame, the narrow phase the geom's)
+            d, b, t = self.data, int(m.geom_bodyid[g]), carry.tcp_T_obj
+            inertial = t @ Pose(m.body_ipos[b].copy(), quat_to_mat(m.body_iquat[b]))
+            geom = t @ Pose(m.geom_pos[g].copy(), quat_to_mat(m.geom_quat[g]))
+            self._carried_frames = (
+                (d.xpos, d.xmat, b, t.pos, t.rot), (d.xipos, d.ximat, b, inertial.pos, inertial.rot),
+                (d.geom_xpos, d.geom_xmat, g, geom.pos, geom.rot),
+            )  # fmt: skip
         if opening is None:
             opening = float(m.actuator_ctrlrange[self.world.grip_act][1])
         self.data.qpos[self.world.finger_qpos] = opening
@@ -156,12 +166,9 @@ class CollisionChecker:
         d.qpos[w.arm_qpos] = q
         mujoco.mj_kinematics(m, d)
         if self._carry is not None:
-            tcp = Pose(d.site_xpos[w.tcp], d.site_xmat[w.tcp].reshape(3, 3))
-            obj = tcp @ self._carry.tcp_T_obj
-            a = w.object_qpos[self._carry.name]
-            d.qpos[a : a + 3] = obj.pos
-            d.qpos[a + 3 : a + 7] = obj.quat
-            mujoco.mj_kinematics(m, d)
+            r, p = d.site_xmat[w.tcp].reshape(3, 3), d.site_xpos[w.tcp]
+            for pos, mat, i, fp, fr in self._carried_frames:
+                pos[i], mat[i] = p + r @ fp, (r @ fr).ravel()
         mujoco.mj_collision(m, d)
         for i in range(d.ncon):
             c = d.contact[i]
