@@ -98,6 +98,7 @@ class CollisionChecker:
         # geom ids differ from the world's (the world discards the robot's non-colliding parts)
         self.object_geom = {n: m.geom(n).id for n in world.object_names}
         self._carried_geom = -1
+        self._cleared_geom = -1
         self._allowed: frozenset[frozenset[int]] = frozenset()
         self.checks = 0
         self.sync()
@@ -130,14 +131,22 @@ class CollisionChecker:
     # -- queries ------------------------------------------------------------------------------
 
     def set_query(
-        self, carry: Carry | None = None, opening: float | None = None, allow: tuple[tuple[str, str], ...] = ()
+        self, carry: Carry | None = None, opening: float | None = None, allow: tuple[tuple[str, str], ...] = (),
+        clear: tuple[str, float] | None = None,
     ) -> None:
-        """Fix what the next :meth:`contact` calls assume: the carried object, the finger opening
-        and pairs of geoms allowed to touch (e.g. a lifted object and its support)."""
+        """Fix what the next :meth:`contact` calls assume: the carried object, the finger opening,
+        pairs of geoms allowed to touch (e.g. a lifted object and its support) and a free object
+        the robot must keep a larger distance from (``clear``: its name and the distance, m)."""
         m = self.model
         if self._carried_geom >= 0:
             self._set_bits(self._carried_geom, O, A | H | C, 0.0)
         self._carried_geom = -1
+        if self._cleared_geom >= 0:
+            self._set_bits(self._cleared_geom, O, A | H | C, 0.0)
+        self._cleared_geom = -1
+        if clear is not None:
+            self._cleared_geom = self.object_geom[clear[0]]
+            self._set_bits(self._cleared_geom, O, A | H | C, clear[1])
         self._carry = carry
         if carry is not None:
             g = self.object_geom[carry.name]

@@ -31,6 +31,7 @@ from kinotamp.world.robots import HAND
 __all__ = ["MotionConfig", "Primitive", "PrimitiveKind", "Refinement", "Refiner", "STAGES"]
 
 STAGES = ("sampling", "ik", "collision", "motion_planning", "timing", "simulation")
+PICK_CLEARANCE = 0.01  # m the transit to a grasp keeps from the object to be grasped
 
 
 class PrimitiveKind(str, Enum):
@@ -194,13 +195,17 @@ class Refiner:
             hit = after(q_goal, q_pre, payload)
         return hit
 
-    def _plan(self, start, goals, ref: Refinement, clock: Stopwatch, seed: int, carry=None, opening=None):
-        """RRT-Connect from ``start`` to the first goal configuration it can reach."""
+    def _plan(self, start, goals, ref: Refinement, clock: Stopwatch, seed: int, carry=None, opening=None,
+              keep_clear: str | None = None):
+        """RRT-Connect from ``start`` to the first goal configuration it can reach; the path keeps
+        ``PICK_CLEARANCE`` from the object ``keep_clear`` (the one about to be grasped: the hand
+        sweeping past it at speed must not brush it)."""
         last = None
         for k, (q_goal, q_pre, payload) in enumerate(goals):
             if k >= self.config.rrt_goals:
                 break
-            self.checker.set_query(carry, opening)
+            self.checker.sync()
+            self.checker.set_query(carry, opening, clear=(keep_clear, PICK_CLEARANCE) if keep_clear else None)
             res = plan_path(RRTQuery(start, q_pre, self.world.arm_limits, seed + k, max_checks=self.config.rrt_checks), self.checker)
             clock.lap("motion_planning")
             if res.path is not None:
@@ -251,7 +256,7 @@ class Refiner:
 
         start = w.arm_q
         got = self._plan(start, self._goal_configs(samples(), start, rng, ref, clock, after=lift), ref, clock,
-                         int(rng.integers(1 << 30)), opening=None)  # fmt: skip
+                         int(rng.integers(1 << 30)), opening=None, keep_clear=obj)  # fmt: skip
         if isinstance(got, Violation):
             ref.violation = got
             return ref
