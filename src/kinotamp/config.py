@@ -57,13 +57,13 @@ class PlannerConfig:
     seed: int = 0
     guide: str = "heuristic"
     # "all": refine every candidate action of a node, as the paper does, so the guide chooses among
-    # every consistent successor; "lazy": refine them a distance-to-goal level at a time (nearest
-    # first) and stop at the first level with a consistent successor; "auto": lazy for the
-    # heuristic guide (which picks the nearest child anyway), all for bfs and vlm
+    # every consistent successor; "lazy": refine them nearest-to-goal first, a batch at a time, and
+    # stop at the first batch with a consistent successor; "auto": lazy for the heuristic guide
+    # (which picks the nearest child anyway), all for bfs and vlm
     expansion: str = "auto"
-    # lazy: how many candidates of a level are refined together (the next ones only when these all
-    # fail); 0: the whole level. Fixed here, not taken from the worker count, so that the result
-    # does not depend on how many processes refine
+    # lazy: how many candidates of one distance level make a batch; 0: the whole level. Fixed
+    # here, not taken from the worker count, so that the result does not depend on how many
+    # processes refine
     lazy_batch: int = 1
     motion: MotionConfig = field(default_factory=MotionConfig)
     vlm: VLMConfig = field(default_factory=VLMConfig)
@@ -87,7 +87,7 @@ class PlannerConfig:
 
     @property
     def lazy(self) -> bool:
-        """Whether a node's candidates are refined a distance level at a time."""
+        """Whether a node's candidates are refined nearest-to-goal first, a batch at a time."""
         return self.expansion == "lazy" or (self.expansion == "auto" and self.guide == "heuristic")
 
     @property

@@ -1,7 +1,9 @@
 """The default, offline guide: no network, no images.
 
-Successor: the child nearest to a goal in the state graph, then the cheapest motion, then the
-first made. Backtrack: use the violation feedback. The blockers the failed refinements name (the block that
+Successor: the child nearest to a goal in the state graph (an action deferred at the node by a
+backtrack comes last), then the cheapest motion, then the first made.
+
+Backtrack: use the violation feedback. The blockers the failed refinements name (the block that
 occupies a placement, the tower the forearm hits) are in conflict, and where each of them stands
 is decided by the bottom of its stack (its *root*). The search backs up to just before the most
 recent action on the current branch that moved a blocker's root, so that placement is sampled
@@ -10,11 +12,10 @@ stands on it follows; the food that took the stove's last good spot moves over).
 has not moved on this branch (a stack of the initial scene), it backs up to just before the
 latest action that built the stack up under the blocker, and has that action tried last there
 (``Choice.avoid``), so the block goes elsewhere. With no blocker named, the same for the object
-that was being moved. Successors of a node come nearest-to-goal first, deferred actions last.
-Failing that: a node whose discrete state can act
-on a blocker (an outgoing action names it), so that object can be moved first; then the deepest
-node (the most recent decision, so little work is thrown away), then the nearest to a goal, then
-the least often resumed.
+that was being moved. Failing that: a node whose discrete state can act on a blocker (an
+outgoing action names it), so that object can be moved first; then the deepest node (the most
+recent decision, so little work is thrown away), then the nearest to a goal, then the least often
+resumed.
 """
 
 from __future__ import annotations
@@ -89,7 +90,7 @@ class HeuristicGuide:
                 return Choice(p.id, f"{p.name}: undo '{n.action}', the latest move of {moved_object(n)}, "
                                     f"under {', '.join(sorted(conflict))} (in conflict)")  # fmt: skip
             if conflict is block:
-                stacked = set().union(*(stack_below(stuck.atoms, o, ctx.movable) for o in block)) if block else set()
+                stacked = set().union(*(stack_below(stuck.atoms, o, ctx.movable) for o in block))
                 n = latest_move(stacked)
                 if n is not None:
                     p = ctx.tree[n.parent]

@@ -97,8 +97,7 @@ class CollisionChecker:
             raise RuntimeError("collision model does not mirror the world model")
         # geom ids differ from the world's (the world discards the robot's non-colliding parts)
         self.object_geom = {n: m.geom(n).id for n in world.object_names}
-        self._carried_geom = -1
-        self._cleared_geom = -1
+        self._changed: list[int] = []  # object geoms whose bits the current query changed
         self._allowed: frozenset[frozenset[int]] = frozenset()
         self.checks = 0
         self.sync()
@@ -138,20 +137,18 @@ class CollisionChecker:
         pairs of geoms allowed to touch (e.g. a lifted object and its support) and a free object
         the robot must keep a larger distance from (``clear``: its name and the distance, m)."""
         m = self.model
-        if self._carried_geom >= 0:
-            self._set_bits(self._carried_geom, O, A | H | C, 0.0)
-        self._carried_geom = -1
-        if self._cleared_geom >= 0:
-            self._set_bits(self._cleared_geom, O, A | H | C, 0.0)
-        self._cleared_geom = -1
+        for g in self._changed:  # back to a plain free object
+            self._set_bits(g, O, A | H | C, 0.0)
+        self._changed = []
         if clear is not None:
-            self._cleared_geom = self.object_geom[clear[0]]
-            self._set_bits(self._cleared_geom, O, A | H | C, clear[1])
+            g = self.object_geom[clear[0]]
+            self._set_bits(g, O, A | H | C, clear[1])
+            self._changed.append(g)
         self._carry = carry
         if carry is not None:
             g = self.object_geom[carry.name]
             self._set_bits(g, C, W | O | A, CARRY_MARGIN)
-            self._carried_geom = g
+            self._changed.append(g)
             opening = carry.opening
             # the carried body's frames in the tool frame: each query sets their world poses
             # straight from the tool frame's, with no second kinematics pass (the broad phase

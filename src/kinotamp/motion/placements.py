@@ -9,9 +9,10 @@ pack neatly on a crowded stove and stack squarely. The object keeps its pose in 
 pose at release follows from the hand's, lowered until its lowest corner is ``gap`` above the
 surface. :func:`packing_order` sorts sampled spots corner-first, so free room on a crowded region
 stays in one piece, or farthest from the other objects first, so stacks on a table stay apart and
-the arm can reach down between them (on a target with a reach disk: among spots with room enough,
-the farthest from the arm first, so a tower does not stand between the arm and the others). A target may also keep to a disk (``reach``): the part of a
-table that an arm reaches from above even when a tower has grown on the spot.
+the arm can reach down between them. A target may also keep to a disk (``reach``), the part of a
+table that an arm reaches from above even when a tower has grown on the spot; there "spread" takes,
+among the spots with room enough, the farthest from the arm first, so that a tower does not stand
+between the arm and the others.
 """
 
 from __future__ import annotations

@@ -300,22 +300,25 @@ class Planner:
 
     def _candidates(self, node: HybridNode) -> list[list]:
         """The out-edges of ``node``'s discrete state worth refining, in the batches they are
-        refined in: one batch with ``expansion="all"``, one per distance-to-goal level (nearest
-        first) when lazy. An edge back into a discrete state this branch has already been in
+        refined in: one batch with ``expansion="all"``; when lazy, nearest-to-goal first (the
+        actions a guide deferred here last), ``lazy_batch`` edges of a distance level at a time
+        (0: the whole level). An edge back into a discrete state this branch has already been in
         often enough goes round a loop (stack, unstack, stack...) and is left out."""
         seen = Counter(n.state for n in self.tree.path_to(node.id))
         edges = [e for e in self.graph.out_edges(node.state) if seen[e.target] <= self.config.max_revisits]
         if not self.config.lazy:
             return [edges] if edges else []
-        # actions a guide deferred at this node (they led into a conflict) come after all others
         far = 10**9
         levels: dict[tuple[bool, int], list] = {}
         for e in edges:
             d = self.graph.distance[e.target]
             levels.setdefault((e.action in node.deferred, far if d is None else d), []).append(e)
-        size = self.config.lazy_batch
-        return [lv[i : i + size] if size else lv for d in sorted(levels) for lv in (levels[d],)
-                for i in (range(0, len(lv), size) if size else (0,))]  # fmt: skip
+        batches = []
+        for key in sorted(levels):
+            level = levels[key]
+            size = self.config.lazy_batch or len(level)
+            batches += [level[i : i + size] for i in range(0, len(level), size)]
+        return batches
 
     def _expand(self, node: HybridNode, batches: list[list]) -> list[HybridNode]:
         """One expansion round at ``node``: refine the candidate actions batch by batch until a
