@@ -1,6 +1,8 @@
 """Friction grasps with each robot's hand: close, lift 10 cm, the object follows; open, it stays.
 
-Any IK will do for this test: a damped least-squares solver on the arm's joints, written here.
+Any IK will do for this test: a damped least-squares solver on the arm's joints, written here. The
+robot is a physical body in the simulation, so a configuration that puts the arm into the robot's
+own fixed parts is refused (by the planner's collision checker) and the IK restarts elsewhere.
 """
 
 from __future__ import annotations
@@ -16,15 +18,31 @@ from kinotamp.world.abstraction import rests_on_object, rests_on_table
 
 
 def ik(world, pos, rot, q0, restarts=20):
+    """A collision-free IK solution for the pose, the closest to ``q0`` of those found from ``q0``
+    and from random restarts (a straight joint move from q0 to it must not sweep the scene)."""
+    from kinotamp.motion.collision import CollisionChecker
+
+    checker = CollisionChecker(world)
+    m = checker.model
+    for g in checker.object_geom.values():  # the hand is meant to reach around the objects here
+        m.geom_contype[g] = m.geom_conaffinity[g] = 0
+        m.body_contype[m.geom_bodyid[g]] = m.body_conaffinity[m.geom_bodyid[g]] = 0
     rng = np.random.default_rng(0)
     lo, hi = world.arm_limits[:, 0], world.arm_limits[:, 1]
-    q = np.array(q0, float)
-    for _ in range(restarts):
+    q0 = np.asarray(q0, float)
+    found = []
+    for k in range(restarts):
+        seed = q0 if k == 0 else rng.uniform(lo, hi)
         try:
-            return _ik(world, pos, rot, q)
+            sol = _ik(world, pos, rot, seed)
         except AssertionError:
-            q = rng.uniform(lo, hi)
-    return _ik(world, pos, rot, q)
+            continue
+        if checker.valid(sol):
+            found.append(sol)
+            if k == 0:
+                break
+    assert found, "no collision-free IK solution"
+    return min(found, key=lambda q: float(np.abs(q - q0).max()))
 
 
 def _ik(world, pos, rot, q0, iters=400):

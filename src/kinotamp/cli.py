@@ -12,6 +12,8 @@ Exit codes (also in ``kinotamp --help`` and the README):
 6     the planner itself failed
 7     the search ended without a solution before its time limit (every node
       was tried as often as allowed)
+8     the plan failed its replay: re-executed open loop in a fresh simulated
+      world it touched something, slipped, knocked an object or missed the goal
 ====  =====================================================================
 """
 
@@ -40,6 +42,7 @@ from kinotamp.errors import (
     UnsolvableError,
 )
 from kinotamp.fileio import write_text_atomic
+from kinotamp.replay import ReplayError
 
 __all__ = ["ExitCode", "main"]
 
@@ -53,6 +56,7 @@ class ExitCode(enum.IntEnum):
     TIMEOUT = 5
     PLANNER_FAILED = 6
     NOT_SOLVED = 7
+    REPLAY_FAILED = 8
 
 
 EXIT_CODES_HELP = """exit codes:
@@ -64,6 +68,7 @@ EXIT_CODES_HELP = """exit codes:
   5  out of time before a plan was found
   6  the planner itself failed
   7  the search ended without a solution before its time limit
+  8  the plan failed its replay in a fresh simulated world
 """
 
 EXAMPLES = """examples:
@@ -213,7 +218,33 @@ def build_parser() -> argparse.ArgumentParser:
     so.add_argument("--out", type=Path, metavar="DIR", help="output folder (default out/solve-DOMAIN-nN-sS)")
     so.add_argument("--quiet", action="store_true", help="no progress lines")
     so.add_argument("--report", action="store_true", help="also write DIR/report.html and DIR/plan.mp4")
+    so.add_argument("--no-replay", action="store_true",
+                    help="skip the replay of the plan in a fresh world (by default a solved plan is replayed and "
+                         "only counts when the replay passes)")  # fmt: skip
     so.set_defaults(func=_cmd_solve)
+
+    rl = sub.add_parser(
+        "replay",
+        help="re-execute a run's plan open loop in a fresh simulated world: the simulator as the judge",
+        description="Build a fresh world from DIR/scene.json and re-execute DIR/solution.json open loop from the "
+        "initial state (the arm's servos from the timed joint samples, the fingers from each segment's opening), "
+        "watching every physics step for unplanned contacts, slip, knocked objects and tracking errors; check each "
+        "action's symbolic effect, let the final scene settle for 1 s and check the goal. One line per action and a "
+        "verdict; exit 0 only when the goal holds and nothing was violated. With --perturb, replay TRIALS times "
+        "under random perturbations and report the fraction that still reach the goal.",
+        epilog="examples:\n  kinotamp replay out/example\n"
+        "  kinotamp replay out/example --perturb friction=0.2,mass=0.3,pose=0.002 --trials 20 --seed 0\n\n"
+        + EXIT_CODES_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    rl.add_argument("run", type=Path, metavar="DIR", help="the --out folder of kinotamp solve")
+    rl.add_argument("--perturb", metavar="SPEC", nargs="?", const="friction=0.2,mass=0.3,pose=0.002",
+                    help="relative friction and mass spreads and the start-position shift in metres "
+                         "(default when given alone: friction=0.2,mass=0.3,pose=0.002)")  # fmt: skip
+    rl.add_argument("--trials", type=_positive_int, default=20, help="perturbed replays (default 20)")
+    rl.add_argument("--seed", type=_seed, default=0, help="seed of the perturbations (default 0)")
+    rl.add_argument("--json", type=Path, metavar="FILE", help="write the verdict as JSON")
+    rl.set_defaults(func=_cmd_replay)
 
     be = sub.add_parser(
         "bench",
@@ -239,6 +270,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="comma-separated: ours, ours-bfs, ours-vlm, sequencing-first, llm3")  # fmt: skip
     be.add_argument("--timeout", type=_positive_float, default=600.0, metavar="S", help="per run (default 600)")
     be.add_argument("--jobs", type=_positive_int, help="runs in parallel (default: one per core)")
+    be.add_argument("--robustness", type=_nonneg_int, default=0, metavar="N",
+                    help="replay every solved plan N more times under random perturbations and record the "
+                         "fraction that reach the goal (default 0: none)")  # fmt: skip
+    be.add_argument("--perturb", default="friction=0.2,mass=0.3,pose=0.002", metavar="SPEC",
+                    help="the perturbations of --robustness (default friction=0.2,mass=0.3,pose=0.002)")
     be.add_argument("--vlm-base-url", metavar="URL")
     be.add_argument("--vlm-model", metavar="NAME")
     be.add_argument("--paper", type=Path, metavar="CSV", help="the paper's table1.csv (default: beside the instances)")
@@ -474,11 +510,55 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     print(f"seconds     {seconds:.1f} (simulation {st.stages['simulation']:.1f}, motion planning "
           f"{st.stages['motion_planning']:.1f}, symbolic {st.stages['symbolic']:.1f})")  # fmt: skip
     print(f"wrote       {out}/solution.json, tree.json, stats.json, graph.json, final.png")
+    replayed = None
+    if sol.solved and not args.no_replay:
+        from kinotamp.replay import load_run, replay
+
+        files = load_run(out)
+        replayed = replay(files.scene, files.task, files.solution)
+        _write_text(out / "replay.json", json.dumps(replayed.to_dict(), indent=1))
+        v = replayed.violation
+        print(f"replay      {'ok' if replayed.ok else 'FAILED'}: {len(replayed.actions)} actions, "
+              f"{replayed.sim_seconds:.1f} s of robot time in a fresh world" + ("" if v is None else f"; {v}"))  # fmt: skip
     if args.report:
         _make_report(out, args.quiet)
+    if replayed is not None and not replayed.ok:
+        return ExitCode.REPLAY_FAILED
     if sol.solved:
         return ExitCode.OK
     return ExitCode.TIMEOUT if sol.status.value == "timeout" else ExitCode.NOT_SOLVED
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    import json
+
+    from kinotamp.replay import Perturbation, load_run, replay, robustness
+
+    perturb = Perturbation.parse(args.perturb) if args.perturb else None
+    files = load_run(args.run)
+    res = replay(files.scene, files.task, files.solution)
+    for a in res.actions:
+        mark = "ok" if a.ok else "FAILED"
+        print(f"{a.index + 1:3d}  {a.action:<32s} {mark:6s} {a.sim_seconds:5.2f} s" + ("" if a.ok else f"  {a.violation}"))
+    if res.completed:
+        print(f"settle      {'ok' if res.settle is None else res.settle}")
+        print(f"goal        {'holds' if not res.goal_missing else 'missing ' + ' '.join(res.goal_missing)}")
+    verdict = "PASSED" if res.ok else "FAILED"
+    print(f"verdict     {verdict}: {len(res.actions)} of {len(files.solution['actions'])} actions, "
+          f"{res.sim_seconds:.1f} s of robot time")  # fmt: skip
+    doc = {"replay": res.to_dict()}
+    if perturb is not None:
+        def progress(k: int, r) -> None:
+            print(f"perturbed   {k}/{args.trials} {'goal' if r.goal_reached else 'missed'}", file=sys.stderr, flush=True)
+
+        rob = robustness(files.scene, files.task, files.solution, perturb, args.trials, args.seed, progress)
+        causes = ", ".join(f"{k} {v}" for k, v in sorted(rob.failures.items())) or "none"
+        print(f"robustness  {rob.goal_reached}/{rob.trials} reach the goal ({rob.fraction:.0%}) under {perturb}, "
+              f"seed {args.seed}; {rob.clean} with no violation; first violations: {causes}")  # fmt: skip
+        doc["robustness"] = rob.to_dict()
+    if args.json:
+        _write_text(args.json, json.dumps(doc, indent=1))
+    return ExitCode.OK if res.ok else ExitCode.REPLAY_FAILED
 
 
 def _bench_report(csv_path: Path, out: Path, paper_csv: Path | None) -> tuple[Path, Path]:
@@ -532,7 +612,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             instances += paper_instances(d, args.n, args.instances, args.instances_dir)
         else:
             instances += generated_instances(d, args.n, args.instances, args.out / "instances", args.extra_distractors)
-    specs = [RunSpec(i, m, args.timeout) for i in instances for m in methods]
+    from kinotamp.replay import Perturbation
+
+    Perturbation.parse(args.perturb)  # refused here, before any run, if malformed
+    specs = [RunSpec(i, m, args.timeout, args.robustness, args.perturb) for i in instances for m in methods]
     jobs = args.jobs or os.cpu_count() or 1
     csv_path = args.out / "results.csv"
     print(f"benchmark   {len(specs)} runs ({len(instances)} instances x {len(methods)} methods), {jobs} at a time, "
@@ -586,7 +669,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return ExitCode.OK if exc.code == 0 else ExitCode.USAGE
     try:
         return int(args.func(args))
-    except (PDDLError, DomainError, PlanError, SceneError, RobotModelError, ConfigError, GuideError, _BadOutput) as exc:
+    except (PDDLError, DomainError, PlanError, SceneError, RobotModelError, ConfigError, GuideError, _BadOutput,
+            ReplayError) as exc:  # fmt: skip
         print(f"kinotamp: error: {exc}", file=sys.stderr)
         return ExitCode.BAD_INPUT
     except UnsolvableError as exc:

@@ -49,6 +49,7 @@ class MethodResult:
     stages: dict[str, float] = field(default_factory=dict)
     guide_calls: int = 0
     detail: str = ""
+    solution: dict | None = None  # the solution.json document of a solved run, for its replay
 
 
 def run_method(method: str, domain_file, problem_file, scene, seed: int, timeout: float, vlm: VLMConfig) -> MethodResult:
@@ -70,7 +71,7 @@ def _ours(method, domain_file, problem_file, scene, seed, timeout, vlm) -> Metho
     return MethodResult(
         sol.solved, sol.status.value, st.wall, st.nodes, st.retries, st.backtracks, len(sol.steps),
         dict(st.violations), dict(st.stages), int(st.guide.get("calls", 0)),
-        "" if sol.solved else "missing " + " ".join(sol.goal_missing),
+        "" if sol.solved else "missing " + " ".join(sol.goal_missing), sol.to_dict() if sol.solved else None,
     )  # fmt: skip
 
 
@@ -95,6 +96,7 @@ class _Refining:
         self.stages = dict.fromkeys(("setup", "symbolic", *STAGES, "guide"), 0.0)
         self.violations = {k.value: 0 for k in ViolationKind}
         self.refinements = 0
+        self.scene = scene
         self.stages["setup"] = time.perf_counter() - self.t0
 
     def refine(self, snapshot, state, action: str, attempt: int, key: int, place_at=None):
@@ -109,9 +111,18 @@ class _Refining:
         for k, v in out.refinement.times.items():
             self.stages[k] += v
         if out.ok:
+            self.last = out.refinement
             return nxt, out.snapshot, None
         self.violations[out.refinement.violation.kind.value] += 1
         return None, None, out.refinement.violation
+
+    def solution(self, steps: list) -> dict:
+        """The ``solution.json`` document of the plan ``steps`` ((action, Refinement) pairs), in the
+        planner's format, so that a baseline's plan is replayed like the planner's."""
+        from kinotamp.search.planner import solution_document
+
+        return solution_document(self.task, self.scene, PlannerConfig(seed=self.seed), "solved",
+                                 [(a, ref) for a, ref in steps], None, [])  # fmt: skip
 
     def goal_reached(self, state, snapshot) -> bool:
         from kinotamp.search.planner import goal_missing
@@ -138,6 +149,7 @@ def _sequencing_first(domain_file, problem_file, scene, seed, timeout, retries: 
         tried += 1
         state, snap = r.task.init, r.x0
         ok = True
+        steps = []
         for step, action in enumerate(top.plans[si]):
             for attempt in range(retries + 1):
                 if r.elapsed() > timeout:
@@ -146,6 +158,7 @@ def _sequencing_first(domain_file, problem_file, scene, seed, timeout, retries: 
                 nxt, nsnap, _ = r.refine(snap, state, action, attempt, key=1000 * si + step)
                 if nxt is not None:
                     state, snap = nxt, nsnap
+                    steps.append((action, r.last))
                     break
             else:
                 ok = False
@@ -153,7 +166,7 @@ def _sequencing_first(domain_file, problem_file, scene, seed, timeout, retries: 
                 break
         if ok and r.task.is_goal(state) and r.goal_reached(state, snap):
             return MethodResult(True, "solved", r.elapsed(), r.refinements, 0, tried - 1, len(top.plans[si]),
-                                r.violations, r.stages, 0)  # fmt: skip
+                                r.violations, r.stages, 0, solution=r.solution(steps))  # fmt: skip
     status = "timeout" if r.elapsed() > timeout else "exhausted"
     return MethodResult(False, status, r.elapsed(), r.refinements, 0, tried, 0, r.violations, r.stages, 0,
                         f"{tried} of {len(top.plans)} skeletons tried")  # fmt: skip
@@ -189,6 +202,7 @@ def _llm3(domain_file, problem_file, scene, seed, timeout, vlm: VLMConfig, repla
     feedback = ""
     calls = 0
     done: list[str] = []
+    steps: list = []
     area = getattr(r.binding, "TABLE_AREA", None)
     for _ in range(replans):
         if r.elapsed() > timeout:
@@ -220,9 +234,10 @@ def _llm3(domain_file, problem_file, scene, seed, timeout, vlm: VLMConfig, repla
                 break
             state, snap = nxt, nsnap
             done.append(action)
+            steps.append((action, r.last))
         if failed is None and r.task.is_goal(state) and r.goal_reached(state, snap):
             return MethodResult(True, "solved", r.elapsed(), r.refinements, 0, calls - 1, len(done), r.violations,
-                                r.stages, calls)  # fmt: skip
+                                r.stages, calls, solution=r.solution(steps))  # fmt: skip
         feedback = f"\nThe last plan failed ({failed or 'it did not reach the goal'}). Plan again from the current state."
     status = "timeout" if r.elapsed() > timeout else "exhausted"
     return MethodResult(False, status, r.elapsed(), r.refinements, 0, calls, len(done), r.violations, r.stages, calls,

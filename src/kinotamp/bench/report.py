@@ -72,8 +72,31 @@ def markdown_table(rows: list[dict], paper: dict | None = None) -> str:
             if any(cells):
                 lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines.append("")
-    lines.append(f"Domains: {', '.join(domains)}. kinotamp cells give (successes/runs).")
+    lines.append(f"Domains: {', '.join(domains)}. kinotamp cells give (successes/runs). A run counts as a success "
+                 "only when its plan also passed the replay in a fresh simulated world.")  # fmt: skip
+    lines += _robustness_table(rows, cols, methods)
     return "\n".join(lines) + "\n"
+
+
+def _robustness_table(rows: list[dict], cols, methods) -> list[str]:
+    """Mean fraction of perturbed replays that reach the goal, per cell (runs that have one)."""
+    vals: dict = defaultdict(list)
+    for r in rows:
+        if r.get("robustness") not in (None, ""):
+            vals[(r["method"], r["domain"], int(r["n"]))].append(float(r["robustness"]))
+    if not vals:
+        return []
+    lines = ["", "Robustness: mean fraction of perturbed open-loop replays of each solved plan that still reach "
+             "the goal (kinotamp bench --robustness N; relative friction and mass spreads, start-pose shifts).", "",
+             "| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |", "|" + "---|" * (len(cols) + 1)]  # fmt: skip
+    for m in methods:
+        cells = []
+        for d, n in cols:
+            v = vals.get((m, d, n))
+            cells.append("" if not v else f"{100 * sum(v) / len(v):.0f}% ({len(v)} plans)")
+        if any(cells):
+            lines.append(f"| kinotamp {m} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def plot(rows: list[dict], path: str | Path, paper: dict | None = None) -> Path:

@@ -31,9 +31,10 @@ STAGE_COLUMNS = ("symbolic", "sampling", "ik", "collision", "motion_planning", "
 COLUMNS = (
     "domain", "n", "instance", "seed", "method", "success", "status", "planning_time_s", "nodes", "retries",
     "backtracks", "actions", *(f"viol_{k.value}" for k in ViolationKind), *(f"t_{s}_s" for s in STAGE_COLUMNS),
-    "guide_calls", "timeout_s", "detail", "machine", "cpus", "python", "kinotamp", "mujoco", "ompl",
+    "guide_calls", "timeout_s", "replay_ok", "replay_s", "robustness", "detail", "machine", "cpus", "python", "kinotamp", "mujoco", "ompl",
 )  # fmt: skip
-GRACE = 60.0  # s a run may overrun its planner timeout before it is killed
+GRACE = 60.0  # s a run may overrun its planner timeout before it is killed (the replay included)
+REPLAY_GRACE = 20.0  # s more per perturbed replay
 
 
 def default_instances_dir() -> Path:
@@ -57,6 +58,8 @@ class RunSpec:
     instance: Instance
     method: str
     timeout: float
+    robustness: int = 0  # perturbed replays of a solved plan (0: none)
+    perturb: str = "friction=0.2,mass=0.3,pose=0.002"
 
     @property
     def key(self) -> tuple:
@@ -141,12 +144,13 @@ def _done_keys(csv_path: Path) -> set[tuple]:
 def _run_one(spec: RunSpec, vlm: dict) -> dict:
     inst = spec.instance
     job = {"method": spec.method, "domain_file": inst.domain_file, "problem_file": inst.problem_file,
-           "scene_file": inst.scene_file, "seed": inst.seed, "timeout": spec.timeout, "vlm": vlm}  # fmt: skip
+           "scene_file": inst.scene_file, "seed": inst.seed, "timeout": spec.timeout, "vlm": vlm,
+           "robustness": spec.robustness, "perturb": spec.perturb}  # fmt: skip
     t0 = time.perf_counter()
     env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
     try:
         p = subprocess.run([sys.executable, "-m", "kinotamp.bench.worker"], input=json.dumps(job), capture_output=True,
-                           text=True, timeout=spec.timeout + GRACE, env=env)  # fmt: skip
+                           text=True, timeout=spec.timeout + GRACE + spec.robustness * REPLAY_GRACE, env=env)  # fmt: skip
         lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
         if p.returncode != 0 or not lines:
             err = (p.stderr.strip().splitlines() or ["no output"])[-1]
@@ -154,7 +158,7 @@ def _run_one(spec: RunSpec, vlm: dict) -> dict:
         return json.loads(lines[-1])
     except subprocess.TimeoutExpired:
         return {"success": False, "status": "killed", "planning_time_s": time.perf_counter() - t0,
-                "detail": f"killed after {spec.timeout + GRACE:.0f} s"}  # fmt: skip
+                "detail": f"killed after {spec.timeout + GRACE + spec.robustness * REPLAY_GRACE:.0f} s"}  # fmt: skip
 
 
 def run_benchmark(

@@ -18,9 +18,8 @@ Every robot geom carries a margin of ``ROBOT_MARGIN`` (3 mm): a configuration is
 robot keeps that far from everything, so a path checked at a fine joint step does not graze an
 obstacle between two checked states.
 
-Self-collision: every pair of moving robot bodies is checked except those that touch by
-construction (measured once per robot: in contact at the home configuration, or at most two
-joints apart along the chain).
+Self-collision: every pair of robot bodies is checked except those that touch by construction
+(:func:`kinotamp.world.robots.self_collision_excludes`; the simulation excludes the same pairs).
 
 The simulated world is never touched: :meth:`CollisionChecker.sync` copies the world's object
 poses into the checker's own ``MjData``; queries then set the arm (and a carried object, moved
@@ -37,14 +36,12 @@ import numpy as np
 
 from kinotamp.geometry import Pose, quat_to_mat
 from kinotamp.world.mujoco_world import World, build_spec
-from kinotamp.world.robots import ROBOT_GROUP
 
 __all__ = ["Carry", "Contact", "CollisionChecker", "CARRY_MARGIN", "segment_states"]
 
 W, O, A, H, C, S, P = 1, 2, 4, 8, 16, 32, 64  # P: an object probed alone, robot ignored
 CARRY_MARGIN = 0.003  # a carried object is inflated by 3 mm
 ROBOT_MARGIN = 0.003  # the arm and hand must stay 3 mm clear of everything
-_EXCLUDES: dict[str, tuple[tuple[str, str], ...]] = {}  # per robot, measured once per process
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,19 +74,19 @@ class CollisionChecker:
         self.world = world
         spec, _ = build_spec(world.scene)
         hand_bodies = _subtree(spec.body(world.robot.hand_body))
+        moving_bodies = _subtree(spec.body(world.robot.moving_root))
         object_bodies = set(world.object_names)
         for g in spec.geoms:
             body = g.parent.name
             if body in object_bodies:
                 g.contype, g.conaffinity = O, A | H | C
-            elif g.contype == ROBOT_GROUP and body in hand_bodies:
+            elif body in hand_bodies:
                 g.contype, g.conaffinity, g.margin = H | S, W | O | S, ROBOT_MARGIN
-            elif g.contype == ROBOT_GROUP:
+            elif body in moving_bodies:
                 g.contype, g.conaffinity, g.margin = A | S, W | O | C | S, ROBOT_MARGIN
             else:  # table, regions, fixtures, floor, and the robot's fixed parts
                 g.contype, g.conaffinity = W, A | H | C
-        for a, b in _self_excludes(world, spec):
-            spec.add_exclude(bodyname1=a, bodyname2=b)
+        # the pairs that touch by construction come excluded from the world's own build
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -100,6 +97,7 @@ class CollisionChecker:
         self._changed: list[int] = []  # object geoms whose bits the current query changed
         self._allowed: frozenset[frozenset[int]] = frozenset()
         self.checks = 0
+        self._carry: Carry | None = None
         self.sync()
 
     # -- state --------------------------------------------------------------------------------
@@ -243,51 +241,3 @@ def _subtree(body) -> set[str]:
     for c in body.bodies:
         out |= _subtree(c)
     return out
-
-
-def _self_excludes(world: World, spec: mujoco.MjSpec) -> tuple[tuple[str, str], ...]:
-    """Robot body pairs that touch by construction: at most two joints apart along the chain, or in
-    contact at the home configuration. Measured on a robot-only copy, once per robot and process."""
-    name = world.robot.name
-    if name in _EXCLUDES:
-        return _EXCLUDES[name]
-    m = world.model
-    moving = {m.body(m.geom_bodyid[g]).name for g in range(m.ngeom) if m.geom_contype[g] == ROBOT_GROUP}
-    robot_bodies = {m.body(b).name for b in range(1, m.nbody) if m.body(b).name not in world.object_names}
-    pairs: set[tuple[str, str]] = set()
-
-    def chain(b: int) -> list[int]:
-        out = []
-        while b > 0:
-            out.append(b)
-            b = m.body_parentid[b]
-        return out
-
-    for bname in moving:
-        up = chain(m.body(bname).id)
-        for k in (1, 2, 3):  # parent, grandparent and great-grandparent: welded or two joints apart
-            if k < len(up):
-                other = m.body(up[k]).name
-                pairs.add(tuple(sorted((bname, other))))
-    # whatever touches at home (e.g. the shoulder against the torso) touches by construction
-    probe = mujoco.MjData(m)
-    probe.qpos[:] = world.data.qpos
-    probe.qpos[world.arm_qpos] = world.robot.home
-    mujoco.mj_kinematics(m, probe)
-    saved = (m.geom_contype.copy(), m.geom_conaffinity.copy())
-    try:
-        for g in range(m.ngeom):
-            bname = m.body(m.geom_bodyid[g]).name
-            in_robot = bname in robot_bodies and m.geom_bodyid[g] > 0
-            m.geom_contype[g] = S if in_robot else 0
-            m.geom_conaffinity[g] = S if in_robot else 0
-        mujoco.mj_collision(m, probe)
-        for i in range(probe.ncon):
-            c = probe.contact[i]
-            a, b = m.body(m.geom_bodyid[c.geom1]).name, m.body(m.geom_bodyid[c.geom2]).name
-            if a != b and (a in moving or b in moving):
-                pairs.add(tuple(sorted((a, b))))
-    finally:
-        m.geom_contype[:], m.geom_conaffinity[:] = saved
-    _EXCLUDES[name] = tuple(sorted(pairs))
-    return _EXCLUDES[name]

@@ -1,36 +1,73 @@
-"""Running a planned primitive in the simulator, and checking that physics went along with it.
+"""Running a planned primitive in the simulator, and watching that physics goes along with it.
 
 A primitive is a list of :class:`Segment` s: a timed joint trajectory with a gripper command.
 :func:`run` follows them with the arm's position servos (the command leads the reference by the
-servo lag, ``q + (kv/kp) qd``, so the arm tracks the timed trajectory closely) and records what
-the checks need. The checks (:func:`check_pick`, :func:`check_place`) are the paper's execution
-constraints:
+servo lag, ``q + (kv/kp) qd``, so the arm tracks the timed trajectory closely) and watches every
+physics step (2 ms); the first thing that goes wrong stops the execution and becomes an
+:class:`~kinotamp.motion.feedback.Violation` with its :class:`ExecutionCause`, the segment, the
+simulated time and, for a contact, the two geoms and the depth:
 
-- grasp: the object is between both pads after closing, and while carried it stays within
-  ``slip_tol`` of where it sat in the hand;
-- release: after the hand opens and backs off, the object moved at most ``move_tol`` and stands
-  upright;
-- no other object moved more than ``move_tol`` during the primitive (a knocked stack, a pushed
-  distractor).
+- **unplanned contact**: a robot geom touches anything other than the handled object through
+  the finger pads (pads may touch it in the grasp, lift, transfer, descend and release segments
+  and the settle of a carry), or the carried object touches anything but the pads and the support
+  it is lifted off (in the lift) or put down on (in the descent). A contact counts when it is
+  deeper than ``CONTACT_TOL`` = 0.05 mm (MuJoCo reports touching geoms at depth 0 or just below);
+- **object disturbed**: an object the primitive does not handle moves more than ``DISTURB_TOL`` =
+  5 mm from where it was when the primitive started, at any moment;
+- **slip**: from the moment the fingers closed (the pick) to the moment they open (the place) the
+  carried object stays within ``SLIP_TOL`` = 1 cm and ``SLIP_ROT_TOL`` = 0.35 rad (20 degrees) of
+  how it sat in the hand then (the reference travels with the world's snapshots, so it holds
+  across actions and tree nodes), and between both pads;
+- **release**: from its release on, a placed object stays within ``MOVE_TOL`` = 1 cm of where the
+  hand let it go;
+- **tracking**: the arm stays within ``TRACKING_TOL`` = 0.05 rad per joint of the commanded
+  trajectory sample (in normal runs the error stays below 0.013 rad), and within ``SPEED_TOL`` =
+  1.1 times each joint's speed limit (plans use at most 0.8 of it: see ``MotionConfig.speed``).
+
+Contacts and tracking are checked after every physics step; object displacement, slip and joint
+speeds after every control period (two physics steps, 4 ms).
+
+After the segments, :func:`check_pick` and :func:`check_place` test the paper's grasp and release
+constraints (held after closing; released, not moved more than ``MOVE_TOL`` after release,
+upright), and :func:`settle` lets a final scene come to rest (every object slower than
+``REST_SPEED`` = 1 cm/s and ``REST_SPIN`` = 0.1 rad/s) under the same monitors.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
 from kinotamp.geometry import Pose
-from kinotamp.motion.feedback import Violation, ViolationKind
+from kinotamp.motion.feedback import ExecutionCause, Violation, ViolationKind
 from kinotamp.motion.timing import Trajectory
 from kinotamp.world.abstraction import TILT_TOL
-from kinotamp.world.mujoco_world import World
+from kinotamp.world.mujoco_world import CarryRef, World
+from kinotamp.world.robots import ROBOT_GROUP
 
-__all__ = ["Segment", "ExecutionLog", "run", "check_pick", "check_place", "SLIP_TOL", "MOVE_TOL"]
+__all__ = [
+    "Segment", "Watch", "ExecutionLog", "run", "settle", "check_pick", "check_place", "SLIP_TOL", "SLIP_ROT_TOL",
+    "MOVE_TOL", "DISTURB_TOL", "CONTACT_TOL", "TRACKING_TOL", "SPEED_TOL", "REST_SPEED", "REST_SPIN", "PAD_SEGMENTS",
+]  # fmt: skip
 
-SLIP_TOL = 0.01  # m, object relative to the hand while carried
-MOVE_TOL = 0.01  # m, object after release, and every other object
+SLIP_TOL = 0.01  # m, carried object relative to the hand, from the grasp to the release
+SLIP_ROT_TOL = 0.35  # rad, the same for its orientation
+MOVE_TOL = 0.01  # m, the placed object after release
+DISTURB_TOL = 0.005  # m, any object the primitive does not handle, at any moment
+CONTACT_TOL = 5e-5  # m, deeper than this a contact counts
+TRACKING_TOL = 0.05  # rad per joint between the arm and its commanded trajectory sample
+SPEED_TOL = 1.1  # times the joint speed limit
+REST_SPEED = 0.01  # m/s: an object at rest moves slower
+REST_SPIN = 0.1  # rad/s: and turns slower
+# segments in which the finger pads may touch the handled object (the settle of a carry, too)
+PAD_SEGMENTS = frozenset({"grasp", "lift", "transfer", "descend", "release"})
+
+# geom classes of the contact monitor
+_PASSIVE, _PAD, _ROBOT, _HANDLED, _PICK_SUPPORT, _PLACE_SUPPORT = range(6)
 
 
 @dataclass(frozen=True, slots=True)
@@ -47,101 +84,292 @@ class Segment:
         }  # fmt: skip
 
 
+@dataclass(frozen=True, slots=True)
+class Watch:
+    """What one primitive handles: the object, and the supports it may touch while carried."""
+
+    obj: str | None = None
+    pick_support: str | None = None  # the geom it is lifted off (contact allowed in the lift)
+    place_support: str | None = None  # the geom it is put down on (contact allowed in the descent)
+
+
 @dataclass(slots=True)
 class ExecutionLog:
     start_poses: dict[str, np.ndarray]
     sim_seconds: float = 0.0
-    max_slip: float = 0.0  # largest drift of a carried object in the hand, m
-    slip_object: str | None = None
+    violation: Violation | None = None  # the first monitor that fired; execution stopped there
     end_of: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)  # label -> object poses
     held_after: dict[str, list[str]] = field(default_factory=dict)
+    # the largest values the monitors saw (m, rad, or a fraction of the speed limit)
+    peaks: dict[str, float] = field(default_factory=lambda: dict.fromkeys(
+        ("contact_depth", "disturbance", "slip", "slip_rot", "tracking", "speed"), 0.0))  # fmt: skip
 
 
-def _rel(world: World, name: str) -> np.ndarray:
-    p, r = world.tcp_pose()
-    return r.T @ (world.object_pose(name)[0] - p)
+class _Monitor:
+    """The per-step checks of one primitive on one world (vectorised over contacts and objects)."""
+
+    def __init__(self, world: World, watch: Watch, log: ExecutionLog) -> None:
+        m = world.model
+        self.world, self.watch, self.log = world, watch, log
+        cls = np.full(m.ngeom, _PASSIVE, np.int8)
+        cls[(m.geom_contype & ROBOT_GROUP) != 0] = _ROBOT
+        cls[list(world.pad_geoms)] = _PAD
+        for name, c in ((watch.pick_support, _PICK_SUPPORT), (watch.place_support, _PLACE_SUPPORT)):
+            if name is not None:
+                cls[m.geom(name).id] = c
+        if watch.obj is not None:
+            cls[world.object_geom[watch.obj]] = _HANDLED
+        self.cls = cls
+        others = [n for n in world.object_names if n != watch.obj]
+        self.other_names = others
+        self.other_idx = np.array([world.object_qpos[n] + k for n in others for k in range(3)], int)
+        self.other_start = world.data.qpos[self.other_idx].reshape(-1, 3).copy()
+        self.arm_qpos = world.arm_qpos
+        self.placed_idx = np.array([], int)  # the placed object's position, watched from its release on
+        self.placed_at = np.zeros(3)
+        self.peak_tracking = 0.0
+        self.inv_vel = 1.0 / np.array(world.robot.vel_limits, float)
+        self.t0 = float(world.data.time)
+        self.lut = np.zeros((6, 6), bool)
+
+    def segment(self, seg: Segment | None) -> None:
+        """Which contacts are unplanned during ``seg`` (None: a final settle)."""
+        lut = np.zeros((6, 6), bool)
+        robot = (_PAD, _ROBOT)
+        for a in robot:
+            lut[a, :] = lut[:, a] = True
+        carrying = seg is not None and seg.carrying is not None
+        pads_ok = seg is not None and (seg.label in PAD_SEGMENTS or (seg.label == "settle" and carrying))
+        if pads_ok:
+            lut[_PAD, _HANDLED] = lut[_HANDLED, _PAD] = False
+        if carrying:
+            for other in (_PASSIVE, _PICK_SUPPORT, _PLACE_SUPPORT):
+                lut[_HANDLED, other] = lut[other, _HANDLED] = True
+            if seg.label == "lift":
+                lut[_HANDLED, _PICK_SUPPORT] = lut[_PICK_SUPPORT, _HANDLED] = False
+            if seg.label == "descend":
+                lut[_HANDLED, _PLACE_SUPPORT] = lut[_PLACE_SUPPORT, _HANDLED] = False
+        self.lut = lut
+        if seg is not None and seg.label == "release" and self.watch.place_support is not None and not len(self.placed_idx):
+            a = self.world.object_qpos[self.watch.obj]
+            self.placed_idx = np.arange(a, a + 3)
+            self.placed_at = self.world.data.qpos[self.placed_idx].copy()
+
+    def _fail(self, cause: ExecutionCause, detail: str, objects, seg: Segment | None, **where) -> Violation:
+        w = self.world
+        info = {"segment": "settle" if seg is None else seg.label, "time": round(float(w.data.time) - self.t0, 4)}
+        info.update({k: (round(v, 6) if isinstance(v, float) else v) for k, v in where.items()})
+        return Violation(ViolationKind.EXECUTION_VIOLATION, f"{detail} in the {info['segment']} at t={info['time']:.3f} s",
+                         tuple(objects), cause, info)  # fmt: skip
+
+    def contacts(self, seg: Segment | None) -> Violation | None:
+        """Every physics step: the deepest unplanned contact, if one is deeper than ``CONTACT_TOL``."""
+        d = self.world.data
+        if d.ncon == 0:
+            return None
+        con = d.contact
+        dist = con.dist
+        if dist.min() >= -CONTACT_TOL:
+            return None
+        depth = -dist
+        g = con.geom
+        c = self.cls[g]
+        bad = self.lut[c[:, 0], c[:, 1]] & (depth > CONTACT_TOL)
+        if not bad.any():
+            return None
+        i = int(np.argmax(np.where(bad, depth, -1.0)))
+        self.log.peaks["contact_depth"] = max(self.log.peaks["contact_depth"], float(depth[i]))
+        a, b = self.world.geom_label(int(g[i, 0])), self.world.geom_label(int(g[i, 1]))
+        return self._fail(ExecutionCause.UNPLANNED_CONTACT, f"{a} touched {b} ({depth[i] * 1000:.2f} mm deep)",
+                          (a, b), seg, geoms=[a, b], depth=float(depth[i]))  # fmt: skip
+
+    def tracking(self, seg: Segment | None, q_ref: np.ndarray) -> Violation | None:
+        """Every physics step: the arm within ``TRACKING_TOL`` of the commanded sample."""
+        w = self.world
+        err = np.abs(w.data.qpos[self.arm_qpos] - q_ref)
+        worst = err.max()
+        if worst > self.peak_tracking:
+            self.peak_tracking = self.log.peaks["tracking"] = float(worst)
+        if worst <= TRACKING_TOL:
+            return None
+        j = int(np.argmax(err))
+        name = w.robot.arm_joints[j]
+        return self._fail(ExecutionCause.TRACKING, f"{name} was {err[j]:.3f} rad off its trajectory "
+                          f"(limit {TRACKING_TOL} rad)", (name,), seg, value=worst, limit=TRACKING_TOL)  # fmt: skip
+
+    def state(self, seg: Segment | None) -> Violation | None:
+        """Every control period (two physics steps): objects not handled stay put, the carried
+        object stays in the hand, the joints keep to their speed limits."""
+        w, d, peaks = self.world, self.world.data, self.log.peaks
+        if len(self.other_idx):
+            moved = ((d.qpos[self.other_idx].reshape(-1, 3) - self.other_start) ** 2).sum(1)
+            k = int(np.argmax(moved))
+            dist = float(moved[k]) ** 0.5
+            if dist > peaks["disturbance"]:
+                peaks["disturbance"] = dist
+            if dist > DISTURB_TOL:
+                n = self.other_names[k]
+                return self._fail(ExecutionCause.OBJECT_DISTURBED,
+                                  f"{n} moved {dist * 1000:.1f} mm (limit {DISTURB_TOL * 1000:.0f} mm)",
+                                  (n,) + ((self.watch.obj,) if self.watch.obj else ()), seg,
+                                  value=dist, limit=DISTURB_TOL)  # fmt: skip
+        if len(self.placed_idx):
+            moved = float(np.linalg.norm(d.qpos[self.placed_idx] - self.placed_at))
+            if moved > MOVE_TOL:
+                obj, support = self.watch.obj, self.watch.place_support
+                return self._fail(ExecutionCause.RELEASE_FAILED, f"{obj} moved {moved * 100:.1f} cm after its release "
+                                  f"on {support} (limit {MOVE_TOL * 100:.0f} cm): the support did not hold it",
+                                  (obj, support), seg, value=moved, limit=MOVE_TOL)  # fmt: skip
+        ref = w.carry
+        if ref is not None:
+            pos, rot = w.in_hand(ref.name)
+            slip = float(np.linalg.norm(pos - ref.pos))
+            cosang = (float(np.vdot(ref.rot, rot)) - 1.0) / 2.0  # trace(ref.rot^T rot)
+            turn = math.acos(min(1.0, max(-1.0, cosang)))
+            peaks["slip"], peaks["slip_rot"] = max(peaks["slip"], slip), max(peaks["slip_rot"], turn)
+            if slip > SLIP_TOL:
+                return self._fail(ExecutionCause.SLIP, f"{ref.name} slipped {slip * 100:.1f} cm in the hand "
+                                  f"(limit {SLIP_TOL * 100:.0f} cm)", (ref.name,), seg, value=slip, limit=SLIP_TOL)  # fmt: skip
+            if turn > SLIP_ROT_TOL:
+                return self._fail(ExecutionCause.SLIP, f"{ref.name} turned {math.degrees(turn):.0f} degrees in the hand "
+                                  f"(limit {math.degrees(SLIP_ROT_TOL):.0f})", (ref.name,), seg, value=turn,
+                                  limit=SLIP_ROT_TOL)  # fmt: skip
+        ratio = np.abs(d.qvel[w.arm_dof]) * self.inv_vel
+        worst = float(ratio.max())
+        if worst > peaks["speed"]:
+            peaks["speed"] = worst
+        if worst > SPEED_TOL:
+            name = w.robot.arm_joints[int(np.argmax(ratio))]
+            return self._fail(ExecutionCause.TRACKING, f"{name} moved at {worst:.2f} times its speed limit "
+                              f"(limit {SPEED_TOL})", (name,), seg, value=worst, limit=SPEED_TOL)  # fmt: skip
+        return None
 
 
-def run(world: World, segments: list[Segment]) -> ExecutionLog:
-    """Execute ``segments`` from the world's current state (the state is changed in place)."""
+def _carry_ref(world: World, name: str) -> CarryRef:
+    pos, rot = world.in_hand(name)
+    return CarryRef(name, pos, rot)
+
+
+def run(world: World, segments: list[Segment], watch: Watch = Watch(),
+        on_period: Callable[[], None] | None = None, stop: bool = True) -> ExecutionLog:  # fmt: skip
+    """Execute ``segments`` from the world's current state (the state is changed in place). The
+    first violation is ``log.violation``; with ``stop`` (the planner's way) execution ends there,
+    otherwise it goes on to the end with the monitors off (a replay under perturbation).
+    ``on_period()`` is called after every control period (for a video)."""
     m, d = world.model, world.data
-    kp = np.array(world.robot.kp)
-    kv = np.array(world.robot.kv)
-    lead = kv / kp
+    lead = np.array(world.robot.kv) / np.array(world.robot.kp)
+    lo, hi = world.arm_limits[:, 0], world.arm_limits[:, 1]
     log = ExecutionLog(world.object_poses())
+    mon = _Monitor(world, watch, log)
     t0 = d.time
     for seg in segments:
         traj = seg.trajectory
         steps = max(1, int(round(traj.dt / m.opt.timestep)))
+        if seg.carrying is not None and (world.carry is None or world.carry.name != seg.carrying):
+            world.carry = _carry_ref(world, seg.carrying)  # the fingers have just closed on it
+        elif seg.carrying is None and seg.gripper > 0 and world.carry is not None:
+            world.carry = None  # the hand opens: the carry ends
         world.command_gripper(seg.gripper)
-        ref = _rel(world, seg.carrying) if seg.carrying else None
+        mon.segment(seg)
         for i in range(len(traj.q)):
-            world.command_arm(np.clip(traj.q[i] + lead * traj.qd[i], world.arm_limits[:, 0], world.arm_limits[:, 1]))
-            mujoco.mj_step(m, d, nstep=steps)
-            if ref is not None and i % 10 == 9:
-                slip = float(np.linalg.norm(_rel(world, seg.carrying) - ref))
-                if slip > log.max_slip:
-                    log.max_slip, log.slip_object = slip, seg.carrying
+            world.command_arm(np.clip(traj.q[i] + lead * traj.qd[i], lo, hi))
+            q_ref = traj.q[i]
+            if log.violation is not None:  # not stopping: run on unwatched
+                mujoco.mj_step(m, d, nstep=steps)
+            else:
+                for _ in range(steps):
+                    mujoco.mj_step(m, d)
+                    v = mon.contacts(seg) or mon.tracking(seg, q_ref)
+                    if v is not None:
+                        break
+                else:
+                    v = mon.state(seg)
+                if v is not None:
+                    log.violation = v
+                    if stop:
+                        log.sim_seconds = float(d.time - t0)
+                        return log
+            if on_period is not None:
+                on_period()
         log.end_of[seg.label] = world.object_poses()
         log.held_after[seg.label] = world.held_objects()
     log.sim_seconds = float(d.time - t0)
     return log
 
 
+def settle(world: World, seconds: float = 1.0, on_period: Callable[[], None] | None = None,
+           stop: bool = True) -> tuple[Violation | None, ExecutionLog]:  # fmt: skip
+    """Hold the arm and the fingers where they are for ``seconds`` under the monitors (nothing may
+    be touched or move more than ``DISTURB_TOL``), then require every object to be at rest."""
+    m, d = world.model, world.data
+    log = ExecutionLog(world.object_poses())
+    mon = _Monitor(world, Watch(), log)
+    mon.segment(None)
+    t0 = d.time
+    q = world.arm_q
+    world.command_arm(q)
+    for k in range(max(1, int(round(seconds / m.opt.timestep)))):
+        mujoco.mj_step(m, d)
+        if on_period is not None and k % 2:
+            on_period()
+        if log.violation is not None:
+            continue
+        v = mon.contacts(None) or mon.tracking(None, q) or (mon.state(None) if k % 2 else None)
+        if v is not None:
+            log.violation = v
+            if stop:
+                break
+    log.sim_seconds = float(d.time - t0)
+    if log.violation is None:
+        for n in world.object_names:
+            lin, ang = world.object_velocity(n)
+            if lin > REST_SPEED or ang > REST_SPIN:
+                log.violation = mon._fail(ExecutionCause.UNSETTLED,
+                                          f"{n} was still moving after {seconds:g} s ({lin * 100:.1f} cm/s, "
+                                          f"{ang:.2f} rad/s; at rest below {REST_SPEED * 100:.0f} cm/s and {REST_SPIN} rad/s)",
+                                          (n,), None, value=lin, limit=REST_SPEED)  # fmt: skip
+                break
+    return log.violation, log
+
+
 def _moved(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(a[:3] - b[:3]))
 
 
-def _others_moved(world: World, log: ExecutionLog, obj: str, move_tol: float) -> Violation | None:
-    now = world.object_poses()
-    moved = sorted(
-        ((n, _moved(now[n], log.start_poses[n])) for n in world.object_names if n != obj),
-        key=lambda x: -x[1],
-    )
-    bad = [(n, dist) for n, dist in moved if dist > move_tol]
-    if bad:
-        names = ", ".join(f"{n} by {dist * 100:.1f} cm" for n, dist in bad)
-        return Violation(ViolationKind.EXECUTION_VIOLATION, f"moving {obj} disturbed other objects: {names}",
-                         (obj, *[n for n, _ in bad]))  # fmt: skip
+def _exec(cause: ExecutionCause, detail: str, objects, segment: str) -> Violation:
+    return Violation(ViolationKind.EXECUTION_VIOLATION, detail, tuple(objects), cause, {"segment": segment})
+
+
+def check_pick(world: World, log: ExecutionLog, obj: str) -> Violation | None:
+    """The monitors' verdict, then the grasp constraint after a pick (grasp, lift)."""
+    if log.violation is not None:
+        return log.violation
+    if obj not in log.held_after.get("grasp", []):
+        return _exec(ExecutionCause.GRASP_FAILED, f"grasp failed: the fingers closed but {obj} is not between both pads",
+                     (obj,), "grasp")  # fmt: skip
+    if obj not in world.held_objects():
+        return _exec(ExecutionCause.SLIP, f"{obj} slipped out of the hand while lifting", (obj,), "lift")
     return None
 
 
-def check_pick(world: World, log: ExecutionLog, obj: str, slip_tol: float = SLIP_TOL,
-               move_tol: float = MOVE_TOL) -> Violation | None:  # fmt: skip
-    """The grasp constraint after a pick (grasp, lift), and that nothing else moved."""
-    if obj not in log.held_after.get("grasp", []):
-        return Violation(ViolationKind.EXECUTION_VIOLATION,
-                         f"grasp failed: the fingers closed but {obj} is not between both pads", (obj,))  # fmt: skip
-    if obj not in world.held_objects():
-        return Violation(ViolationKind.EXECUTION_VIOLATION, f"{obj} slipped out of the hand while lifting", (obj,))
-    if log.max_slip > slip_tol:
-        return Violation(ViolationKind.EXECUTION_VIOLATION,
-                         f"{obj} slipped {log.max_slip * 100:.1f} cm in the hand while lifting (limit {slip_tol * 100:.0f} cm)",
-                         (obj,))  # fmt: skip
-    return _others_moved(world, log, obj, move_tol)
-
-
-def check_place(world: World, log: ExecutionLog, obj: str, support: str, slip_tol: float = SLIP_TOL,
-                move_tol: float = MOVE_TOL) -> Violation | None:  # fmt: skip
-    """The grasp constraint while carrying, the release constraint, and that nothing else moved."""
-    if log.max_slip > slip_tol:
-        return Violation(ViolationKind.EXECUTION_VIOLATION,
-                         f"{obj} slipped {log.max_slip * 100:.1f} cm in the hand while carried (limit {slip_tol * 100:.0f} cm)",
-                         (obj,))  # fmt: skip
+def check_place(world: World, log: ExecutionLog, obj: str, support: str, move_tol: float = MOVE_TOL) -> Violation | None:
+    """The monitors' verdict, then the release constraint after a place."""
+    if log.violation is not None:
+        return log.violation
     if obj in world.held_objects():
-        return Violation(ViolationKind.EXECUTION_VIOLATION, f"{obj} stayed in the hand after it opened", (obj,))
+        return _exec(ExecutionCause.RELEASE_FAILED, f"{obj} stayed in the hand after it opened", (obj,), "release")
     at_release = log.end_of.get("descend")
     if at_release is not None:
         moved = _moved(world.object_poses()[obj], at_release[obj])
         if moved > move_tol:
-            return Violation(ViolationKind.EXECUTION_VIOLATION,
-                             f"{obj} moved {moved * 100:.1f} cm after release on {support} (limit {move_tol * 100:.0f} cm): "
-                             f"the support did not hold it", (obj, support))  # fmt: skip
+            return _exec(ExecutionCause.RELEASE_FAILED,
+                         f"{obj} moved {moved * 100:.1f} cm after release on {support} (limit {move_tol * 100:.0f} cm): "
+                         f"the support did not hold it", (obj, support), "release")  # fmt: skip
     if world.tilt(obj) > TILT_TOL:
-        return Violation(ViolationKind.EXECUTION_VIOLATION,
-                         f"{obj} tilted {np.degrees(world.tilt(obj)):.0f} degrees after release on {support}",
-                         (obj, support))  # fmt: skip
-    return _others_moved(world, log, obj, move_tol)
+        return _exec(ExecutionCause.RELEASE_FAILED,
+                     f"{obj} tilted {np.degrees(world.tilt(obj)):.0f} degrees after release on {support}",
+                     (obj, support), "release")  # fmt: skip
+    return None
 
 
 def hand_pose(world: World) -> Pose:

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import Enum
 
-__all__ = ["ViolationKind", "Violation"]
+__all__ = ["ViolationKind", "ExecutionCause", "Violation"]
 
 
 class ViolationKind(str, Enum):
@@ -31,6 +31,21 @@ class ViolationKind(str, Enum):
         }[self.value]
 
 
+class ExecutionCause(str, Enum):
+    """What went wrong in the simulator, for an ``EXECUTION_VIOLATION`` (the monitors of
+    :mod:`kinotamp.motion.execute`)."""
+
+    UNPLANNED_CONTACT = "unplanned_contact"  # the robot or the carried object touched something
+    OBJECT_DISTURBED = "object_disturbed"  # an object the action does not handle moved
+    SLIP = "slip"  # the carried object moved in the hand, or fell out of it
+    GRASP_FAILED = "grasp_failed"  # the fingers closed but do not hold the object
+    RELEASE_FAILED = "release_failed"  # stayed in the hand, moved after release, or tipped over
+    TRACKING = "tracking"  # the arm left its trajectory or exceeded a joint speed limit
+    INCONSISTENT = "inconsistent"  # the simulated state disagrees with the symbolic effect
+    UNSETTLED = "unsettled"  # the final scene did not come to rest
+    GOAL_NOT_MET = "goal_not_met"  # the settled final scene does not satisfy the goal
+
+
 @dataclass(frozen=True, slots=True)
 class Violation:
     """One failed refinement: its category, a sentence that says what happened, and the objects
@@ -39,18 +54,31 @@ class Violation:
     kind: ViolationKind
     detail: str
     objects: tuple[str, ...] = field(default=())
+    cause: ExecutionCause | None = None  # for execution violations: which monitor fired
+    # where it happened, for execution violations: "segment", "time" (s of simulated time since the
+    # primitive started), "geoms" (the two in contact), "depth" (m), "value" and "limit"
+    where: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not isinstance(self.kind, ViolationKind):
             object.__setattr__(self, "kind", ViolationKind(self.kind))
+        if self.cause is not None and not isinstance(self.cause, ExecutionCause):
+            object.__setattr__(self, "cause", ExecutionCause(self.cause))
         object.__setattr__(self, "objects", tuple(self.objects))
 
     def __str__(self) -> str:
         return f"{self.kind.label}: {self.detail}"
 
     def to_dict(self) -> dict:
-        return {"kind": self.kind.value, "detail": self.detail, "objects": list(self.objects)}
+        out = {"kind": self.kind.value, "detail": self.detail, "objects": list(self.objects)}
+        if self.cause is not None:
+            out["cause"] = self.cause.value
+        if self.where:
+            out["where"] = dict(self.where)
+        return out
 
     @classmethod
     def from_dict(cls, d: dict) -> Violation:
-        return cls(ViolationKind(d["kind"]), d["detail"], tuple(d.get("objects", ())))
+        cause = d.get("cause")
+        return cls(ViolationKind(d["kind"]), d["detail"], tuple(d.get("objects", ())),
+                   None if cause is None else ExecutionCause(cause), dict(d.get("where", {})))  # fmt: skip

@@ -17,7 +17,7 @@ import numpy as np
 
 from kinotamp.geometry import Pose
 from kinotamp.motion.collision import Carry, CollisionChecker
-from kinotamp.motion.execute import Segment, check_pick, check_place, run
+from kinotamp.motion.execute import Segment, Watch, check_pick, check_place, run
 from kinotamp.motion.feedback import Violation, ViolationKind
 from kinotamp.motion.grasps import Grasp, pre_opening, sample_grasp
 from kinotamp.motion.ik import IKSolver
@@ -195,15 +195,18 @@ class Refiner:
             hit = after(q_goal, q_pre, payload)
         return hit
 
-    def _plan(self, start, goals, ref: Refinement, clock: Stopwatch, seed: int, carry=None, opening=None,
+    def _plan(self, start, goals, ref: Refinement, clock: Stopwatch, seed: int, hand,
               keep_clear: str | None = None):
-        """RRT-Connect from ``start`` to the first goal configuration it can reach; the path keeps
+        """RRT-Connect from ``start`` to the first goal configuration it can reach. ``hand(payload)``
+        gives the (carried object, finger opening) of the goal's motion exactly as it will be
+        executed: the same value the segment is then built with. The path keeps
         ``PICK_CLEARANCE`` from the object ``keep_clear`` (the one about to be grasped: the hand
         sweeping past it at speed must not brush it)."""
         last = None
         for k, (q_goal, q_pre, payload) in enumerate(goals):
             if k >= self.config.rrt_goals:
                 break
+            carry, opening = hand(payload)
             self.checker.sync()
             self.checker.set_query(carry, opening, clear=(keep_clear, PICK_CLEARANCE) if keep_clear else None)
             res = plan_path(RRTQuery(start, q_pre, self.world.arm_limits, seed + k, max_checks=self.config.rrt_checks), self.checker)
@@ -254,15 +257,18 @@ class Refiner:
             self.checker.set_query(Carry(obj, g.obj_T_tcp.inverse(), g.width / 2), allow=allow)
             return self.checker.segment_contact(q_grasp, q_pre)
 
+        def hand(payload):  # the transit and the approach: open to the pre-grasp width, carrying nothing
+            return None, payload["opening"]
+
         start = w.arm_q
         got = self._plan(start, self._goal_configs(samples(), start, rng, ref, clock, after=lift), ref, clock,
-                         int(rng.integers(1 << 30)), opening=None, keep_clear=obj)  # fmt: skip
+                         int(rng.integers(1 << 30)), hand, keep_clear=obj)  # fmt: skip
         if isinstance(got, Violation):
             ref.violation = got
             return ref
         path, q_grasp, q_pre, payload = got
         grasp: Grasp = payload["grasp"]
-        opening = payload["opening"]
+        _, opening = hand(payload)
         ref.params.update(grasp=grasp.to_dict(), q_pregrasp=q_pre.round(6).tolist(), q_grasp=q_grasp.round(6).tolist())
         dt = c.control_dt
         ref.segments = [
@@ -274,7 +280,7 @@ class Refiner:
         ]
         ref.motion_cost = _path_length(path) + 2 * _path_length(np.stack([q_pre, q_grasp]))
         clock.lap("timing")
-        log = run(w, ref.segments)
+        log = run(w, ref.segments, Watch(obj, pick_support=support))
         ref.sim_seconds = log.sim_seconds
         ref.violation = check_pick(w, log, obj)
         clock.lap("simulation")
@@ -336,7 +342,7 @@ class Refiner:
         start = w.arm_q
         got = self._plan(start, self._goal_configs(samples(), start, rng, ref, clock, carry=carry,
                                                    allow=((obj, target.support_geom),), after=back_off),
-                         ref, clock, int(rng.integers(1 << 30)), carry=carry)  # fmt: skip
+                         ref, clock, int(rng.integers(1 << 30)), lambda payload: (carry, None))  # fmt: skip
         if isinstance(got, Violation):
             if got.kind is ViolationKind.NO_GOAL_SAMPLE and blocked:
                 names = ", ".join(f"{n} (x{k})" for n, k in blocked.most_common())
@@ -358,7 +364,7 @@ class Refiner:
         ]
         ref.motion_cost = _path_length(path) + 2 * _path_length(np.stack([q_pre, q_place]))
         clock.lap("timing")
-        log = run(w, ref.segments)
+        log = run(w, ref.segments, Watch(obj, place_support=target.support_geom))
         ref.sim_seconds = log.sim_seconds
         ref.violation = check_place(w, log, obj, target.name)
         clock.lap("simulation")

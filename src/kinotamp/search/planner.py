@@ -42,6 +42,7 @@ from kinotamp.world.scene import Scene
 
 __all__ = [
     "SolveStatus", "PlanStep", "SearchStats", "Solution", "Progress", "Planner", "solve", "make_guide", "goal_missing",
+    "solution_document",
 ]  # fmt: skip
 
 MAIN_STAGES = ("setup", "symbolic", *STAGES, "guide", "render", "bookkeeping")
@@ -126,22 +127,35 @@ class Solution:
     def to_dict(self) -> dict:
         """``solution.json``: every action with its continuous parameters, timed joint
         trajectories and gripper commands, ready for a robot executor."""
-        robot = self.scene.robot
         final = None if self.final_node is None else self.tree[self.final_node]
-        return {
-            "format": "kinotamp-solution/1",
-            "status": self.status.value,
-            "domain": self.task.domain_name,
-            "problem": self.task.name,
-            "robot": robot,
-            "arm_joints": list(_arm_joints(robot)),
-            "gripper": "finger opening per finger, m (0 closes with a bounded force)",
-            "control_dt": self.config.motion.control_dt,
-            "seed": self.config.seed,
-            "actions": [s.to_dict() for s in self.steps],
-            "final_state": None if final is None else final.to_dict()["continuous_state"],
-            "goal_missing": self.goal_missing,
-        }
+        return solution_document(
+            self.task, self.scene, self.config, self.status.value, [(s.action, s.refinement, s.node) for s in self.steps],
+            None if final is None else final.to_dict()["continuous_state"], self.goal_missing,
+        )  # fmt: skip
+
+
+def solution_document(task: Task, scene: Scene, config: PlannerConfig, status: str, steps, final_state, missing) -> dict:
+    """The ``solution.json`` document: ``steps`` are (action, Refinement[, tree node]) tuples."""
+    robot = scene.robot
+    actions = []
+    for i, step in enumerate(steps):
+        action, ref = step[0], step[1]
+        node = {"node": f"h{step[2]}"} if len(step) > 2 else {}
+        actions.append({"index": i, "action": action, **node, **ref.to_dict(trajectories=True)})
+    return {
+        "format": "kinotamp-solution/1",
+        "status": status,
+        "domain": task.domain_name,
+        "problem": task.name,
+        "robot": robot,
+        "arm_joints": list(_arm_joints(robot)),
+        "gripper": "finger opening per finger, m (0 closes with a bounded force)",
+        "control_dt": config.motion.control_dt,
+        "seed": config.seed,
+        "actions": actions,
+        "final_state": final_state,
+        "goal_missing": missing,
+    }
 
 
 def _arm_joints(robot: str) -> tuple[str, ...]:
@@ -298,6 +312,21 @@ class Planner:
     def goal_missing(self, node: HybridNode) -> list[str]:
         return goal_missing(self.task, self.binding, self.world, node.snapshot, node.atoms)
 
+    def _settled_goal_missing(self, node: HybridNode) -> list[str]:
+        """A goal node counts only once its scene has settled (``SETTLE_S`` under the execution
+        monitors, every object at rest) and the goal holds in the settled state."""
+        from kinotamp.motion.execute import settle
+        from kinotamp.replay import SETTLE_S
+
+        self.world.restore(node.snapshot)
+        v, log = settle(self.world, SETTLE_S)
+        self.stats.sim_seconds += log.sim_seconds
+        if v is not None:
+            self.stats.violations[v.kind.value] += 1
+            node.notes.append(f"the final scene did not settle: {v.detail}")
+            return [f"(settled: {v.cause.value if v.cause else v.kind.value})"]
+        return goal_missing(self.task, self.binding, self.world, self.world.snapshot(), node.atoms)
+
     def _candidates(self, node: HybridNode) -> list[list]:
         """The out-edges of ``node``'s discrete state worth refining, in the batches they are
         refined in: one batch with ``expansion="all"``; when lazy, nearest-to-goal first (the
@@ -389,8 +418,8 @@ class Planner:
                     break
                 node = current
                 if self.graph.is_goal(node.state):
-                    missing = self.goal_missing(node)
-                    self.clock.lap("bookkeeping")
+                    missing = self._settled_goal_missing(node)
+                    self.clock.lap("simulation")
                     if not missing:
                         status, final = SolveStatus.SOLVED, node.id
                         self._notify(node, f"goal reached at {node.name}")

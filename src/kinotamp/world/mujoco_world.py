@@ -13,17 +13,29 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from kinotamp.world.robots import OBJECT_GROUP, ROBOT_GROUP, WORLD_GROUP, RobotSpec, build_robot
+from kinotamp.world.robots import (
+    OBJECT_GROUP, ROBOT_GROUP, WORLD_GROUP, RobotSpec, add_self_collision_excludes, build_robot,
+)  # fmt: skip
 from kinotamp.world.scene import Scene
 
-__all__ = ["Snapshot", "World", "build_world", "build_spec", "TIMESTEP"]
+__all__ = ["CarryRef", "Snapshot", "World", "build_world", "build_spec", "TIMESTEP"]
 
 TIMESTEP = 0.002
 
 
 @dataclass(frozen=True, slots=True)
+class CarryRef:
+    """How an object sat in the hand when the fingers closed on it: the reference that slip is
+    measured against from the grasp to the release (across the pick and the place)."""
+
+    name: str
+    pos: np.ndarray  # (3,) object position in the tool frame
+    rot: np.ndarray  # (3, 3) object orientation in the tool frame
+
+
+@dataclass(frozen=True, slots=True)
 class Snapshot:
-    """The full dynamic state of a world at one instant."""
+    """The full dynamic state of a world at one instant (and the grasp reference, if carrying)."""
 
     time: float
     qpos: np.ndarray
@@ -33,6 +45,7 @@ class Snapshot:
     qacc_warmstart: np.ndarray
     mocap_pos: np.ndarray
     mocap_quat: np.ndarray
+    carry: CarryRef | None = None
 
 
 def _look_at_quat(pos, target) -> np.ndarray:
@@ -53,6 +66,7 @@ def _look_at_quat(pos, target) -> np.ndarray:
 
 def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
     spec, robot = build_robot(scene.robot)
+    add_self_collision_excludes(spec, robot)
     spec.modelname = f"kinotamp-{scene.domain or 'scene'}"
     opt = spec.option
     opt.timestep = TIMESTEP
@@ -129,6 +143,7 @@ class World:
         self.object_names = tuple(o.name for o in scene.objects)
         self.object_body = {n: m.body(n).id for n in self.object_names}
         self.object_qpos = {n: m.jnt_qposadr[m.joint(f"{n}_free").id] for n in self.object_names}
+        self.object_dof = {n: m.jnt_dofadr[m.joint(f"{n}_free").id] for n in self.object_names}
         self.pad_geoms = (m.geom("pad_left").id, m.geom("pad_right").id)
         self.object_geom = {n: m.geom(n).id for n in self.object_names}
         self.hand_bodies = frozenset(
@@ -149,6 +164,7 @@ class World:
     def reset(self) -> None:
         """The scene's initial state: objects where the scene puts them, the arm at home, the hand open."""
         mujoco.mj_resetData(self.model, self.data)
+        self.carry: CarryRef | None = None
         self.set_arm(self.robot.home)
         self.data.ctrl[self.arm_act] = self.robot.home
         self.data.ctrl[self.grip_act] = self.model.actuator_ctrlrange[self.grip_act][1]
@@ -159,7 +175,7 @@ class World:
         d = self.data
         return Snapshot(
             d.time, d.qpos.copy(), d.qvel.copy(), d.act.copy(), d.ctrl.copy(), d.qacc_warmstart.copy(),
-            d.mocap_pos.copy(), d.mocap_quat.copy(),
+            d.mocap_pos.copy(), d.mocap_quat.copy(), self.carry,
         )  # fmt: skip
 
     def restore(self, snap: Snapshot) -> None:
@@ -172,6 +188,7 @@ class World:
         d.qacc_warmstart[:] = snap.qacc_warmstart
         d.mocap_pos[:] = snap.mocap_pos
         d.mocap_quat[:] = snap.mocap_quat
+        self.carry = snap.carry
         mujoco.mj_forward(self.model, self.data)
 
     def step(self, n: int = 1) -> None:
@@ -202,6 +219,12 @@ class World:
     def finger_opening(self) -> float:
         return float(self.data.qpos[self.finger_qpos].mean())
 
+    def in_hand(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Position (3,) and rotation (3, 3) of object ``name`` in the tool frame, now."""
+        p, r = self.tcp_pose()
+        b = self.object_body[name]
+        return r.T @ (self.data.xpos[b] - p), r.T @ self.data.xmat[b].reshape(3, 3)
+
     def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Position (3,) and rotation matrix (3, 3) of the tool frame."""
         return self.data.site_xpos[self.tcp].copy(), self.data.site_xmat[self.tcp].reshape(3, 3).copy()
@@ -215,6 +238,17 @@ class World:
 
     def object_poses(self) -> dict[str, np.ndarray]:
         return {n: self.data.qpos[a : a + 7].copy() for n, a in self.object_qpos.items()}
+
+    def object_velocity(self, name: str) -> tuple[float, float]:
+        """Linear (m/s) and angular (rad/s) speed of a free object."""
+        a = self.object_dof[name]
+        v = self.data.qvel[a : a + 6]
+        return float(np.linalg.norm(v[:3])), float(np.linalg.norm(v[3:]))
+
+    def geom_label(self, geom: int) -> str:
+        """A geom's name, or its body's where the geom has none (a robot link's mesh)."""
+        g = self.model.geom(geom)
+        return g.name or self.model.body(self.model.geom_bodyid[geom]).name
 
     def object_size(self, name: str) -> np.ndarray:
         return 2 * self.model.geom_size[self.object_geom[name]]

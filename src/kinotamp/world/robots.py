@@ -25,7 +25,10 @@ import numpy as np
 
 from kinotamp.errors import RobotModelError
 
-__all__ = ["RobotSpec", "HAND", "build_robot", "ROBOT_GROUP", "WORLD_GROUP", "OBJECT_GROUP"]
+__all__ = [
+    "RobotSpec", "HAND", "build_robot", "self_collision_excludes", "add_self_collision_excludes", "touching_pairs",
+    "ROBOT_GROUP", "WORLD_GROUP", "OBJECT_GROUP",
+]  # fmt: skip
 
 # Collision bits: the world (table, fixtures), free objects and the robot.
 WORLD_GROUP, OBJECT_GROUP, ROBOT_GROUP = 1, 2, 4
@@ -61,6 +64,7 @@ class RobotSpec:
     tcp_site: str = "tcp"
     finger_joints: tuple[str, str] = ("finger_left", "finger_right")
     gripper_actuator: str = "gripper"
+    moving_root: str = ""  # the first body that the arm joints move; everything above it is fixed
 
 
 def _dist_path(dist: str, rel: str) -> Path:
@@ -158,8 +162,11 @@ def _add_arm_actuators(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
 
 
 def _robot_collisions(spec: mujoco.MjSpec, moving_root: str) -> None:
-    """Robot geoms under ``moving_root`` (and the hand) collide with the world and objects; the
-    rest of the robot is scenery that collides with nothing."""
+    """Every robot geom is a physical body: it collides with the world, the objects and (for body
+    pairs that do not touch by construction, see :func:`self_collision_excludes`) the robot
+    itself. The bodies under ``moving_root`` are gravity-compensated (a real arm's controller does
+    that); the fixed parts (base, torso, a tucked arm) are welded to the world and so never collide
+    with the table or with each other."""
     moving: set[str] = set()
 
     def walk(b):
@@ -169,13 +176,90 @@ def _robot_collisions(spec: mujoco.MjSpec, moving_root: str) -> None:
 
     walk(spec.body(moving_root))
     for g in spec.geoms:
-        if g.parent.name in moving:
-            g.contype, g.conaffinity = ROBOT_GROUP, WORLD_GROUP | OBJECT_GROUP
-        else:
-            g.contype, g.conaffinity = 0, 0
+        g.contype, g.conaffinity = ROBOT_GROUP, WORLD_GROUP | OBJECT_GROUP | ROBOT_GROUP
     for b in spec.bodies:
         if b.name in moving:
             b.gravcomp = 1
+
+
+# (robot name) -> body pairs that touch by construction, measured once per process
+_EXCLUDES: dict[str, tuple[tuple[str, str], ...]] = {}
+CHAIN_EXCLUDE = 3  # a moving body is never checked against its parent, grandparent or great-grandparent
+
+
+def _chain(m: mujoco.MjModel, b: int) -> list[int]:
+    out = []
+    while b > 0:
+        out.append(b)
+        b = int(m.body_parentid[b])
+    return out
+
+
+def touching_pairs(m: mujoco.MjModel, qpos: np.ndarray, bodies: set[int]) -> set[tuple[str, str]]:
+    """Pairs of distinct ``bodies`` whose geoms are in contact at ``qpos`` (names, sorted), with every
+    other geom ignored and collision bits opened so that no pair is filtered out."""
+    d = mujoco.MjData(m)
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(m, d)
+    saved = (m.geom_contype.copy(), m.geom_conaffinity.copy())
+    try:
+        inside = np.isin(m.geom_bodyid, list(bodies))
+        m.geom_contype[:] = np.where(inside, 1, 0)
+        m.geom_conaffinity[:] = np.where(inside, 1, 0)
+        mujoco.mj_collision(m, d)
+        out = set()
+        for i in range(d.ncon):
+            c = d.contact[i]
+            a, b = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
+            if a != b:
+                out.add(tuple(sorted((m.body(a).name, m.body(b).name))))
+        return out
+    finally:
+        m.geom_contype[:], m.geom_conaffinity[:] = saved
+
+
+def self_collision_excludes(m: mujoco.MjModel, robot: RobotSpec) -> tuple[tuple[str, str], ...]:
+    """The robot body pairs that touch by construction, which self-collision must not report.
+
+    A pair is excluded when (a) a moving body and one of its ``CHAIN_EXCLUDE`` nearest ancestors
+    (joint neighbours: their geoms overlap at the joint in every configuration), or (b) two robot
+    bodies, at least one of them moving, are in contact at the home configuration with the fingers
+    fully open or fully closed (the shoulder against the torso, the two finger pads when closed on
+    nothing). Every other pair of robot bodies collides. ``m`` is a compiled model of the robot (a
+    scene around it does not change the answer)."""
+    robot_bodies = {b for b in range(1, m.nbody) if _under_root(m, b, robot.base_body) and np.any(m.geom_bodyid == b)}
+    moving = {b for b in robot_bodies if _under_root(m, b, robot.moving_root)}
+    pairs: set[tuple[str, str]] = set()
+    for b in moving:
+        up = _chain(m, b)
+        for k in range(1, CHAIN_EXCLUDE + 1):
+            if k < len(up):
+                pairs.add(tuple(sorted((m.body(b).name, m.body(up[k]).name))))
+    qpos = m.qpos0.copy()
+    arm = [m.jnt_qposadr[m.joint(j).id] for j in robot.arm_joints]
+    qpos[arm] = robot.home
+    fingers = [m.jnt_qposadr[m.joint(j).id] for j in robot.finger_joints]
+    for opening in (0.0, float(m.jnt_range[m.joint(robot.finger_joints[0]).id][1])):
+        qpos[fingers] = opening
+        pairs |= {p for p in touching_pairs(m, qpos, robot_bodies)
+                  if m.body(p[0]).id in moving or m.body(p[1]).id in moving}  # fmt: skip
+    return tuple(sorted(pairs))
+
+
+def _under_root(m: mujoco.MjModel, b: int, root_name: str) -> bool:
+    root = m.body(root_name).id
+    return root in _chain(m, b)
+
+
+def add_self_collision_excludes(spec: mujoco.MjSpec, robot: RobotSpec) -> tuple[tuple[str, str], ...]:
+    """Add :func:`self_collision_excludes` to ``spec`` (measured on a robot-only copy, once per
+    robot and process); returns the pairs."""
+    if robot.name not in _EXCLUDES:
+        probe, _ = build_robot(robot.name)
+        _EXCLUDES[robot.name] = self_collision_excludes(probe.compile(), robot)
+    for a, b in _EXCLUDES[robot.name]:
+        spec.add_exclude(bodyname1=a, bodyname2=b)
+    return _EXCLUDES[robot.name]
 
 
 PR2_ARM = (
@@ -240,12 +324,13 @@ def _pr2() -> tuple[mujoco.MjSpec, RobotSpec]:
         kp=(800.0, 800.0, 400.0, 400.0, 150.0, 150.0, 80.0),
         kv=(80.0, 80.0, 40.0, 40.0, 15.0, 15.0, 8.0),
         base_body="base_footprint",
+        moving_root="l_shoulder_pan_link",
         vel_limits=_urdf_velocities(text, PR2_ARM),
         acc_limits=PR2_ACC,
     )
     palm = spec.body("l_gripper_palm_link")
     _add_hand(palm, pos=[0.09, 0, 0], quat=[math.cos(math.pi / 4), 0, math.sin(math.pi / 4), 0])
-    _robot_collisions(spec, "l_shoulder_pan_link")
+    _robot_collisions(spec, robot.moving_root)
     return spec, robot
 
 
@@ -264,11 +349,12 @@ def _iiwa() -> tuple[mujoco.MjSpec, RobotSpec]:
         kp=(1500.0, 1500.0, 800.0, 800.0, 300.0, 200.0, 100.0),
         kv=(150.0, 150.0, 80.0, 80.0, 30.0, 20.0, 10.0),
         base_body="lbr_iiwa_link_0",
+        moving_root="lbr_iiwa_link_1",
         vel_limits=tuple(min(a, b) for a, b in zip(IIWA_VEL, _urdf_velocities(text, IIWA_ARM))),
         acc_limits=IIWA_ACC,
     )
     _add_hand(spec.body("lbr_iiwa_link_7"), pos=[0, 0, 0.045], quat=[1, 0, 0, 0])
-    _robot_collisions(spec, "lbr_iiwa_link_1")
+    _robot_collisions(spec, robot.moving_root)
     return spec, robot
 
 

@@ -1,0 +1,411 @@
+"""The simulator as the judge: re-execute a whole ``solution.json`` open loop in a fresh world.
+
+:func:`replay` builds a new MuJoCo world from the scene (its initial state, nothing taken from the
+planner's tree), then drives only the actuators: for every segment of every action, the arm's
+servos from the solution's timed joint samples (cubic Hermite interpolation of the stored positions
+and velocities back to the control period) and the fingers from the segment's opening. It runs
+the same monitors as the planner's execution (:mod:`kinotamp.motion.execute`: contacts, slip,
+disturbed objects, tracking, the grasp and release checks), checks after every action that the
+simulated state agrees with the action's symbolic effect, lets the final scene settle for
+``SETTLE_S`` seconds and checks the PDDL goal on the settled state with the domain's geometric tests.
+
+:func:`robustness` does the same under random perturbations of the scene (friction and mass of
+every object scaled by a factor drawn from [1 - f, 1 + f], start positions shifted by up to p
+metres in x and y) and reports the fraction of trials that still reach the goal.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from kinotamp.errors import KinoTampError
+from kinotamp.motion.execute import Segment, Watch, check_pick, check_place, run, settle
+from kinotamp.motion.feedback import ExecutionCause, Violation, ViolationKind
+from kinotamp.motion.timing import Trajectory
+from kinotamp.world.abstraction import consistent
+from kinotamp.world.mujoco_world import World
+from kinotamp.world.scene import Scene
+
+__all__ = [
+    "ReplayError", "ActionVerdict", "ReplayResult", "Perturbation", "RobustnessResult", "RunFiles", "load_run",
+    "replay", "robustness", "segments_from_dict", "trajectory_from_dict", "SETTLE_S",
+]  # fmt: skip
+
+SETTLE_S = 1.0  # s the final scene is left to settle before the goal is checked
+
+
+class ReplayError(KinoTampError):
+    """A run folder or solution that cannot be replayed (names the file and the field)."""
+
+
+@dataclass(frozen=True, slots=True)
+class ActionVerdict:
+    index: int
+    action: str
+    violation: Violation | None
+    sim_seconds: float
+
+    @property
+    def ok(self) -> bool:
+        return self.violation is None
+
+    def to_dict(self) -> dict:
+        return {"index": self.index, "action": self.action, "ok": self.ok, "sim_seconds": round(self.sim_seconds, 4),
+                "violation": None if self.violation is None else self.violation.to_dict()}  # fmt: skip
+
+
+@dataclass(frozen=True, slots=True)
+class ReplayResult:
+    """The verdict of one replay: every action's, the settle's, and the goal's."""
+
+    actions: tuple[ActionVerdict, ...]
+    settle: Violation | None  # the final settle (None: came to rest untouched); None too if not reached
+    goal_missing: tuple[str, ...]  # goal atoms the settled final state lacks
+    completed: bool  # every action ran and the scene was settled
+    sim_seconds: float
+
+    @property
+    def violation(self) -> Violation | None:
+        """The first thing that went wrong, if anything."""
+        for a in self.actions:
+            if a.violation is not None:
+                return a.violation
+        if self.settle is not None:
+            return self.settle
+        if self.goal_missing:
+            return Violation(ViolationKind.EXECUTION_VIOLATION, "the settled final scene lacks the goal atoms "
+                             + " ".join(self.goal_missing), (), ExecutionCause.GOAL_NOT_MET)  # fmt: skip
+        return None
+
+    @property
+    def ok(self) -> bool:
+        return self.completed and self.violation is None
+
+    @property
+    def goal_reached(self) -> bool:
+        return self.completed and not self.goal_missing
+
+    def to_dict(self) -> dict:
+        v = self.violation
+        return {"ok": self.ok, "goal_reached": self.goal_reached, "completed": self.completed,
+                "sim_seconds": round(self.sim_seconds, 3), "goal_missing": list(self.goal_missing),
+                "violation": None if v is None else v.to_dict(),
+                "actions": [a.to_dict() for a in self.actions]}  # fmt: skip
+
+
+# -- reading a solution ---------------------------------------------------------------------------
+
+
+def _field(d, key: str, where: str, kind=None):
+    if not isinstance(d, dict) or key not in d:
+        raise ReplayError(f"{where}: missing field '{key}'")
+    v = d[key]
+    if kind is not None and not isinstance(v, kind):
+        raise ReplayError(f"{where}.{key}: expected {getattr(kind, '__name__', kind)}, got {type(v).__name__}")
+    return v
+
+
+def _array(v, where: str, cols: int | None = None) -> np.ndarray:
+    try:
+        a = np.asarray(v, float)
+    except (TypeError, ValueError):
+        raise ReplayError(f"{where}: expected a list of numbers") from None
+    if a.ndim != (1 if cols is None else 2) or (cols is not None and a.shape[1] != cols) or not np.isfinite(a).all():
+        shape = "a list of numbers" if cols is None else f"rows of {cols} numbers"
+        raise ReplayError(f"{where}: expected {shape}, got shape {a.shape}")
+    return a
+
+
+def trajectory_from_dict(d: dict, dof: int, where: str = "trajectory") -> Trajectory:
+    """The timed trajectory of a segment in ``solution.json``, back at its control period: cubic
+    Hermite interpolation of the stored samples (positions and velocities), which is exact for
+    the piecewise-quadratic profiles of :func:`~kinotamp.motion.timing.time_parameterise`
+    between their breakpoints."""
+    dt = float(_field(d, "dt", where, (int, float)))
+    duration = float(_field(d, "duration", where, (int, float)))
+    if not (dt > 0 and duration >= 0 and math.isfinite(duration)):
+        raise ReplayError(f"{where}: dt must be positive and duration non-negative, got dt={dt}, duration={duration}")
+    t = _array(_field(d, "t", where), f"{where}.t")
+    q = _array(_field(d, "q", where), f"{where}.q", dof)
+    qd = _array(_field(d, "qd", where), f"{where}.qd", dof)
+    if not (len(t) == len(q) == len(qd) >= 1) or np.any(np.diff(t) <= 0):
+        raise ReplayError(f"{where}: t, q and qd must have the same length and t must increase")
+    n = int(round(duration / dt))
+    ts = np.minimum(np.arange(n + 1) * dt, t[-1])
+    k = np.clip(np.searchsorted(t, ts, side="right") - 1, 0, max(0, len(t) - 2))
+    if len(t) == 1:
+        return Trajectory(dt, np.repeat(q[:1], n + 1, 0), np.zeros((n + 1, dof)), q[:1].copy())
+    h = (t[k + 1] - t[k])[:, None]
+    s = ((ts - t[k])[:, None] / h).clip(0.0, 1.0)
+    s2, s3 = s * s, s * s * s
+    q0, q1, v0, v1 = q[k], q[k + 1], qd[k], qd[k + 1]
+    qs = (2 * s3 - 3 * s2 + 1) * q0 + (s3 - 2 * s2 + s) * h * v0 + (-2 * s3 + 3 * s2) * q1 + (s3 - s2) * h * v1
+    vs = ((6 * s2 - 6 * s) * q0 + (3 * s2 - 4 * s + 1) * h * v0 + (-6 * s2 + 6 * s) * q1 + (3 * s2 - 2 * s) * h * v1) / h
+    wp = d.get("waypoints")
+    waypoints = _array(wp, f"{where}.waypoints", dof) if wp else qs[[0, -1]]
+    return Trajectory(dt, qs, vs, waypoints)
+
+
+def segments_from_dict(action: dict, dof: int, where: str) -> list[Segment]:
+    segs = _field(action, "segments", where, list) if action.get("segments") is not None else []
+    out = []
+    for i, s in enumerate(segs):
+        w = f"{where}.segments[{i}]"
+        label = _field(s, "label", w, str)
+        gripper = float(_field(s, "gripper", w, (int, float)))
+        carrying = s.get("carrying")
+        if carrying is not None and not isinstance(carrying, str):
+            raise ReplayError(f"{w}.carrying: expected an object name or null")
+        out.append(Segment(label, trajectory_from_dict(_field(s, "trajectory", w, dict), dof, f"{w}.trajectory"),
+                           gripper, carrying))  # fmt: skip
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class RunFiles:
+    """What a replay needs from a run folder."""
+
+    scene: Scene
+    task: object  # kinotamp.symbolic.pddl.Task
+    solution: dict
+    folder: Path
+
+
+def load_run(run: str | Path) -> RunFiles:
+    """Read ``run/{scene.json, domain.pddl, problem.pddl, solution.json}`` and check that they
+    belong together; every problem is a :class:`ReplayError` naming the file and the field."""
+    from kinotamp.symbolic.pddl import load_task
+    from kinotamp.world.scene import load_scene
+
+    run = Path(run)
+    if not run.is_dir():
+        raise ReplayError(f"{run}: no such run folder")
+    for f in ("solution.json", "scene.json", "domain.pddl", "problem.pddl"):
+        if not (run / f).is_file():
+            raise ReplayError(f"{run / f}: missing; is {run} the output folder of 'kinotamp solve'?")
+    path = run / "solution.json"
+    try:
+        sol = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as e:
+        raise ReplayError(f"{path}: cannot read: {e}") from None
+    except json.JSONDecodeError as e:
+        raise ReplayError(f"{path}: not valid JSON (line {e.lineno}): {e.msg}") from None
+    if not isinstance(sol, dict):
+        raise ReplayError(f"{path}: expected a JSON object")
+    scene = load_scene(run / "scene.json")
+    task = load_task(run / "domain.pddl", run / "problem.pddl")
+    check_solution(sol, scene, task, str(path))
+    return RunFiles(scene, task, sol, run)
+
+
+def check_solution(sol: dict, scene: Scene, task, where: str = "solution.json") -> None:
+    """The fields a replay reads, and that the solution belongs to this scene and problem."""
+    fmt = _field(sol, "format", where, str)
+    if not fmt.startswith("kinotamp-solution/"):
+        raise ReplayError(f"{where}: field 'format' is '{fmt}', expected kinotamp-solution/1")
+    robot = _field(sol, "robot", where, str)
+    if robot != scene.robot:
+        raise ReplayError(f"{where}: field 'robot' is '{robot}' but the scene's robot is '{scene.robot}': "
+                          "the solution belongs to another scene")  # fmt: skip
+    problem = sol.get("problem")
+    if problem is not None and problem != task.name:
+        raise ReplayError(f"{where}: field 'problem' is '{problem}' but problem.pddl is '{task.name}'")
+    names = {o.name for o in scene.objects}
+    actions = _field(sol, "actions", where, list)
+    for i, a in enumerate(actions):
+        w = f"{where}: actions[{i}]"
+        name = _field(a, "action", w, str)
+        if not task.has_action(name):
+            raise ReplayError(f"{w}.action: '{name}' is not a ground action of problem {task.name}")
+        for s in a.get("segments") or []:
+            c = s.get("carrying") if isinstance(s, dict) else None
+            if c is not None and c not in names:
+                raise ReplayError(f"{w}.segments: carries '{c}', which is not an object of the scene "
+                                  f"({', '.join(sorted(names))}): the solution belongs to another scene")  # fmt: skip
+
+
+# -- replaying ------------------------------------------------------------------------------------
+
+
+def _watch_and_check(binding, action: str, world: World):
+    """The monitors' watch for one action and its end-of-primitive check."""
+    from kinotamp.motion.refine import PrimitiveKind
+
+    prim = binding.primitive(action, world)
+    if prim.kind is PrimitiveKind.PICK:
+        return Watch(prim.obj, pick_support=prim.support), lambda log: check_pick(world, log, prim.obj)
+    if prim.kind is PrimitiveKind.PLACE:
+        t = prim.target
+        return (Watch(prim.obj, place_support=t.support_geom),
+                lambda log: check_place(world, log, prim.obj, t.name))  # fmt: skip
+    return Watch(), lambda log: log.violation
+
+
+def replay(
+    scene: Scene,
+    task,
+    solution: dict,
+    on_step: Callable[[World, float], None] | None = None,
+    stop_at_violation: bool = True,
+) -> ReplayResult:
+    """Re-execute ``solution`` open loop in a fresh world built from ``scene``.
+
+    ``on_step(world, t)`` is called after every control period with the robot time since the start
+    (for videos and recordings). With ``stop_at_violation`` the replay ends at the first violation
+    (the rest of the plan would start from a state it was not planned for)."""
+    from kinotamp.domains.registry import domain_for_pddl, get_binding
+    from kinotamp.search.planner import goal_missing
+
+    check_solution(solution, scene, task)
+    binding = get_binding(domain_for_pddl(task.domain_name, scene.domain))
+    world = World(scene)
+    dof = len(world.robot.arm_joints)
+    state = task.init
+    verdicts: list[ActionVerdict] = []
+    t_robot = 0.0
+    clock = _Clock(on_step, world)
+    if on_step is not None:
+        on_step(world, 0.0)
+    completed = True
+    for i, a in enumerate(solution["actions"]):
+        name = a["action"]
+        segs = segments_from_dict(a, dof, f"actions[{i}]")
+        watch, check = _watch_and_check(binding, name, world)
+        log = run(world, segs, watch, on_period=clock.tick if on_step else None, stop=stop_at_violation)
+        v = check(log)
+        nxt = task.action(name).apply(state)
+        if v is None:
+            off = consistent(world, nxt, binding)
+            if off:
+                v = Violation(ViolationKind.EXECUTION_VIOLATION,
+                              f"after '{name}' the simulated state disagrees with its symbolic effect: {', '.join(off)}",
+                              (), ExecutionCause.INCONSISTENT, {"segment": segs[-1].label if segs else ""})  # fmt: skip
+        verdicts.append(ActionVerdict(i, name, v, log.sim_seconds))
+        t_robot += log.sim_seconds
+        state = nxt
+        if v is not None and stop_at_violation:
+            completed = False
+            break
+    settled = None
+    missing: tuple[str, ...] = ()
+    if completed:
+        settled, log = settle(world, SETTLE_S, on_period=clock.tick if on_step else None, stop=stop_at_violation)
+        t_robot += log.sim_seconds
+        missing = tuple(goal_missing(task, binding, world, world.snapshot(), state))
+    return ReplayResult(tuple(verdicts), settled, missing, completed, t_robot)
+
+
+class _Clock:
+    """Robot time across the actions of a replay, for ``on_step``."""
+
+    def __init__(self, on_step, world: World) -> None:
+        self.on_step, self.world, self.t0 = on_step, world, float(world.data.time)
+
+    def tick(self) -> None:
+        self.on_step(self.world, float(self.world.data.time) - self.t0)
+
+
+# -- robustness -----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Perturbation:
+    """Relative spreads of friction and mass, and the largest start-position shift (m)."""
+
+    friction: float = 0.2
+    mass: float = 0.3
+    pose: float = 0.002
+
+    def __post_init__(self) -> None:
+        for f in ("friction", "mass"):
+            v = getattr(self, f)
+            if not (isinstance(v, (int, float)) and 0 <= v < 1):
+                raise ReplayError(f"perturbation {f}={v}: expected a relative spread in [0, 1)")
+        if not (isinstance(self.pose, (int, float)) and 0 <= self.pose <= 0.05):
+            raise ReplayError(f"perturbation pose={self.pose}: expected a shift in metres in [0, 0.05]")
+
+    @classmethod
+    def parse(cls, text: str) -> Perturbation:
+        """``"friction=0.2,mass=0.3,pose=0.002"`` (any subset; the others keep their defaults)."""
+        kw = {}
+        names = {f.name for f in dataclasses.fields(cls)}
+        for part in [p.strip() for p in text.split(",") if p.strip()]:
+            key, eq, value = part.partition("=")
+            key = key.strip()
+            if not eq or key not in names:
+                raise ReplayError(f"--perturb: '{part}' is not KEY=VALUE with KEY one of {', '.join(sorted(names))}")
+            try:
+                kw[key] = float(value)
+            except ValueError:
+                raise ReplayError(f"--perturb: {key}='{value}' is not a number") from None
+        return cls(**kw)
+
+    def __str__(self) -> str:
+        return f"friction={self.friction:g},mass={self.mass:g},pose={self.pose:g}"
+
+    def apply(self, scene: Scene, rng: np.random.Generator) -> Scene:
+        """A copy of ``scene`` with every free object's friction, mass and start x, y perturbed (a
+        shift that would make two objects overlap is drawn again, up to 20 times, then halved)."""
+        from kinotamp.errors import SceneError
+
+        scale = [(float(rng.uniform(1 - self.friction, 1 + self.friction)), float(rng.uniform(1 - self.mass, 1 + self.mass)))
+                 for _ in scene.objects]  # fmt: skip
+        pose = self.pose
+        for attempt in range(40):
+            shifts = rng.uniform(-pose, pose, (len(scene.objects), 2))
+            objs = tuple(dataclasses.replace(o, friction=o.friction * f, mass=o.mass * m,
+                                             pos=(o.pos[0] + float(dx), o.pos[1] + float(dy), o.pos[2]))
+                         for o, (f, m), (dx, dy) in zip(scene.objects, scale, shifts))  # fmt: skip
+            try:
+                return dataclasses.replace(scene, objects=objs)
+            except SceneError:
+                if attempt == 19:
+                    pose /= 2
+        return dataclasses.replace(scene, objects=tuple(dataclasses.replace(o, friction=o.friction * f, mass=o.mass * m)
+                                                         for o, (f, m) in zip(scene.objects, scale)))  # fmt: skip
+
+
+@dataclass(frozen=True, slots=True)
+class RobustnessResult:
+    perturbation: Perturbation
+    trials: int
+    seed: int
+    goal_reached: int  # trials whose settled final scene satisfies the goal
+    clean: int  # trials with no violation at all
+    failures: dict[str, int] = field(default_factory=dict)  # the first violation's cause, by trial
+
+    @property
+    def fraction(self) -> float:
+        return self.goal_reached / self.trials if self.trials else 0.0
+
+    def to_dict(self) -> dict:
+        return {"perturbation": str(self.perturbation), "trials": self.trials, "seed": self.seed,
+                "goal_reached": self.goal_reached, "fraction": round(self.fraction, 4), "clean": self.clean,
+                "failures": dict(self.failures)}  # fmt: skip
+
+
+def robustness(scene: Scene, task, solution: dict, perturbation: Perturbation, trials: int, seed: int = 0,
+               progress: Callable[[int, ReplayResult], None] | None = None) -> RobustnessResult:  # fmt: skip
+    """Replay ``solution`` ``trials`` times, each in a scene perturbed with its own seed (the
+    replay goes on past violations, so the goal decides); the fraction that reach the goal."""
+    reached = clean = 0
+    failures: Counter = Counter()
+    for k in range(trials):
+        rng = np.random.default_rng([seed, k])
+        res = replay(perturbation.apply(scene, rng), task, solution, stop_at_violation=False)
+        reached += res.goal_reached
+        clean += res.ok
+        v = res.violation
+        if v is not None:
+            failures[v.cause.value if v.cause else v.kind.value] += 1
+        if progress is not None:
+            progress(k + 1, res)
+    return RobustnessResult(perturbation, trials, seed, reached, clean, dict(failures))
