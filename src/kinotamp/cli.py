@@ -263,6 +263,8 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--instances", type=_positive_int, default=10, help="instances per n (default 10)")
     be.add_argument("--set", dest="instance_set", choices=("paper", "generated"), default="paper",
                     help="the paper's own trials (default) or seeded fresh instances")  # fmt: skip
+    be.add_argument("--seed-start", type=_seed, default=0, metavar="S",
+                    help="with --set generated: instance seeds S..S+instances-1 (default 0)")  # fmt: skip
     be.add_argument("--instances-dir", type=Path, metavar="DIR", help="where the paper's converted trials are")
     be.add_argument("--extra-distractors", type=_nonneg_int, default=0, metavar="K",
                     help="with --set generated --domain kitchen: K more grey distractors on the table")  # fmt: skip
@@ -611,7 +613,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                 raise _BadOutput("--extra-distractors goes with --set generated --domain kitchen")
             instances += paper_instances(d, args.n, args.instances, args.instances_dir)
         else:
-            instances += generated_instances(d, args.n, args.instances, args.out / "instances", args.extra_distractors)
+            instances += generated_instances(d, args.n, args.instances, args.out / "instances", args.extra_distractors,
+                                             args.seed_start)  # fmt: skip
     from kinotamp.replay import Perturbation
 
     Perturbation.parse(args.perturb)  # refused here, before any run, if malformed

@@ -86,9 +86,10 @@ def paper_instances(domain: str, ns, count: int, root: Path | None = None) -> li
     return out
 
 
-def generated_instances(domain: str, ns, count: int, folder: Path, extra_distractors: int = 0) -> list[Instance]:
-    """Seeded fresh instances (seeds 0..count-1), written under ``folder``; for the kitchen,
-    ``extra_distractors`` more grey blocks at random free spots."""
+def generated_instances(domain: str, ns, count: int, folder: Path, extra_distractors: int = 0,
+                        seed_start: int = 0) -> list[Instance]:  # fmt: skip
+    """Seeded fresh instances (seeds seed_start..seed_start+count-1), written under ``folder``; for
+    the kitchen, ``extra_distractors`` more grey blocks at random free spots."""
     from kinotamp.domains import get_domain
     from kinotamp.domains.registry import build_scene_for
     from kinotamp.fileio import write_text_atomic
@@ -96,7 +97,7 @@ def generated_instances(domain: str, ns, count: int, folder: Path, extra_distrac
     spec = get_domain(domain)
     out = []
     for n in ns:
-        for seed in range(count):
+        for seed in range(seed_start, seed_start + count):
             inst = spec.generate(n, seed)
             name = inst.name + (f"-x{extra_distractors}" if extra_distractors else "")
             d = Path(folder) / name
