@@ -1,28 +1,210 @@
 """The planner's configuration: frozen dataclasses, one per stage, composed into one, loadable
-from TOML and passed in explicitly (there is no global settings object)."""
+from TOML and passed in explicitly (there is no global settings object).
+
+Every value is checked against its field's annotated type (a whole number must be an integer and
+not ``true``/``false``; a number may be written as an integer; ``str | None`` is a string) and
+range, whether the configuration is built in Python or read from a file. A refusal is a
+:class:`ConfigError` with one line that names the file, the dotted field (``vlm.timeout``), the
+bad value and what would be valid. :class:`~kinotamp.motion.refine.MotionConfig`'s fields are
+found by introspection, so new ones are checked without a change here: a whole number must be at
+least 1 (0 or more for ``*_restarts``, a count of further tries), a real number positive and
+finite.
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import math
+import numbers
 import os
 import tomllib
+import types
+import typing
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from kinotamp.errors import ConfigError
 from kinotamp.motion.refine import MotionConfig
 
-__all__ = ["ConfigError", "GUIDES", "EXPANSIONS", "VLMConfig", "PlannerConfig"]
+__all__ = ["ConfigError", "GUIDES", "EXPANSIONS", "OPENAI_BASE_URL", "PAPER_MODEL", "VLMConfig", "PlannerConfig"]
 
 GUIDES = ("heuristic", "bfs", "vlm")
 EXPANSIONS = ("auto", "all", "lazy")
+OPENAI_BASE_URL = "https://api.openai.com/v1"  # the official endpoint
+PAPER_MODEL = "gpt-4o"  # the model the paper used
+
+
+# --------------------------------------------------------------------------------------------
+# Checking one value
+
+
+@dataclass(frozen=True, slots=True)
+class _Range:
+    """A condition on a value of the right type and how to say it ("at least 1")."""
+
+    test: Callable[[object], bool]
+    text: str
+
+
+def _at_least(n: int, text: str | None = None) -> _Range:
+    return _Range(lambda v: v >= n, text or (f"at least {n}" if n else "0 or more"))
+
+
+_POSITIVE = _Range(lambda v: math.isfinite(v) and v > 0, "greater than 0 and finite")
+
+
+def _one_of(choices: tuple[str, ...]) -> _Range:
+    return _Range(lambda v: v in choices, f"one of {', '.join(choices)}")
+
+
+# Ranges by field; a field not named has only its type checked (MotionConfig's come from _motion_range).
+_PLANNER_RANGES: dict[str, _Range] = {
+    "k": _at_least(1),
+    "topk_timeout": _POSITIVE,
+    "retries": _at_least(0),
+    "max_backtracks": _at_least(1),
+    "max_revisits": _at_least(0),
+    "timeout": _POSITIVE,
+    "workers": _at_least(0, "0 (one per core) or more"),
+    "seed": _at_least(0),
+    "guide": _one_of(GUIDES),
+    "expansion": _one_of(EXPANSIONS),
+    "lazy_batch": _at_least(0, "0 (a whole distance level) or more"),
+}
+_VLM_RANGES: dict[str, _Range] = {
+    "timeout": _POSITIVE,
+    "retries": _at_least(0),
+    "image_width": _at_least(1),
+    "image_height": _at_least(1),
+    "temperature": _Range(lambda v: math.isfinite(v) and 0 <= v <= 2, "from 0 to 2"),
+}
+
+
+def _motion_range(name: str, hint: object) -> _Range | None:
+    if hint is int:
+        return _at_least(0) if name.endswith("_restarts") else _at_least(1)
+    if hint is float:
+        return _POSITIVE
+    return None
+
+
+def _is_int(v: object) -> bool:
+    return isinstance(v, numbers.Integral) and not isinstance(v, bool)
+
+
+def _is_real(v: object) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, bool)
+
+
+def _kind(v: object) -> str:
+    """How a value reads to a person who wrote a TOML file."""
+    if isinstance(v, bool):
+        return "true or false"
+    if _is_int(v):
+        return "a whole number"
+    if _is_real(v):
+        return "a number"
+    if isinstance(v, str):
+        return "a string"
+    if isinstance(v, Mapping):
+        return "a table"
+    if isinstance(v, (list, tuple)):
+        return "a list"
+    return type(v).__name__
+
+
+def _show(v: object) -> str:
+    if isinstance(v, Mapping):
+        return "a table"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _type_text(hint: object) -> str | None:
+    """What a value of ``hint`` is called, or None for a type this module does not check."""
+    if hint is bool:
+        return "true or false"
+    if hint is int:
+        return "a whole number"
+    if hint is float:
+        return "a number"
+    if hint is str:
+        return "a string"
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        if len(args) == 1:
+            return _type_text(args[0])
+    return None
+
+
+def _has_type(v: object, hint: object) -> bool:
+    if hint is bool:
+        return isinstance(v, bool)
+    if hint is int:
+        return _is_int(v)
+    if hint is float:
+        return _is_real(v)
+    if hint is str:
+        return isinstance(v, str)
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        return any(a is type(None) and v is None or a is not type(None) and _has_type(v, a) for a in typing.get_args(hint))
+    return True  # not a type this module knows: the dataclass itself decides
+
+
+def _check_value(name: str, v: object, hint: object, rng: _Range | None) -> str | None:
+    """Why ``v`` is not a valid value of the field ``name`` (a dotted path), or None if it is."""
+    if not _has_type(v, hint):
+        expected = _type_text(hint) or getattr(hint, "__name__", str(hint))
+        extra = f" ({rng.text})" if rng is not None else ""
+        got = _show(v) if isinstance(v, Mapping) else f"{_show(v)} ({_kind(v)})"
+        return f"{name} must be {expected}{extra}, got {got}"
+    if rng is not None and v is not None and not rng.test(v):
+        return f"{name} must be {rng.text}, got {_show(v)}"
+    return None
+
+
+@functools.cache
+def _hints(klass: type) -> dict[str, object]:
+    return typing.get_type_hints(klass)
+
+
+def _ranges(klass: type) -> dict[str, _Range | None]:
+    hints = _hints(klass)
+    if klass is PlannerConfig:
+        return {f.name: _PLANNER_RANGES.get(f.name) for f in dataclasses.fields(klass)}
+    if klass is VLMConfig:
+        return {f.name: _VLM_RANGES.get(f.name) for f in dataclasses.fields(klass)}
+    return {f.name: _motion_range(f.name, hints[f.name]) for f in dataclasses.fields(klass)}
+
+
+def _validate(obj: object, prefix: str) -> None:
+    """Check every field of a constructed config; the message names ``prefix + field``."""
+    klass = type(obj)
+    hints = _hints(klass)
+    for name, rng in _ranges(klass).items():
+        why = _check_value(prefix + name, getattr(obj, name), hints[name], rng)
+        if why:
+            raise ConfigError(why)
+
+
+# --------------------------------------------------------------------------------------------
+# The configurations
 
 
 @dataclass(frozen=True, slots=True)
 class VLMConfig:
-    """An OpenAI-compatible chat-completions endpoint. Unset values come from the environment:
-    ``KINOTAMP_VLM_BASE_URL`` (or ``OPENAI_BASE_URL``), ``KINOTAMP_VLM_MODEL`` and
-    ``KINOTAMP_VLM_API_KEY`` (or ``OPENAI_API_KEY``)."""
+    """An OpenAI-compatible chat-completions endpoint.
+
+    Unset values come from the environment, the project's own variables first:
+    ``KINOTAMP_VLM_BASE_URL`` then ``OPENAI_BASE_URL``, ``KINOTAMP_VLM_API_KEY`` then
+    ``OPENAI_API_KEY``, and ``KINOTAMP_VLM_MODEL``. With no base URL anywhere but an API key,
+    :meth:`resolved` picks the official endpoint (:data:`OPENAI_BASE_URL`) and, unless a model is
+    named, the paper's model :data:`PAPER_MODEL`; with neither a base URL nor a key there is no
+    endpoint (``base_url`` stays ``None``), so nothing is ever sent without being asked for."""
 
     base_url: str | None = None
     model: str | None = None
@@ -35,20 +217,32 @@ class VLMConfig:
     image_height: int = 240
     temperature: float = 0.0
 
+    def __post_init__(self) -> None:
+        _validate(self, "vlm.")
+
     def resolved(self) -> VLMConfig:
         env = os.environ
-        return dataclasses.replace(
-            self,
-            base_url=self.base_url or env.get("KINOTAMP_VLM_BASE_URL") or env.get("OPENAI_BASE_URL"),
-            model=self.model or env.get("KINOTAMP_VLM_MODEL"),
-            api_key=self.api_key or env.get("KINOTAMP_VLM_API_KEY") or env.get("OPENAI_API_KEY"),
-        )
+        base_url = self.base_url or env.get("KINOTAMP_VLM_BASE_URL") or env.get("OPENAI_BASE_URL") or None
+        model = self.model or env.get("KINOTAMP_VLM_MODEL") or None
+        api_key = self.api_key or env.get("KINOTAMP_VLM_API_KEY") or env.get("OPENAI_API_KEY") or None
+        if base_url is None and api_key is not None:
+            base_url = OPENAI_BASE_URL
+        if model is None and base_url is not None and base_url.rstrip("/") == OPENAI_BASE_URL:
+            model = PAPER_MODEL
+        return dataclasses.replace(self, base_url=base_url, model=model, api_key=api_key)
+
+    @property
+    def has_endpoint(self) -> bool:
+        """Whether a model can be asked (after :meth:`resolved`): a base URL and a model, and an
+        API key where the base URL is the official endpoint (which refuses requests without one)."""
+        official = bool(self.base_url) and self.base_url.rstrip("/") == OPENAI_BASE_URL
+        return bool(self.base_url and self.model) and (bool(self.api_key) or not official)
 
 
 @dataclass(frozen=True, slots=True)
 class PlannerConfig:
     k: int = 30  # top-k symbolic plans merged into the state graph
-    topk_timeout: float = 60.0  # s for K*
+    topk_timeout: float = 60.0  # s for K* (a wall-clock budget it never exceeds)
     retries: int = 5  # refinement retries at a node before backtracking (the paper's K)
     max_backtracks: int = 3  # times one node may be resumed from
     max_revisits: int = 1  # times a branch may return to a discrete state it has been in
@@ -69,21 +263,12 @@ class PlannerConfig:
     vlm: VLMConfig = field(default_factory=VLMConfig)
 
     def __post_init__(self) -> None:
-        if self.guide not in GUIDES:
-            raise ConfigError(f"guide must be one of {', '.join(GUIDES)}, got '{self.guide}'")
-        if self.expansion not in EXPANSIONS:
-            raise ConfigError(f"expansion must be one of {', '.join(EXPANSIONS)}, got '{self.expansion}'")
-        for name in ("k", "max_backtracks"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}")
-        if self.lazy_batch < 0:
-            raise ConfigError(f"lazy_batch must be 0 (a whole distance level) or more, got {self.lazy_batch}")
-        if self.retries < 0:
-            raise ConfigError(f"retries must be 0 or more, got {self.retries}")
-        if not self.timeout > 0:
-            raise ConfigError(f"timeout must be positive, got {self.timeout}")
-        if self.workers < 0:
-            raise ConfigError(f"workers must be 0 (one per core) or more, got {self.workers}")
+        _validate(self, "")
+        if not isinstance(self.motion, MotionConfig):
+            raise ConfigError(f"motion must be a MotionConfig, got {_show(self.motion)}")
+        if not isinstance(self.vlm, VLMConfig):
+            raise ConfigError(f"vlm must be a VLMConfig, got {_show(self.vlm)}")
+        _validate(self.motion, "motion.")
 
     @property
     def lazy(self) -> bool:
@@ -95,25 +280,46 @@ class PlannerConfig:
         return self.workers or (os.cpu_count() or 1)
 
     @classmethod
-    def from_mapping(cls, data: dict, where: str = "config") -> PlannerConfig:
-        def build(klass, d: dict, path: str):
-            names = {f.name: f for f in dataclasses.fields(klass)}
-            unknown = sorted(set(d) - set(names))
+    def from_mapping(cls, data: Mapping, where: str = "config") -> PlannerConfig:
+        """Build from plain data (a parsed TOML document); ``where`` names it in errors."""
+        tables = {"motion": MotionConfig, "vlm": VLMConfig}
+
+        def build(klass: type, d: object, path: str):
+            names = [f.name for f in dataclasses.fields(klass)]
+            if not isinstance(d, Mapping):
+                table = path.rstrip(".")
+                raise ConfigError(
+                    f"{where}: {table} must be a table ([{table}]) with keys {', '.join(names)}, "
+                    f"got {_show(d)} ({_kind(d)})"
+                )
+            unknown = sorted((k for k in d if k not in names), key=str)
             if unknown:
                 raise ConfigError(f"{where}: unknown key {path}{unknown[0]}; valid: {', '.join(names)}")
+            hints, ranges = _hints(klass), _ranges(klass)
             kw = {}
             for k, v in d.items():
-                if k == "motion":
-                    kw[k] = build(MotionConfig, v, "motion.")
-                elif k == "vlm":
-                    kw[k] = build(VLMConfig, v, "vlm.")
-                else:
-                    kw[k] = v
+                if klass is cls and k in tables:
+                    kw[k] = build(tables[k], v, f"{k}.")
+                    continue
+                if isinstance(v, Mapping):
+                    raise ConfigError(
+                        f"{where}: {path}{k} is a table, expected {_type_text(hints[k]) or 'a value'}"
+                        + (f" ({ranges[k].text})" if ranges[k] else "")
+                    )
+                why = _check_value(path + k, v, hints[k], ranges[k])
+                if why:
+                    raise ConfigError(f"{where}: {why}")
+                kw[k] = v
             try:
                 return klass(**kw)
-            except (TypeError, ValueError) as e:
+            except ConfigError as e:
                 raise ConfigError(f"{where}: {e}") from None
+            except (TypeError, ValueError) as e:  # a check of the dataclass itself (MotionConfig's)
+                text = str(e).replace(f"{klass.__name__}.", path)
+                raise ConfigError(f"{where}: {text}") from None
 
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{where}: expected a table of settings, got {_kind(data)}")
         return build(cls, data, "")
 
     @classmethod
@@ -122,7 +328,11 @@ class PlannerConfig:
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8"))
         except OSError as e:
-            raise ConfigError(f"{path}: cannot read: {e.strerror}") from None
+            raise ConfigError(f"{path}: cannot read: {e.strerror or e}") from None
+        except UnicodeDecodeError as e:
+            raise ConfigError(f"{path}: not UTF-8 text (byte at offset {e.start}), expected TOML") from None
         except tomllib.TOMLDecodeError as e:
             raise ConfigError(f"{path}: not valid TOML: {e}") from None
+        except RecursionError:
+            raise ConfigError(f"{path}: not valid TOML: nested too deeply") from None
         return cls.from_mapping(data, str(path))

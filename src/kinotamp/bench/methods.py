@@ -26,7 +26,7 @@ from kinotamp.errors import GuideError
 from kinotamp.motion.feedback import ViolationKind
 from kinotamp.motion.refine import STAGES
 
-__all__ = ["METHODS", "MethodResult", "run_method", "needs_endpoint"]
+__all__ = ["METHODS", "MethodResult", "run_method", "needs_endpoint", "endpoint_missing"]
 
 METHODS = ("ours", "ours-bfs", "ours-vlm", "sequencing-first", "llm3")
 GUIDE = {"ours": "heuristic", "ours-bfs": "bfs", "ours-vlm": "vlm"}
@@ -34,6 +34,22 @@ GUIDE = {"ours": "heuristic", "ours-bfs": "bfs", "ours-vlm": "vlm"}
 
 def needs_endpoint(method: str) -> bool:
     return method in ("ours-vlm", "llm3")
+
+
+ENDPOINT_HELP = (
+    "set OPENAI_API_KEY (the official endpoint, model gpt-4o), or give --vlm-base-url and --vlm-model "
+    "(or KINOTAMP_VLM_BASE_URL and KINOTAMP_VLM_MODEL)"
+)
+
+
+def endpoint_missing(vlm: VLMConfig) -> str | None:
+    """Why no model can be asked with ``vlm`` (after the environment), or None when one can.
+
+    Nothing is sent without an endpoint the user named: no base URL and no API key anywhere means
+    no endpoint, so a run on a machine without credentials never goes to the network."""
+    if vlm.resolved().has_endpoint:
+        return None
+    return f"it needs a model endpoint: {ENDPOINT_HELP}"
 
 
 @dataclass(slots=True)
@@ -178,8 +194,9 @@ def _llm3(domain_file, problem_file, scene, seed, timeout, vlm: VLMConfig, repla
     from kinotamp.guide.vlm import parse_answer
 
     cfg = vlm.resolved()
-    if not cfg.base_url or not cfg.model:
-        raise GuideError("llm3 needs a model endpoint: set KINOTAMP_VLM_BASE_URL and KINOTAMP_VLM_MODEL")
+    missing = endpoint_missing(cfg)
+    if missing:
+        raise GuideError(f"llm3: {missing}")
     from openai import OpenAI
 
     client = OpenAI(base_url=cfg.base_url, api_key=cfg.api_key or "not-needed", timeout=cfg.timeout, max_retries=0)

@@ -90,10 +90,11 @@ class VLMGuide:
         self.fallback = fallback or HeuristicGuide()
         self.stats = GuideStats()
         c = self.config
-        if not c.replay_only and (not c.base_url or not c.model):
+        if not c.replay_only and not c.has_endpoint:
             raise GuideError(
-                "the vlm guide needs an endpoint and a model: give --vlm-base-url and --vlm-model "
-                "(or set KINOTAMP_VLM_BASE_URL and KINOTAMP_VLM_MODEL), or --vlm-replay with --vlm-cache"
+                "the vlm guide needs an endpoint and a model: set OPENAI_API_KEY (the official endpoint, "
+                "model gpt-4o), or give --vlm-base-url and --vlm-model (or KINOTAMP_VLM_BASE_URL and "
+                "KINOTAMP_VLM_MODEL), or --vlm-replay with --vlm-cache"
             )
         if c.replay_only and not c.cache_dir:
             raise GuideError("--vlm-replay answers from the cache only: give --vlm-cache DIR too")
