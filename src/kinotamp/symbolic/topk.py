@@ -6,7 +6,10 @@ each other's results (see ``shared/design/DEPENDENCIES.md``).
 
 The outcome is one of four :class:`TopKStatus` values; :meth:`TopKResult.raise_for_status` turns
 the three failures into :class:`UnsolvableError`, :class:`PlannerTimeoutError` and
-:class:`PlannerCrashError`.
+:class:`PlannerCrashError`. "Unsolvable" is reported only when K* itself says that it proved it
+(an unsolvable exit code, or exit code 12 with its message of a complete search); an exit code 0
+without plans, a missing or unreadable plans file, or a search that stopped without a proof is a
+crash of the planner, never a proof.
 """
 
 from __future__ import annotations
@@ -80,6 +83,12 @@ class TopKQuery:
         if not self.timeout > 0:
             raise ValueError(f"timeout must be positive seconds, got {self.timeout}")
 
+    @property
+    def planner_seconds(self) -> int:
+        """The planner's own time limit: whole seconds (what Fast Downward takes), a tenth below
+        the budget so that it can stop and write its plans before the budget is spent."""
+        return max(1, math.floor(self.timeout * 0.9))
+
     def argv(self, plans_json: Path) -> list[str]:
         import kstar_planner  # found lazily: importing kinotamp never needs the planner
 
@@ -89,7 +98,7 @@ class TopKQuery:
                 f"kstar-planner is installed without its Fast Downward binaries (looked in {build}); "
                 "reinstall it with 'pip install --force-reinstall kstar-planner==1.6.0'"
             )
-        seconds = max(1, math.ceil(self.timeout))
+        seconds = self.planner_seconds
         search = (
             f"kstar({self.heuristic}, k={self.k}, max_time={seconds}, find_unordered_plans=false, "
             f"dump_plan_files=false, json_file_to_dump={plans_json}, symmetries=sym)"
@@ -101,8 +110,11 @@ class TopKQuery:
             "kstar_planner.driver.main",
             "--build",
             str(build),
+            # The driver's limit is CPU time rounded down to whole seconds per component; one second
+            # more than the search's own keeps a short budget from leaving the translator none.
+            # The wall-clock budget itself is kept by run_query.
             "--overall-time-limit",
-            f"{seconds}s",
+            f"{seconds + 1}s",
             str(self.domain_file.resolve()),
             str(self.problem_file.resolve()),
             "--symmetries",
@@ -121,6 +133,13 @@ def plan_topk(
 ) -> TopKResult:
     """Run K* for up to ``k`` cheapest plans within ``timeout`` seconds.
 
+    ``timeout`` is a wall-clock budget for the whole call that is never exceeded: the planner
+    gets a slightly smaller limit of its own (:attr:`TopKQuery.planner_seconds`), and if it is still
+    running when the budget is spent its whole process group is killed and the result is a
+    timeout with whatever plans it had written. Whatever way the call ends (a result, a timeout,
+    ``KeyboardInterrupt``, SIGTERM turned into an exception, any other error), no process of the
+    planner is left running.
+
     The files should have been validated with :func:`kinotamp.symbolic.pddl.load_task` first;
     this function only reports what the planner did.
     """
@@ -128,36 +147,84 @@ def plan_topk(
     return run_query(query)
 
 
+# What K* prints when it has proved that there is no plan (it then exits with 12, "search
+# unsolved incomplete", as Fast Downward's search does after a complete search without a plan):
+# the translator found the goal unreachable, the heuristic (lmcut, which is safe) found the
+# initial state a dead end, or A* explored the whole reachable state space.
+_PROOFS = (
+    "Completely explored state space -- no solution!",
+    "Initial state is a dead end.",
+    "Generating unsolvable task",
+)
+
+
+def _slack(timeout: float) -> float:
+    """Seconds kept back from the budget for killing the planner and cleaning up."""
+    return min(0.25, timeout / 10)
+
+
 def run_query(query: TopKQuery) -> TopKResult:
-    start = time.perf_counter()
+    """Run one query; see :func:`plan_topk` for the time budget and the clean-up guarantee."""
+    start = time.monotonic()
+    deadline = start + query.timeout - _slack(query.timeout)
     with tempfile.TemporaryDirectory(prefix="kinotamp-kstar-") as tmp:
         plans_json = Path(tmp) / "plans.json"
         argv = query.argv(plans_json)
-        # The planner's own limit comes first; this one only catches a planner that hangs.
-        hard_limit = max(1, math.ceil(query.timeout)) + 10
         try:
             proc = subprocess.Popen(
                 argv,
                 cwd=tmp,
                 stdout=subprocess.PIPE,
                 stderr=subprocess.PIPE,
-                start_new_session=True,
+                start_new_session=True,  # its own process group, so that all of it can be ended
                 env={**os.environ, "PYTHONHASHSEED": "0"},
             )
         except OSError as exc:
             return TopKResult(TopKStatus.CRASHED, (), (), 0.0, f"cannot start the planner: {exc}")
+        killed = False
         try:
-            out, err = proc.communicate(timeout=hard_limit)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.communicate()
-            return TopKResult(
-                TopKStatus.TIMEOUT, (), (), time.perf_counter() - start, f"{query.timeout:g} s (killed)"
-            )
-        plans, costs = _read_plans(plans_json)
-        seconds = time.perf_counter() - start
+            try:
+                out, err = proc.communicate(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                killed = True
+                _end_group(proc)
+                out, err = proc.communicate()
+        finally:
+            _end_group(proc)
+            for pipe in (proc.stdout, proc.stderr):
+                if pipe is not None:
+                    pipe.close()
+        plans, costs, bad_file = _read_plans(plans_json)
+    seconds = time.monotonic() - start
+    if killed:
+        note = "" if not bad_file else "; its plans file was incomplete"
+        return TopKResult(TopKStatus.TIMEOUT, plans, costs, seconds, f"{query.timeout:g} s (killed{note})")
+    return _classify(query, proc.returncode, out, err, plans, costs, bad_file, seconds)
+
+
+def _end_group(proc: subprocess.Popen) -> None:
+    """Kill the planner's process group (the driver and every component it started) and reap it."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass  # the group has already gone
+    try:
+        proc.wait(timeout=5)
+    except subprocess.TimeoutExpired:  # pragma: no cover - SIGKILL is not refused
+        pass
+
+
+def _classify(
+    query: TopKQuery,
+    code: int,
+    out: bytes,
+    err: bytes,
+    plans: tuple[tuple[str, ...], ...],
+    costs: tuple[float, ...],
+    bad_file: str,
+    seconds: float,
+) -> TopKResult:
     stdout, stderr = out.decode(errors="replace"), err.decode(errors="replace")
-    code = proc.returncode
     search_code = _search_exit_code(stdout)
     # A component killed by its CPU-time limit (SIGXCPU, -24) is a timeout too.
     killed_by_limit = re.search(r"exit code: -(24|9)\b", stdout + stderr) is not None
@@ -167,15 +234,31 @@ def run_query(query: TopKQuery) -> TopKResult:
         or code in _FD_PLAN_FOUND_OUT_OF_TIME
         or killed_by_limit
     ):
-        return TopKResult(TopKStatus.TIMEOUT, plans, costs, seconds, f"{query.timeout:g} s")
-    if code in _FD_UNSOLVABLE or search_code in _FD_UNSOLVABLE:
+        note = "" if not bad_file else f"; its plans file {bad_file}"
+        return TopKResult(TopKStatus.TIMEOUT, plans, costs, seconds, f"{query.timeout:g} s{note}")
+    proved = code in _FD_UNSOLVABLE or search_code in _FD_UNSOLVABLE or (
+        code == _FD_UNSOLVED_INCOMPLETE and any(p in stdout for p in _PROOFS)
+    )
+    if proved and not plans:
         return TopKResult(TopKStatus.UNSOLVABLE, (), (), seconds, "proved by K*")
-    if code == _FD_SUCCESS and plans:
+    if code == _FD_SUCCESS:
+        if bad_file:
+            return TopKResult(TopKStatus.CRASHED, (), (), seconds, f"exit code 0, but its plans file {bad_file}")
+        if not plans:
+            return TopKResult(
+                TopKStatus.CRASHED, (), (), seconds,
+                "exit code 0, but it wrote no plans and did not report the problem unsolvable",
+            )  # fmt: skip
         return TopKResult(TopKStatus.SOLVED, plans, costs, seconds)
-    if code in (_FD_SUCCESS, _FD_UNSOLVED_INCOMPLETE) and not plans and not stderr.strip():
-        # K* exhausts its search space without a plan: the problem has none.
-        return TopKResult(TopKStatus.UNSOLVABLE, (), (), seconds, "search space exhausted by K*")
+    if proved:
+        return TopKResult(
+            TopKStatus.CRASHED, (), (), seconds,
+            f"exit code {code} says the problem has no plan, but it wrote {len(plans)} plans",
+        )  # fmt: skip
     tail = (stderr.strip() or stdout.strip()).splitlines()[-3:]
+    if code == _FD_UNSOLVED_INCOMPLETE:
+        why = "the search stopped without a plan and without a proof that none exists"
+        return TopKResult(TopKStatus.CRASHED, (), (), seconds, f"exit code {code}: {why}: " + " | ".join(tail))
     return TopKResult(
         TopKStatus.CRASHED, plans, costs, seconds, f"exit code {code}: " + " | ".join(tail)
     )
@@ -191,15 +274,32 @@ def _search_exit_code(stdout: str) -> int | None:
     return None
 
 
-def _read_plans(path: Path) -> tuple[tuple[tuple[str, ...], ...], tuple[float, ...]]:
-    if not path.is_file() or path.stat().st_size == 0:
-        return (), ()
+def _read_plans(path: Path) -> tuple[tuple[tuple[str, ...], ...], tuple[float, ...], str]:
+    """The plans K* wrote, cheapest first, and ``""``; or no plans and what is wrong with the file
+    (``"is missing"``, ``"is empty"``, ``"is not valid JSON ..."``, ...)."""
+    if not path.is_file():
+        return (), (), "is missing"
+    raw = path.read_bytes()
+    if not raw.strip():
+        return (), (), "is empty"
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError):
-        return (), ()
+        data = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        return (), (), "is not UTF-8 text"
+    except json.JSONDecodeError as exc:
+        return (), (), f"is not valid JSON (line {exc.lineno} column {exc.colno}: {exc.msg}; truncated?)"
+    except RecursionError:
+        return (), (), "is not valid JSON (nested too deeply)"
+    if not isinstance(data, dict) or not isinstance(data.get("plans"), list):
+        return (), (), "has no list of 'plans'"
     plans, costs = [], []
-    for p in data.get("plans", []):
-        plans.append(tuple(" ".join(a.strip().strip("()").lower().split()) for a in p["actions"]))
-        costs.append(float(p.get("cost", len(p["actions"]))))
-    return tuple(plans), tuple(costs)
+    for i, p in enumerate(data["plans"]):
+        actions = p.get("actions") if isinstance(p, dict) else None
+        if not isinstance(actions, list) or not all(isinstance(a, str) and a.strip("() ") for a in actions):
+            return (), (), f"has a plan {i} without a list of action names"
+        cost = p.get("cost", len(actions))
+        if isinstance(cost, bool) or not isinstance(cost, (int, float)) or not math.isfinite(cost) or cost < 0:
+            return (), (), f"has a plan {i} whose cost is {cost!r}"
+        plans.append(tuple(" ".join(a.strip().strip("()").lower().split()) for a in actions))
+        costs.append(float(cost))
+    return tuple(plans), tuple(costs), ""
