@@ -19,6 +19,7 @@ from kinotamp.motion.refine import MotionConfig
 KINOTAMP = [sys.executable, "-m", "kinotamp.cli"]
 
 # TOML text -> the message it must give (after "FILE: ")
+NUMBER_GT_0 = r"a number \(greater than 0 and finite\)"
 BAD = {
     "motion = 3": r"motion must be a table \(\[motion\]\) with keys goal_samples, .*got 3 \(a whole number\)",
     'vlm = "gpt"': r"vlm must be a table \(\[vlm\]\) with keys base_url, .*got 'gpt' \(a string\)",
@@ -39,7 +40,7 @@ BAD = {
     "[seed]\nx = 1": r"seed is a table, expected a whole number \(0 or more\)$",
     "max_revisits = {a = 1}": r"max_revisits is a table, expected a whole number \(0 or more\)$",
     "retrys = 2": r"unknown key retrys; valid: k, topk_timeout, retries, .*vlm$",
-    '[vlm]\ntimeout = "soon"': r"vlm.timeout must be a number \(greater than 0 and finite\), got 'soon' \(a string\)$",
+    '[vlm]\ntimeout = "soon"': rf"vlm.timeout must be {NUMBER_GT_0}, got 'soon' \(a string\)$",
     "[vlm]\ntimeout = 0": r"vlm.timeout must be greater than 0 and finite, got 0$",
     "[vlm]\nretries = -1": r"vlm.retries must be 0 or more, got -1$",
     "[vlm]\nretries = 1.0": r"vlm.retries must be a whole number \(0 or more\), got 1.0 \(a number\)$",
@@ -51,15 +52,15 @@ BAD = {
     "[vlm]\nbase_url = true": r"vlm.base_url must be a string, got true \(true or false\)$",
     "[vlm]\nmodle = 'x'": r"unknown key vlm.modle; valid: base_url, model, api_key, .*temperature$",
     "[vlm.cache]\ndir = 'x'": r"unknown key vlm.cache; valid: base_url, ",
-    "[vlm]\n[vlm.timeout]\ns = 1": r"vlm.timeout is a table, expected a number \(greater than 0 and finite\)$",
+    "[vlm]\n[vlm.timeout]\ns = 1": rf"vlm.timeout is a table, expected {NUMBER_GT_0}$",
     "[motion]\ngoal_samples = 0": r"motion.goal_samples must be at least 1, got 0$",
     "[motion]\nrrt_checks = 0": r"motion.rrt_checks must be at least 1, got 0$",
     "[motion]\nik_restarts = -1": r"motion.ik_restarts must be 0 or more, got -1$",
     "[motion]\ncontrol_dt = 0": r"motion.control_dt must be greater than 0 and finite, got 0$",
-    '[motion]\nretreat = "far"': r"motion.retreat must be a number \(greater than 0 and finite\), got 'far' \(a string\)$",
+    '[motion]\nretreat = "far"': rf"motion.retreat must be {NUMBER_GT_0}, got 'far' \(a string\)$",
     "[motion]\nspeed = 1.5": r"motion.speed must be in \(0, 1\], got 1.5$",
     "[motion]\ngrasps = 5": r"unknown key motion.grasps; valid: goal_samples, rrt_goals, ",
-    "[motion.speed]\nx = 1": r"motion.speed is a table, expected a number \(greater than 0 and finite\)$",
+    "[motion.speed]\nx = 1": rf"motion.speed is a table, expected {NUMBER_GT_0}$",
     "x = = 1": r"not valid TOML: ",
 }
 
@@ -77,7 +78,8 @@ def test_bad_files_give_one_line_naming_file_field_value_and_valid(text, tmp_pat
 
 def test_a_good_file_loads_with_ints_for_floats(tmp_path):
     f = tmp_path / "p.toml"
-    f.write_text('seed = 3\ntopk_timeout = 5\nguide = "bfs"\n[vlm]\ntimeout = 2\nmodel = "m"\nreplay_only = true\n'
+    f.write_text('seed = 3\ntopk_timeout = 5\nguide = "bfs"\n'
+                 '[vlm]\ntimeout = 2\nmodel = "m"\nreplay_only = true\n'
                  "[motion]\nik_restarts = 0\nretreat = 0.05\n")  # fmt: skip
     cfg = PlannerConfig.from_toml(f)
     assert cfg.seed == 3 and cfg.topk_timeout == 5 and cfg.guide == "bfs"
@@ -103,7 +105,8 @@ def test_every_motion_field_is_checked_by_its_annotated_type():
     for f in dataclasses.fields(MotionConfig):
         hint = hints[f.name]
         wrong = 1.5 if hint is str else "x"
-        with pytest.raises(ConfigError, match=rf"^c: motion\.{f.name} must be .*, got .*\(a (string|number)\)$"):
+        pattern = rf"^c: motion\.{f.name} must be .*, got .*\(a (string|number)\)$"
+        with pytest.raises(ConfigError, match=pattern):
             PlannerConfig.from_mapping({"motion": {f.name: wrong}}, "c")
         if hint is int:
             lowest = 0 if f.name.endswith("_restarts") else 1
@@ -118,7 +121,7 @@ def test_every_motion_field_is_checked_by_its_annotated_type():
 
 
 def test_direct_construction_is_checked_too():
-    with pytest.raises(ConfigError, match=r"^seed must be a whole number \(0 or more\), got 'zero' \(a string\)$"):
+    with pytest.raises(ConfigError, match=r"^seed must be a whole number \(0 or more\), got 'zero'"):
         PlannerConfig(seed="zero")  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match=r"^topk_timeout must be greater than 0 and finite, got 0$"):
         PlannerConfig(topk_timeout=0)
@@ -141,8 +144,9 @@ def test_direct_construction_is_checked_too():
 def test_cli_exits_3_with_one_line_and_no_traceback(text, needle, tmp_path):
     f = tmp_path / "bad.toml"
     f.write_text(text)
-    p = subprocess.run([*KINOTAMP, "solve", "kitchen", "--workers", "1", "--quiet", "--config", str(f),
-                        "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)  # fmt: skip
+    argv = [*KINOTAMP, "solve", "kitchen", "--workers", "1", "--quiet", "--config", str(f),
+            "--out", str(tmp_path / "out")]  # fmt: skip
+    p = subprocess.run(argv, capture_output=True, text=True, timeout=120)
     assert p.returncode == 3, p.stderr
     assert "Traceback" not in p.stderr and p.stderr.count("\n") == 1
     assert p.stderr.startswith(f"kinotamp: error: {f}: ") and needle in p.stderr
@@ -151,7 +155,8 @@ def test_cli_exits_3_with_one_line_and_no_traceback(text, needle, tmp_path):
 
 # -- the model endpoint: the project's variables, then OpenAI's, then the official default ------
 
-_VARS = ("KINOTAMP_VLM_BASE_URL", "KINOTAMP_VLM_MODEL", "KINOTAMP_VLM_API_KEY", "OPENAI_BASE_URL", "OPENAI_API_KEY")
+_VARS = ("KINOTAMP_VLM_BASE_URL", "KINOTAMP_VLM_MODEL", "KINOTAMP_VLM_API_KEY", "OPENAI_BASE_URL",
+         "OPENAI_API_KEY")
 
 
 @pytest.fixture
@@ -205,7 +210,8 @@ def test_without_a_key_or_a_base_url_there_is_no_endpoint_and_nothing_is_sent(cl
     clean_env.setenv("OPENAI_API_KEY", "sk-openai")
     assert endpoint_missing(VLMConfig()) is None
     guide = VLMGuide(VLMConfig(cache_dir=None))  # built, but asks nothing until a decision is needed
-    assert guide.config.base_url == OPENAI_BASE_URL and guide.model == "gpt-4o" and guide.stats.model_requests == 0
+    assert guide.config.base_url == OPENAI_BASE_URL and guide.model == "gpt-4o"
+    assert guide.stats.model_requests == 0
 
 
 def test_the_official_endpoint_named_without_a_key_is_refused(clean_env):

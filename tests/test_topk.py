@@ -169,7 +169,8 @@ def test_exit_0_without_plans_is_a_planner_failure_not_a_proof(monkeypatch, bw):
         plan_topk(*bw, k=3, timeout=10).raise_for_status()
 
 
-GOOD_PLANS = {"plans": [{"cost": 2, "actions": ["pickup a", "stack a b"]}, {"cost": 4, "actions": ["(pickup b)"] * 4}]}
+GOOD_PLANS = {"plans": [{"cost": 2, "actions": ["pickup a", "stack a b"]},
+                       {"cost": 4, "actions": ["(pickup b)"] * 4}]}  # fmt: skip
 
 
 @pytest.mark.parametrize("cut", [1, 10, 30, -2])
@@ -178,7 +179,8 @@ def test_a_truncated_plans_file_is_a_planner_failure(monkeypatch, bw, cut):
     _fake_planner(monkeypatch, f"import sys; open(sys.argv[1], 'w').write({text!r})")
     res = plan_topk(*bw, k=3, timeout=10)
     assert res.status is TopKStatus.CRASHED and res.plans == ()
-    with pytest.raises(PlannerCrashError, match=r"exit code 0, but its plans file is not valid JSON .*truncated"):
+    pattern = r"exit code 0, but its plans file is not valid JSON .*truncated\?"
+    with pytest.raises(PlannerCrashError, match=pattern):
         res.raise_for_status()
 
 
@@ -234,7 +236,8 @@ def test_query_is_inspectable_and_validated(tmp_path, bw):
     assert q.planner_seconds == 2  # whole seconds, below the 2.5 s budget
     assert argv[argv.index("--overall-time-limit") + 1] == "3s"
     assert any("k=7" in a and "max_time=2" in a for a in argv)
-    assert TopKQuery(*bw, timeout=0.5).planner_seconds == 1 and TopKQuery(*bw, timeout=60).planner_seconds == 54
+    assert TopKQuery(*bw, timeout=0.5).planner_seconds == 1
+    assert TopKQuery(*bw, timeout=60).planner_seconds == 54
     with pytest.raises(ValueError, match="k must be at least 1"):
         TopKQuery(*bw, k=0)
     with pytest.raises(ValueError, match="timeout must be positive"):

@@ -28,7 +28,9 @@ from pathlib import Path
 from kinotamp.errors import ConfigError
 from kinotamp.motion.refine import MotionConfig
 
-__all__ = ["ConfigError", "GUIDES", "EXPANSIONS", "OPENAI_BASE_URL", "PAPER_MODEL", "VLMConfig", "PlannerConfig"]
+__all__ = [
+    "ConfigError", "GUIDES", "EXPANSIONS", "OPENAI_BASE_URL", "PAPER_MODEL", "VLMConfig", "PlannerConfig",
+]  # fmt: skip
 
 GUIDES = ("heuristic", "bfs", "vlm")
 EXPANSIONS = ("auto", "all", "lazy")
@@ -151,7 +153,7 @@ def _has_type(v: object, hint: object) -> bool:
     if hint is str:
         return isinstance(v, str)
     if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
-        return any(a is type(None) and v is None or a is not type(None) and _has_type(v, a) for a in typing.get_args(hint))
+        return any(v is None if a is type(None) else _has_type(v, a) for a in typing.get_args(hint))
     return True  # not a type this module knows: the dataclass itself decides
 
 

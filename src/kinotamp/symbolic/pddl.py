@@ -72,6 +72,10 @@ _UNSUPPORTED_CONNECTIVES = {
 
 ROOT_TYPE = "object"
 
+# Lists nested deeper than this are refused: no PDDL of the supported fragment comes near it, and
+# the formula reader (which recurses into 'and') must stay far below Python's recursion limit.
+MAX_DEPTH = 100
+
 
 # --------------------------------------------------------------------------------------------
 # Reading and tokenising
@@ -167,6 +171,8 @@ def _read_sexpr(src: _Source) -> _List:
     top: list[_List] = []
     for tok, line, col in _tokens(src):
         if tok == "(":
+            if len(stack) >= MAX_DEPTH:
+                raise PDDLError(f"parentheses nested more than {MAX_DEPTH} deep", src.name, line, col)
             stack.append(([], line, col))
         elif tok == ")":
             if not stack:
@@ -534,6 +540,10 @@ def _formula(
         if len(e.items) != 2:
             raise src.error(f"'not' takes exactly one literal in {where}", e)
         inner = _expect_list(src, e.items[1], f"a literal after 'not' in {where}")
+        if not inner.items:
+            raise src.error(
+                f"'not' of an empty list in {where}, expected a literal such as '(not (p ?x))'", inner
+            )
         if inner.items and isinstance(inner.items[0], _Sym) and inner.items[0].text in ("and", "not"):
             raise src.error(f"'not' of '{inner.items[0].text}' is not STRIPS in {where}", inner)
         if not effect and ":negative-preconditions" not in dom.requirements:
@@ -687,6 +697,8 @@ def parse_problem(
     if init_expr is not None:
         for fact in init_expr.items[1:]:
             fact = _expect_list(src, fact, "a ground atom in :init")
+            if not fact.items:
+                raise src.error("empty atom '()' in :init, expected a ground atom such as '(on a b)'", fact)
             if fact.items and isinstance(fact.items[0], _Sym) and fact.items[0].text in ("not", "and", "="):
                 raise src.error(f"'{fact.items[0].text}' is not allowed in :init; list the true atoms", fact)
             (lit,) = _formula(src, view, fact, universe, ":init", effect=True, ground_only=True)

@@ -243,7 +243,8 @@ def _classify(
         return TopKResult(TopKStatus.UNSOLVABLE, (), (), seconds, "proved by K*")
     if code == _FD_SUCCESS:
         if bad_file:
-            return TopKResult(TopKStatus.CRASHED, (), (), seconds, f"exit code 0, but its plans file {bad_file}")
+            why = f"exit code 0, but its plans file {bad_file}"
+            return TopKResult(TopKStatus.CRASHED, (), (), seconds, why)
         if not plans:
             return TopKResult(
                 TopKStatus.CRASHED, (), (), seconds,
@@ -258,7 +259,8 @@ def _classify(
     tail = (stderr.strip() or stdout.strip()).splitlines()[-3:]
     if code == _FD_UNSOLVED_INCOMPLETE:
         why = "the search stopped without a plan and without a proof that none exists"
-        return TopKResult(TopKStatus.CRASHED, (), (), seconds, f"exit code {code}: {why}: " + " | ".join(tail))
+        detail = f"exit code {code}: {why}: " + " | ".join(tail)
+        return TopKResult(TopKStatus.CRASHED, (), (), seconds, detail)
     return TopKResult(
         TopKStatus.CRASHED, plans, costs, seconds, f"exit code {code}: " + " | ".join(tail)
     )
@@ -298,7 +300,7 @@ def _read_plans(path: Path) -> tuple[tuple[tuple[str, ...], ...], tuple[float, .
         if not isinstance(actions, list) or not all(isinstance(a, str) and a.strip("() ") for a in actions):
             return (), (), f"has a plan {i} without a list of action names"
         cost = p.get("cost", len(actions))
-        if isinstance(cost, bool) or not isinstance(cost, (int, float)) or not math.isfinite(cost) or cost < 0:
+        if isinstance(cost, bool) or not isinstance(cost, (int, float)) or not 0 <= cost < math.inf:
             return (), (), f"has a plan {i} whose cost is {cost!r}"
         plans.append(tuple(" ".join(a.strip().strip("()").lower().split()) for a in actions))
         costs.append(float(cost))

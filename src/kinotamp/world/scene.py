@@ -30,16 +30,58 @@ def yaw_quat(yaw: float) -> tuple[float, float, float, float]:
     return (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
 
 
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _show(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
 def _vec(value, n: int, where: str) -> tuple[float, ...]:
     if not isinstance(value, (list, tuple)) or len(value) != n:
-        raise SceneError(f"{where}: expected a list of {n} numbers, got {value!r}")
-    try:
-        out = tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        raise SceneError(f"{where}: expected numbers, got {value!r}") from None
+        raise SceneError(f"{where}: expected a list of {n} numbers, got {_show(value)}")
+    if not all(_is_number(v) for v in value):
+        raise SceneError(f"{where}: expected numbers, got {_show(value)}")
+    out = tuple(float(v) for v in value)
     if not all(math.isfinite(v) for v in out):
-        raise SceneError(f"{where}: expected finite numbers, got {value!r}")
+        raise SceneError(f"{where}: expected finite numbers, got {_show(value)}")
     return out
+
+
+def _number(
+    d: Mapping, key: str, default: float, where: str, low: float = 0.0, high: float = math.inf
+) -> float:
+    """``d[key]`` (or ``default``): a finite number in (low, high)."""
+    v = d.get(key, default)
+    if not _is_number(v):
+        raise SceneError(f"{where}.{key}: expected a number, got {_show(v)}")
+    v = float(v)
+    if not math.isfinite(v):
+        raise SceneError(f"{where}.{key}: expected a finite number, got {v}")
+    if not low < v < high:
+        bound = "positive" if (low, high) == (0.0, math.inf) else f"between {low:g} and {high:g} (exclusive)"
+        raise SceneError(f"{where}: {key} must be {bound}, got {v:g}")
+    return v
+
+
+def _name(d: Mapping, where: str, default: str | None = None) -> str:
+    name = d.get("name", default)
+    if name is None:
+        raise SceneError(f"{where}: missing field 'name'")
+    if not isinstance(name, str):
+        raise SceneError(
+            f"{where}.name: expected a string of letters, digits, '-' and '_', got {_show(name)}"
+        )
+    return name
+
+
+def _rgba(d: Mapping, default: list[float], where: str) -> tuple[float, ...]:
+    rgba = _vec(d.get("rgba", default), 4, f"{where}.rgba")
+    if not all(0 <= c <= 1 for c in rgba):
+        raise SceneError(f"{where}.rgba: each value must be from 0 to 1, got {_show(d.get('rgba'))}")
+    return rgba
 
 
 @dataclass(frozen=True, slots=True)
@@ -237,11 +279,18 @@ class Scene:
             raise SceneError(f"{pre}expected a JSON object at the top level")
         keys = {"version", "domain", "robot", "robot_base", "table", "objects", "fixtures", "regions", "cameras"}
         _no_unknown(data, keys, f"{pre}scene")
-        if data.get("version", SCENE_VERSION) != SCENE_VERSION:
-            raise SceneError(f"{pre}version: {data.get('version')!r} is not supported; expected {SCENE_VERSION}")
+        version = data.get("version", SCENE_VERSION)
+        if not _is_number(version) or version != SCENE_VERSION:
+            raise SceneError(f"{pre}version: {_show(version)} is not supported; expected {SCENE_VERSION}")
         for req in ("robot", "table", "objects"):
             if req not in data:
                 raise SceneError(f"{pre}missing field '{req}'")
+        if not isinstance(data["robot"], str):
+            valid = ", ".join(ROBOTS)
+            raise SceneError(f"{pre}robot: expected a string, one of {valid}; got {_show(data['robot'])}")
+        if not isinstance(data.get("domain", ""), str):
+            got = _show(data["domain"])
+            raise SceneError(f"{pre}domain: expected a string (a shipped domain's name or ''), got {got}")
         table = _box(data["table"], f"{pre}table", full=False, name_default="table")
         objects = tuple(_box(o, f"{pre}objects[{i}]", full=True) for i, o in enumerate(_list(data["objects"], f"{pre}objects")))
         fixtures = tuple(_box(o, f"{pre}fixtures[{i}]", full=False) for i, o in enumerate(_list(data.get("fixtures", []), f"{pre}fixtures")))
@@ -249,14 +298,14 @@ class Scene:
         cameras = tuple(_camera(c, f"{pre}cameras[{i}]") for i, c in enumerate(_list(data.get("cameras", []), f"{pre}cameras")))
         base = _vec(data.get("robot_base", [0, 0, 0]), 3, f"{pre}robot_base")
         return cls(
-            robot=str(data["robot"]),
+            robot=data["robot"],
             table=table,
             objects=objects,
             fixtures=fixtures,
             regions=regions,
             cameras=cameras,
             robot_base=base,  # type: ignore[arg-type]
-            domain=str(data.get("domain", "")),
+            domain=data.get("domain", ""),
             source=source,
         )
 
@@ -278,27 +327,24 @@ def _box(d, where: str, full: bool, name_default: str | None = None) -> Box:
         raise SceneError(f"{where}: expected an object with name, size, pos, ...")
     allowed = {"name", "size", "pos", "quat", "rgba"} | ({"mass", "friction"} if full else set())
     _no_unknown(d, allowed, where)
-    name = d.get("name", name_default)
-    if name is None:
-        raise SceneError(f"{where}: missing field 'name'")
+    name = _name(d, where, name_default)
     for req in ("size", "pos"):
         if req not in d:
             raise SceneError(f"{where}: missing field '{req}'")
     kw = {}
     if full:
-        for k in ("mass", "friction"):
-            if k in d:
-                try:
-                    kw[k] = float(d[k])
-                except (TypeError, ValueError):
-                    raise SceneError(f"{where}.{k}: expected a number, got {d[k]!r}") from None
+        kw["mass"] = _number(d, "mass", 0.1, where)
+        kw["friction"] = _number(d, "friction", 1.0, where)
+    size = _vec(d["size"], 3, f"{where}.size")
+    if not all(v > 0 for v in size):
+        raise SceneError(f"{where}.size: must be positive, got {size}")
     try:
         return Box(
-            name=str(name),
-            size=_vec(d["size"], 3, f"{where}.size"),  # type: ignore[arg-type]
+            name=name,
+            size=size,  # type: ignore[arg-type]
             pos=_vec(d["pos"], 3, f"{where}.pos"),  # type: ignore[arg-type]
             quat=_vec(d.get("quat", [1, 0, 0, 0]), 4, f"{where}.quat"),  # type: ignore[arg-type]
-            rgba=_vec(d.get("rgba", [0.6, 0.6, 0.6, 1]), 4, f"{where}.rgba"),  # type: ignore[arg-type]
+            rgba=_rgba(d, [0.6, 0.6, 0.6, 1], where),  # type: ignore[arg-type]
             **kw,
         )
     except SceneError as exc:
@@ -314,12 +360,15 @@ def _region(d, where: str) -> Region:
     for req in ("name", "center", "size"):
         if req not in d:
             raise SceneError(f"{where}: missing field '{req}'")
+    size = _vec(d["size"], 2, f"{where}.size")
+    if not all(v > 0 for v in size):
+        raise SceneError(f"{where}.size: must be positive, got {size}")
     return Region(
-        str(d["name"]),
+        _name(d, where),
         _vec(d["center"], 2, f"{where}.center"),  # type: ignore[arg-type]
-        _vec(d["size"], 2, f"{where}.size"),  # type: ignore[arg-type]
-        _vec(d.get("rgba", [0.8, 0.2, 0.2, 1]), 4, f"{where}.rgba"),  # type: ignore[arg-type]
-        float(d.get("height", 0.01)),
+        size,  # type: ignore[arg-type]
+        _rgba(d, [0.8, 0.2, 0.2, 1], where),  # type: ignore[arg-type]
+        _number(d, "height", 0.01, where),
     )
 
 
@@ -330,12 +379,11 @@ def _camera(d, where: str) -> Camera:
     for req in ("name", "pos", "lookat"):
         if req not in d:
             raise SceneError(f"{where}: missing field '{req}'")
-    return Camera(
-        str(d["name"]),
-        _vec(d["pos"], 3, f"{where}.pos"),  # type: ignore[arg-type]
-        _vec(d["lookat"], 3, f"{where}.lookat"),  # type: ignore[arg-type]
-        float(d.get("fovy", 50.0)),
-    )
+    pos, lookat = _vec(d["pos"], 3, f"{where}.pos"), _vec(d["lookat"], 3, f"{where}.lookat")
+    if pos == lookat:
+        raise SceneError(f"{where}.lookat: must differ from pos, got {lookat}")
+    fovy = _number(d, "fovy", 50.0, where, 0.0, 180.0)
+    return Camera(_name(d, where), pos, lookat, fovy)  # type: ignore[arg-type]
 
 
 def _overlap_xy(a: Box, b: Box) -> float:
@@ -364,4 +412,6 @@ def load_scene(path: str | Path) -> Scene:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise SceneError(f"{path}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}") from None
+    except RecursionError:
+        raise SceneError(f"{path}: invalid JSON: nested too deeply") from None
     return Scene.from_dict(data, source=str(path))
