@@ -90,3 +90,57 @@ def test_render_plan_other_camera_and_a_bad_one(run_dir, tmp_path):
     assert p.returncode == 3 and "no camera 'ceiling'" in p.stderr and "front" in p.stderr
     p = subprocess.run([*KINOTAMP, "report", str(tmp_path / "nothing")], capture_output=True, text=True)
     assert p.returncode == 3 and "tree.json: missing" in p.stderr
+
+
+HOSTILE = '</script><script>window.__pwned=1</script><img src=x onerror="window.__pwned=2">'
+
+
+def test_text_from_the_run_folder_is_shown_as_text_and_never_runs(run_dir, tmp_path):
+    from playwright.sync_api import sync_playwright
+
+    run = tmp_path / "hostile"
+    shutil.copytree(run_dir, run)
+    tree = json.loads((run / "tree.json").read_text())
+    node = tree["nodes"][1]
+    node["notes"] = [f"the model's reason: {HOSTILE}"]
+    leaf = next(n for n in tree["nodes"] if not n["children"])
+    leaf["action"] = f"{leaf['action']} {HOSTILE}"
+    (run / "tree.json").write_text(json.dumps(tree))
+    sol = json.loads((run / "solution.json").read_text())
+    sol["problem"] = f"p {HOSTILE}"
+    sol["actions"][0]["action"] = f"a {HOSTILE}"
+    (run / "solution.json").write_text(json.dumps(sol))
+    (run / "domain.pddl").write_text(f"; {HOSTILE}\n" + (run / "domain.pddl").read_text())
+    p = subprocess.run([*KINOTAMP, "report", str(run)], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    page_text = (run / "report.html").read_text()
+    assert "window.__pwned=1</script>" not in page_text and "<img src=x" not in page_text
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=_chromium(), args=["--no-sandbox"])
+        page = browser.new_page()
+        problems: list[str] = []
+        page.on("pageerror", lambda e: problems.append(str(e)))
+        page.goto((run / "report.html").as_uri())
+        assert page.locator(".tnode").count() == len(tree["nodes"])  # the script and the tree are whole
+        page.click(f"#node-{node['name']}")
+        details = page.inner_text("#details")
+        assert f"the model's reason: {HOSTILE}" in details
+        page.click("button:has-text('expand all')")
+        page.click(f"#node-{leaf['name']}")
+        assert HOSTILE in page.inner_text("#details")
+        body = page.inner_text("body")
+        assert f"p {HOSTILE}" in body and f"a {HOSTILE}" in body
+        page.click("summary:has-text('domain and problem PDDL')")
+        assert f"; {HOSTILE}" in page.inner_text("pre >> nth=0")
+        assert page.evaluate("typeof window.__pwned") == "undefined"
+        assert page.locator('img[src="x"]').count() == 0
+        browser.close()
+    assert problems == []
+
+
+def test_script_json_cannot_close_the_script_tag_and_reads_back_the_same():
+    from kinotamp.viz.html import script_json
+
+    value = {"reason": HOSTILE, "more": "<!-- & \u2028 -->", "n": [1, 2.5, None]}
+    text = script_json(value)
+    assert not any(c in text for c in "<>&\u2028") and json.loads(text) == value

@@ -4,6 +4,11 @@ It reads the run folder (``tree.json``, ``solution.json``, ``stats.json``, ``gra
 ``scene.json``, the PDDL) and renders every tree node's four views again from its continuous
 state, so a report can be made at any time after the run. Everything is embedded (images as
 data URLs, the script and style inline): the page needs no network and no other file.
+
+Everything on the page that comes from the run folder (a model's reasons and notes, the PDDL, the
+scene, the solution, the stats) is text, never markup: it is HTML-escaped where it goes into the
+page, JSON inside the ``<script>`` has ``<``, ``>`` and ``&`` written as ``\\u003c`` etc. (so no
+``</script>`` can close the tag), and the script escapes what it puts into the details pane.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ import numpy as np
 from kinotamp.errors import KinoTampError
 from kinotamp.fileio import write_text_atomic
 
-__all__ = ["write_report", "graph_svg", "OUTCOME_COLOURS"]
+__all__ = ["write_report", "graph_svg", "script_json", "OUTCOME_COLOURS"]
 
 OUTCOME_COLOURS = {
     "ok": "#2e9b4f", "no_goal_sample": "#8e6bbf", "goal_in_collision": "#e08a1e", "no_ik": "#c0392b",
@@ -42,7 +47,39 @@ def _load(run: Path, name: str) -> dict:
     p = run / name
     if not p.is_file():
         raise KinoTampError(f"{p}: missing; is {run} the output folder of 'kinotamp solve'?")
-    return json.loads(p.read_text(encoding="utf-8"))
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise KinoTampError(f"{p}: not a JSON file written by 'kinotamp solve' ({exc})") from None
+    if not isinstance(data, dict):
+        raise KinoTampError(f"{p}: expected a JSON object, as 'kinotamp solve' writes")
+    return data
+
+
+def _esc(value) -> str:
+    """Any value as HTML text (quotes too, so that it is safe in an attribute)."""
+    return html.escape(str(value), quote=True)
+
+
+def _num(value, spec: str) -> str:
+    """A number formatted with ``spec``; anything else escaped as text."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return format(value, spec)
+    return _esc(value)
+
+
+def script_json(value) -> str:
+    """JSON that is safe inside ``<script>``: no ``<``, ``>`` or ``&`` (so no ``</script>`` or
+    ``<!--``) and no U+2028/U+2029, all written as ``\\uXXXX`` escapes that JSON reads back."""
+    text = json.dumps(value)
+    for ch, code in (("<", "\\u003c"), (">", "\\u003e"), ("&", "\\u0026"), ("\u2028", "\\u2028"),
+                     ("\u2029", "\\u2029")):  # fmt: skip
+        text = text.replace(ch, code)
+    return text
+
+
+def _colour(outcome) -> str:
+    return OUTCOME_COLOURS.get(outcome, "#999") if isinstance(outcome, str) else "#999"
 
 
 def graph_svg(graph: dict, path_states: list[int], width: int = 900) -> str:
@@ -69,13 +106,14 @@ def graph_svg(graph: dict, path_states: list[int], width: int = 900) -> str:
         (x1, y1), (x2, y2) = pos[e["source"]], pos[e["target"]]
         hot = (e["source"], e["target"]) in steps
         out.append(f'<line x1="{x1:.1f}" y1="{y1:.1f}" x2="{x2:.1f}" y2="{y2:.1f}" stroke="{"#d62728" if hot else "#bbb"}" '
-                   f'stroke-width="{3 if hot else 1}"><title>{html.escape(e["action"])}</title></line>')  # fmt: skip
+                   f'stroke-width="{3 if hot else 1}"><title>{_esc(e["action"])}</title></line>')  # fmt: skip
     for n in nodes:
         x, y = pos[n["id"]]
         fill = "#2e9b4f" if n.get("goal") else ("#d62728" if n["id"] in on_path else "#fff")
-        atoms = html.escape(" ".join(n["atoms"]))
-        out.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="6" fill="{fill}" stroke="#333"><title>s{n["id"]} '
-                   f'({n["distance"]} to goal): {atoms}</title></circle>')  # fmt: skip
+        atoms = _esc(" ".join(map(str, n["atoms"])))
+        title = f's{_esc(n["id"])} ({_esc(n["distance"])} to goal): {atoms}'
+        out.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="6" fill="{fill}" stroke="#333">'
+                   f"<title>{title}</title></circle>")  # fmt: skip
     out.append("</svg>")
     return "".join(out)
 
@@ -97,14 +135,23 @@ function show(name){
   document.querySelectorAll('.node-el.sel').forEach(e=>e.classList.remove('sel'));
   const el = document.getElementById('node-'+name); if(el) el.classList.add('sel');
   const d = document.getElementById('details');
-  let h = '<h3>'+name+(n.goal?' (goal)':'')+'</h3><div class="action">action: <b>'+(n.action||'(root)')+'</b></div>';
-  h += '<div>'+n.views.map((v,i)=>'<img class="view" alt="'+VIEWS[i]+'" title="'+VIEWS[i]+'" src="'+v+'">').join('')+'</div>';
-  if(n.params) h += '<details><summary>sampled parameters</summary><pre>'+esc(JSON.stringify(n.params,null,1))+'</pre></details>';
+  // everything from the run folder goes through esc(): it is text, never markup
+  let h = '<h3>'+esc(name)+(n.goal?' (goal)':'')+'</h3>'
+    + '<div class="action">action: <b>'+esc(n.action||'(root)')+'</b></div>';
+  h += '<div>'+n.views.map((v,i)=>'<img class="view" alt="'+esc(VIEWS[i])+'" title="'+esc(VIEWS[i])
+    + '" src="'+esc(v)+'">').join('')+'</div>';
+  if(n.params) h += '<details><summary>sampled parameters</summary><pre>'
+    + esc(JSON.stringify(n.params,null,1))+'</pre></details>';
   if(n.notes.length) h += '<div><b>guide</b><ul>'+n.notes.map(t=>'<li>'+esc(t)+'</li>').join('')+'</ul></div>';
-  if(n.edges.length) h += '<div><b>refinements tried here</b><ul>'+n.edges.map(e=>'<li><span class="sw" style="background:'+COLOURS[e.outcome]+'"></span>'+esc(e.action)+' (round '+e.round+'): '+esc(e.text)+'</li>').join('')+'</ul></div>';
+  if(n.edges.length) h += '<div><b>refinements tried here</b><ul>'+n.edges.map(e=>
+    '<li><span class="sw" style="background:'+esc(e.colour)+'"></span>'+esc(e.action)
+    + ' (round '+esc(e.round)+'): '+esc(e.text)+'</li>').join('')+'</ul></div>';
   d.innerHTML = h;
 }
-function esc(t){return String(t).replace(/&/g,'&amp;').replace(/</g,'&lt;').replace(/>/g,'&gt;');}
+function esc(t){
+  return String(t).replace(/&/g,'&amp;').replace(/</g,'&lt;').replace(/>/g,'&gt;')
+    .replace(/"/g,'&quot;').replace(/'/g,'&#39;');
+}
 function search(q){
   q = q.trim().toLowerCase();
   document.querySelectorAll('.tnode').forEach(li=>{
@@ -149,7 +196,9 @@ def write_report(run: str | Path, out: str | Path | None = None, progress=None) 
             edges = []
             for e in n["edges"]:
                 v = e["violation"]
-                edges.append({"action": e["action"], "round": e["round"], "outcome": "ok" if v is None else v["kind"],
+                outcome = "ok" if v is None else v["kind"]
+                edges.append({"action": e["action"], "round": e["round"], "outcome": outcome,
+                              "colour": _colour(outcome),
                               "text": f"feasible, leads to h{e['child']}" if v is None else v["detail"]})  # fmt: skip
             data[n["name"]] = {
                 "action": n["action"], "params": n["params"] or None, "notes": n.get("notes", []),
@@ -161,13 +210,16 @@ def write_report(run: str | Path, out: str | Path | None = None, progress=None) 
 
     def li(n: dict) -> str:
         d = data[n["name"]]
-        label = f'{n["name"]} {html.escape(n["action"] or "(root)")}'
+        name = _esc(n["name"])
+        label = f'{name} {_esc(n["action"] or "(root)")}'
         cls = "goal" if d["goal"] else ""
-        swatches = "".join(f'<span class="sw" title="{html.escape(e["action"])}: {html.escape(e["text"])}" '
-                           f'style="background:{OUTCOME_COLOURS[e["outcome"]]}"></span>' for e in d["edges"])  # fmt: skip
-        head = (f'<span class="node-el {cls}" id="node-{n["name"]}" onclick="show(\'{n["name"]}\')">'
-                f'<img src="{d["thumb"]}" alt="{n["name"]}"><span>{label}</span></span><span class="edge">{swatches}</span>')  # fmt: skip
-        attrs = f'class="tnode" data-name="{n["name"]}" data-action="{html.escape(n["action"] or "")}"'
+        swatches = "".join(f'<span class="sw" title="{_esc(e["action"])}: {_esc(e["text"])}" '
+                           f'style="background:{_esc(e["colour"])}"></span>' for e in d["edges"])  # fmt: skip
+        # the name reaches show() through a data attribute, never spliced into script text
+        head = (f'<span class="node-el {cls}" id="node-{name}" data-node="{name}" '
+                f'onclick="show(this.dataset.node)"><img src="{d["thumb"]}" alt="{name}">'
+                f'<span>{label}</span></span><span class="edge">{swatches}</span>')  # fmt: skip
+        attrs = f'class="tnode" data-name="{name}" data-action="{_esc(n["action"] or "")}"'
         if not n["children"]:
             return f"<li {attrs}>{head}</li>"
         kids = "".join(li(by_id[c]) for c in n["children"])
@@ -176,11 +228,15 @@ def write_report(run: str | Path, out: str | Path | None = None, progress=None) 
 
     legend = " ".join(f'<span class="sw" style="background:{c}"></span>{k.replace("_", " ")}' for k, c in OUTCOME_COLOURS.items())
     plan_rows = "".join(
-        f"<tr><td>{a['index'] + 1}</td><td>{html.escape(a['action'])}</td><td>{a['node']}</td><td>{a['sim_seconds']:.2f}</td>"
-        f"<td>{a['motion_cost']:.2f}</td><td>{sum(s['trajectory']['duration'] for s in a.get('segments', [])):.2f}</td></tr>"
+        f"<tr><td>{_num(a['index'] + 1 if isinstance(a['index'], int) else a['index'], 'd')}</td>"
+        f"<td>{_esc(a['action'])}</td><td>{_esc(a['node'])}</td>"
+        f"<td>{_num(a['sim_seconds'], '.2f')}</td><td>{_num(a['motion_cost'], '.2f')}</td>"
+        f"<td>{_num(sum(s['trajectory']['duration'] for s in a.get('segments', [])), '.2f')}</td></tr>"
         for a in sol["actions"]
     )  # fmt: skip
-    stage_rows = "".join(f"<tr><td>{k}</td><td>{v:.3f}</td></tr>" for k, v in stats["stages_s"].items())
+    stage_rows = "".join(
+        f"<tr><td>{_esc(k)}</td><td>{_num(v, '.3f')}</td></tr>" for k, v in stats["stages_s"].items()
+    )
     pose_world(world, by_id[path_ids[-1]]["continuous_state"])
     with Renderer(world, 320, 240) as r:
         final = composite(r.views())
@@ -188,12 +244,16 @@ def write_report(run: str | Path, out: str | Path | None = None, progress=None) 
     problem_text = (run / "problem.pddl").read_text(encoding="utf-8") if (run / "problem.pddl").is_file() else ""
     path_states = [by_id[i]["discrete_state"]["graph_node"] for i in path_ids]
     page = f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>kinotamp: {html.escape(sol['problem'])}</title><style>{STYLE}</style></head>
+<html lang="en"><head><meta charset="utf-8"><title>kinotamp: {_esc(sol['problem'])}</title>
+<style>{STYLE}</style></head>
 <body>
-<h1>kinotamp: {html.escape(sol['problem'])} ({html.escape(sol['domain'])}, {html.escape(sol['robot'])}): {html.escape(sol['status'])}</h1>
-<p>{len(sol['actions'])} actions; {stats['nodes']} tree nodes, {stats['refinements']} refinements ({stats['feasible_refinements']} feasible),
-{stats['retries']} retries, {stats['backtracks']} backtracks; {stats['wall_s']:.1f} s. Violations: {html.escape(json.dumps(stats['violations']))}.</p>
-<h2>Problem</h2><details><summary>domain and problem PDDL</summary><pre>{html.escape(domain_text)}</pre><pre>{html.escape(problem_text)}</pre></details>
+<h1>kinotamp: {_esc(sol['problem'])} ({_esc(sol['domain'])}, {_esc(sol['robot'])}): {_esc(sol['status'])}</h1>
+<p>{len(sol['actions'])} actions; {_esc(stats['nodes'])} tree nodes, {_esc(stats['refinements'])}
+refinements ({_esc(stats['feasible_refinements'])} feasible), {_esc(stats['retries'])} retries,
+{_esc(stats['backtracks'])} backtracks;
+{_num(stats['wall_s'], '.1f')} s. Violations: {_esc(json.dumps(stats['violations']))}.</p>
+<h2>Problem</h2><details><summary>domain and problem PDDL</summary>
+<pre>{_esc(domain_text)}</pre><pre>{_esc(problem_text)}</pre></details>
 <h2>Final state</h2><img alt="final views" src="{_jpeg(final)}">
 <h2>Discrete state graph</h2><p>Initial state on the left, goal (green) on the right; the plan's states and actions in red.</p>{graph_svg(graph, path_states)}
 <h2>Hybrid tree</h2><p>Click a node for its four views, action, parameters and the guide's words. Refinements: {legend}</p>
@@ -202,8 +262,8 @@ def write_report(run: str | Path, out: str | Path | None = None, progress=None) 
 <div id="layout"><div id="treeview"><ul class="tree">{li(by_id[0])}</ul></div><div id="details">Click a node.</div></div>
 <h2>Plan</h2><table><tr><th>#</th><th>action</th><th>node</th><th>simulated s</th><th>motion cost (rad)</th><th>trajectory s</th></tr>{plan_rows}</table>
 <h2>Time by stage</h2><table><tr><th>stage</th><th>s</th></tr>{stage_rows}</table>
-<script>const VIEWS = {json.dumps(list(VIEWS))}; const COLOURS = {json.dumps(OUTCOME_COLOURS)};
-const NODES = {json.dumps({k: {kk: vv for kk, vv in v.items() if kk != "thumb"} for k, v in data.items()})};
+<script>const VIEWS = {script_json(list(VIEWS))};
+const NODES = {script_json({k: {kk: vv for kk, vv in v.items() if kk != "thumb"} for k, v in data.items()})};
 {SCRIPT}</script>
 </body></html>
 """
