@@ -17,6 +17,14 @@ def paper_instances() -> Path:
     return Path(env) if env else ROOT.parent / "shared" / "paper-instances"
 
 
+@pytest.fixture(autouse=True)
+def no_model_credentials(monkeypatch):
+    """No test reaches a real model endpoint, whatever the machine's environment holds."""
+    for var in ("OPENAI_API_KEY", "OPENAI_BASE_URL", "KINOTAMP_VLM_API_KEY", "KINOTAMP_VLM_BASE_URL",
+                "KINOTAMP_VLM_MODEL"):  # fmt: skip
+        monkeypatch.delenv(var, raising=False)
+
+
 @pytest.fixture(scope="session")
 def paper_dir() -> Path:
     d = paper_instances()

@@ -580,7 +580,7 @@ def _bench_report(csv_path: Path, out: Path, paper_csv: Path | None) -> tuple[Pa
 def _cmd_bench(args: argparse.Namespace) -> int:
     import os
 
-    from kinotamp.bench.methods import METHODS, needs_endpoint
+    from kinotamp.bench.methods import METHODS, endpoint_missing, needs_endpoint
     from kinotamp.bench.runner import RunSpec, default_instances_dir, generated_instances, paper_instances, run_benchmark
     from kinotamp.config import VLMConfig
 
@@ -597,11 +597,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if bad:
         raise _BadOutput(f"unknown method '{bad[0]}'; valid: {', '.join(METHODS)}")
     vlm = {k: v for k, v in (("base_url", args.vlm_base_url), ("model", args.vlm_model)) if v}
-    resolved = VLMConfig(**vlm).resolved()
+    missing = endpoint_missing(VLMConfig(**vlm))
     for m in [m for m in methods if needs_endpoint(m)]:
-        if not (resolved.base_url and resolved.model):
-            print(f"kinotamp: skipping {m}: it needs a model endpoint (--vlm-base-url and --vlm-model, or "
-                  "KINOTAMP_VLM_BASE_URL and KINOTAMP_VLM_MODEL)", file=sys.stderr)  # fmt: skip
+        if missing:
+            print(f"kinotamp: skipping {m}: {missing}", file=sys.stderr)
             methods.remove(m)
     if not methods:
         raise _BadOutput("no method left to run")
