@@ -69,15 +69,24 @@ def test_plan_video_has_one_frame_per_interval_and_matches_the_first_and_last_vi
     assert len(frames) == math.floor(plan_duration(sol) * 25 + 1e-9) + 1
     final = np.asarray(Image.open(run_dir / "final" / "front.png").convert("RGB"), float)
     assert np.abs(frames[-1].astype(float) - final).mean() < 6
-    from kinotamp.viz.state import pose_world
-    from kinotamp.world import build_world, load_scene
+    # every frame is the continuous replay's state at its time, not a re-posed tree state
+    from kinotamp.replay import load_run, replay
     from kinotamp.world.render import Renderer
 
-    world = build_world(load_scene(run_dir / "scene.json"))
-    pose_world(world, json.loads((run_dir / "tree.json").read_text())["nodes"][0]["continuous_state"])
-    with Renderer(world) as r:
-        first = r.render("front").astype(float)
-    assert np.abs(frames[0].astype(float) - first).mean() < 6
+    files = load_run(run_dir)
+    wanted = {0: None, len(frames) // 3: None, len(frames) // 2: None}
+    holder: dict = {}
+
+    def on_step(world, t):
+        r = holder.setdefault("r", Renderer(world))
+        for k in wanted:
+            if wanted[k] is None and t + 1e-9 >= k / 25:
+                wanted[k] = r.render("front").astype(float)
+
+    replay(files.scene, files.task, files.solution, on_step=on_step)
+    holder["r"].close()
+    for k, img in wanted.items():
+        assert np.abs(frames[k].astype(float) - img).mean() < 6, k
     assert np.abs(frames[0].astype(float) - frames[len(frames) // 2].astype(float)).mean() > 0.5  # the arm moved
 
 

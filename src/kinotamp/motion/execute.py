@@ -103,6 +103,7 @@ class ExecutionLog:
     # the largest values the monitors saw (m, rad, or a fraction of the speed limit)
     peaks: dict[str, float] = field(default_factory=lambda: dict.fromkeys(
         ("contact_depth", "disturbance", "slip", "slip_rot", "tracking", "speed"), 0.0))  # fmt: skip
+    # (disturbance: the largest displacement of an unhandled object along one axis, m)
 
 
 class _Monitor:
@@ -119,15 +120,19 @@ class _Monitor:
                 cls[m.geom(name).id] = c
         if watch.obj is not None:
             cls[world.object_geom[watch.obj]] = _HANDLED
-        self.cls = cls
+        self.cls = cls  # _PASSIVE is 0: a contact of two passive geoms has class codes (0, 0)
         others = [n for n in world.object_names if n != watch.obj]
         self.other_names = others
         self.other_idx = np.array([world.object_qpos[n] + k for n in others for k in range(3)], int)
-        self.other_start = world.data.qpos[self.other_idx].reshape(-1, 3).copy()
-        self.arm_qpos = world.arm_qpos
+        self.other_flat = world.data.qpos[self.other_idx].copy()
+        self.other_start = self.other_flat.reshape(-1, 3)
+        a = world.arm_qpos  # a slice (a view, no copy) where the arm's joints are contiguous, as usual
+        self.arm_qpos = slice(int(a[0]), int(a[-1]) + 1) if np.array_equal(a, np.arange(a[0], a[-1] + 1)) else a
         self.placed_idx = np.array([], int)  # the placed object's position, watched from its release on
         self.placed_at = np.zeros(3)
         self.peak_tracking = 0.0
+        b = world.arm_dof
+        self.arm_dof = slice(int(b[0]), int(b[-1]) + 1) if np.array_equal(b, np.arange(b[0], b[-1] + 1)) else b
         self.inv_vel = 1.0 / np.array(world.robot.vel_limits, float)
         self.t0 = float(world.data.time)
         self.lut = np.zeros((6, 6), bool)
@@ -168,12 +173,11 @@ class _Monitor:
         if d.ncon == 0:
             return None
         con = d.contact
-        dist = con.dist
-        if dist.min() >= -CONTACT_TOL:
-            return None
-        depth = -dist
         g = con.geom
         c = self.cls[g]
+        if not c.any():  # only passive geoms in contact (objects at rest, the table): nothing to watch
+            return None
+        depth = -con.dist
         bad = self.lut[c[:, 0], c[:, 1]] & (depth > CONTACT_TOL)
         if not bad.any():
             return None
@@ -202,17 +206,19 @@ class _Monitor:
         object stays in the hand, the joints keep to their speed limits."""
         w, d, peaks = self.world, self.world.data, self.log.peaks
         if len(self.other_idx):
-            moved = ((d.qpos[self.other_idx].reshape(-1, 3) - self.other_start) ** 2).sum(1)
-            k = int(np.argmax(moved))
-            dist = float(moved[k]) ** 0.5
-            if dist > peaks["disturbance"]:
-                peaks["disturbance"] = dist
-            if dist > DISTURB_TOL:
-                n = self.other_names[k]
-                return self._fail(ExecutionCause.OBJECT_DISTURBED,
-                                  f"{n} moved {dist * 1000:.1f} mm (limit {DISTURB_TOL * 1000:.0f} mm)",
-                                  (n,) + ((self.watch.obj,) if self.watch.obj else ()), seg,
-                                  value=dist, limit=DISTURB_TOL)  # fmt: skip
+            shift = np.abs(d.qpos[self.other_idx] - self.other_flat).max()
+            if shift > peaks["disturbance"]:
+                peaks["disturbance"] = float(shift)  # the largest displacement along an axis
+            if shift > DISTURB_TOL / 1.7320508:  # some object may have moved DISTURB_TOL: measure each
+                moved = np.sqrt(((d.qpos[self.other_idx].reshape(-1, 3) - self.other_start) ** 2).sum(1))
+                k = int(np.argmax(moved))
+                dist = float(moved[k])
+                if dist > DISTURB_TOL:
+                    n = self.other_names[k]
+                    return self._fail(ExecutionCause.OBJECT_DISTURBED,
+                                      f"{n} moved {dist * 1000:.1f} mm (limit {DISTURB_TOL * 1000:.0f} mm)",
+                                      (n,) + ((self.watch.obj,) if self.watch.obj else ()), seg,
+                                      value=dist, limit=DISTURB_TOL)  # fmt: skip
         if len(self.placed_idx):
             moved = float(np.linalg.norm(d.qpos[self.placed_idx] - self.placed_at))
             if moved > MOVE_TOL:
@@ -234,7 +240,7 @@ class _Monitor:
                 return self._fail(ExecutionCause.SLIP, f"{ref.name} turned {math.degrees(turn):.0f} degrees in the hand "
                                   f"(limit {math.degrees(SLIP_ROT_TOL):.0f})", (ref.name,), seg, value=turn,
                                   limit=SLIP_ROT_TOL)  # fmt: skip
-        ratio = np.abs(d.qvel[w.arm_dof]) * self.inv_vel
+        ratio = np.abs(d.qvel[self.arm_dof]) * self.inv_vel
         worst = float(ratio.max())
         if worst > peaks["speed"]:
             peaks["speed"] = worst
@@ -271,8 +277,10 @@ def run(world: World, segments: list[Segment], watch: Watch = Watch(),
             world.carry = None  # the hand opens: the carry ends
         world.command_gripper(seg.gripper)
         mon.segment(seg)
+        commands = np.clip(traj.q + lead * traj.qd, lo, hi)
+        ctrl, act = d.ctrl, world.arm_act
         for i in range(len(traj.q)):
-            world.command_arm(np.clip(traj.q[i] + lead * traj.qd[i], lo, hi))
+            ctrl[act] = commands[i]
             q_ref = traj.q[i]
             if log.violation is not None:  # not stopping: run on unwatched
                 mujoco.mj_step(m, d, nstep=steps)
