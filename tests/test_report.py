@@ -78,7 +78,9 @@ def test_plan_video_has_one_frame_per_interval_and_matches_the_first_and_last_vi
     holder: dict = {}
 
     def on_step(world, t):
-        r = holder.setdefault("r", Renderer(world))
+        if "r" not in holder:
+            holder["r"] = Renderer(world)
+        r = holder["r"]
         for k in wanted:
             if wanted[k] is None and t + 1e-9 >= k / 25:
                 wanted[k] = r.render("front").astype(float)
