@@ -360,3 +360,38 @@ def test_replay_refuses_bad_run_folders_with_one_line(bw_run, tmp_path):
     sol["robot"] = "iiwa"
     (other / "solution.json").write_text(json.dumps(sol))
     assert "another scene" in run(other)
+
+
+# -- the Rerun recording -------------------------------------------------------------------------------
+
+
+def test_rerun_recording_holds_the_scene_the_replay_the_tree_and_the_attempts(bw_run):
+    import pyarrow as pa
+    from rerun.chunk import RrdReader
+
+    p = subprocess.run([*KINOTAMP, "rerun", str(bw_run)], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    path = bw_run / "run.rrd"
+    assert path.is_file()
+    store = RrdReader(str(path)).store()
+    entities: set[str] = set()
+    times: dict[str, list[float]] = {}
+    for chunk in store.stream():
+        entities.add(str(chunk.entity_path))
+        batch = chunk.to_record_batch()
+        if "robot_time" in batch.schema.names:
+            col = batch.column("robot_time")
+            vals = col.cast(pa.int64()).to_numpy() / 1e9 if pa.types.is_duration(col.type) else col.to_numpy()
+            times.setdefault(str(chunk.entity_path), []).extend(vals.tolist())
+    sol = json.loads((bw_run / "solution.json").read_text())
+    objects = [o["name"] for o in json.loads((bw_run / "scene.json").read_text())["objects"]]
+    for name in objects:
+        assert f"/world/{name}" in entities and f"/world/{name}" in times
+    assert "/tree" in entities and "/graph" in entities and "/views/front" in entities
+    assert "/attempts/pose" in entities and "/plan/action" in entities
+    assert any(e.startswith("/plan/joints/") for e in entities)
+    # the bodies' poses cover the whole plan: from 0 to the motion's end plus the final settle
+    from kinotamp.viz.video import plan_duration
+
+    span = times[f"/world/{objects[0]}"]
+    assert min(span) == 0.0 and max(span) >= plan_duration(sol) - 0.05

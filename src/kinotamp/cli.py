@@ -218,10 +218,25 @@ def build_parser() -> argparse.ArgumentParser:
     so.add_argument("--out", type=Path, metavar="DIR", help="output folder (default out/solve-DOMAIN-nN-sS)")
     so.add_argument("--quiet", action="store_true", help="no progress lines")
     so.add_argument("--report", action="store_true", help="also write DIR/report.html and DIR/plan.mp4")
+    so.add_argument("--rerun", action="store_true", help="also write DIR/run.rrd, a Rerun recording (open with 'rerun DIR/run.rrd')")
     so.add_argument("--no-replay", action="store_true",
                     help="skip the replay of the plan in a fresh world (by default a solved plan is replayed and "
                          "only counts when the replay passes)")  # fmt: skip
     so.set_defaults(func=_cmd_solve)
+
+    rr_ = sub.add_parser(
+        "rerun",
+        help="write a Rerun recording of a finished run",
+        description="Write DIR/run.rrd: the robot's and objects' meshes and poses over the continuous replay of the "
+        "plan (timeline robot_time), the executed and planned joint trajectories, the hybrid tree and the state graph "
+        "as graph views, every node's camera views (timeline node) and every refinement attempt with its sampled pose "
+        "and violation (timeline attempt). Open it with 'rerun DIR/run.rrd' or in Rerun's web viewer.",
+        epilog="example:\n  kinotamp rerun out/example && rerun out/example/run.rrd\n\n" + EXIT_CODES_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    rr_.add_argument("run", type=Path, metavar="DIR", help="the --out folder of kinotamp solve")
+    rr_.add_argument("--no-views", action="store_true", help="leave out the nodes' camera views (a smaller file)")
+    rr_.set_defaults(func=_cmd_rerun)
 
     rl = sub.add_parser(
         "replay",
@@ -524,11 +539,25 @@ def _cmd_solve(args: argparse.Namespace) -> int:
               f"{replayed.sim_seconds:.1f} s of robot time in a fresh world" + ("" if v is None else f"; {v}"))  # fmt: skip
     if args.report:
         _make_report(out, args.quiet)
+    if args.rerun:
+        from kinotamp.viz.recording import write_recording
+
+        print(f"wrote       {write_recording(out)}")
     if replayed is not None and not replayed.ok:
         return ExitCode.REPLAY_FAILED
     if sol.solved:
         return ExitCode.OK
     return ExitCode.TIMEOUT if sol.status.value == "timeout" else ExitCode.NOT_SOLVED
+
+
+def _cmd_rerun(args: argparse.Namespace) -> int:
+    from kinotamp.viz.recording import write_recording
+
+    def progress(msg: str) -> None:
+        print(f"rerun       {msg}", file=sys.stderr, flush=True)
+
+    print(f"wrote       {write_recording(args.run, views=not args.no_views, progress=progress)}")
+    return ExitCode.OK
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:

@@ -184,8 +184,9 @@ class _Monitor:
         i = int(np.argmax(np.where(bad, depth, -1.0)))
         self.log.peaks["contact_depth"] = max(self.log.peaks["contact_depth"], float(depth[i]))
         a, b = self.world.geom_label(int(g[i, 0])), self.world.geom_label(int(g[i, 1]))
+        pos = [round(float(x), 4) for x in con.pos[i]]
         return self._fail(ExecutionCause.UNPLANNED_CONTACT, f"{a} touched {b} ({depth[i] * 1000:.2f} mm deep)",
-                          (a, b), seg, geoms=[a, b], depth=float(depth[i]))  # fmt: skip
+                          (a, b), seg, geoms=[a, b], depth=float(depth[i]), pos=pos)  # fmt: skip
 
     def tracking(self, seg: Segment | None, q_ref: np.ndarray) -> Violation | None:
         """Every physics step: the arm within ``TRACKING_TOL`` of the commanded sample."""

@@ -1,0 +1,245 @@
+"""``run.rrd``: a Rerun recording of a finished run, to scrub through in 3-D.
+
+Open it with ``rerun DIR/run.rrd`` on a desktop, or drop it into Rerun's web viewer. It holds:
+
+- ``world/<body>/<geom>``: the robot's and the objects' meshes and boxes (static), and under
+  ``world/<body>`` each moving body's pose over the timeline ``robot_time`` (seconds), from the one
+  continuous open-loop replay of ``solution.json`` in a fresh world (:func:`kinotamp.replay.replay`);
+- ``plan/joints/<joint>``: the arm's joint positions over ``robot_time`` as executed in the replay,
+  ``plan/commanded/<joint>`` the planned trajectory samples, ``plan/action`` a text line at the start
+  of every action, ``plan/tcp_path/<i>`` the tool's path of every action in 3-D;
+- ``tree`` and ``graph``: the hybrid tree (each node named ``h<k>``, labelled with the action that
+  led to it) and the discrete state graph (the path taken labelled), as graph views;
+- ``views/<camera>``: every node's four camera views, on the timeline ``node`` (its number);
+- ``attempts/...``: every refinement attempt on the timeline ``attempt``: the sampled grasp or
+  placement pose as a point, the violation as a text line and, for an unplanned contact, a red point
+  where the geoms touched, labelled with their names.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from kinotamp.errors import KinoTampError, RenderError
+
+__all__ = ["write_recording", "FRAME_DT"]
+
+FRAME_DT = 0.04  # s of robot time between recorded body poses (25 per second)
+
+
+def _jpeg(image: np.ndarray, quality: int = 80) -> bytes:
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(image).save(buf, format="JPEG", quality=quality)
+    return buf.getvalue()
+
+
+def _quat_xyzw(q_wxyz) -> list[float]:
+    w, x, y, z = (float(v) for v in q_wxyz)
+    return [x, y, z, w]
+
+
+def _log_geometry(rr, rec, world) -> list[int]:
+    """Static meshes and boxes of every visible geom under its body; returns the bodies that move."""
+    import mujoco
+
+    m = world.model
+    moving = []
+    for b in range(1, m.nbody):
+        if m.body_weldid[b] != 0 or m.body_mocapid[b] >= 0:
+            moving.append(b)
+    for g in range(m.ngeom):
+        b = int(m.geom_bodyid[g])
+        t = int(m.geom_type[g])
+        name = world.geom_label(g).replace("/", "_")
+        path = f"world/{m.body(b).name or 'world'}/{name}_{g}"
+        rgba = (np.clip(m.geom_rgba[g], 0, 1) * 255).astype(np.uint8)
+        if t == mujoco.mjtGeom.mjGEOM_PLANE:
+            continue
+        rec.log(path, rr.Transform3D(translation=m.geom_pos[g], quaternion=_quat_xyzw(m.geom_quat[g])), static=True)
+        size = m.geom_size[g]
+        if t == mujoco.mjtGeom.mjGEOM_BOX:
+            rec.log(path, rr.Boxes3D(half_sizes=[size], colors=[rgba], fill_mode="solid"), static=True)
+        elif t == mujoco.mjtGeom.mjGEOM_SPHERE:
+            rec.log(path, rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=[rgba], fill_mode="solid"), static=True)
+        elif t == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            rec.log(path, rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=[rgba]), static=True)
+        elif t == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            rec.log(path, rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], colors=[rgba]), static=True)
+        elif t == mujoco.mjtGeom.mjGEOM_MESH:
+            k = int(m.geom_dataid[g])
+            v0, nv = int(m.mesh_vertadr[k]), int(m.mesh_vertnum[k])
+            f0, nf = int(m.mesh_faceadr[k]), int(m.mesh_facenum[k])
+            rec.log(path, rr.Mesh3D(vertex_positions=m.mesh_vert[v0 : v0 + nv], triangle_indices=m.mesh_face[f0 : f0 + nf],
+                                    albedo_factor=rgba), static=True)  # fmt: skip
+    for b in range(1, m.nbody):
+        if b not in moving:  # welded to the world: its pose never changes
+            rec.log(f"world/{m.body(b).name}", rr.Transform3D(translation=world.data.xpos[b],
+                                                               quaternion=_quat_xyzw(world.data.xquat[b])), static=True)  # fmt: skip
+    return moving
+
+
+def _log_graphs(rr, rec, tree: dict, graph: dict, solution: dict) -> None:
+    nodes = tree["nodes"]
+    on_path = {a.get("node") for a in solution.get("actions", [])} | {"h0"}
+    rec.log("tree", rr.GraphNodes(
+        node_ids=[n["name"] for n in nodes],
+        labels=[f"{n['name']}: {n['action'] or 'start'}" for n in nodes],
+        colors=[(220, 40, 40) if n["name"] in on_path else (120, 120, 120) for n in nodes],
+    ), static=True)  # fmt: skip
+    rec.log("tree", rr.GraphEdges(edges=[(f"h{n['parent']}", n["name"]) for n in nodes if n["parent"] is not None],
+                                  graph_type="directed"), static=True)  # fmt: skip
+    states_on_path = {n["discrete_state"]["graph_node"] for n in nodes if n["name"] in on_path}
+    gnodes = graph["nodes"]
+    rec.log("graph", rr.GraphNodes(
+        node_ids=[f"s{n['id']}" for n in gnodes],
+        labels=[f"s{n['id']} (to goal {n['distance']})" for n in gnodes],
+        colors=[(220, 40, 40) if n["id"] in states_on_path else ((40, 160, 40) if n["goal"] else (120, 120, 120))
+                for n in gnodes],
+    ), static=True)  # fmt: skip
+    rec.log("graph", rr.GraphEdges(edges=[(f"s{e['source']}", f"s{e['target']}") for e in graph["edges"]],
+                                   graph_type="directed"), static=True)  # fmt: skip
+
+
+def _log_attempts(rr, rec, tree: dict) -> int:
+    k = 0
+    for n in tree["nodes"]:
+        for e in n.get("edges", []):
+            rec.set_time("attempt", sequence=k)
+            params = e.get("params") or {}
+            pose = (params.get("grasp") or {}).get("tcp") or (params.get("placement") or {}).get("tcp")
+            v = e.get("violation")
+            label = f"{n['name']}: {e['action']} ({'ok' if v is None else v['kind']})"
+            if pose is not None:
+                rec.log("attempts/pose", rr.Points3D([pose["pos"]], radii=0.008, labels=[label],
+                                                     colors=[(40, 160, 40) if v is None else (230, 140, 20)]))  # fmt: skip
+            rec.log("attempts/log", rr.TextLog(label if v is None else f"{label}: {v['detail']}",
+                                               level="INFO" if v is None else "WARN"))  # fmt: skip
+            where = (v or {}).get("where") or {}
+            if where.get("pos") is not None:
+                rec.log("attempts/contact", rr.Points3D([where["pos"]], radii=0.012, colors=[(230, 30, 30)],
+                                                        labels=[" touched ".join(where.get("geoms", []))]))  # fmt: skip
+            k += 1
+    return k
+
+
+def _log_views(rr, rec, world, tree: dict, width: int, height: int, max_nodes: int) -> None:
+    from kinotamp.viz.state import pose_world
+    from kinotamp.world.render import Renderer
+
+    with Renderer(world, width, height) as r:
+        for n in tree["nodes"][:max_nodes]:
+            pose_world(world, n["continuous_state"])
+            rec.set_time("node", sequence=int(n["id"]))
+            for cam, img in r.views().items():
+                rec.log(f"views/{cam}", rr.EncodedImage(contents=_jpeg(img), media_type="image/jpeg"))
+
+
+def write_recording(run: str | Path, out: str | Path | None = None, views: bool = True, max_view_nodes: int = 200,
+                    progress: Callable[[str], None] | None = None) -> Path:  # fmt: skip
+    """Write ``run/run.rrd`` (or ``out``) for a finished run folder; returns its path."""
+    try:
+        import rerun as rr
+    except ImportError:  # pragma: no cover - a declared dependency
+        raise RenderError("rerun-sdk is not installed; run 'pip install -e .' in the project") from None
+    from kinotamp.replay import load_run, replay
+    from kinotamp.world.mujoco_world import World
+
+    run = Path(run)
+    files = load_run(run)
+    for f in ("tree.json", "graph.json"):
+        if not (run / f).is_file():
+            raise KinoTampError(f"{run / f}: missing; is {run} the output folder of 'kinotamp solve'?")
+    tree = json.loads((run / "tree.json").read_text(encoding="utf-8"))
+    graph = json.loads((run / "graph.json").read_text(encoding="utf-8"))
+    path = Path(out) if out is not None else run / "run.rrd"
+    tmp = path.with_name(f".{path.name}.tmp")
+    rec = rr.RecordingStream("kinotamp", recording_id=f"{files.task.name}-{files.solution.get('seed', 0)}")
+    rec.save(str(tmp))
+    rec.set_log_time_enabled(False)
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    world = World(files.scene)
+    moving = _log_geometry(rr, rec, world)
+    _log_graphs(rr, rec, tree, graph, files.solution)
+    if progress:
+        progress("geometry and graphs")
+    # the one continuous replay: body poses, joints, action starts
+    m = world.model
+    times: list[float] = []
+    poses: list[np.ndarray] = []
+    quats: list[np.ndarray] = []
+    joints: list[np.ndarray] = []
+    holder: dict = {}
+
+    def on_step(w, t: float) -> None:
+        holder["world"] = w
+        if times and t + 1e-9 < times[-1] + FRAME_DT:
+            return
+        times.append(t)
+        poses.append(w.data.xpos[moving].copy())
+        quats.append(w.data.xquat[moving].copy())
+        joints.append(w.arm_q)
+
+    result = replay(files.scene, files.task, files.solution, on_step=on_step, stop_at_violation=False)
+    if not times:
+        raise RenderError(f"{run}: the replay produced no frames")
+    tcol = rr.TimeColumn("robot_time", duration=np.asarray(times))
+    P, Q = np.stack(poses), np.stack(quats)[:, :, [1, 2, 3, 0]]
+    for i, b in enumerate(moving):
+        rec.send_columns(f"world/{m.body(b).name}", indexes=[tcol],
+                         columns=rr.Transform3D.columns(translation=P[:, i], quaternion=Q[:, i]))  # fmt: skip
+    J = np.stack(joints)
+    names = world.robot.arm_joints
+    for j, name in enumerate(names):
+        rec.send_columns(f"plan/joints/{name}", indexes=[tcol], columns=rr.Scalars.columns(scalars=J[:, j]))
+    # the planned samples, action by action, and each action's tool path
+    from kinotamp.replay import segments_from_dict
+
+    t0 = 0.0
+    fk = World(files.scene)
+    for i, (a, verdict) in enumerate(zip(files.solution["actions"], result.actions)):
+        rec.set_time("robot_time", duration=t0)
+        rec.log("plan/action", rr.TextLog(f"{i + 1}. {a['action']}" + ("" if verdict.ok else f": {verdict.violation}"),
+                                          level="INFO" if verdict.ok else "WARN"))  # fmt: skip
+        segs = segments_from_dict(a, len(names), f"actions[{i}]")
+        ts, qs, tcp = [], [], []
+        t = t0
+        for s in segs:
+            tr = s.trajectory
+            ts.append(t + np.arange(len(tr.q)) * tr.dt)
+            qs.append(tr.q)
+            for q in tr.waypoints:
+                fk.set_arm(q)
+                import mujoco
+
+                mujoco.mj_kinematics(fk.model, fk.data)
+                tcp.append(fk.tcp_pose()[0])
+            t += tr.duration
+        if qs:
+            tq, qq = np.concatenate(ts), np.concatenate(qs)
+            step = max(1, int(round(FRAME_DT / segs[0].trajectory.dt)))
+            for j, name in enumerate(names):
+                rec.send_columns(f"plan/commanded/{name}", indexes=[rr.TimeColumn("robot_time", duration=tq[::step])],
+                                 columns=rr.Scalars.columns(scalars=qq[::step, j]))  # fmt: skip
+            rec.log(f"plan/tcp_path/{i}", rr.LineStrips3D([np.asarray(tcp)], radii=0.003, labels=[a["action"]]), static=True)
+        t0 = t0 + verdict.sim_seconds if not segs else t
+    if progress:
+        progress(f"replay: {len(times)} frames over {times[-1]:.1f} s")
+    rec.reset_time()
+    attempts = _log_attempts(rr, rec, tree)
+    if progress:
+        progress(f"{attempts} refinement attempts")
+    if views:
+        _log_views(rr, rec, World(files.scene), tree, 320, 240, max_view_nodes)
+        if progress:
+            progress("node views")
+    rec.flush()
+    rec.disconnect()
+    tmp.replace(path)
+    return path
