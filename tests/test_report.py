@@ -155,3 +155,52 @@ def test_script_json_cannot_close_the_script_tag_and_reads_back_the_same():
     value = {"reason": HOSTILE, "more": "<!-- & \u2028 -->", "n": [1, 2.5, None]}
     text = script_json(value)
     assert not any(c in text for c in "<>&\u2028") and json.loads(text) == value
+
+
+def test_the_plan_player_follows_the_action_list(run_dir):
+    from playwright.sync_api import sync_playwright
+
+    sol = json.loads((run_dir / "solution.json").read_text())
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=_chromium(), args=["--no-sandbox", "--autoplay-policy=no-user-gesture-required"])
+        page = browser.new_page()
+        page.goto((run_dir / "report.html").as_uri())
+        assert page.locator("#stagebar div").count() >= 3
+        items = page.locator("#actions li")
+        assert items.count() == len(sol["actions"])
+        page.wait_for_function("document.getElementById('player').readyState >= 1")
+        starts = [float(items.nth(i).get_attribute("data-start")) for i in range(items.count())]
+        k = next(i for i in range(1, len(starts) - 1) if starts[i + 1] > starts[i] + 0.5)  # an action that moves
+        third = items.nth(k)
+        third.click()
+        page.evaluate("document.getElementById('player').pause()")
+        page.wait_for_function("document.querySelector('#actions li.now') !== null")
+        assert page.inner_text("#now") == sol["actions"][k]["action"]
+        start = float(third.get_attribute("data-start"))
+        assert abs(page.evaluate("document.getElementById('player').currentTime") - start) < 0.5
+        browser.close()
+
+
+def test_a_failed_run_says_why_in_the_cli_stats_and_page(tmp_path):
+    from playwright.sync_api import sync_playwright
+
+    cfg = tmp_path / "hard.toml"  # a motion budget too small for most motions: the search runs dry
+    cfg.write_text("retries = 0\nmax_backtracks = 1\n[motion]\nrrt_checks = 30\ngoal_samples = 1\nspot_samples = 1\n"
+                   "ik_restarts = 0\nik_collision_restarts = 0\n")  # fmt: skip
+    out = tmp_path / "failed"
+    p = subprocess.run([*KINOTAMP, "solve", "blocksworld", "--n", "5", "--seed", "1", "--workers", "1", "--quiet",
+                        "--config", str(cfg), "--report", "--out", str(out)], capture_output=True, text=True)  # fmt: skip
+    assert p.returncode == 7, p.stdout + p.stderr
+    assert "why         exhausted:" in p.stdout and "failed" in p.stdout and "try: " in p.stdout
+    why = json.loads((out / "stats.json").read_text())["why"]
+    top = why["failures"][0]
+    assert top["failed"] >= 2 and top["action"] in why["summary"]
+    assert why["explored"]["states_reached"] <= why["explored"]["graph_states"]
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=_chromium(), args=["--no-sandbox"])
+        page = browser.new_page()
+        page.goto((out / "report.html").as_uri())
+        text = page.inner_text("#why")
+        assert "Why no plan" in text and top["action"] in text and "What to try" in text
+        assert page.locator("#why table tr").count() == len(why["failures"]) + 1
+        browser.close()

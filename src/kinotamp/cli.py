@@ -509,7 +509,15 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         _write_text(out / "solution.json", json.dumps(sol.to_dict(), indent=1))
         _write_text(out / "tree.json", sol.tree.to_json())
         _write_text(out / "graph.json", sol.graph.to_json())
-        _write_text(out / "stats.json", json.dumps({"status": sol.status.value, **sol.stats.to_dict()}, indent=1))
+        stats_doc = {"status": sol.status.value, **sol.stats.to_dict()}
+        why = None
+        if not sol.solved:
+            from kinotamp.search.explain import explain
+
+            why = explain(sol.tree.to_dict(), json.loads(sol.graph.to_json()), stats_doc, sol.scene.to_dict(),
+                          sol.status.value)  # fmt: skip
+            stats_doc["why"] = why
+        _write_text(out / "stats.json", json.dumps(stats_doc, indent=1))
         _write_text(out / "domain.pddl", Path(dom).read_text(encoding="utf-8"))
         _write_text(out / "problem.pddl", Path(prob).read_text(encoding="utf-8"))
         _write_text(out / "scene.json", sol.scene.to_json())
@@ -526,6 +534,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     print(f"violations  {bad}")
     print(f"seconds     {seconds:.1f} (simulation {st.stages['simulation']:.1f}, motion planning "
           f"{st.stages['motion_planning']:.1f}, symbolic {st.stages['symbolic']:.1f})")  # fmt: skip
+    if why is not None:
+        from kinotamp.search.explain import explanation_lines
+
+        for i, line in enumerate(explanation_lines(why)):
+            print(f"{'why' if i == 0 else '':<12}{line}")
     print(f"wrote       {out}/solution.json, tree.json, stats.json, graph.json, final.png")
     replayed = None
     if sol.solved and not args.no_replay:
@@ -673,8 +686,8 @@ def _make_report(run: Path, quiet: bool = False) -> None:
         if not quiet and (done == total or done % 25 == 0):
             print(f"report      rendered {done}/{total} nodes", file=sys.stderr, flush=True)
 
-    page = write_report(run, progress=progress)
     video = render_plan(run)
+    page = write_report(run, progress=progress)  # after the video: the page embeds it
     print(f"wrote       {page} and {video}")
 
 

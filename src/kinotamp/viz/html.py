@@ -127,7 +127,74 @@ ul.tree{list-style:none;padding-left:1.1em;margin:0} .tnode{margin:2px 0} .node-
 .node-el:hover{background:#eef} .node-el.sel{background:#cde} .node-el img{width:80px;height:60px;border:1px solid #999}
 .goal{font-weight:bold;color:#2e9b4f} .hidden{display:none} .edge{font-size:.8em;margin-left:1.2em} .sw{display:inline-block;width:.8em;height:.8em;border-radius:2px;margin-right:.3em;vertical-align:middle}
 summary{cursor:pointer}
+.bar{display:flex;height:1.2em;width:100%;max-width:60em;border:1px solid #999;margin:.3em 0} .bar div{height:100%;overflow:hidden;font-size:.75em;color:#fff;white-space:nowrap;padding-left:2px}
+#why{border:2px solid #d62728;padding:.6em;background:#fff6f6} #why h2{margin-top:0;color:#b00}
+#playerbox{display:flex;gap:1em;align-items:flex-start} #actions{max-height:22em;overflow:auto;margin:0} #actions li{cursor:pointer;padding:1px 4px}
+#actions li.now{background:#cde;font-weight:bold}
 """
+
+STAGE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+                 "#bcbd22", "#17becf", "#aec7e8", "#ffbb78")
+
+PLAYER_SCRIPT = """
+(function(){
+  const v = document.getElementById('player'); if(!v) return;
+  const items = Array.from(document.querySelectorAll('#actions li'));
+  items.forEach(li => li.addEventListener('click', () => { v.currentTime = parseFloat(li.dataset.start); v.play(); }));
+  v.addEventListener('timeupdate', () => {
+    let cur = null;
+    items.forEach(li => { if(parseFloat(li.dataset.start) <= v.currentTime + 1e-3) cur = li; });
+    items.forEach(li => li.classList.toggle('now', li === cur));
+    const now = document.getElementById('now'); if(now) now.textContent = cur ? cur.dataset.action : '';
+  });
+})();
+"""
+
+
+def _stage_bar(stages: dict) -> str:
+    total = sum(v for v in stages.values() if v > 0) or 1.0
+    parts = []
+    for i, (k, v) in enumerate(sorted(((k, v) for k, v in stages.items() if v > 0), key=lambda kv: -kv[1])):
+        pct = 100.0 * v / total
+        parts.append(f'<div style="width:{pct:.2f}%;background:{STAGE_COLOURS[i % len(STAGE_COLOURS)]}" '
+                     f'title="{_esc(k)}: {v:.2f} s ({pct:.0f}%)">{_esc(k)} {v:.1f} s</div>')  # fmt: skip
+    return f'<div class="bar" id="stagebar">{"".join(parts)}</div>'
+
+
+def _why_section(why: dict) -> str:
+    rows = []
+    for f in why["failures"]:
+        against = "; ".join(f"{(a['robot_part'] + ' against ') if a['robot_part'] else ''}{a['object']} at "
+                            f"({a['at'][0]:.2f}, {a['at'][1]:.2f}) x{a['times']}" for a in f["against"])  # fmt: skip
+        kinds = ", ".join(f"{k} x{c}" for k, c in f["kinds"].items())
+        rows.append(f"<tr><td>{_esc(f['action'])}</td><td>{f['failed']}</td><td>{_esc(kinds)}</td><td>{_esc(against)}</td>"
+                    f"<td>{_esc(f['example'])}</td></tr>")  # fmt: skip
+    ex = why["explored"]
+    time = ", ".join(f"{_esc(t['stage'])} {t['seconds']:.1f} s ({t['share']:.0%})" for t in why["time"])
+    tips = "".join(f"<li>{_esc(t)}</li>" for t in why["suggestions"])
+    return (f'<section id="why"><h2>Why no plan</h2><p id="why-summary">{_esc(why["summary"])}</p>'
+            f"<p>Time went to {time}. The tree reached {ex['states_reached']} of {ex['graph_states']} discrete states "
+            f"(closest: {_esc(ex['closest_to_goal'])} actions from a goal).</p>"
+            "<table><tr><th>action</th><th>failed</th><th>why</th><th>against</th><th>example</th></tr>"
+            f"{''.join(rows)}</table><p><b>What to try</b></p><ul>{tips}</ul></section>")  # fmt: skip
+
+
+def _player(run: Path, sol: dict) -> str:
+    video = next((run / f for f in ("plan.mp4", "plan.gif") if (run / f).is_file()), None)
+    t, items = 0.0, []
+    for a in sol["actions"]:
+        items.append(f'<li data-start="{t:.3f}" data-action="{_esc(a["action"])}">{t:6.1f} s  {_esc(a["action"])}</li>')
+        t += sum(s["trajectory"]["duration"] for s in a.get("segments", []))
+    if video is None:
+        return f"<p>No plan video in this folder (kinotamp render-plan DIR writes one).</p><ol id=\"actions\">{''.join(items)}</ol>"
+    data = base64.b64encode(video.read_bytes()).decode("ascii")
+    if video.suffix == ".gif":
+        media = f'<img id="playergif" alt="plan" src="data:image/gif;base64,{data}">'
+    else:
+        media = f'<video id="player" controls width="480" src="data:video/mp4;base64,{data}"></video>'
+    return (f'<div id="playerbox"><div>{media}<div>now: <b id="now"></b></div></div>'
+            f'<ol id="actions">{"".join(items)}</ol></div>'
+            "<p>The continuous replay of the plan in a fresh simulated world; click an action to jump to it.</p>")
 
 SCRIPT = """
 function show(name){
@@ -243,15 +310,39 @@ def write_report(run: str | Path, out: str | Path | None = None, progress=None) 
     domain_text = (run / "domain.pddl").read_text(encoding="utf-8") if (run / "domain.pddl").is_file() else ""
     problem_text = (run / "problem.pddl").read_text(encoding="utf-8") if (run / "problem.pddl").is_file() else ""
     path_states = [by_id[i]["discrete_state"]["graph_node"] for i in path_ids]
+    from kinotamp.search.explain import explain
+
+    why = stats.get("why") or explain({"nodes": tree}, graph, stats, scene.to_dict(), str(stats.get("status", "")))
+    why_html = _why_section(why) if sol["status"] != "solved" else ""
+    by_kind: dict = {}
+    for f in why["failures"]:
+        for k, c in f["kinds"].items():
+            by_kind.setdefault(k, []).append((c, f["action"]))
+    violation_rows = "".join(
+        f"<tr><td>{_esc(k)}</td><td>{sum(c for c, _ in v)}</td><td>"
+        + _esc(", ".join(f"{a} x{c}" for c, a in sorted(v, reverse=True)[:3])) + "</td></tr>"
+        for k, v in sorted(by_kind.items(), key=lambda kv: -sum(c for c, _ in kv[1]))
+    ) or "<tr><td colspan=3>none</td></tr>"
+    rep = (run / "replay.json")
+    replay_note = ""
+    if rep.is_file():
+        try:
+            ok = json.loads(rep.read_text(encoding="utf-8")).get("ok")
+            replay_note = "; replay in a fresh world: " + ("passed" if ok else "FAILED")
+        except (OSError, ValueError):
+            replay_note = ""
     page = f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>kinotamp: {_esc(sol['problem'])}</title>
 <style>{STYLE}</style></head>
 <body>
 <h1>kinotamp: {_esc(sol['problem'])} ({_esc(sol['domain'])}, {_esc(sol['robot'])}): {_esc(sol['status'])}</h1>
-<p>{len(sol['actions'])} actions; {_esc(stats['nodes'])} tree nodes, {_esc(stats['refinements'])}
-refinements ({_esc(stats['feasible_refinements'])} feasible), {_esc(stats['retries'])} retries,
-{_esc(stats['backtracks'])} backtracks;
-{_num(stats['wall_s'], '.1f')} s. Violations: {_esc(json.dumps(stats['violations']))}.</p>
+<section id="summary"><p><b>{_esc(sol['status'])}</b>: {len(sol['actions'])} actions; {_esc(stats['nodes'])} tree nodes,
+{_esc(stats['refinements'])} refinements ({_esc(stats['feasible_refinements'])} feasible), {_esc(stats['retries'])} retries,
+{_esc(stats['backtracks'])} backtracks; {_num(stats['wall_s'], '.1f')} s{replay_note}.</p>
+<p>Time by stage:</p>{_stage_bar(stats['stages_s'])}
+<table id="violations"><tr><th>violation</th><th>count</th><th>actions that caused most</th></tr>{violation_rows}</table></section>
+{why_html}
+<h2>Plan</h2>{_player(run, sol)}
 <h2>Problem</h2><details><summary>domain and problem PDDL</summary>
 <pre>{_esc(domain_text)}</pre><pre>{_esc(problem_text)}</pre></details>
 <h2>Final state</h2><img alt="final views" src="{_jpeg(final)}">
@@ -260,11 +351,11 @@ refinements ({_esc(stats['feasible_refinements'])} feasible), {_esc(stats['retri
 <p><input id="search" placeholder="search: node name or action" oninput="search(this.value)" size="40">
 <button onclick="expandAll(true)">expand all</button> <button onclick="expandAll(false)">collapse all</button></p>
 <div id="layout"><div id="treeview"><ul class="tree">{li(by_id[0])}</ul></div><div id="details">Click a node.</div></div>
-<h2>Plan</h2><table><tr><th>#</th><th>action</th><th>node</th><th>simulated s</th><th>motion cost (rad)</th><th>trajectory s</th></tr>{plan_rows}</table>
+<h2>Plan, action by action</h2><table><tr><th>#</th><th>action</th><th>node</th><th>simulated s</th><th>motion cost (rad)</th><th>trajectory s</th></tr>{plan_rows}</table>
 <h2>Time by stage</h2><table><tr><th>stage</th><th>s</th></tr>{stage_rows}</table>
 <script>const VIEWS = {script_json(list(VIEWS))};
 const NODES = {script_json({k: {kk: vv for kk, vv in v.items() if kk != "thumb"} for k, v in data.items()})};
-{SCRIPT}</script>
+{SCRIPT}{PLAYER_SCRIPT}</script>
 </body></html>
 """
     out = Path(out) if out is not None else run / "report.html"
