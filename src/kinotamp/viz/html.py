@@ -287,11 +287,20 @@ def write_report(run: str | Path, out: str | Path | None = None, progress=None) 
                 f'onclick="show(this.dataset.node)"><img src="{d["thumb"]}" alt="{name}">'
                 f'<span>{label}</span></span><span class="edge">{swatches}</span>')  # fmt: skip
         attrs = f'class="tnode" data-name="{name}" data-action="{_esc(n["action"] or "")}"'
-        if not n["children"]:
+        if len(n["children"]) < 2:  # a leaf, or a link of a chain: its child follows it at the same depth
             return f"<li {attrs}>{head}</li>"
-        kids = "".join(li(by_id[c]) for c in n["children"])
-        opened = " open" if n["id"] in on_path else ""
+        kids = "".join(chain(by_id[c]) for c in n["children"])
+        opened = " open" if any(c in on_path for c in n["children"]) else ""
         return f'<li {attrs}><details{opened}><summary>{head}</summary><ul class="tree">{kids}</ul></details></li>'
+
+    def chain(n: dict) -> str:
+        """A node and its only-child descendants as one flat run of items (no staircase): the tree
+        indents only where it branches."""
+        out = [li(n)]
+        while len(n["children"]) == 1:
+            n = by_id[n["children"][0]]
+            out.append(li(n))
+        return "".join(out)
 
     legend = " ".join(f'<span class="sw" style="background:{c}"></span>{k.replace("_", " ")}' for k, c in OUTCOME_COLOURS.items())
     plan_rows = "".join(
@@ -347,10 +356,11 @@ def write_report(run: str | Path, out: str | Path | None = None, progress=None) 
 <pre>{_esc(domain_text)}</pre><pre>{_esc(problem_text)}</pre></details>
 <h2>Final state</h2><img alt="final views" src="{_jpeg(final)}">
 <h2>Discrete state graph</h2><p>Initial state on the left, goal (green) on the right; the plan's states and actions in red.</p>{graph_svg(graph, path_states)}
-<h2>Hybrid tree</h2><p>Click a node for its four views, action, parameters and the guide's words. Refinements: {legend}</p>
+<h2>Hybrid tree</h2><p>Click a node for its four views, action, parameters and the guide's words. A chain of
+actions is one column; the tree indents where it branches (a node with several children). Refinements: {legend}</p>
 <p><input id="search" placeholder="search: node name or action" oninput="search(this.value)" size="40">
 <button onclick="expandAll(true)">expand all</button> <button onclick="expandAll(false)">collapse all</button></p>
-<div id="layout"><div id="treeview"><ul class="tree">{li(by_id[0])}</ul></div><div id="details">Click a node.</div></div>
+<div id="layout"><div id="treeview"><ul class="tree">{chain(by_id[0])}</ul></div><div id="details">Click a node.</div></div>
 <h2>Plan, action by action</h2><table><tr><th>#</th><th>action</th><th>node</th><th>simulated s</th><th>motion cost (rad)</th><th>trajectory s</th></tr>{plan_rows}</table>
 <h2>Time by stage</h2><table><tr><th>stage</th><th>s</th></tr>{stage_rows}</table>
 <script>const VIEWS = {script_json(list(VIEWS))};
