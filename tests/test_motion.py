@@ -74,14 +74,16 @@ def test_every_state_of_an_rrt_path_is_collision_free(world, seed):
     cc = CollisionChecker(world)
     cc.set_query()
     rng = np.random.default_rng(seed)
-    while True:
+    res = None
+    for _ in range(10):  # a random free goal may lie where the arm cannot go from home: try another
         goal = rng.uniform(world.arm_limits[:, 0], world.arm_limits[:, 1])
-        if cc.valid(goal):
+        if not cc.valid(goal):
+            continue
+        res = plan_path(RRTQuery(np.array(world.robot.home), goal, world.arm_limits, seed, time_limit=2.0), cc)
+        if res.path is not None:
             break
-    res = plan_path(RRTQuery(np.array(world.robot.home), goal, world.arm_limits, seed, time_limit=2.0), cc)
-    if res.path is None:
-        assert res.reason
-        return
+        assert res.reason  # a failure says why
+    assert res is not None and res.path is not None, "RRT-Connect found no path to any of 10 free goals"
     assert np.allclose(res.path[0], world.robot.home) and np.allclose(res.path[-1], goal)
     fresh = CollisionChecker(world)  # an independent checker, at a finer step than the planner's
     fresh.set_query()
@@ -93,11 +95,15 @@ def test_rrt_is_repeatable_for_a_seed(world):
     cc.set_query()
     rng = np.random.default_rng(7)
     goals = [g for g in (rng.uniform(world.arm_limits[:, 0], world.arm_limits[:, 1]) for _ in range(50)) if cc.valid(g)]
-    q = RRTQuery(np.array(world.robot.home), goals[0], world.arm_limits, 3)
-    a, b = plan_path(q, cc), plan_path(q, cc)
-    assert (a.path is None) == (b.path is None)
-    if a.path is not None:
-        assert np.array_equal(a.path, b.path)
+    compared = 0
+    for goal in goals[:5]:
+        q = RRTQuery(np.array(world.robot.home), goal, world.arm_limits, 3)
+        a, b = plan_path(q, cc), plan_path(q, cc)
+        assert (a.path is None) == (b.path is None)
+        if a.path is not None:
+            assert np.array_equal(a.path, b.path)
+            compared += 1
+    assert compared >= 1, "no path found to compare"
 
 
 @settings(max_examples=40, deadline=None)
