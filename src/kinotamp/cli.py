@@ -541,21 +541,42 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             print(f"{'why' if i == 0 else '':<12}{line}")
     print(f"wrote       {out}/solution.json, tree.json, stats.json, graph.json, final.png")
     replayed = None
+    frames = poses = None
     if sol.solved and not args.no_replay:
         from kinotamp.replay import load_run, replay
 
         files = load_run(out)
-        replayed = replay(files.scene, files.task, files.solution)
+        # one replay: the verdict, and (when asked for) the video's frames and the recording's poses
+        frames = poses = None
+        observers = []
+        if args.report:
+            from kinotamp.viz.video import FrameRecorder
+
+            frames = FrameRecorder(files.solution)
+            observers.append(frames.on_step)
+        if args.rerun:
+            from kinotamp.viz.recording import PoseRecorder
+
+            poses = PoseRecorder()
+            observers.append(poses.on_step)
+
+        def on_step(world, t: float) -> None:
+            for o in observers:
+                o(world, t)
+
+        replayed = replay(files.scene, files.task, files.solution, on_step=on_step if observers else None)
+        if not replayed.ok:  # the video and the recording go on past the violation: their own replay
+            frames = poses = None
         _write_text(out / "replay.json", json.dumps(replayed.to_dict(), indent=1))
         v = replayed.violation
         print(f"replay      {'ok' if replayed.ok else 'FAILED'}: {len(replayed.actions)} actions, "
               f"{replayed.sim_seconds:.1f} s of robot time in a fresh world" + ("" if v is None else f"; {v}"))  # fmt: skip
     if args.report:
-        _make_report(out, args.quiet)
+        _make_report(out, args.quiet, frames)
     if args.rerun:
         from kinotamp.viz.recording import write_recording
 
-        print(f"wrote       {write_recording(out)}")
+        print(f"wrote       {write_recording(out, recorder=poses, result=replayed if poses else None)}")
     if replayed is not None and not replayed.ok:
         return ExitCode.REPLAY_FAILED
     if sol.solved:
@@ -678,7 +699,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
-def _make_report(run: Path, quiet: bool = False) -> None:
+def _make_report(run: Path, quiet: bool = False, frames=None) -> None:
     from kinotamp.viz.html import write_report
     from kinotamp.viz.video import render_plan
 
@@ -686,7 +707,7 @@ def _make_report(run: Path, quiet: bool = False) -> None:
         if not quiet and (done == total or done % 25 == 0):
             print(f"report      rendered {done}/{total} nodes", file=sys.stderr, flush=True)
 
-    video = render_plan(run)
+    video = render_plan(run, recorder=frames)
     page = write_report(run, progress=progress)  # after the video: the page embeds it
     print(f"wrote       {page} and {video}")
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from kinotamp.errors import KinoTampError, RenderError
 
-__all__ = ["write_recording", "FRAME_DT"]
+__all__ = ["write_recording", "PoseRecorder", "FRAME_DT"]
 
 FRAME_DT = 0.04  # s of robot time between recorded body poses (25 per second)
 
@@ -141,9 +141,35 @@ def _log_views(rr, rec, world, tree: dict, width: int, height: int, max_nodes: i
                 rec.log(f"views/{cam}", rr.EncodedImage(contents=_jpeg(img), media_type="image/jpeg"))
 
 
+class PoseRecorder:
+    """Samples the moving bodies' poses and the arm's joints from a replay every ``FRAME_DT``: pass
+    :meth:`on_step` as the replay's ``on_step`` (alone, or with other recorders)."""
+
+    def __init__(self) -> None:
+        self.moving: list[int] | None = None
+        self.times: list[float] = []
+        self.poses: list[np.ndarray] = []
+        self.quats: list[np.ndarray] = []
+        self.joints: list[np.ndarray] = []
+
+    def on_step(self, w, t: float) -> None:
+        if self.moving is None:
+            m = w.model
+            self.moving = [b for b in range(1, m.nbody) if m.body_weldid[b] != 0 or m.body_mocapid[b] >= 0]
+        if self.times and t + 1e-9 < self.times[-1] + FRAME_DT:
+            return
+        self.times.append(t)
+        self.poses.append(w.data.xpos[self.moving].copy())
+        self.quats.append(w.data.xquat[self.moving].copy())
+        self.joints.append(w.arm_q)
+
+
 def write_recording(run: str | Path, out: str | Path | None = None, views: bool = True, max_view_nodes: int = 200,
-                    progress: Callable[[str], None] | None = None) -> Path:  # fmt: skip
-    """Write ``run/run.rrd`` (or ``out``) for a finished run folder; returns its path."""
+                    progress: Callable[[str], None] | None = None, recorder: PoseRecorder | None = None,
+                    result=None) -> Path:  # fmt: skip
+    """Write ``run/run.rrd`` (or ``out``) for a finished run folder; returns its path. With
+    ``recorder`` and ``result`` (a :class:`PoseRecorder` that watched a replay already run, and
+    that replay's :class:`~kinotamp.replay.ReplayResult`) no second replay is run."""
     try:
         import rerun as rr
     except ImportError:  # pragma: no cover - a declared dependency
@@ -171,22 +197,12 @@ def write_recording(run: str | Path, out: str | Path | None = None, views: bool 
         progress("geometry and graphs")
     # the one continuous replay: body poses, joints, action starts
     m = world.model
-    times: list[float] = []
-    poses: list[np.ndarray] = []
-    quats: list[np.ndarray] = []
-    joints: list[np.ndarray] = []
-    holder: dict = {}
-
-    def on_step(w, t: float) -> None:
-        holder["world"] = w
-        if times and t + 1e-9 < times[-1] + FRAME_DT:
-            return
-        times.append(t)
-        poses.append(w.data.xpos[moving].copy())
-        quats.append(w.data.xquat[moving].copy())
-        joints.append(w.arm_q)
-
-    result = replay(files.scene, files.task, files.solution, on_step=on_step, stop_at_violation=False)
+    if recorder is None or result is None:
+        recorder = PoseRecorder()
+        result = replay(files.scene, files.task, files.solution, on_step=recorder.on_step, stop_at_violation=False)
+    times, poses, quats, joints = recorder.times, recorder.poses, recorder.quats, recorder.joints
+    if recorder.moving != moving:
+        raise RenderError(f"{run}: the replay's moving bodies differ from the scene's")
     if not times:
         raise RenderError(f"{run}: the replay produced no frames")
     tcol = rr.TimeColumn("robot_time", duration=np.asarray(times))

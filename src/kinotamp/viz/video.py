@@ -15,52 +15,74 @@ from pathlib import Path
 
 from kinotamp.errors import KinoTampError, RenderError
 
-__all__ = ["render_plan", "plan_duration"]
+__all__ = ["render_plan", "plan_duration", "FrameRecorder"]
 
 
 def plan_duration(solution: dict) -> float:
     return sum(s["trajectory"]["duration"] for a in solution["actions"] for s in a.get("segments", []))
 
 
+class FrameRecorder:
+    """Takes the video's frames from a replay: pass :meth:`on_step` as the replay's ``on_step``
+    (alone, or with other recorders, so that one replay serves them all)."""
+
+    def __init__(self, solution: dict, camera: str = "front", fps: float = 25.0, width: int = 320,
+                 height: int = 240) -> None:  # fmt: skip
+        self.camera, self.fps, self.width, self.height = camera, fps, width, height
+        self.total = plan_duration(solution)
+        self.count = int(math.floor(self.total * fps + 1e-9)) + 1
+        self.frames: list = []
+        self._renderer = None
+        self._last = None
+
+    def on_step(self, world, t: float) -> None:
+        if self._renderer is None:
+            from kinotamp.world.render import Renderer
+
+            self._renderer = Renderer(world, self.width, self.height)
+        r = self._renderer
+        while len(self.frames) < self.count - 1 and t + 1e-9 >= len(self.frames) / self.fps:
+            self.frames.append(r.render(self.camera))
+        if t + 1e-9 >= self.total and self._last is None:
+            self._last = r.render(self.camera)  # the moment the plan's motion ends
+
+    def finish(self) -> list:
+        """The frames, ``count`` of them: the last shows the moment the motion ended."""
+        if self._renderer is not None:
+            if self._last is None:
+                self._last = self._renderer.render(self.camera)
+            self._renderer.close()
+            self._renderer = None
+        frames = list(self.frames)
+        while len(frames) < self.count - 1:
+            frames.append(self._last)
+        frames.append(self._last)
+        return frames[: self.count]
+
+
 def _frames(run: Path, camera: str, fps: float, width: int, height: int):
     from kinotamp.replay import load_run, replay
-    from kinotamp.world.render import Renderer
 
     files = load_run(run)
     scene, sol = files.scene, files.solution
+    _check_camera(run, scene, camera)
+    rec = FrameRecorder(sol, camera, fps, width, height)
+    try:
+        replay(scene, files.task, sol, on_step=rec.on_step, stop_at_violation=False)
+    finally:
+        frames = rec.finish()
+    return frames
+
+
+def _check_camera(run: Path, scene, camera: str) -> None:
     if camera not in {c.name for c in scene.cameras}:
         raise KinoTampError(f"no camera '{camera}' in {run / 'scene.json'}; cameras: {', '.join(c.name for c in scene.cameras)}")
-    total = plan_duration(sol)
-    count = int(math.floor(total * fps + 1e-9)) + 1
-    frames: list = []
-    state: dict = {"renderer": None, "last": None}
-
-    def on_step(world, t: float) -> None:
-        if state["renderer"] is None:
-            state["renderer"] = Renderer(world, width, height)
-        r = state["renderer"]
-        while len(frames) < count - 1 and t + 1e-9 >= len(frames) / fps:
-            frames.append(r.render(camera))
-        if t + 1e-9 >= total and state["last"] is None:
-            state["last"] = r.render(camera)  # the moment the plan's motion ends
-
-    try:
-        replay(scene, files.task, sol, on_step=on_step, stop_at_violation=False)
-        r = state["renderer"]
-        if r is not None and state["last"] is None:
-            state["last"] = r.render(camera)
-    finally:
-        if state["renderer"] is not None:
-            state["renderer"].close()
-    while len(frames) < count - 1:
-        frames.append(state["last"])
-    frames.append(state["last"])
-    return frames[:count]
 
 
 def render_plan(run: str | Path, camera: str = "front", fps: float = 25.0, width: int = 320, height: int = 240,
-                out: str | Path | None = None) -> Path:  # fmt: skip
-    """Write ``run/plan.mp4`` (``plan.gif`` without an encoder); returns its path."""
+                out: str | Path | None = None, recorder: FrameRecorder | None = None) -> Path:  # fmt: skip
+    """Write ``run/plan.mp4`` (``plan.gif`` without an encoder); returns its path. With ``recorder``
+    (a :class:`FrameRecorder` that watched a replay already run) its frames are used."""
     import imageio.v2 as imageio
 
     run = Path(run)
@@ -69,7 +91,10 @@ def render_plan(run: str | Path, camera: str = "front", fps: float = 25.0, width
             raise KinoTampError(f"{run / f}: missing; is {run} the output folder of 'kinotamp solve'?")
     if not fps > 0:
         raise KinoTampError(f"fps must be positive, got {fps}")
-    frames = _frames(run, camera, fps, width, height)
+    if recorder is not None:
+        frames, fps = recorder.finish(), recorder.fps
+    else:
+        frames = _frames(run, camera, fps, width, height)
     try:
         import imageio_ffmpeg  # noqa: F401
 
