@@ -1,4 +1,5 @@
-"""Why a refinement failed: the paper's four violation categories plus "no valid goal sample".
+"""Why a refinement failed: the paper's four violation categories, "no valid goal sample", and a
+worker process that crashed while it refined.
 
 Each :class:`Violation` carries a one-line, human-readable ``detail`` (which object, fixture or
 contact, how far something moved) and the machine-readable ``objects`` it names, so that a guide
@@ -19,6 +20,7 @@ class ViolationKind(str, Enum):
     NO_IK = "no_ik"  # no joint configuration reaches the pose within tolerance
     NO_MOTION_PLAN = "no_motion_plan"  # RRT-Connect found no collision-free path in time
     EXECUTION_VIOLATION = "execution_violation"  # grasp slipped, object moved after release, ...
+    WORKER_CRASHED = "worker_crashed"  # the process refining it died (a signal, a segfault)
 
     @property
     def label(self) -> str:
@@ -28,6 +30,7 @@ class ViolationKind(str, Enum):
             "no_ik": "no IK solution",
             "no_motion_plan": "no collision-free trajectory",
             "execution_violation": "constraint violated during execution",
+            "worker_crashed": "the refinement's worker process crashed",
         }[self.value]
 
 

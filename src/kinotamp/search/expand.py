@@ -10,15 +10,25 @@ derived from the run's seed, the node, the action and the round), and an expande
 
 A job is a pure function of its inputs (the world is restored from the snapshot, every random
 draw comes from the job's seed), so both give the same outcomes in the same order.
+
+Both take a deadline (``time.perf_counter()`` at which the search's time is up). The local
+expander starts no job after it; the pool expander abandons jobs still running at it: it ends
+its worker processes and builds a fresh pool, and returns the outcomes of the jobs that finished.
+When a worker process dies (a signal, a segfault: ``BrokenProcessPool``), the jobs it took down
+with it come back as failed refinements with a ``WORKER_CRASHED`` violation that says so, the
+pool is rebuilt, and the search goes on.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import multiprocessing
+import os
+import signal
 import time
 import zlib
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,7 +39,10 @@ from kinotamp.world.abstraction import consistent
 from kinotamp.world.mujoco_world import Snapshot, World
 from kinotamp.world.scene import Scene
 
-__all__ = ["RefineJob", "RefineOutcome", "LocalExpander", "PoolExpander", "job_seed", "make_expander"]
+__all__ = [
+    "RefineJob", "RefineOutcome", "LocalExpander", "PoolExpander", "job_seed", "make_expander",
+    "crashed_outcome",
+]  # fmt: skip
 
 
 def job_seed(run_seed: int, node: int, action: str, round_: int) -> int:
@@ -113,10 +126,15 @@ class LocalExpander:
     def __init__(self, world: World, binding, config: MotionConfig) -> None:
         self._worker = _Worker(world, binding, config)
 
-    def run(self, jobs: list[RefineJob]) -> list[RefineOutcome]:
-        return [self._worker.run(j) for j in jobs]
+    def run(self, jobs: list[RefineJob], deadline: float | None = None) -> list[RefineOutcome]:
+        out = []
+        for j in jobs:
+            if out and deadline is not None and time.perf_counter() >= deadline:
+                break  # the time is up: no further job is started (the first always runs)
+            out.append(self._worker.run(j))
+        return out
 
-    def close(self) -> None:
+    def close(self, abandon: bool = False) -> None:
         pass
 
 
@@ -125,8 +143,11 @@ _WORKER: _Worker | None = None
 
 def _init_worker(scene_dict: dict, domain: str, config: MotionConfig) -> None:
     global _WORKER
-    import os
 
+    # A forked worker inherits the caller's handlers: Ctrl-C (sent to the whole foreground
+    # group) is for the planner to handle, which then ends its workers; SIGTERM ends a worker.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     os.environ.setdefault("MUJOCO_GL", "egl")
     from kinotamp.domains.registry import get_binding
 
@@ -136,6 +157,14 @@ def _init_worker(scene_dict: dict, domain: str, config: MotionConfig) -> None:
 def _run_job(job: RefineJob) -> RefineOutcome:
     assert _WORKER is not None
     return _WORKER.run(job)
+
+
+def crashed_outcome(job: RefineJob, why: str) -> RefineOutcome:
+    """A job whose worker process died under it: a failed refinement that says so."""
+    v = Violation(ViolationKind.WORKER_CRASHED,
+                  f"the worker process refining '{job.action}' crashed or was killed ({why}); "
+                  "the pool was rebuilt and the search went on")  # fmt: skip
+    return RefineOutcome(job, Refinement("unknown", "", violation=v), None, 0.0)
 
 
 class PoolExpander:
@@ -148,15 +177,77 @@ class PoolExpander:
     def __init__(self, scene: Scene, domain: str, config: MotionConfig, workers: int) -> None:
         self.workers = workers
         methods = multiprocessing.get_all_start_methods()
-        ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-        self._pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                                         initargs=(scene.to_dict(), domain, config))  # fmt: skip
+        self._ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+        self._initargs = (scene.to_dict(), domain, config)
+        self.crashes = 0  # times a worker died and the pool was rebuilt
+        self.abandoned = 0  # jobs still running at their deadline
+        self._pool = self._make_pool()
 
-    def run(self, jobs: list[RefineJob]) -> list[RefineOutcome]:
-        return list(self._pool.map(_run_job, jobs))
+    def _make_pool(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(self.workers, mp_context=self._ctx, initializer=_init_worker,
+                                   initargs=self._initargs)  # fmt: skip
 
-    def close(self) -> None:
+    def pids(self) -> list[int]:
+        """The worker processes' ids (made when the first jobs are submitted)."""
+        # ProcessPoolExecutor keeps its processes in ``_processes`` (pid -> Process); it has no
+        # public way to end them before Python 3.14
+        procs = getattr(self._pool, "_processes", None) or {}
+        return [p.pid for p in list(procs.values()) if p.pid is not None]
+
+    def _end(self) -> None:
+        """End the pool now: kill its processes, then reap them."""
+        for pid in self.pids():
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def _rebuild(self, kill: bool) -> None:
+        if kill:
+            self._end()
+        else:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+        self._pool = self._make_pool()
+
+    def run(self, jobs: list[RefineJob], deadline: float | None = None) -> list[RefineOutcome]:
+        if not jobs:
+            return []
+        try:
+            futures = [self._pool.submit(_run_job, j) for j in jobs]
+        except BrokenProcessPool:  # a worker died while the pool was idle
+            self.crashes += 1
+            self._rebuild(kill=True)
+            futures = [self._pool.submit(_run_job, j) for j in jobs]
+        timeout = None if deadline is None else max(0.0, deadline - time.perf_counter())
+        try:  # a broken pool fails every job it held at once, so this returns then too
+            pending = wait(futures, timeout=timeout)[1]
+        except BaseException:  # interrupted: the jobs are abandoned with their workers
+            self._end()
+            raise
+        outcomes, broken = [], ""
+        for job, fut in zip(jobs, futures):
+            if fut in pending:
+                continue  # abandoned at the deadline
+            try:
+                outcomes.append(fut.result())
+            except BrokenProcessPool as exc:
+                broken = str(exc) or type(exc).__name__
+                outcomes.append(crashed_outcome(job, broken))
+        if pending:
+            self.abandoned += len(pending)
+            self._rebuild(kill=True)
+        elif broken:
+            self.crashes += 1
+            self._rebuild(kill=True)
+        return outcomes
+
+    def close(self, abandon: bool = False) -> None:
+        """Shut the pool down; ``abandon``: kill jobs still running instead of waiting for them."""
+        if abandon:
+            self._end()
+        else:
+            self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 def make_expander(world: World, scene: Scene, domain: str, binding, config: MotionConfig, workers: int):

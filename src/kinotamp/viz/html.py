@@ -28,7 +28,7 @@ __all__ = ["write_report", "graph_svg", "script_json", "OUTCOME_COLOURS"]
 
 OUTCOME_COLOURS = {
     "ok": "#2e9b4f", "no_goal_sample": "#8e6bbf", "goal_in_collision": "#e08a1e", "no_ik": "#c0392b",
-    "no_motion_plan": "#2874a6", "execution_violation": "#d4458f",
+    "no_motion_plan": "#2874a6", "execution_violation": "#d4458f", "worker_crashed": "#555555",
 }  # fmt: skip
 
 
