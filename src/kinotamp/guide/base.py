@@ -1,13 +1,14 @@
 """What a guide is: it picks the successor to follow and the node to back up to.
 
 A guide sees the search through a :class:`GuideContext`: the tree, the state graph, the task's
-PDDL text, and views of any node rendered on demand. Guides return a :class:`Choice` naming a node
-and saying why; a guide that could not decide by itself (a model that failed to answer) says so
+PDDL text, views of any node rendered on demand, and the search's deadline. Guides return a
+:class:`Choice` naming a node and saying why; a guide that could not decide by itself (a model that failed to answer) says so
 with ``fallback=True``.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -60,6 +61,13 @@ class GuideContext:
     views: Callable[[HybridNode], dict[str, np.ndarray]]  # front, top, left, right
     goal_views: Callable[[], dict[str, np.ndarray] | None]
     movable: frozenset[str] = frozenset()
+    # ``time.perf_counter()`` at which the search's time is up; a guide's model calls and their
+    # retries end by then (None: no limit)
+    deadline: float | None = None
+
+    def time_left(self) -> float | None:
+        """Seconds until :attr:`deadline`, or None without one."""
+        return None if self.deadline is None else self.deadline - time.perf_counter()
 
 
 class Guide(Protocol):

@@ -6,7 +6,15 @@ pick one consistent successor, and goes on. When a node has no
 successor, its refinement is retried (new samples) up to ``retries`` times; then the guide picks a
 node to back up to and the search resumes there with a fresh retry budget. It stops at a node of
 a goal state whose simulated state satisfies the PDDL goal (solved), when no node can be resumed
-any more (exhausted), or at the timeout.
+any more (exhausted), at the timeout, or when it is interrupted (``KeyboardInterrupt``, or a signal
+the caller turns into :class:`Interrupted`): then it closes its workers and returns the tree it has
+grown, with the status ``interrupted``.
+
+Time: the whole run, K* included, is held to ``PlannerConfig.timeout``. K* gets at most the time
+left, each batch of refinement jobs the time left (a job still running then is abandoned and its
+worker process ended), and a guide the deadline (``GuideContext.deadline``) for its model calls.
+An optional ``checkpoint(tree, stats)`` callback is called with the search so far every
+``checkpoint_every`` seconds, between expansions.
 """
 
 from __future__ import annotations
@@ -27,7 +35,7 @@ from kinotamp.domains.registry import (
     goal_scene_for_task,
     scene_for_task,
 )
-from kinotamp.errors import SceneError
+from kinotamp.errors import PlannerTimeoutError, SceneError
 from kinotamp.guide.base import Choice, GuideContext
 from kinotamp.motion.feedback import ViolationKind
 from kinotamp.motion.refine import STAGES
@@ -42,7 +50,7 @@ from kinotamp.world.scene import Scene
 
 __all__ = [
     "SolveStatus", "PlanStep", "SearchStats", "Solution", "Progress", "Planner", "solve", "make_guide", "goal_missing",
-    "solution_document",
+    "solution_document", "Interrupted",
 ]  # fmt: skip
 
 MAIN_STAGES = ("setup", "symbolic", *STAGES, "guide", "render", "bookkeeping")
@@ -52,6 +60,16 @@ class SolveStatus(str, Enum):
     SOLVED = "solved"
     TIMEOUT = "timeout"  # the time limit came first
     EXHAUSTED = "exhausted"  # no node could be resumed any more
+    INTERRUPTED = "interrupted"  # stopped from outside (SIGINT, SIGTERM); the tree is what was grown
+
+
+class Interrupted(KeyboardInterrupt):
+    """A stop asked for from outside the search, e.g. raised by a signal handler; ``signum``
+    names the signal. The planner treats it like ``KeyboardInterrupt``: it stops and returns."""
+
+    def __init__(self, signum: int = 2) -> None:
+        super().__init__(f"signal {signum}")
+        self.signum = signum
 
 
 @dataclass(slots=True)
@@ -218,8 +236,14 @@ class Planner:
         domain_text: str = "",
         problem_text: str = "",
         started: float | None = None,
+        checkpoint: Callable[[HybridTree, SearchStats], None] | None = None,
+        checkpoint_every: float = 5.0,
     ) -> None:
         self.t0 = time.perf_counter() if started is None else started
+        self.deadline = self.t0 + config.timeout
+        self.checkpoint = checkpoint
+        self.checkpoint_every = checkpoint_every
+        self._last_checkpoint = -1e18
         self.stats = SearchStats()
         self.clock = Stopwatch(self.stats.stages, start=self.t0)  # reading the files counts as set-up
         self.task, self.scene, self.config = task, scene, config
@@ -228,7 +252,10 @@ class Planner:
         check_scene_against(scene, task)
         self.clock.lap("setup")
         if graph is None:
-            graph = plan_state_graph(task, config.k, config.topk_timeout).graph
+            left = self.time_left()
+            if left <= 0:
+                raise PlannerTimeoutError(f"the time limit of {config.timeout:g} s was spent before K* ran")
+            graph = plan_state_graph(task, config.k, min(config.topk_timeout, left)).graph
         self.graph = graph
         self.stats.plans = len(graph.plans)
         self.stats.graph_nodes = len(graph)
@@ -249,12 +276,15 @@ class Planner:
         self._goal_views: dict | None = None
         self.ctx = GuideContext(
             self.tree, graph, domain_text, problem_text, self._node_views, self._goal_scene_views,
-            frozenset(self.world.object_names),
+            frozenset(self.world.object_names), self.deadline,
         )  # fmt: skip
         self.expander = make_expander(self.world, scene, self.domain, self.binding, config.motion,
                                       config.worker_count)  # fmt: skip
         self.stats.workers = config.worker_count if config.worker_count > 1 else 1
         self.clock.lap("setup")
+
+    def time_left(self) -> float:
+        return self.deadline - time.perf_counter()
 
     # -- views ----------------------------------------------------------------------------------
 
@@ -358,7 +388,9 @@ class Planner:
         node.total_rounds += 1
         self.stats.expansions += 1
         children = []
-        for batch in batches:
+        for k, batch in enumerate(batches):
+            if k and self.time_left() <= 0:  # the time limit, held inside an expansion too
+                break
             jobs = [
                 RefineJob(node.id, e.action, e.target, self.graph.states[e.target], node.snapshot,
                           job_seed(cfg.seed, node.id, e.action, round_), round_)  # fmt: skip
@@ -373,7 +405,7 @@ class Planner:
     def _refine(self, node: HybridNode, jobs: list[RefineJob]) -> list[HybridNode]:
         """Run ``jobs`` from ``node``, record every attempt, and make a child of each consistent one."""
         self.clock.lap("bookkeeping")
-        outcomes = self.expander.run(jobs)
+        outcomes = self.expander.run(jobs, self.deadline)
         wall = self.clock.lap("simulation")  # provisional: split over the motion stages below
         self.stats.stages["simulation"] -= wall
         cpu = Counter()
@@ -403,65 +435,33 @@ class Planner:
         self.clock.lap("bookkeeping")
         return children
 
+    def _stats_now(self) -> SearchStats:
+        self.stats.nodes = len(self.tree)
+        self.stats.wall = time.perf_counter() - self.t0
+        self.stats.guide = {"name": self.guide.name, **self.guide.stats.to_dict()}
+        return self.stats
+
+    def _maybe_checkpoint(self, force: bool = False) -> None:
+        if self.checkpoint is None:
+            return
+        now = time.perf_counter()
+        if force or now - self._last_checkpoint >= self.checkpoint_every:
+            self.clock.lap("bookkeeping")
+            self.checkpoint(self.tree, self._stats_now())
+            self._last_checkpoint = time.perf_counter()
+            self.clock.lap("bookkeeping")
+
     def run(self) -> Solution:
         cfg = self.config
+        abandon = True  # unless the search ends by itself in time, jobs still running are not waited for
         try:
-            root = self._make_node(self.graph.init, self.world.snapshot(), None, None, {})
-            current = root
-            status = SolveStatus.EXHAUSTED
-            final = None
-            missing: list[str] = []
-            self._notify(root, f"search starts: {len(self.graph)} discrete states, {self.stats.plans} plans")
-            while True:
-                if time.perf_counter() - self.t0 > cfg.timeout:
-                    status = SolveStatus.TIMEOUT
-                    break
-                node = current
-                if self.graph.is_goal(node.state):
-                    missing = self._settled_goal_missing(node)
-                    self.clock.lap("simulation")
-                    if not missing:
-                        status, final = SolveStatus.SOLVED, node.id
-                        self._notify(node, f"goal reached at {node.name}")
-                        break
-                    node.exhausted = True
-                    node.backtracked_to = cfg.max_backtracks
-                else:
-                    batches = self._candidates(node)
-                    children = self._expand(node, batches) if batches else []
-                    if children:
-                        choice = self._ask(lambda: self.guide.choose_successor(self.ctx, node, children),
-                                           lambda: min(children, key=lambda c: (c.distance or 0, c.id)).id)  # fmt: skip
-                        current = self.tree[choice.node]
-                        fb = " (fallback)" if choice.fallback else ""
-                        current.notes.append(f"successor chosen by {self.guide.name}{fb} among "
-                                             f"{', '.join(c.name for c in children)}: {choice.reason}")  # fmt: skip
-                        self._notify(current, f"{current.action}  -> {current.name}")
-                        continue
-                    if batches and node.rounds <= cfg.retries:
-                        self.stats.retries += 1
-                        self._notify(node, f"no successor at {node.name}: retry {node.rounds}/{cfg.retries}")
-                        continue
-                    node.exhausted = True
-                candidates = [n for n in self.tree.nodes if n.id != node.id and n.backtracked_to < cfg.max_backtracks
-                              and not (self.graph.is_goal(n.state) and n.exhausted)]  # fmt: skip
-                if not candidates:
-                    status = SolveStatus.EXHAUSTED
-                    final = None
-                    break
-                feedback = [a.violation for a in node.attempts if a.violation is not None and a.round == node.total_rounds - 1]
-                choice = self._ask(lambda: self.guide.choose_backtrack(self.ctx, node, candidates, feedback),
-                                   lambda: max(candidates, key=lambda n: (n.depth, -n.id)).id)  # fmt: skip
-                back = self.tree[choice.node]
-                fb = " (fallback)" if choice.fallback else ""
-                back.notes.append(f"backtracked to from {node.name} by {self.guide.name}{fb}: {choice.reason}")
-                back.backtracked_to += 1
-                back.deferred += [a for a in choice.avoid if a not in back.deferred]
-                back.rounds = 0
-                back.exhausted = False
-                self.stats.backtracks += 1
-                current = back
-                self._notify(back, f"backtrack from {node.name} to {back.name}: {choice.reason}")
+            try:
+                status, final, missing = self._search()
+                abandon = self.time_left() <= 0
+            except KeyboardInterrupt:
+                if not len(self.tree):
+                    raise
+                status, final, missing = SolveStatus.INTERRUPTED, None, []
             if final is None and status is not SolveStatus.SOLVED:
                 best = min(self.tree.nodes, key=lambda n: (n.distance if n.distance is not None else 10**6, -n.depth))
                 missing = self.goal_missing(best)
@@ -472,13 +472,78 @@ class Planner:
                     steps.append(PlanStep(i, n.action, n.id, n.refinement))
             self.clock.lap("bookkeeping")
         finally:
-            self.expander.close()
+            self.expander.close(abandon=abandon)
             if self._renderer is not None:
                 self._renderer.close()
             self.clock.lap("bookkeeping")
-        self.stats.wall = time.perf_counter() - self.t0
-        self.stats.guide = {"name": self.guide.name, **self.guide.stats.to_dict()}
+        self._stats_now()
         return Solution(status, steps, self.tree, self.stats, final, missing, self.task, self.scene, self.graph, cfg)
+
+    def _search(self) -> tuple[SolveStatus, int | None, list[str]]:
+        """The search loop; returns (status, final node or None, goal atoms missing)."""
+        cfg = self.config
+        root = self._make_node(self.graph.init, self.world.snapshot(), None, None, {})
+        current = root
+        status = SolveStatus.EXHAUSTED
+        final = None
+        missing: list[str] = []
+        self._notify(root, f"search starts: {len(self.graph)} discrete states, {self.stats.plans} plans")
+        self._maybe_checkpoint(force=True)
+        while True:
+            if self.time_left() <= 0:
+                status = SolveStatus.TIMEOUT
+                break
+            self._maybe_checkpoint()
+            node = current
+            if self.graph.is_goal(node.state):
+                missing = self._settled_goal_missing(node)
+                self.clock.lap("simulation")
+                if not missing:
+                    status, final = SolveStatus.SOLVED, node.id
+                    self._notify(node, f"goal reached at {node.name}")
+                    break
+                node.exhausted = True
+                node.backtracked_to = cfg.max_backtracks
+            else:
+                batches = self._candidates(node)
+                children = self._expand(node, batches) if batches else []
+                if self.time_left() <= 0:
+                    status = SolveStatus.TIMEOUT
+                    break
+                if children:
+                    choice = self._ask(lambda: self.guide.choose_successor(self.ctx, node, children),
+                                       lambda: min(children, key=lambda c: (c.distance or 0, c.id)).id)  # fmt: skip
+                    current = self.tree[choice.node]
+                    fb = " (fallback)" if choice.fallback else ""
+                    current.notes.append(f"successor chosen by {self.guide.name}{fb} among "
+                                         f"{', '.join(c.name for c in children)}: {choice.reason}")  # fmt: skip
+                    self._notify(current, f"{current.action}  -> {current.name}")
+                    continue
+                if batches and node.rounds <= cfg.retries:
+                    self.stats.retries += 1
+                    self._notify(node, f"no successor at {node.name}: retry {node.rounds}/{cfg.retries}")
+                    continue
+                node.exhausted = True
+            candidates = [n for n in self.tree.nodes if n.id != node.id and n.backtracked_to < cfg.max_backtracks
+                          and not (self.graph.is_goal(n.state) and n.exhausted)]  # fmt: skip
+            if not candidates:
+                status = SolveStatus.EXHAUSTED
+                final = None
+                break
+            feedback = [a.violation for a in node.attempts if a.violation is not None and a.round == node.total_rounds - 1]
+            choice = self._ask(lambda: self.guide.choose_backtrack(self.ctx, node, candidates, feedback),
+                               lambda: max(candidates, key=lambda n: (n.depth, -n.id)).id)  # fmt: skip
+            back = self.tree[choice.node]
+            fb = " (fallback)" if choice.fallback else ""
+            back.notes.append(f"backtracked to from {node.name} by {self.guide.name}{fb}: {choice.reason}")
+            back.backtracked_to += 1
+            back.deferred += [a for a in choice.avoid if a not in back.deferred]
+            back.rounds = 0
+            back.exhausted = False
+            self.stats.backtracks += 1
+            current = back
+            self._notify(back, f"backtrack from {node.name} to {back.name}: {choice.reason}")
+        return status, final, missing
 
     def _ask(self, call, fallback) -> Choice:
         self.clock.lap("bookkeeping")
@@ -496,11 +561,14 @@ def solve(
     config: PlannerConfig = PlannerConfig(),
     progress: Callable[[Progress], None] | None = None,
     guide=None,
+    checkpoint: Callable[[HybridTree, SearchStats], None] | None = None,
+    checkpoint_every: float = 5.0,
 ) -> Solution:
     """Plan a problem end to end: parse, K* top-k, state graph, hybrid tree search in simulation.
 
     ``scene``: a :class:`Scene`, a scene JSON file, or None to lay one out from the problem's
-    initial state (shipped domains only), seeded by ``config.seed``.
+    initial state (shipped domains only), seeded by ``config.seed``. ``checkpoint(tree, stats)``
+    is called with the search so far every ``checkpoint_every`` seconds (see :class:`Planner`).
     """
     from kinotamp.world.scene import load_scene
 
@@ -512,5 +580,6 @@ def solve(
         scene = load_scene(scene)
     planner = Planner(task, scene, config, guide=guide, progress=progress,
                       domain_text=Path(domain_file).read_text(encoding="utf-8"),
-                      problem_text=Path(problem_file).read_text(encoding="utf-8"), started=t0)  # fmt: skip
+                      problem_text=Path(problem_file).read_text(encoding="utf-8"), started=t0,
+                      checkpoint=checkpoint, checkpoint_every=checkpoint_every)  # fmt: skip
     return planner.run()
