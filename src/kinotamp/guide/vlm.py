@@ -8,7 +8,10 @@ Backtrack prompt: the current node's views and a picture of the goal, the search
 
 Answers are validated (JSON, the index in range, the node a candidate). A malformed answer, a
 timeout or an HTTP error is retried (``VLMConfig.retries`` times, telling the model what was
-wrong), then the offline heuristic decides and the fallback is recorded. Every request and its
+wrong), then the offline heuristic decides and the fallback is recorded. A decision never outlasts
+the search's time (``GuideContext.deadline``): each request's timeout is the lesser of
+``VLMConfig.timeout`` and the time left, and no request (first or retry) starts with less than
+``MIN_REQUEST_S`` left; the heuristic decides then. Every request and its
 answer are cached on disk under the SHA-256 of the request (text and images); in replay-only mode
 the endpoint is never called. Calls, tokens, latency and errors go into :class:`GuideStats`.
 """
@@ -33,7 +36,9 @@ from kinotamp.guide.heuristic import HeuristicGuide
 from kinotamp.motion.feedback import Violation
 from kinotamp.search.tree import HybridNode
 
-__all__ = ["VLMGuide", "parse_answer"]
+__all__ = ["VLMGuide", "parse_answer", "MIN_REQUEST_S"]
+
+MIN_REQUEST_S = 0.5  # s: a model request is not started with less time left than this
 
 SYSTEM = (
     "You guide a robot task-and-motion planner. Every action you are shown was executed in a physics "
@@ -119,8 +124,9 @@ class VLMGuide:
         key = hashlib.sha256(json.dumps(request, sort_keys=True).encode("utf-8")).hexdigest()
         return Path(self.config.cache_dir) / f"{key}.json"
 
-    def _complete(self, messages: list[dict]) -> str:
-        """One request: from the cache, or from the endpoint (then cached)."""
+    def _complete(self, messages: list[dict], timeout: float | None = None) -> str:
+        """One request: from the cache, or from the endpoint (then cached) within ``timeout`` s
+        (default ``VLMConfig.timeout``)."""
         request = {"model": self.model, "temperature": self.config.temperature, "messages": messages}
         path = self._cache_path(request)
         if path is not None and path.is_file():
@@ -131,7 +137,8 @@ class VLMGuide:
         t0 = time.perf_counter()
         self.stats.model_requests += 1
         resp = self._openai().chat.completions.create(
-            model=self.model, messages=messages, temperature=self.config.temperature
+            model=self.model, messages=messages, temperature=self.config.temperature,
+            timeout=self.config.timeout if timeout is None else timeout,
         )
         self.stats.latency += time.perf_counter() - t0
         usage = getattr(resp, "usage", None)
@@ -143,11 +150,18 @@ class VLMGuide:
             write_text_atomic(path, json.dumps({"request_sha256": path.stem, "model": self.model, "answer": answer}))
         return answer
 
-    def _decide(self, kind: str, messages: list[dict], validate) -> tuple[object, str] | None:
-        """Ask, validate, retry with the error; None when every try failed."""
+    def _decide(self, kind: str, messages: list[dict], validate, ctx: GuideContext | None = None
+                ) -> tuple[object, str] | None:  # fmt: skip
+        """Ask, validate, retry with the error, all within ``ctx``'s deadline; None when every try
+        failed or the time ran out."""
         for attempt in range(self.config.retries + 1):
+            left = None if ctx is None else ctx.time_left()
+            if left is not None and left < MIN_REQUEST_S:
+                self.stats.errors.append(f"{kind}: the search's time is up ({max(left, 0.0):.1f} s left), "
+                                         "no further model request")  # fmt: skip
+                break
             try:
-                text = self._complete(messages)
+                text = self._complete(messages, None if left is None else min(self.config.timeout, left))
             except Exception as e:  # timeouts, HTTP errors, a cache miss in replay mode
                 self.stats.errors.append(f"{kind}: {type(e).__name__}: {str(e)[:160]}")
                 continue
@@ -185,7 +199,8 @@ class VLMGuide:
                 raise ValueError(f"'choice' must be an integer from 0 to {len(children) - 1}, got {i!r}")
             return i
 
-        got = self._decide("successor", [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}], validate)
+        messages = [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}]
+        got = self._decide("successor", messages, validate, ctx)
         if got is None:
             return self._fallback("successor", node, self.fallback.choose_successor(ctx, node, children))
         i, reason = got
@@ -217,7 +232,8 @@ class VLMGuide:
                 raise ValueError(f"'node' must name one of the listed nodes, got {name!r}")
             return names[name]
 
-        got = self._decide("backtrack", [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}], validate)
+        messages = [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}]
+        got = self._decide("backtrack", messages, validate, ctx)
         if got is None:
             return self._fallback("backtrack", stuck, self.fallback.choose_backtrack(ctx, stuck, candidates, feedback))
         n, reason = got
