@@ -129,7 +129,8 @@ def test_solve_writes_solution_tree_stats_and_views(tmp_path):
 
 
 def test_solve_exit_codes_for_timeout_and_bad_input(tmp_path):
-    p = run("solve", "kitchen", "--n", "3", "--workers", "1", "--timeout", "0.3", "--quiet", "--out", str(tmp_path / "t"))
+    # K* gets at most the time left: 1 s leaves it its few tenths, then the search runs out of time
+    p = run("solve", "kitchen", "--n", "3", "--workers", "1", "--timeout", "1", "--quiet", "--out", str(tmp_path / "t"))
     assert p.returncode == ExitCode.TIMEOUT, p.stderr
     assert "status      timeout" in p.stdout
     p = run("solve", "--domain-file", str(tmp_path / "missing.pddl"), "--problem-file", str(tmp_path / "p.pddl"),

@@ -14,7 +14,14 @@ Exit codes (also in ``kinotamp --help`` and the README):
       was tried as often as allowed)
 8     the plan failed its replay: re-executed open loop in a fresh simulated
       world it touched something, slipped, knocked an object or missed the goal
+130   stopped by SIGINT (Ctrl-C); ``solve`` keeps the search so far in its folder
+143   stopped by SIGTERM; likewise
 ====  =====================================================================
+
+``kinotamp solve`` checks its output folder before any work, writes into a staging folder beside
+it and moves the whole run into place at the end (:mod:`kinotamp.runfolder`); during the search
+it checkpoints ``tree.json`` and ``stats.json`` there, and a run stopped by a signal is written
+out with the status ``interrupted``.
 """
 
 from __future__ import annotations
@@ -57,6 +64,8 @@ class ExitCode(enum.IntEnum):
     PLANNER_FAILED = 6
     NOT_SOLVED = 7
     REPLAY_FAILED = 8
+    INTERRUPTED = 130  # SIGINT (128 + 2, as a shell reports it)
+    TERMINATED = 143  # SIGTERM (128 + 15)
 
 
 EXIT_CODES_HELP = """exit codes:
@@ -69,6 +78,8 @@ EXIT_CODES_HELP = """exit codes:
   6  the planner itself failed
   7  the search ended without a solution before its time limit
   8  the plan failed its replay in a fresh simulated world
+  130  stopped by SIGINT (solve writes the search so far, status "interrupted")
+  143  stopped by SIGTERM (likewise)
 """
 
 EXAMPLES = """examples:
@@ -442,11 +453,76 @@ def _solve_config(args: argparse.Namespace):
     return dataclasses.replace(cfg, **over)
 
 
+class _StopOnSignals:
+    """While active, SIGINT and SIGTERM raise :class:`~kinotamp.search.planner.Interrupted` in
+    the main thread (the planner then stops and returns its tree). Only the first signal raises:
+    later ones are noted and ignored while the partial run is written, unless the writing takes
+    more than ``_SECOND_SIGNAL_S`` seconds."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._first = 0.0
+        self._old: dict = {}
+
+    def _handler(self, signum, frame) -> None:
+        from kinotamp.search.planner import Interrupted
+
+        now = time.monotonic()
+        if self.signum is None:
+            self.signum, self._first = signum, now
+            raise Interrupted(signum)
+        if now - self._first > _SECOND_SIGNAL_S:
+            raise Interrupted(signum)
+
+    def __enter__(self) -> _StopOnSignals:
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                if signal.getsignal(sig) is not signal.SIG_IGN:  # e.g. SIGINT of a background job stays ignored
+                    self._old[sig] = signal.signal(sig, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import signal
+
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old = {}
+
+    @property
+    def name(self) -> str:
+        import signal
+
+        return signal.Signals(self.signum).name if self.signum is not None else "SIGINT"
+
+    @property
+    def exit_code(self) -> ExitCode:
+        import signal
+
+        return ExitCode.TERMINATED if self.signum == signal.SIGTERM else ExitCode.INTERRUPTED
+
+
+_SECOND_SIGNAL_S = 10.0
+
+
+def _config_dict(config) -> dict:
+    """The planner configuration as plain data for manifest.json, any API key left out."""
+    import dataclasses
+
+    d = dataclasses.asdict(config)
+    if d.get("vlm", {}).get("api_key"):
+        d["vlm"]["api_key"] = "(set, not recorded)"
+    return d
+
+
 def _cmd_solve(args: argparse.Namespace) -> int:
     import json
 
     from kinotamp.domains import get_domain
     from kinotamp.domains.registry import build_scene_for
+    from kinotamp.runfolder import RunFolder, manifest
     from kinotamp.search.planner import solve
     from kinotamp.world.render import VIEWS, Renderer, composite, save_png
 
@@ -462,68 +538,98 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     config = _solve_config(args)
     with tempfile.TemporaryDirectory(prefix="kinotamp-") as tmp:
         if own:
-            dom, prob, scene = args.domain_file, args.problem_file, args.scene
             out = args.out or Path("out") / f"solve-{args.problem_file.stem}"
         else:
             spec = get_domain(args.domain)
             n = args.n or DEFAULT_N[args.domain]
             inst = spec.generate(n, args.seed)
-            dom, prob = spec.write(n, args.seed, tmp)
-            scene = build_scene_for(args.domain, inst)
             out = args.out or Path("out") / f"solve-{inst.name}"
-        if out.exists() and not out.is_dir():
-            raise _BadOutput(f"{out}: exists and is not a folder")
-        start = time.perf_counter()
+        folder = RunFolder(out)  # checked (and its staging folder made) before any work
+        with folder, _StopOnSignals() as stop:
+            if own:
+                dom, prob, scene = args.domain_file, args.problem_file, args.scene
+            else:
+                dom, prob = spec.write(n, args.seed, tmp)
+                scene = build_scene_for(args.domain, inst)
+            info = {"out": str(folder.path), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+            folder.write_text("manifest.json", json.dumps(
+                manifest(getattr(args, "argv", sys.argv), _config_dict(config), config.seed, info), indent=1))
+            start = time.perf_counter()
 
-        def progress(p) -> None:
-            if not args.quiet:
-                dist = "?" if p.distance is None else p.distance
-                print(f"[{p.elapsed:6.1f} s] nodes {p.nodes:4d}  depth {p.depth:3d}  to goal {dist:>3}  "
-                      f"backtracks {p.backtracks:3d}  {p.message}", file=sys.stderr, flush=True)  # fmt: skip
+            def progress(p) -> None:
+                if not args.quiet:
+                    dist = "?" if p.distance is None else p.distance
+                    print(f"[{p.elapsed:6.1f} s] nodes {p.nodes:4d}  depth {p.depth:3d}  to goal {dist:>3}  "
+                          f"backtracks {p.backtracks:3d}  {p.message}", file=sys.stderr,
+                          flush=True)  # fmt: skip
 
-        sol = solve(dom, prob, scene=scene, config=config, progress=progress)
-        seconds = time.perf_counter() - start
-        final = sol.tree[sol.final_node] if sol.final_node is not None else sol.tree.root
-        from kinotamp.world import build_world
+            def checkpoint(tree, stats) -> None:
+                doc = {"status": "running", **stats.to_dict()}
+                folder.checkpoint(tree.to_json(), json.dumps(doc, indent=1))
 
-        world = build_world(sol.scene)
-        world.restore(final.snapshot)
-        with Renderer(world) as r:
-            views = r.views()
-        out.mkdir(parents=True, exist_ok=True)
-        _write_text(out / "solution.json", json.dumps(sol.to_dict(), indent=1))
-        _write_text(out / "tree.json", sol.tree.to_json())
-        _write_text(out / "graph.json", sol.graph.to_json())
-        _write_text(out / "stats.json", json.dumps({"status": sol.status.value, **sol.stats.to_dict()}, indent=1))
-        _write_text(out / "domain.pddl", Path(dom).read_text(encoding="utf-8"))
-        _write_text(out / "problem.pddl", Path(prob).read_text(encoding="utf-8"))
-        _write_text(out / "scene.json", sol.scene.to_json())
-        for name in VIEWS:
-            save_png(views[name], out / "final" / f"{name}.png")
-        save_png(composite(views), out / "final.png")
-    st = sol.stats
-    print(f"problem     {sol.task.name} ({sol.scene.robot}, {len(sol.scene.objects)} objects)")
-    print(f"status      {sol.status.value}" + ("" if sol.solved else f" (goal atoms missing: {' '.join(sol.goal_missing)})"))
-    print(f"plan        {len(sol.steps)} actions, {sum(s.refinement.sim_seconds for s in sol.steps):.1f} s of robot motion")
-    print(f"search      {st.nodes} nodes, {st.refinements} refinements ({st.feasible_refinements} feasible), "
-          f"{st.retries} retries, {st.backtracks} backtracks")  # fmt: skip
-    bad = ", ".join(f"{k} {v}" for k, v in st.violations.items() if v) or "none"
-    print(f"violations  {bad}")
-    print(f"seconds     {seconds:.1f} (simulation {st.stages['simulation']:.1f}, motion planning "
-          f"{st.stages['motion_planning']:.1f}, symbolic {st.stages['symbolic']:.1f})")  # fmt: skip
-    print(f"wrote       {out}/solution.json, tree.json, stats.json, graph.json, final.png")
-    replayed = None
-    if sol.solved and not args.no_replay:
-        from kinotamp.replay import load_run, replay
+            try:
+                sol = solve(dom, prob, scene=scene, config=config, progress=progress, checkpoint=checkpoint)
+            except KeyboardInterrupt:
+                folder.discard()  # stopped before the search began: the folder keeps what it held
+                print(f"kinotamp: stopped by {stop.name} before the search began; nothing written to "
+                      f"{folder.path}", file=sys.stderr)  # fmt: skip
+                return stop.exit_code
+            seconds = time.perf_counter() - start
+            interrupted = sol.status.value == "interrupted"
+            final = sol.tree[sol.final_node] if sol.final_node is not None else sol.tree.root
+            from kinotamp.world import build_world
 
-        files = load_run(out)
-        replayed = replay(files.scene, files.task, files.solution)
-        _write_text(out / "replay.json", json.dumps(replayed.to_dict(), indent=1))
-        v = replayed.violation
-        print(f"replay      {'ok' if replayed.ok else 'FAILED'}: {len(replayed.actions)} actions, "
-              f"{replayed.sim_seconds:.1f} s of robot time in a fresh world" + ("" if v is None else f"; {v}"))  # fmt: skip
-    if args.report:
-        _make_report(out, args.quiet)
+            world = build_world(sol.scene)
+            world.restore(final.snapshot)
+            with Renderer(world) as r:
+                views = r.views()
+            status = {"status": sol.status.value, **({"signal": stop.name} if interrupted else {})}
+            folder.write_text("solution.json", json.dumps(sol.to_dict(), indent=1))
+            folder.write_text("tree.json", sol.tree.to_json())
+            folder.write_text("graph.json", sol.graph.to_json())
+            folder.write_text("stats.json", json.dumps({**status, **sol.stats.to_dict()}, indent=1))
+            folder.write_text("domain.pddl", Path(dom).read_text(encoding="utf-8"))
+            folder.write_text("problem.pddl", Path(prob).read_text(encoding="utf-8"))
+            folder.write_text("scene.json", sol.scene.to_json())
+            for name in VIEWS:
+                save_png(views[name], folder.file(f"final/{name}.png"))
+            save_png(composite(views), folder.file("final.png"))
+            st = sol.stats
+            missing = "" if sol.solved else f" (goal atoms missing: {' '.join(sol.goal_missing)})"
+            print(f"problem     {sol.task.name} ({sol.scene.robot}, {len(sol.scene.objects)} objects)")
+            print(f"status      {sol.status.value}" + missing)
+            robot_s = sum(s.refinement.sim_seconds for s in sol.steps)
+            print(f"plan        {len(sol.steps)} actions, {robot_s:.1f} s of robot motion")
+            print(f"search      {st.nodes} nodes, {st.refinements} refinements ({st.feasible_refinements} "
+                  f"feasible), {st.retries} retries, {st.backtracks} backtracks")  # fmt: skip
+            bad = ", ".join(f"{k} {v}" for k, v in st.violations.items() if v) or "none"
+            print(f"violations  {bad}")
+            print(f"seconds     {seconds:.1f} (simulation {st.stages['simulation']:.1f}, motion planning "
+                  f"{st.stages['motion_planning']:.1f}, symbolic {st.stages['symbolic']:.1f})")  # fmt: skip
+            names = "solution.json, tree.json, stats.json, graph.json, manifest.json"
+            wrote = f"wrote       {folder.path}/{names}"
+            if interrupted:
+                folder.commit()
+                print(wrote)
+                print(f"kinotamp: stopped by {stop.name}; the search so far is in {folder.path}",
+                      file=sys.stderr)  # fmt: skip
+                return stop.exit_code
+            replayed = None
+            if sol.solved and not args.no_replay:
+                from kinotamp.replay import load_run, replay
+
+                files = load_run(folder.staging)
+                replayed = replay(files.scene, files.task, files.solution)
+                folder.write_text("replay.json", json.dumps(replayed.to_dict(), indent=1))
+                v = replayed.violation
+                print(f"replay      {'ok' if replayed.ok else 'FAILED'}: {len(replayed.actions)} actions, "
+                      f"{replayed.sim_seconds:.1f} s of robot time in a fresh world"
+                      + ("" if v is None else f"; {v}"))  # fmt: skip
+            made = _make_report(folder.staging, args.quiet) if args.report else []
+            folder.commit()
+        print(wrote + ", final.png" + (", replay.json" if replayed is not None else ""))
+        if made:
+            print(f"wrote       {' and '.join(str(folder.path / m.name) for m in made)}")
     if replayed is not None and not replayed.ok:
         return ExitCode.REPLAY_FAILED
     if sol.solved:
@@ -628,7 +734,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         print(f"[{bar}] {done}/{total} ETA {eta / 60:5.1f} min  {spec.instance.name} {spec.method}: "
               f"{row.get('status')} {float(row.get('planning_time_s', 0)):.1f} s", file=sys.stderr, flush=True)  # fmt: skip
 
-    ran, skipped = run_benchmark(specs, csv_path, jobs, vlm, progress)
+    with _StopOnSignals():  # SIGINT and SIGTERM end every run going on (rows written so far are kept)
+        ran, skipped = run_benchmark(specs, csv_path, jobs, vlm, progress)
     table, png = _bench_report(csv_path, args.out, paper_csv)
     print(table.read_text(), end="")
     print(f"runs        {ran} run now, {skipped} already in {csv_path}")
@@ -636,7 +743,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
-def _make_report(run: Path, quiet: bool = False) -> None:
+def _make_report(run: Path, quiet: bool = False) -> list[Path]:
+    """Write ``run/report.html`` and the plan video; their paths."""
     from kinotamp.viz.html import write_report
     from kinotamp.viz.video import render_plan
 
@@ -645,8 +753,7 @@ def _make_report(run: Path, quiet: bool = False) -> None:
             print(f"report      rendered {done}/{total} nodes", file=sys.stderr, flush=True)
 
     page = write_report(run, progress=progress)
-    video = render_plan(run)
-    print(f"wrote       {page} and {video}")
+    return [page, render_plan(run)]
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -669,6 +776,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse prints its own usage message
         return ExitCode.OK if exc.code == 0 else ExitCode.USAGE
+    args.argv = ["kinotamp", *argv] if argv is not None else list(sys.argv)
     try:
         return int(args.func(args))
     except (PDDLError, DomainError, PlanError, SceneError, RobotModelError, ConfigError, GuideError, _BadOutput,
@@ -687,9 +795,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KinoTampError as exc:
         print(f"kinotamp: error: {exc}", file=sys.stderr)
         return ExitCode.BAD_INPUT
-    except KeyboardInterrupt:
-        print("kinotamp: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        import signal
+
+        term = getattr(exc, "signum", signal.SIGINT) == signal.SIGTERM
+        print(f"kinotamp: stopped by {'SIGTERM' if term else 'SIGINT'}", file=sys.stderr)
+        return ExitCode.TERMINATED if term else ExitCode.INTERRUPTED
 
 
 def entry() -> None:
