@@ -2,6 +2,10 @@
 
 Each run is its own ``python -m kinotamp.bench.worker`` process with a hard time limit (the
 planner's timeout plus a grace period, then it is killed); runs go in parallel up to ``jobs``.
+A run starts in a session of its own; ending it ends its whole process group and the groups of
+every process it started (K* runs in a group of its own), so nothing of a run outlives it: not at
+its time limit, and not when the benchmark itself is stopped (an exception, Ctrl-C, SIGTERM made
+an exception by the caller).
 Every finished run appends one row to the CSV at once, so an interrupted benchmark resumes where
 it stopped: rows already in the file are not run again.
 """
@@ -12,6 +16,7 @@ import csv
 import json
 import os
 import platform
+import signal
 import subprocess
 import sys
 import threading
@@ -25,7 +30,10 @@ from pathlib import Path
 from kinotamp.errors import ConfigError
 from kinotamp.motion.feedback import ViolationKind
 
-__all__ = ["Instance", "RunSpec", "COLUMNS", "paper_instances", "generated_instances", "run_benchmark", "machine"]
+__all__ = [
+    "Instance", "RunSpec", "COLUMNS", "paper_instances", "generated_instances", "run_benchmark", "machine",
+    "RunGroups", "end_run", "run_limit",
+]  # fmt: skip
 
 STAGE_COLUMNS = ("symbolic", "sampling", "ik", "collision", "motion_planning", "timing", "simulation", "guide")
 COLUMNS = (
@@ -142,24 +150,128 @@ def _done_keys(csv_path: Path) -> set[tuple]:
         return {(r["domain"], r["n"], r["instance"], r["seed"], r["method"]) for r in csv.DictReader(f)}
 
 
-def _run_one(spec: RunSpec, vlm: dict) -> dict:
+def _descendants(pid: int) -> dict[int, int]:
+    """Every process below ``pid`` (children, their children, ...) with its process group, from
+    ``/proc``; empty where there is no ``/proc``."""
+    children: dict[int, list[tuple[int, int]]] = {}
+    try:
+        entries = [e for e in os.listdir("/proc") if e.isdigit()]
+    except OSError:
+        return {}
+    for e in entries:
+        try:
+            stat = Path(f"/proc/{e}/stat").read_text()
+        except OSError:
+            continue  # it has just ended
+        fields = stat[stat.rfind(")") + 2 :].split()  # after "pid (comm) ": state ppid pgrp ...
+        children.setdefault(int(fields[1]), []).append((int(e), int(fields[2])))
+    out: dict[int, int] = {}
+    todo = [pid]
+    while todo:
+        for child, group in children.get(todo.pop(), []):
+            if child not in out:
+                out[child] = group
+                todo.append(child)
+    return out
+
+
+def end_run(proc: subprocess.Popen) -> None:
+    """Kill a run started in its own session: its process group, and every process group that
+    its descendants are in (K*'s own group among them); then reap it. A run that has already
+    ended (and been reaped) has only its group killed: its pid may belong to another process now."""
+    below: dict[int, int] = {}
+    if proc.poll() is None:
+        try:
+            os.killpg(proc.pid, signal.SIGSTOP)  # frozen, it starts nothing new while its tree is read
+        except (ProcessLookupError, PermissionError):
+            pass
+        below = _descendants(proc.pid)
+    for group in {proc.pid, *below.values()}:
+        if group == os.getpgid(0):
+            continue  # never this process's own group
+        try:
+            os.killpg(group, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+    for pid in below:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:  # pragma: no cover - SIGKILL is not refused
+        pass
+
+
+class RunGroups:
+    """The runs going on now, so that a stopped benchmark can end all of them."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._live: dict[int, subprocess.Popen] = {}
+        self.stopping = False
+
+    def start(self, argv: list[str], env: dict) -> subprocess.Popen | None:
+        """Start a run in its own session; None once :meth:`end_all` was called."""
+        with self._lock:
+            if self.stopping:
+                return None
+            pipe = subprocess.PIPE
+            proc = subprocess.Popen(argv, stdin=pipe, stdout=pipe, stderr=pipe, text=True, env=env,
+                                    start_new_session=True)  # fmt: skip
+            self._live[proc.pid] = proc
+            return proc
+
+    def end(self, proc: subprocess.Popen) -> None:
+        end_run(proc)
+        with self._lock:
+            self._live.pop(proc.pid, None)
+
+    def end_all(self) -> None:
+        with self._lock:
+            self.stopping = True
+            live = list(self._live.values())
+        for proc in live:
+            end_run(proc)
+
+
+def run_limit(spec: RunSpec) -> float:
+    """Seconds a run may take before it is killed: its timeout, the grace, the perturbed replays."""
+    return spec.timeout + GRACE + spec.robustness * REPLAY_GRACE
+
+
+def _run_one(spec: RunSpec, vlm: dict, groups: RunGroups | None = None, limit: float | None = None) -> dict:
+    """One run in its own process (and session), killed with everything it started at ``limit``
+    seconds (default :func:`run_limit`)."""
     inst = spec.instance
     job = {"method": spec.method, "domain_file": inst.domain_file, "problem_file": inst.problem_file,
            "scene_file": inst.scene_file, "seed": inst.seed, "timeout": spec.timeout, "vlm": vlm,
            "robustness": spec.robustness, "perturb": spec.perturb}  # fmt: skip
+    limit = run_limit(spec) if limit is None else limit
+    groups = groups or RunGroups()
     t0 = time.perf_counter()
     env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    proc = groups.start([sys.executable, "-m", "kinotamp.bench.worker"], env)
+    if proc is None:
+        return {"success": False, "status": "error", "planning_time_s": 0.0,
+                "detail": "the benchmark was stopped"}  # fmt: skip
     try:
-        p = subprocess.run([sys.executable, "-m", "kinotamp.bench.worker"], input=json.dumps(job), capture_output=True,
-                           text=True, timeout=spec.timeout + GRACE + spec.robustness * REPLAY_GRACE, env=env)  # fmt: skip
-        lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
-        if p.returncode != 0 or not lines:
-            err = (p.stderr.strip().splitlines() or ["no output"])[-1]
-            return {"success": False, "status": "error", "planning_time_s": time.perf_counter() - t0, "detail": err[:300]}
-        return json.loads(lines[-1])
-    except subprocess.TimeoutExpired:
-        return {"success": False, "status": "killed", "planning_time_s": time.perf_counter() - t0,
-                "detail": f"killed after {spec.timeout + GRACE + spec.robustness * REPLAY_GRACE:.0f} s"}  # fmt: skip
+        try:
+            out, err = proc.communicate(json.dumps(job), timeout=limit)
+        except subprocess.TimeoutExpired:
+            groups.end(proc)
+            proc.communicate()
+            return {"success": False, "status": "killed", "planning_time_s": time.perf_counter() - t0,
+                    "detail": f"killed after {limit:.0f} s"}  # fmt: skip
+    finally:
+        groups.end(proc)  # whatever way it ended, nothing it started is left
+    lines = [ln for ln in out.splitlines() if ln.startswith("{")]
+    if proc.returncode != 0 or not lines:
+        tail = (err.strip().splitlines() or ["no output"])[-1]
+        return {"success": False, "status": "error", "planning_time_s": time.perf_counter() - t0,
+                "detail": tail[:300]}  # fmt: skip
+    return json.loads(lines[-1])
 
 
 def run_benchmark(
@@ -178,29 +290,39 @@ def run_benchmark(
     info = machine()
     lock = threading.Lock()
     new_file = not csv_path.is_file() or csv_path.stat().st_size == 0
+    columns = COLUMNS
+    if not new_file:  # rows appended to an earlier file keep its columns (a newer kinotamp may have more)
+        with csv_path.open(newline="") as f:
+            columns = tuple(next(csv.reader(f), None) or COLUMNS)
     with csv_path.open("a", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
+        writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
         if new_file:
             writer.writeheader()
             f.flush()
         t0 = time.perf_counter()
         finished = 0
+        groups = RunGroups()
         with ThreadPoolExecutor(max(1, jobs)) as pool:
-            futures = {pool.submit(_run_one, s, vlm or {}): s for s in todo}
-            for fut in as_completed(futures):
-                spec = futures[fut]
-                res = fut.result()
-                inst = spec.instance
-                row = {"domain": inst.domain, "n": inst.n, "instance": inst.name, "seed": inst.seed,
-                       "method": spec.method, "timeout_s": spec.timeout, **info}  # fmt: skip
-                row.update({k: v for k, v in res.items() if k in COLUMNS})
-                row["planning_time_s"] = round(float(row.get("planning_time_s", 0.0)), 3)
-                with lock:
-                    writer.writerow(row)
-                    f.flush()
-                    finished += 1
-                if progress is not None:
-                    elapsed = time.perf_counter() - t0
-                    eta = elapsed / finished * (len(todo) - finished)
-                    progress(finished, len(todo), eta, spec, row)
+            futures = {pool.submit(_run_one, s, vlm or {}, groups): s for s in todo}
+            try:
+                for fut in as_completed(futures):
+                    spec = futures[fut]
+                    res = fut.result()
+                    inst = spec.instance
+                    row = {"domain": inst.domain, "n": inst.n, "instance": inst.name, "seed": inst.seed,
+                           "method": spec.method, "timeout_s": spec.timeout, **info}  # fmt: skip
+                    row.update({k: v for k, v in res.items() if k in COLUMNS})
+                    row["planning_time_s"] = round(float(row.get("planning_time_s", 0.0)), 3)
+                    with lock:
+                        writer.writerow(row)
+                        f.flush()
+                        finished += 1
+                    if progress is not None:
+                        elapsed = time.perf_counter() - t0
+                        eta = elapsed / finished * (len(todo) - finished)
+                        progress(finished, len(todo), eta, spec, row)
+            except BaseException:  # stopped (Ctrl-C, SIGTERM made an exception, an error): end every run
+                pool.shutdown(wait=False, cancel_futures=True)
+                groups.end_all()
+                raise
     return len(todo), skipped
