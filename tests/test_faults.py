@@ -147,6 +147,30 @@ def test_a_signal_mid_search_keeps_the_search_so_far_and_leaves_no_process(tmp_p
     assert (out / "report.html").is_file()
 
 
+def test_workers_die_with_a_solve_killed_by_sigkill(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.Popen([*KINOTAMP, "solve", "blocksworld", "--n", "8", "--workers", "2", "--out", str(out)],
+                            stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)  # fmt: skip
+    try:
+        for line in proc.stderr:
+            if re.search(r"nodes\s+3\b", line):
+                break
+        kids = _below(proc.pid)
+        assert len(kids) >= 2
+        proc.kill()  # nothing can be handled: the kernel ends the workers (PR_SET_PDEATHSIG)
+        proc.wait(10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    t = time.monotonic()
+    while kids & set(_procs()) and time.monotonic() - t < 5:
+        time.sleep(0.05)
+    assert not kids & set(_procs())
+    assert not out.exists()  # the earlier contents (none) are untouched; the staging folder ...
+    RunFolder(out).discard()  # ... of the killed run is removed by the next run on this folder
+    assert [q.name for q in tmp_path.iterdir()] == []
+
+
 def test_checkpoints_write_the_tree_during_the_search(tmp_path):
     seen = []
     planner = _planner(tmp_path, workers=1)

@@ -141,9 +141,26 @@ class LocalExpander:
 _WORKER: _Worker | None = None
 
 
-def _init_worker(scene_dict: dict, domain: str, config: MotionConfig) -> None:
+def _die_with(parent: int) -> None:
+    """Have the kernel kill this process when its parent dies (Linux; elsewhere nothing): a
+    planner killed with SIGKILL cannot end its workers, and forked workers never see the end of
+    their job queue (they hold its write end too)."""
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # the parent died before that
+        os._exit(1)
+
+
+def _init_worker(scene_dict: dict, domain: str, config: MotionConfig, parent: int | None = None) -> None:
     global _WORKER
 
+    if parent is not None:
+        _die_with(parent)
     # A forked worker inherits the caller's handlers: Ctrl-C (sent to the whole foreground
     # group) is for the planner to handle, which then ends its workers; SIGTERM ends a worker.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -185,7 +202,7 @@ class PoolExpander:
 
     def _make_pool(self) -> ProcessPoolExecutor:
         return ProcessPoolExecutor(self.workers, mp_context=self._ctx, initializer=_init_worker,
-                                   initargs=self._initargs)  # fmt: skip
+                                   initargs=(*self._initargs, os.getpid()))  # fmt: skip
 
     def pids(self) -> list[int]:
         """The worker processes' ids (made when the first jobs are submitted)."""
