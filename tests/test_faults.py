@@ -264,6 +264,22 @@ def test_a_model_decision_is_bounded_by_the_time_left(tmp_path):
     assert any("time is up" in e for e in guide.stats.errors)
 
 
+def test_hostile_model_answers_are_refused_and_the_heuristic_decides(tmp_path):
+    from kinotamp.guide.vlm import VLMGuide, parse_answer
+
+    with pytest.raises(ValueError, match="nested too deeply"):
+        parse_answer('{"node": ' + "[" * 100000 + "]" * 100000 + "}")
+    planner = _planner(tmp_path, workers=1)
+    planner.run()
+    tree = planner.tree
+    script = [{"node": ["h1"]}, {"node": {"h": 1}}, {"node": True, "reason": "x" * 10000}]
+    with ScriptedVLM(script) as srv:
+        guide = VLMGuide(VLMConfig(base_url=srv.url, model="m", retries=2))
+        choice = guide.choose_backtrack(planner.ctx, tree[len(tree) - 1], [tree[0], tree[1]], [])
+    assert choice.fallback and choice.node in (0, 1) and len(srv.requests) == 3
+    assert len(guide.stats.errors) == 3 and all(len(e) < 200 for e in guide.stats.errors)
+
+
 # -- the benchmark -----------------------------------------------------------------------------
 
 

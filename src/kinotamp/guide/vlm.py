@@ -70,9 +70,17 @@ def parse_answer(text: str) -> dict:
         data = json.loads(m.group(0))
     except json.JSONDecodeError as e:
         raise ValueError(f"the answer is not valid JSON ({e.msg}): {m.group(0)[:120]!r}") from None
+    except RecursionError:  # a hostile answer nested deeper than the parser goes
+        raise ValueError("the answer is nested too deeply to read") from None
     if not isinstance(data, dict):
         raise ValueError("the answer is not a JSON object")
     return data
+
+
+def _short(value, limit: int = 80) -> str:
+    """``repr(value)`` cut to ``limit`` characters: an answer's bad value, quoted back to it."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _tree_summary(ctx: GuideContext) -> list[dict]:
@@ -196,7 +204,7 @@ class VLMGuide:
         def validate(data: dict) -> int:
             i = data.get("choice")
             if not isinstance(i, int) or isinstance(i, bool) or not 0 <= i < len(children):
-                raise ValueError(f"'choice' must be an integer from 0 to {len(children) - 1}, got {i!r}")
+                raise ValueError(f"'choice' must be an integer from 0 to {len(children) - 1}, got {_short(i)}")
             return i
 
         messages = [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}]
@@ -226,10 +234,10 @@ class VLMGuide:
 
         def validate(data: dict) -> HybridNode:
             name = data.get("node")
-            if isinstance(name, int):
+            if isinstance(name, int) and not isinstance(name, bool):
                 name = f"h{name}"
-            if name not in names:
-                raise ValueError(f"'node' must name one of the listed nodes, got {name!r}")
+            if not isinstance(name, str) or name not in names:  # a list or an object is no name either
+                raise ValueError(f"'node' must name one of the listed nodes, got {_short(name)}")
             return names[name]
 
         messages = [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}]
