@@ -11,10 +11,13 @@
 - ``llm3``: after LLM^3 (needs an endpoint): the model proposes the whole action sequence with a
   placement position for every put-down; the actions are refined and executed in order; on a
   failure the violation is fed back as text and the model re-plans from the failed step.
+
+Every method fills the counting columns with the same meaning (see :class:`MethodResult`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from dataclasses import dataclass, field
@@ -26,7 +29,8 @@ from kinotamp.errors import GuideError
 from kinotamp.motion.feedback import ViolationKind
 from kinotamp.motion.refine import STAGES
 
-__all__ = ["METHODS", "MethodResult", "run_method", "needs_endpoint", "endpoint_missing"]
+__all__ = ["METHODS", "MethodResult", "run_method", "needs_endpoint", "endpoint_missing", "method_config",
+           "method_config_hash"]
 
 METHODS = ("ours", "ours-bfs", "ours-vlm", "sequencing-first", "llm3")
 GUIDE = {"ours": "heuristic", "ours-bfs": "bfs", "ours-vlm": "vlm"}
@@ -52,8 +56,38 @@ def endpoint_missing(vlm: VLMConfig) -> str | None:
     return f"it needs a model endpoint: {ENDPOINT_HELP}"
 
 
+def method_config(method: str, seed: int, timeout: float, vlm: VLMConfig) -> PlannerConfig:
+    """The planner configuration a method runs with (the baselines use its k, retries and motion
+    settings; only the model methods use ``vlm``)."""
+    if method not in METHODS:
+        raise ValueError(f"unknown method '{method}'; valid: {', '.join(METHODS)}")
+    model = dataclasses.replace(vlm, api_key=None) if needs_endpoint(method) else VLMConfig()
+    return PlannerConfig(seed=seed, timeout=timeout, workers=1, guide=GUIDE.get(method, "heuristic"), vlm=model)
+
+
+def method_config_hash(method: str, timeout: float, vlm: VLMConfig) -> str:
+    """The hash of (method, its configuration without the seed and the API key): two rows with the
+    same hash ran the same planner with the same settings."""
+    from kinotamp.bench.provenance import config_hash
+
+    cfg = method_config(method, 0, timeout, vlm)
+    return config_hash({"method": method, "config": dataclasses.asdict(cfg)})
+
+
 @dataclass(slots=True)
 class MethodResult:
+    """One method's run. The counts mean the same for every method:
+
+    - ``nodes``: hybrid states reached (the initial one and one per feasible refinement kept);
+    - ``refinements``: refinement attempts (each samples, plans and simulates one action);
+    - ``retries``: further rounds of attempts at the same state after a round found no feasible
+      successor (for the baselines: attempts at an action after its first failed one);
+    - ``backtracks``: times the search went back to an earlier state than the one it was at
+      (for sequencing-first: skeletons dropped to start the next one from the initial state; for
+      llm3: re-plans after a failed step);
+    - ``actions``: actions in the plan found (0 when none).
+    """
+
     success: bool
     status: str
     planning_time: float
@@ -66,35 +100,43 @@ class MethodResult:
     guide_calls: int = 0
     detail: str = ""
     solution: dict | None = None  # the solution.json document of a solved run, for its replay
+    refinements: int = 0
+    documents: dict[str, str] = field(default_factory=dict)  # run-folder file name -> text (tree.json, ...)
 
 
 def run_method(method: str, domain_file, problem_file, scene, seed: int, timeout: float, vlm: VLMConfig) -> MethodResult:
     if method in GUIDE:
         return _ours(method, domain_file, problem_file, scene, seed, timeout, vlm)
+    cfg = method_config(method, seed, timeout, vlm)
     if method == "sequencing-first":
-        return _sequencing_first(domain_file, problem_file, scene, seed, timeout)
+        return _sequencing_first(domain_file, problem_file, scene, cfg)
     if method == "llm3":
-        return _llm3(domain_file, problem_file, scene, seed, timeout, vlm)
+        return _llm3(domain_file, problem_file, scene, cfg, vlm)
     raise ValueError(f"unknown method '{method}'; valid: {', '.join(METHODS)}")
 
 
 def _ours(method, domain_file, problem_file, scene, seed, timeout, vlm) -> MethodResult:
     from kinotamp.search.planner import solve
 
-    cfg = PlannerConfig(seed=seed, timeout=timeout, workers=1, guide=GUIDE[method], vlm=vlm)
+    cfg = dataclasses.replace(method_config(method, seed, timeout, vlm), vlm=vlm)
     sol = solve(domain_file, problem_file, scene=scene, config=cfg)
     st = sol.stats
+    doc = sol.to_dict()
+    documents = {"solution.json": json.dumps(doc, indent=1), "tree.json": sol.tree.to_json(),
+                 "graph.json": sol.graph.to_json(),
+                 "stats.json": json.dumps({"status": sol.status.value, **st.to_dict()}, indent=1)}  # fmt: skip
     return MethodResult(
         sol.solved, sol.status.value, st.wall, st.nodes, st.retries, st.backtracks, len(sol.steps),
         dict(st.violations), dict(st.stages), int(st.guide.get("calls", 0)),
-        "" if sol.solved else "missing " + " ".join(sol.goal_missing), sol.to_dict() if sol.solved else None,
+        "" if sol.solved else "missing " + " ".join(sol.goal_missing), doc if sol.solved else None,
+        st.refinements, documents,
     )  # fmt: skip
 
 
 class _Refining:
     """Shared set-up of the baselines: the task, the world, a refiner, and stage clocks."""
 
-    def __init__(self, domain_file, problem_file, scene, seed: int) -> None:
+    def __init__(self, domain_file, problem_file, scene, cfg: PlannerConfig) -> None:
         from kinotamp.domains.registry import check_scene_against, domain_for_pddl, get_binding
         from kinotamp.search.expand import _Worker
         from kinotamp.symbolic.pddl import load_task
@@ -106,12 +148,13 @@ class _Refining:
         self.domain = domain_for_pddl(self.task.domain_name, scene.domain)
         self.binding = get_binding(self.domain)
         self.world = World(scene)
-        self.worker = _Worker(self.world, self.binding, PlannerConfig().motion)
+        self.worker = _Worker(self.world, self.binding, cfg.motion)
         self.x0 = self.world.snapshot()
-        self.seed = seed
+        self.seed = cfg.seed
         self.stages = dict.fromkeys(("setup", "symbolic", *STAGES, "guide"), 0.0)
         self.violations = {k.value: 0 for k in ViolationKind}
         self.refinements = 0
+        self.feasible = 0  # refinements that reached a new state
         self.scene = scene
         self.stages["setup"] = time.perf_counter() - self.t0
 
@@ -127,6 +170,7 @@ class _Refining:
         for k, v in out.refinement.times.items():
             self.stages[k] += v
         if out.ok:
+            self.feasible += 1
             self.last = out.refinement
             return nxt, out.snapshot, None
         self.violations[out.refinement.violation.kind.value] += 1
@@ -148,17 +192,34 @@ class _Refining:
     def elapsed(self) -> float:
         return time.perf_counter() - self.t0
 
+    def result(self, success: bool, status: str, retries: int, backtracks: int, actions: int, guide_calls: int,
+               detail: str = "", steps: list | None = None) -> MethodResult:  # fmt: skip
+        """The counts of :class:`MethodResult`, with a stats.json (and solution.json if solved)."""
+        sol = self.solution(steps) if success else None
+        res = MethodResult(success, status, self.elapsed(), 1 + self.feasible, retries, backtracks, actions,
+                           self.violations, self.stages, guide_calls, detail, sol, self.refinements)  # fmt: skip
+        stats = {"status": status, "wall_s": round(res.planning_time, 4), "nodes": res.nodes,
+                 "refinements": res.refinements, "feasible_refinements": self.feasible, "retries": retries,
+                 "backtracks": backtracks, "violations": dict(self.violations),
+                 "stages_s": {k: round(v, 4) for k, v in self.stages.items()}, "detail": detail}  # fmt: skip
+        res.documents["stats.json"] = json.dumps(stats, indent=1)
+        if sol is not None:
+            res.documents["solution.json"] = json.dumps(sol, indent=1)
+        return res
 
-def _sequencing_first(domain_file, problem_file, scene, seed, timeout, retries: int = 5) -> MethodResult:
+
+def _sequencing_first(domain_file, problem_file, scene, cfg: PlannerConfig) -> MethodResult:
     from kinotamp.symbolic.topk import plan_topk
 
-    r = _Refining(domain_file, problem_file, scene, seed)
+    timeout, retries = cfg.timeout, cfg.retries
+    r = _Refining(domain_file, problem_file, scene, cfg)
     t = time.perf_counter()
-    top = plan_topk(domain_file, problem_file, k=30, timeout=60)
+    top = plan_topk(domain_file, problem_file, k=cfg.k, timeout=cfg.topk_timeout)
     top.raise_for_status()
     r.stages["symbolic"] += time.perf_counter() - t
     skeletons = sorted(range(len(top.plans)), key=lambda i: (top.costs[i], i))
     tried = 0
+    retries_done = 0
     for si in skeletons:
         if r.elapsed() > timeout:
             break
@@ -171,6 +232,7 @@ def _sequencing_first(domain_file, problem_file, scene, seed, timeout, retries: 
                 if r.elapsed() > timeout:
                     ok = False
                     break
+                retries_done += int(attempt > 0)
                 nxt, nsnap, _ = r.refine(snap, state, action, attempt, key=1000 * si + step)
                 if nxt is not None:
                     state, snap = nxt, nsnap
@@ -181,11 +243,10 @@ def _sequencing_first(domain_file, problem_file, scene, seed, timeout, retries: 
             if not ok:
                 break
         if ok and r.task.is_goal(state) and r.goal_reached(state, snap):
-            return MethodResult(True, "solved", r.elapsed(), r.refinements, 0, tried - 1, len(top.plans[si]),
-                                r.violations, r.stages, 0, solution=r.solution(steps))  # fmt: skip
+            return r.result(True, "solved", retries_done, tried - 1, len(top.plans[si]), 0,
+                            f"skeleton {tried} of {len(top.plans)}", steps)  # fmt: skip
     status = "timeout" if r.elapsed() > timeout else "exhausted"
-    return MethodResult(False, status, r.elapsed(), r.refinements, 0, tried, 0, r.violations, r.stages, 0,
-                        f"{tried} of {len(top.plans)} skeletons tried")  # fmt: skip
+    return r.result(False, status, retries_done, max(0, tried - 1), 0, 0, f"{tried} of {len(top.plans)} skeletons tried")
 
 
 LLM3_PROMPT = """You plan for a robot arm. Domain (PDDL):
@@ -200,7 +261,7 @@ from the current state to the goal; give "xy" for every put-down on the table (w
 centre should go).{feedback}"""
 
 
-def _llm3(domain_file, problem_file, scene, seed, timeout, vlm: VLMConfig, replans: int = 10) -> MethodResult:
+def _llm3(domain_file, problem_file, scene, pcfg: PlannerConfig, vlm: VLMConfig, replans: int = 10) -> MethodResult:
     """The model proposes action sequences with placement positions, and re-plans on failures."""
     from pathlib import Path
 
@@ -213,7 +274,8 @@ def _llm3(domain_file, problem_file, scene, seed, timeout, vlm: VLMConfig, repla
     from openai import OpenAI
 
     client = OpenAI(base_url=cfg.base_url, api_key=cfg.api_key or "not-needed", timeout=cfg.timeout, max_retries=0)
-    r = _Refining(domain_file, problem_file, scene, seed)
+    timeout = pcfg.timeout
+    r = _Refining(domain_file, problem_file, scene, pcfg)
     dom_text, prob_text = Path(domain_file).read_text(), Path(problem_file).read_text()
     state, snap = r.task.init, r.x0
     feedback = ""
@@ -253,12 +315,10 @@ def _llm3(domain_file, problem_file, scene, seed, timeout, vlm: VLMConfig, repla
             done.append(action)
             steps.append((action, r.last))
         if failed is None and r.task.is_goal(state) and r.goal_reached(state, snap):
-            return MethodResult(True, "solved", r.elapsed(), r.refinements, 0, calls - 1, len(done), r.violations,
-                                r.stages, calls, solution=r.solution(steps))  # fmt: skip
+            return r.result(True, "solved", 0, calls - 1, len(done), calls, steps=steps)
         feedback = f"\nThe last plan failed ({failed or 'it did not reach the goal'}). Plan again from the current state."
     status = "timeout" if r.elapsed() > timeout else "exhausted"
-    return MethodResult(False, status, r.elapsed(), r.refinements, 0, calls, len(done), r.violations, r.stages, calls,
-                        feedback.strip()[:200])  # fmt: skip
+    return r.result(False, status, 0, max(0, calls - 1), 0, calls, feedback.strip()[:200])
 
 
 def _llm3_refine(r: _Refining, snap, state, action: str, xy, key: int):
