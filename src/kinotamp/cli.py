@@ -250,10 +250,13 @@ def build_parser() -> argparse.ArgumentParser:
         "bench",
         help="run the paper's benchmark protocol, or report on its results",
         description="Run domains x n x instances x methods, one process per run with a hard time limit, in "
-        "parallel; append one row per run to DIR/results.csv (rows already there are not run again), then "
+        "parallel (local processes, or Ray tasks with --executor ray); append one row per run to DIR/results.csv "
+        "(rows already there are not run again; each with the commit, the configuration's hash and the versions) "
+        "and keep each run's folder under DIR/runs/DOMAIN/INSTANCE/METHOD, then "
         "write DIR/table.md (laid out like the paper's Table I, the paper's numbers beside ours) and DIR/plot.png. "
         "'kinotamp bench report CSV' writes the table and the plot for an existing results file.",
         epilog="examples:\n  kinotamp bench --domain blocksworld --n 3 --instances 2 --methods ours --out out/bench\n"
+        "  kinotamp bench --domain blocksworld --n 3 --instances 2 --executor ray --jobs 2 --out out/bench-ray\n"
         "  kinotamp bench report out/bench/results.csv --out out/bench\n\n" + EXIT_CODES_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -271,7 +274,14 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--methods", default="ours,ours-bfs,sequencing-first",
                     help="comma-separated: ours, ours-bfs, ours-vlm, sequencing-first, llm3")  # fmt: skip
     be.add_argument("--timeout", type=_positive_float, default=600.0, metavar="S", help="per run (default 600)")
-    be.add_argument("--jobs", type=_positive_int, help="runs in parallel (default: one per core)")
+    be.add_argument("--jobs", type=_positive_int,
+                    help="runs in parallel (default: one per core; with --executor ray --address: the cluster's CPUs)")
+    be.add_argument("--executor", choices=("local", "ray"), default="local",
+                    help="local: processes on this machine (default); ray: Ray tasks, one worker process each, on "
+                         "a local Ray runtime or the cluster at --address (needs pip install -e '.[ray]')")
+    be.add_argument("--address", metavar="ADDR",
+                    help="with --executor ray: a running cluster's head, HOST:PORT (of 'ray start --head'), "
+                         "ray://HOST:PORT or auto (default: start a local Ray runtime for the sweep)")
     be.add_argument("--robustness", type=_nonneg_int, default=0, metavar="N",
                     help="replay every solved plan N more times under random perturbations and record the "
                          "fraction that reach the goal (default 0: none)")  # fmt: skip
@@ -581,7 +591,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     import os
 
     from kinotamp.bench.methods import METHODS, endpoint_missing, needs_endpoint
-    from kinotamp.bench.runner import RunSpec, default_instances_dir, generated_instances, paper_instances, run_benchmark
+    from kinotamp.bench.runner import (
+        RunSpec,
+        check_results_file,
+        default_instances_dir,
+        generated_instances,
+        paper_instances,
+        run_benchmark,
+    )
     from kinotamp.config import VLMConfig
 
     paper_csv = args.paper or (args.instances_dir or default_instances_dir()) / "table1.csv"
@@ -618,21 +635,42 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     Perturbation.parse(args.perturb)  # refused here, before any run, if malformed
     specs = [RunSpec(i, m, args.timeout, args.robustness, args.perturb) for i in instances for m in methods]
-    jobs = args.jobs or os.cpu_count() or 1
     csv_path = args.out / "results.csv"
-    print(f"benchmark   {len(specs)} runs ({len(instances)} instances x {len(methods)} methods), {jobs} at a time, "
-          f"timeout {args.timeout:g} s -> {csv_path}", file=sys.stderr)  # fmt: skip
+    check_results_file(csv_path)  # before any cluster is started or reached
+    if args.address and args.executor != "ray":
+        raise _BadOutput("--address goes with --executor ray")
+    t0 = time.perf_counter()
+    if args.executor == "ray":
+        from kinotamp.bench.executors import RayExecutor
+
+        executor = RayExecutor(args.address, args.jobs)
+        where = f"Ray {'local runtime' if args.address is None else 'cluster at ' + args.address}"
+    else:
+        from kinotamp.bench.executors import LocalExecutor
+
+        executor = LocalExecutor(args.jobs or os.cpu_count() or 1)
+        where = "local processes"
+    print(f"benchmark   {len(specs)} runs ({len(instances)} instances x {len(methods)} methods), {executor.slots} at "
+          f"a time on {where}, timeout {args.timeout:g} s -> {csv_path}", file=sys.stderr)  # fmt: skip
 
     def progress(done: int, total: int, eta: float, spec, row) -> None:
         bar = "#" * int(30 * done / total) + "." * (30 - int(30 * done / total))
         print(f"[{bar}] {done}/{total} ETA {eta / 60:5.1f} min  {spec.instance.name} {spec.method}: "
               f"{row.get('status')} {float(row.get('planning_time_s', 0)):.1f} s", file=sys.stderr, flush=True)  # fmt: skip
 
-    ran, skipped = run_benchmark(specs, csv_path, jobs, vlm, progress)
+    t1 = time.perf_counter()
+    try:
+        ran, skipped = run_benchmark(specs, csv_path, executor.slots, vlm, progress, executor)
+    finally:
+        t2 = time.perf_counter()
+        executor.close()
+    wall = time.perf_counter() - t0
     table, png = _bench_report(csv_path, args.out, paper_csv)
     print(table.read_text(), end="")
     print(f"runs        {ran} run now, {skipped} already in {csv_path}")
-    print(f"wrote       {csv_path}, {table} and {png}")
+    print(f"wall        {wall:.1f} s on {where}: {t2 - t1:.1f} s running trials, {wall - (t2 - t1):.1f} s starting "
+          "and stopping the executor")  # fmt: skip
+    print(f"wrote       {csv_path}, {table}, {png} and {args.out / 'runs'}/")
     return ExitCode.OK
 
 

@@ -1,40 +1,45 @@
 """The benchmark protocol: domains x n x instances x methods, one process per run.
 
 Each run is its own ``python -m kinotamp.bench.worker`` process with a hard time limit (the
-planner's timeout plus a grace period, then it is killed); runs go in parallel up to ``jobs``.
-Every finished run appends one row to the CSV at once, so an interrupted benchmark resumes where
-it stopped: rows already in the file are not run again.
+planner's timeout plus a grace period, then its process group and every process below it are
+killed), started by an executor (:mod:`kinotamp.bench.executors`): local processes, ``jobs`` at a
+time, or Ray tasks on a cluster. Every finished run appends one row to the CSV at once (with the
+commit, the configuration's hash and the versions that produced it) and keeps its run folder
+under ``runs/``, so an interrupted benchmark resumes where it stopped: rows already in the file
+are not run again.
 """
 
 from __future__ import annotations
 
 import csv
 import json
-import os
-import platform
-import subprocess
-import sys
-import threading
+import shutil
+import tempfile
 import time
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from kinotamp.bench.errors import BenchError
+from kinotamp.bench.provenance import PROVENANCE_COLUMNS, provenance
+from kinotamp.bench.trial import GRACE, REPLAY_GRACE, TrialJob
 from kinotamp.errors import ConfigError
 from kinotamp.motion.feedback import ViolationKind
 
-__all__ = ["Instance", "RunSpec", "COLUMNS", "paper_instances", "generated_instances", "run_benchmark", "machine"]
+if TYPE_CHECKING:
+    from kinotamp.bench.executors import Executor
+
+__all__ = ["Instance", "RunSpec", "COLUMNS", "paper_instances", "generated_instances", "run_benchmark", "machine",
+           "check_results_file", "run_folder", "trial_job", "GRACE", "REPLAY_GRACE"]  # fmt: skip
 
 STAGE_COLUMNS = ("symbolic", "sampling", "ik", "collision", "motion_planning", "timing", "simulation", "guide")
 COLUMNS = (
-    "domain", "n", "instance", "seed", "method", "success", "status", "planning_time_s", "nodes", "retries",
-    "backtracks", "actions", *(f"viol_{k.value}" for k in ViolationKind), *(f"t_{s}_s" for s in STAGE_COLUMNS),
-    "guide_calls", "timeout_s", "replay_ok", "replay_s", "robustness", "detail", "machine", "cpus", "python", "kinotamp", "mujoco", "ompl",
+    "domain", "n", "instance", "seed", "method", "success", "status", "planning_time_s", "nodes", "refinements",
+    "retries", "backtracks", "actions", *(f"viol_{k.value}" for k in ViolationKind),
+    *(f"t_{s}_s" for s in STAGE_COLUMNS), "guide_calls", "timeout_s", "replay_ok", "replay_violation", "replay_s",
+    "robustness", "detail", "run_dir", "executor", *PROVENANCE_COLUMNS,
 )  # fmt: skip
-GRACE = 60.0  # s a run may overrun its planner timeout before it is killed (the replay included)
-REPLAY_GRACE = 20.0  # s more per perturbed replay
 
 
 def default_instances_dir() -> Path:
@@ -117,22 +122,29 @@ def generated_instances(domain: str, ns, count: int, folder: Path, extra_distrac
 
 
 def machine() -> dict:
-    def v(dist: str) -> str:
-        try:
-            return metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            return ""
+    """The provenance of this process (commit, versions, machine), as a row records it."""
+    return provenance()
 
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"machine": cpu, "cpus": os.cpu_count(), "python": platform.python_version(), "kinotamp": v("kinotamp"),
-            "mujoco": v("mujoco"), "ompl": v("ompl")}  # fmt: skip
+
+def read_header(csv_path: Path) -> list[str]:
+    with csv_path.open(newline="") as f:
+        return next(csv.reader(f), [])
+
+
+def check_results_file(csv_path: Path) -> None:
+    """Refuse to append to a results file whose columns are not :data:`COLUMNS` (one written by
+    another version): its rows are kept as they are, and the sweep goes to a new folder."""
+    if not csv_path.is_file() or csv_path.stat().st_size == 0:
+        return
+    header = read_header(csv_path)
+    if tuple(header) == COLUMNS:
+        return
+    missing = [c for c in COLUMNS if c not in header]
+    extra = [c for c in header if c not in COLUMNS]
+    what = "; ".join(x for x in (f"missing {', '.join(missing)}" if missing else "",
+                                 f"extra {', '.join(extra)}" if extra else "") if x) or "columns in another order"
+    raise BenchError(f"{csv_path}: written by another version of kinotamp bench ({what}); its rows are left as "
+                     "they are: give a new --out DIR (or 'kinotamp bench report' it)")  # fmt: skip
 
 
 def _done_keys(csv_path: Path) -> set[tuple]:
@@ -142,24 +154,42 @@ def _done_keys(csv_path: Path) -> set[tuple]:
         return {(r["domain"], r["n"], r["instance"], r["seed"], r["method"]) for r in csv.DictReader(f)}
 
 
-def _run_one(spec: RunSpec, vlm: dict) -> dict:
+def run_folder(out: Path, spec: RunSpec) -> Path:
+    """``out/runs/<domain>/<instance>/<method>``: where a trial's run folder is kept."""
+    return Path(out) / "runs" / spec.instance.domain / spec.instance.name / spec.method
+
+
+def trial_job(spec: RunSpec, vlm: dict | None = None) -> TrialJob:
+    """The job of ``spec``: the instance's texts, so that it runs the same on any machine."""
+    from kinotamp.bench.methods import method_config_hash
+    from kinotamp.config import VLMConfig
+
     inst = spec.instance
-    job = {"method": spec.method, "domain_file": inst.domain_file, "problem_file": inst.problem_file,
-           "scene_file": inst.scene_file, "seed": inst.seed, "timeout": spec.timeout, "vlm": vlm,
-           "robustness": spec.robustness, "perturb": spec.perturb}  # fmt: skip
-    t0 = time.perf_counter()
-    env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
-    try:
-        p = subprocess.run([sys.executable, "-m", "kinotamp.bench.worker"], input=json.dumps(job), capture_output=True,
-                           text=True, timeout=spec.timeout + GRACE + spec.robustness * REPLAY_GRACE, env=env)  # fmt: skip
-        lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
-        if p.returncode != 0 or not lines:
-            err = (p.stderr.strip().splitlines() or ["no output"])[-1]
-            return {"success": False, "status": "error", "planning_time_s": time.perf_counter() - t0, "detail": err[:300]}
-        return json.loads(lines[-1])
-    except subprocess.TimeoutExpired:
-        return {"success": False, "status": "killed", "planning_time_s": time.perf_counter() - t0,
-                "detail": f"killed after {spec.timeout + GRACE + spec.robustness * REPLAY_GRACE:.0f} s"}  # fmt: skip
+
+    def text(path: str) -> str:
+        try:
+            return Path(path).read_text(encoding="utf-8")
+        except OSError as e:
+            raise BenchError(f"{path}: cannot read the instance of {inst.name}: {e.strerror or e}") from None
+
+    return TrialJob(spec.method, inst.seed, spec.timeout, text(inst.domain_file), text(inst.problem_file),
+                    text(inst.scene_file), spec.robustness, spec.perturb, dict(vlm or {}),
+                    method_config_hash(spec.method, spec.timeout, VLMConfig(**(vlm or {}))))  # fmt: skip
+
+
+def _keep_run(folder: Path, files: dict[str, bytes]) -> None:
+    """Write a trial's run folder: into a fresh sibling first, then in place of an older one."""
+    if not files:
+        return
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+    for name, data in files.items():
+        path = tmp / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
+    if folder.exists():
+        shutil.rmtree(folder)
+    tmp.rename(folder)
 
 
 def run_benchmark(
@@ -168,15 +198,23 @@ def run_benchmark(
     jobs: int,
     vlm: dict | None = None,
     progress: Callable[[int, int, float, RunSpec, dict], None] | None = None,
+    executor: Executor | None = None,
 ) -> tuple[int, int]:
-    """Run every spec not yet in ``csv_path``; returns (runs done now, runs skipped as done)."""
+    """Run every spec not yet in ``csv_path`` on ``executor`` (default: ``jobs`` local processes)
+    and keep each trial's run folder under ``runs/`` beside ``csv_path`` (:func:`run_folder`);
+    returns (runs done now, runs skipped as done). Each row is written and flushed as its trial
+    finishes, after its run folder."""
+    from kinotamp.bench.executors import LocalExecutor
+
     csv_path = Path(csv_path)
+    check_results_file(csv_path)
     csv_path.parent.mkdir(parents=True, exist_ok=True)
+    out = csv_path.parent
     done = _done_keys(csv_path)
     todo = [s for s in specs if s.key not in done]
     skipped = len(specs) - len(todo)
-    info = machine()
-    lock = threading.Lock()
+    trial_jobs = [trial_job(s, vlm) for s in todo]
+    executor = executor or LocalExecutor(jobs)
     new_file = not csv_path.is_file() or csv_path.stat().st_size == 0
     with csv_path.open("a", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
@@ -185,22 +223,25 @@ def run_benchmark(
             f.flush()
         t0 = time.perf_counter()
         finished = 0
-        with ThreadPoolExecutor(max(1, jobs)) as pool:
-            futures = {pool.submit(_run_one, s, vlm or {}): s for s in todo}
-            for fut in as_completed(futures):
-                spec = futures[fut]
-                res = fut.result()
-                inst = spec.instance
-                row = {"domain": inst.domain, "n": inst.n, "instance": inst.name, "seed": inst.seed,
-                       "method": spec.method, "timeout_s": spec.timeout, **info}  # fmt: skip
-                row.update({k: v for k, v in res.items() if k in COLUMNS})
-                row["planning_time_s"] = round(float(row.get("planning_time_s", 0.0)), 3)
-                with lock:
-                    writer.writerow(row)
-                    f.flush()
-                    finished += 1
-                if progress is not None:
-                    elapsed = time.perf_counter() - t0
-                    eta = elapsed / finished * (len(todo) - finished)
-                    progress(finished, len(todo), eta, spec, row)
+        for i, res in executor.run(trial_jobs):
+            spec = todo[i]
+            inst = spec.instance
+            folder = run_folder(out, spec)
+            row = {"domain": inst.domain, "n": inst.n, "instance": inst.name, "seed": inst.seed,
+                   "method": spec.method, "timeout_s": spec.timeout, "executor": executor.name}  # fmt: skip
+            row.update({k: v for k, v in res.row.items() if k in COLUMNS and k not in row})
+            row["planning_time_s"] = round(float(row.get("planning_time_s", 0.0)), 3)
+            try:
+                _keep_run(folder, res.files)
+                row["run_dir"] = str(folder.relative_to(out)) if res.files else ""
+            except OSError as e:
+                row["run_dir"] = ""
+                row["detail"] = f"{row.get('detail', '')} (run folder not kept: {e.strerror or e})".strip()
+            writer.writerow(row)
+            f.flush()
+            finished += 1
+            if progress is not None:
+                elapsed = time.perf_counter() - t0
+                eta = elapsed / finished * (len(todo) - finished)
+                progress(finished, len(todo), eta, spec, row)
     return len(todo), skipped

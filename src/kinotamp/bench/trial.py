@@ -1,0 +1,113 @@
+"""One benchmark trial, wherever it runs: a job that carries everything the trial needs, and the
+function that runs it as its own ``python -m kinotamp.bench.worker`` process with a hard limit.
+
+The job holds the instance's texts rather than paths, and the trial returns its run folder's
+files rather than writing them in place, so that a trial runs the same on this machine (the local
+executor) and on any node of a Ray cluster; the driver writes the rows and the folders.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from kinotamp.bench.procs import kill_tree
+from kinotamp.bench.provenance import provenance
+
+__all__ = ["TrialJob", "TrialResult", "run_trial", "GRACE", "REPLAY_GRACE"]
+
+GRACE = 60.0  # s a run may overrun its planner timeout before it is killed (the replay included)
+REPLAY_GRACE = 20.0  # s more per perturbed replay
+
+
+@dataclass(frozen=True, slots=True)
+class TrialJob:
+    """One (instance, method) trial and the texts of its domain, problem and scene."""
+
+    method: str
+    seed: int
+    timeout: float
+    domain_pddl: str
+    problem_pddl: str
+    scene_json: str
+    robustness: int = 0
+    perturb: str = ""
+    vlm: dict = field(default_factory=dict)
+    config_hash: str = ""
+
+    @property
+    def limit(self) -> float:
+        """The hard wall-clock limit of the trial's process (s)."""
+        return self.timeout + GRACE + self.robustness * REPLAY_GRACE
+
+
+@dataclass(frozen=True, slots=True)
+class TrialResult:
+    """A trial's row fields (the worker's, or what went wrong, plus provenance) and its run folder
+    (relative path -> bytes)."""
+
+    row: dict
+    files: dict[str, bytes]
+    wall: float  # s the trial's process ran
+
+
+def _signal_name(code: int) -> str:
+    try:
+        return f" ({signal.Signals(-code).name})" if code < 0 else ""
+    except ValueError:
+        return ""
+
+
+def run_trial(job: TrialJob) -> TrialResult:
+    """Run ``job`` in its own process group, kill the group and every process below it at
+    ``job.limit`` (the K* planner included), and return the row and the run folder."""
+    with tempfile.TemporaryDirectory(prefix="kinotamp-trial-") as tmp:
+        inp, run = Path(tmp) / "in", Path(tmp) / "run"
+        inp.mkdir()
+        (inp / "domain.pddl").write_text(job.domain_pddl, encoding="utf-8")
+        (inp / "problem.pddl").write_text(job.problem_pddl, encoding="utf-8")
+        (inp / "scene.json").write_text(job.scene_json, encoding="utf-8")
+        worker_job = {"method": job.method, "domain_file": str(inp / "domain.pddl"),
+                      "problem_file": str(inp / "problem.pddl"), "scene_file": str(inp / "scene.json"),
+                      "seed": job.seed, "timeout": job.timeout, "vlm": job.vlm, "robustness": job.robustness,
+                      "perturb": job.perturb, "run_dir": str(run)}  # fmt: skip
+        env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+        t0 = time.perf_counter()
+        proc = subprocess.Popen([sys.executable, "-m", "kinotamp.bench.worker"], stdin=subprocess.PIPE,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                                start_new_session=True)  # fmt: skip
+        try:
+            out, err = proc.communicate(json.dumps(worker_job), timeout=job.limit)
+            killed = False
+        except subprocess.TimeoutExpired:
+            kill_tree(proc.pid)
+            out, err = proc.communicate()
+            killed = True
+        finally:
+            try:  # anything left in its group (refinement workers of a crashed run)
+                os.killpg(proc.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+        wall = time.perf_counter() - t0
+        lines = [ln for ln in out.splitlines() if ln.startswith("{")]
+        if killed:
+            row = {"success": False, "status": "killed", "planning_time_s": wall,
+                   "detail": f"killed after {job.limit:.0f} s (the process group and every process below it)"}
+        elif proc.returncode != 0 or not lines:
+            last = (err.strip().splitlines() or ["no output"])[-1]
+            row = {"success": False, "status": "error", "planning_time_s": wall,
+                   "detail": f"worker exited with code {proc.returncode}{_signal_name(proc.returncode)}: {last}"[:300]}
+        else:
+            row = json.loads(lines[-1])
+        files = {str(p.relative_to(run)): p.read_bytes() for p in sorted(run.rglob("*")) if p.is_file()} \
+            if run.is_dir() else {}  # fmt: skip
+    row.update(provenance())
+    row["config_hash"] = job.config_hash
+    return TrialResult(row, files, wall)
