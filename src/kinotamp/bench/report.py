@@ -1,16 +1,22 @@
-"""The benchmark's report: a markdown table laid out like the paper's Table I, and a plot.
+"""The benchmark's report: markdown tables and a plot.
 
-Per method, domain and n: the success rate (%) and the mean planning time over the successful
-runs ("Timeout" when none succeeded), with the paper's own numbers beside ours.
+Per method, domain and n: the successes out of the runs, the median and the interquartile range
+of the planning time over the successful runs, and why the others failed (the run's status, and
+for a plan that failed its replay, the replay's violation); then the success rate and the mean
+beside the paper's Table I (which gives means only), the refinement failures met in the search
+by category, and robustness where measured. The plot shows every run's time and the spread.
 """
 
 from __future__ import annotations
 
 import csv
-from collections import defaultdict
+from collections import Counter, defaultdict
+from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["summarise", "markdown_table", "plot", "read_rows", "read_paper"]
+import numpy as np
+
+__all__ = ["Cell", "summarise", "markdown_table", "plot", "read_rows", "read_paper", "failure_cause"]
 
 ORDER = ("ours", "ours-vlm", "ours-bfs", "sequencing-first", "llm3")
 PAPER_NAMES = {"ours": "Ours (paper, GPT-4o)", "ours-bfs": "Ours w/o VLM backtrack (paper)",
@@ -31,37 +37,115 @@ def read_paper(path: str | Path) -> dict:
     return out
 
 
-def summarise(rows: list[dict]) -> dict:
-    """(method, domain, n) -> (runs, successes, success %, mean time of successes or None, median)."""
+def _solved(r: dict) -> bool:
+    return r.get("success") in ("True", "true", "1", True)
+
+
+def failure_cause(row: dict) -> str | None:
+    """Why a run failed, as the tables count it: its status (timeout, exhausted, killed, error,
+    ...), or "replay <category>" for a plan that failed its replay; None for a success."""
+    if _solved(row):
+        return None
+    status = row.get("status") or "unknown"
+    if status == "replay_failed":
+        return "replay " + (row.get("replay_violation") or "violation")
+    return status
+
+
+@dataclass(frozen=True, slots=True)
+class Cell:
+    """The runs of one (method, domain, n)."""
+
+    runs: int
+    times: tuple[float, ...]  # planning times of the successful runs, ascending
+    failures: dict[str, int] = field(default_factory=dict)  # failure cause -> runs
+    violations: dict[str, int] = field(default_factory=dict)  # refinement failures by category, all runs
+
+    @property
+    def successes(self) -> int:
+        return len(self.times)
+
+    @property
+    def rate(self) -> float:
+        return 100.0 * self.successes / self.runs if self.runs else 0.0
+
+    @property
+    def mean(self) -> float | None:
+        return float(np.mean(self.times)) if self.times else None
+
+    @property
+    def median(self) -> float | None:
+        return float(np.median(self.times)) if self.times else None
+
+    @property
+    def iqr(self) -> tuple[float, float] | None:
+        """(25th, 75th percentile) of the successful runs' planning times."""
+        if not self.times:
+            return None
+        q1, q3 = np.percentile(self.times, [25, 75])
+        return float(q1), float(q3)
+
+
+def summarise(rows: list[dict]) -> dict[tuple[str, str, int], Cell]:
+    """(method, domain, n) -> :class:`Cell`."""
     groups: dict = defaultdict(list)
     for r in rows:
         groups[(r["method"], r["domain"], int(r["n"]))].append(r)
     out = {}
     for key, rs in groups.items():
-        ok = [float(r["planning_time_s"]) for r in rs if r["success"] in ("True", "true", "1")]
-        mean = sum(ok) / len(ok) if ok else None
-        med = sorted(ok)[len(ok) // 2] if ok else None
-        out[key] = (len(rs), len(ok), 100.0 * len(ok) / len(rs), mean, med)
+        times = tuple(sorted(float(r["planning_time_s"]) for r in rs if _solved(r)))
+        causes = Counter(c for c in map(failure_cause, rs) if c is not None)
+        viol: Counter = Counter()
+        for r in rs:
+            for k, v in r.items():
+                if k.startswith("viol_") and v not in (None, "") and float(v) > 0:
+                    viol[k[5:]] += int(float(v))
+        out[key] = Cell(len(rs), times, dict(causes.most_common()), dict(viol.most_common()))
     return out
+
+
+def _time(t: float) -> str:
+    return f"{t:.1f} s" if t < 100 else f"{t:.0f} s"
+
+
+def _spread_cell(c: Cell) -> str:
+    text = f"{c.successes}/{c.runs}"
+    if c.times:
+        q1, q3 = c.iqr
+        text += f", {_time(c.median)} [{q1:.1f}-{q3:.1f}]"
+    if c.failures:
+        text += "; failed: " + ", ".join(f"{k} {v}" for k, v in c.failures.items())
+    return text
 
 
 def _cell(rate: float, mean: float | None) -> str:
     return f"{rate:.0f}% / {'Timeout' if mean is None else f'{mean:.1f} s'}"
 
 
+def _methods(s: dict) -> list[str]:
+    return [m for m in ORDER if any(k[0] == m for k in s)] + sorted({k[0] for k in s} - set(ORDER))
+
+
 def markdown_table(rows: list[dict], paper: dict | None = None) -> str:
     s = summarise(rows)
     cols = sorted({(d, n) for (_, d, n) in s}, key=lambda x: (x[0], x[1]))
     domains = sorted({d for d, _ in cols})
-    lines = ["Success rate and mean planning time over successful runs (\"Timeout\": none succeeded).", ""]
-    header = "| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |"
-    lines += [header, "|" + "---|" * (len(cols) + 1)]
-    methods = [m for m in ORDER if any(k[0] == m for k in s)] + sorted({k[0] for k in s} - set(ORDER))
+    methods = _methods(s)
+    header = ["| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |", "|" + "---|" * (len(cols) + 1)]
+    lines = ["Successes/runs, median planning time of the successful runs [interquartile range, s], and the "
+             "failure causes (the run's status; \"replay X\": the plan failed its replay with a violation X).", ""]
+    lines += header
+    for m in methods:
+        cells = ["" if (m, d, n) not in s else _spread_cell(s[(m, d, n)]) for d, n in cols]
+        lines.append(f"| kinotamp {m} | " + " | ".join(cells) + " |")
+    lines += ["", "Success rate and mean planning time over successful runs (\"Timeout\": none succeeded), "
+              "beside the paper's Table I, which gives means only.", ""]  # fmt: skip
+    lines += header
     for m in methods:
         cells = []
         for d, n in cols:
             v = s.get((m, d, n))
-            cells.append("" if v is None else _cell(v[2], v[3]) + f" ({v[1]}/{v[0]})")
+            cells.append("" if v is None else _cell(v.rate, v.mean) + f" ({v.successes}/{v.runs})")
         lines.append(f"| kinotamp {m} | " + " | ".join(cells) + " |")
     if paper:
         for pm, label in PAPER_NAMES.items():
@@ -74,8 +158,26 @@ def markdown_table(rows: list[dict], paper: dict | None = None) -> str:
     lines.append("")
     lines.append(f"Domains: {', '.join(domains)}. kinotamp cells give (successes/runs). A run counts as a success "
                  "only when its plan also passed the replay in a fresh simulated world.")  # fmt: skip
+    lines += _violations_table(s, cols, methods)
     lines += _robustness_table(rows, cols, methods)
     return "\n".join(lines) + "\n"
+
+
+def _violations_table(s: dict, cols, methods) -> list[str]:
+    """Refinement failures met in the search, by category, summed over a cell's runs (top three)."""
+    if not any(c.violations for c in s.values()):
+        return []
+    lines = ["", "Refinement failures met in the search, by category, over all runs of a cell (the three most "
+             "frequent).", "", "| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |",
+             "|" + "---|" * (len(cols) + 1)]  # fmt: skip
+    for m in methods:
+        cells = []
+        for d, n in cols:
+            c = s.get((m, d, n))
+            top = list(c.violations.items())[:3] if c is not None else []
+            cells.append(", ".join(f"{k} {v}" for k, v in top) or ("none" if c is not None else ""))
+        lines.append(f"| kinotamp {m} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def _robustness_table(rows: list[dict], cols, methods) -> list[str]:
@@ -100,6 +202,8 @@ def _robustness_table(rows: list[dict], cols, methods) -> list[str]:
 
 
 def plot(rows: list[dict], path: str | Path, paper: dict | None = None) -> Path:
+    """Success rate per n (top) and the planning times of the successful runs (bottom): every run
+    as a faint dot, the median with its interquartile range as a bar, the paper's means dashed."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -108,14 +212,23 @@ def plot(rows: list[dict], path: str | Path, paper: dict | None = None) -> Path:
     s = summarise(rows)
     domains = sorted({d for (_, d, _) in s})
     fig, axes = plt.subplots(2, len(domains), figsize=(5.5 * len(domains), 7), squeeze=False)
-    methods = sorted({m for (m, _, _) in s}, key=lambda m: ORDER.index(m) if m in ORDER else 99)
+    methods = _methods(s)
+    width = 0.12
     for j, d in enumerate(domains):
-        for m in methods:
+        for k, m in enumerate(methods):
             ns = sorted(n for (mm, dd, n) in s if mm == m and dd == d)
-            axes[0][j].plot(ns, [s[(m, d, n)][2] for n in ns], "o-", label=f"kinotamp {m}")
-            pts = [(n, s[(m, d, n)][3]) for n in ns if s[(m, d, n)][3] is not None]
-            if pts:
-                axes[1][j].plot(*zip(*pts), "o-", label=f"kinotamp {m}")
+            line = axes[0][j].plot(ns, [s[(m, d, n)].rate for n in ns], "o-", label=f"kinotamp {m}")[0]
+            off = (k - (len(methods) - 1) / 2) * width
+            timed = [n for n in ns if s[(m, d, n)].times]
+            for n in timed:
+                t = s[(m, d, n)].times
+                axes[1][j].plot([n + off] * len(t), t, ".", color=line.get_color(), alpha=0.3, markersize=4)
+            if timed:
+                med = [s[(m, d, n)].median for n in timed]
+                lo = [s[(m, d, n)].median - s[(m, d, n)].iqr[0] for n in timed]
+                hi = [s[(m, d, n)].iqr[1] - s[(m, d, n)].median for n in timed]
+                axes[1][j].errorbar([n + off for n in timed], med, yerr=[lo, hi], fmt="o-", capsize=3,
+                                    color=line.get_color(), label=f"kinotamp {m} (median, IQR)")  # fmt: skip
         if paper:
             for pm in ("ours", "pddlstream"):
                 ns = sorted(n for (mm, dd, n) in paper if mm == pm and dd == d)
@@ -123,11 +236,11 @@ def plot(rows: list[dict], path: str | Path, paper: dict | None = None) -> Path:
                     axes[0][j].plot(ns, [paper[(pm, d, n)][0] for n in ns], "x--", alpha=0.6, label=f"paper {pm}")
                     pts = [(n, paper[(pm, d, n)][1]) for n in ns if paper[(pm, d, n)][1] is not None]
                     if pts:
-                        axes[1][j].plot(*zip(*pts), "x--", alpha=0.6, label=f"paper {pm}")
+                        axes[1][j].plot(*zip(*pts), "x--", alpha=0.6, label=f"paper {pm} (mean)")
         axes[0][j].set_title(d)
         axes[0][j].set_ylabel("success rate (%)")
         axes[0][j].set_ylim(-5, 105)
-        axes[1][j].set_ylabel("mean planning time of successes (s)")
+        axes[1][j].set_ylabel("planning time of successes (s)")
         axes[1][j].set_yscale("log")
         axes[1][j].set_xlabel("n")
         sizes = sorted({n for (_, dd, n) in s if dd == d})
@@ -135,6 +248,7 @@ def plot(rows: list[dict], path: str | Path, paper: dict | None = None) -> Path:
             ax.grid(alpha=0.3)
             ax.set_xticks(sizes)
     axes[0][0].legend(fontsize=8)
+    axes[1][0].legend(fontsize=7)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
