@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
+import json
+import re
 import subprocess
 import sys
+import time
+from pathlib import Path
 
-from kinotamp.bench.report import markdown_table, read_paper
-from kinotamp.bench.runner import COLUMNS, default_instances_dir, paper_instances
+from kinotamp.bench.procs import descendants, kill_tree
+from kinotamp.bench.report import markdown_table, read_paper, summarise
+from kinotamp.bench.runner import COLUMNS, RunSpec, default_instances_dir, paper_instances, trial_job
+from kinotamp.bench.trial import TrialJob, run_trial
 from kinotamp.cli import ExitCode
 
 KINOTAMP = [sys.executable, "-m", "kinotamp.cli"]
@@ -26,21 +33,113 @@ def test_tiny_protocol_writes_rows_a_table_and_a_plot_and_resumes(tmp_path):
     assert "ETA" in p.stderr  # progress
     with (out / "results.csv").open(newline="") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 4 and set(rows[0]) == set(COLUMNS)
+    assert len(rows) == 4 and list(rows[0]) == list(COLUMNS)
     assert {r["method"] for r in rows} == {"ours", "sequencing-first"}
     assert {r["instance"] for r in rows} == {"blocksworld_pr3_1_t1", "blocksworld_pr3_1_t2"}
     for r in rows:
-        assert r["success"] == "True", r
-        assert float(r["planning_time_s"]) > 0 and r["mujoco"] and r["cpus"]
+        assert r["success"] == "True" and r["replay_ok"] == "True" and r["replay_violation"] == "", r
+        assert float(r["planning_time_s"]) > 0 and r["mujoco"] and r["ompl"] and r["cpus"] and r["host"]
+        # provenance: this checkout's commit, a source tree clean or not, the configuration's hash
+        assert re.fullmatch(r"[0-9a-f]{40}", r["commit"]) and r["dirty"] in ("True", "False"), r
+        assert re.fullmatch(r"[0-9a-f]{16}", r["config_hash"]) and r["kinotamp"] and r["executor"] == "local"
+        # the counting columns mean the same for both methods: states reached = 1 + feasible refinements
+        assert int(r["nodes"]) == int(r["actions"]) + 1 <= int(r["refinements"]) + 1, r
+        assert r["run_dir"] == f"runs/blocksworld/{r['instance']}/{r['method']}"
+    hashes = {r["method"]: r["config_hash"] for r in rows}
+    assert len(set(hashes.values())) == 2 and all(r["config_hash"] == hashes[r["method"]] for r in rows)
     table = (out / "table.md").read_text()
-    assert "| kinotamp ours | 100% /" in table and "Ours (paper, GPT-4o) | 100% / 67.4 s" in table
+    assert "| kinotamp ours | 2/2, " in table and "| kinotamp ours | 100% /" in table
+    assert "Ours (paper, GPT-4o) | 100% / 67.4 s" in table
     assert (out / "plot.png").stat().st_size > 1000
+    # every trial's run folder is kept, and is a run folder that replay reads
+    for r in rows:
+        run_dir = out / r["run_dir"]
+        names = {f.name for f in run_dir.iterdir()}
+        assert {"solution.json", "stats.json", "scene.json", "domain.pddl", "problem.pddl", "replay.json"} <= names
+        assert ("tree.json" in names) == (r["method"] == "ours")
+        stats = json.loads((run_dir / "stats.json").read_text())
+        assert stats["status"] == "solved" and stats["nodes"] == int(r["nodes"])
+        assert json.loads((run_dir / "replay.json").read_text())["ok"] is True
+    ours = out / "runs/blocksworld/blocksworld_pr3_1_t1/ours"
+    rep = run("replay", str(out / "runs/blocksworld/blocksworld_pr3_1_t2/sequencing-first"))
+    assert rep.returncode == ExitCode.OK and "verdict     PASSED" in rep.stdout, rep.stderr
+    rep = run("report", str(ours))
+    assert rep.returncode == ExitCode.OK, rep.stderr
+    assert (ours / "report.html").stat().st_size > 1000
     again = run(*args)
     assert again.returncode == ExitCode.OK and "0 run now, 4 already in" in again.stdout
     with (out / "results.csv").open(newline="") as f:
         assert len(list(csv.DictReader(f))) == 4
     rep = run("bench", "report", str(out / "results.csv"), "--out", str(tmp_path / "rep"))
     assert rep.returncode == ExitCode.OK and (tmp_path / "rep" / "table.md").read_text() == table
+
+
+def test_a_results_file_with_other_columns_is_refused_and_left_as_it_is(tmp_path):
+    out = tmp_path / "old"
+    out.mkdir()
+    old_columns = [c for c in COLUMNS if c not in ("commit", "config_hash", "run_dir")] + ["wall_clock"]
+    text = ",".join(old_columns) + "\n" + ",".join("1" for _ in old_columns) + "\n"
+    (out / "results.csv").write_text(text)
+    p = run("bench", "--domain", "blocksworld", "--n", "3", "--instances", "1", "--methods", "ours", "--out", str(out))
+    assert p.returncode == ExitCode.BAD_INPUT
+    (line,) = p.stderr.strip().splitlines()
+    assert str(out / "results.csv") in line and "missing run_dir, commit, config_hash" in line
+    assert "extra wall_clock" in line and "new --out" in line
+    assert (out / "results.csv").read_text() == text and not (out / "runs").exists()
+    p = run("bench", "--executor", "local", "--address", "127.0.0.1:1", "--out", str(tmp_path / "new"))
+    assert p.returncode == ExitCode.BAD_INPUT and "--address goes with --executor ray" in p.stderr
+
+
+def test_a_trial_whose_worker_crashes_gives_a_row_that_says_so():
+    job = TrialJob("ours", 0, 30.0, "(define (domain", "(define (problem", "{}")
+    res = run_trial(job)
+    assert res.row["success"] is False and res.row["status"] == "error"
+    assert res.row["detail"].startswith("worker exited with code 1: ") and len(res.row["detail"]) <= 300
+    assert re.fullmatch(r"[0-9a-f]{40}", res.row["commit"]) and res.row["python"]
+    assert set(res.files) == {"domain.pddl", "problem.pddl", "scene.json"}  # what it was given, to re-run it
+
+
+def test_a_trial_past_its_hard_limit_is_killed_with_its_whole_process_tree():
+    inst = paper_instances("blocksworld", [6], 1)[0]
+    spec = RunSpec(inst, "ours", 600.0)
+    job = dataclasses.replace(trial_job(spec), hard_limit=1.0)
+    t = time.perf_counter()
+    res = run_trial(job)
+    assert res.row["status"] == "killed" and "killed after 1 s" in res.row["detail"]
+    assert time.perf_counter() - t < 15
+
+
+def test_kill_tree_ends_descendants_in_sessions_of_their_own():
+    """As the K* planner does: a grandchild in its own session, outside the child's group."""
+    code = ("import subprocess, sys, time; g = subprocess.Popen([sys.executable, '-c', 'import time; "
+            "time.sleep(60)'], start_new_session=True); print(g.pid, flush=True); time.sleep(60)")  # fmt: skip
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, start_new_session=True)
+    grandchild = int(child.stdout.readline())
+    assert grandchild in descendants(child.pid)
+    assert kill_tree(child.pid) == 2
+    child.wait(timeout=10)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and Path(f"/proc/{grandchild}").exists():
+        state = Path(f"/proc/{grandchild}/stat").read_text().rsplit(")", 1)[-1].split()[0]
+        if state == "Z":  # killed, waiting for init to reap it
+            break
+        time.sleep(0.05)
+    assert not Path(f"/proc/{grandchild}").exists() or state == "Z"
+
+
+def test_the_table_gives_median_iqr_and_failure_causes():
+    rows = [{"method": "ours", "domain": "kitchen", "n": "4", "success": "True", "status": "solved",
+             "planning_time_s": str(t), "viol_collision": "2"} for t in (1.0, 2.0, 3.0, 4.0, 10.0)]  # fmt: skip
+    rows += [{"method": "ours", "domain": "kitchen", "n": "4", "success": "False", "status": s,
+              "planning_time_s": "600", "replay_violation": v, "viol_collision": "5", "viol_slip": "1"}
+             for s, v in (("timeout", ""), ("timeout", ""), ("replay_failed", "execution_violation:slip"))]  # fmt: skip
+    s = summarise(rows)[("ours", "kitchen", 4)]
+    assert (s.runs, s.successes, s.median, s.iqr) == (8, 5, 3.0, (2.0, 4.0))
+    assert s.failures == {"timeout": 2, "replay execution_violation:slip": 1}
+    assert s.violations == {"collision": 25, "slip": 3}
+    text = markdown_table(rows)
+    assert "| kinotamp ours | 5/8, 3.0 s [2.0-4.0]; failed: timeout 2, replay execution_violation:slip 1 |" in text
+    assert "| kinotamp ours | collision 25, slip 3 |" in text
 
 
 def test_methods_that_need_an_endpoint_are_skipped_with_a_message(tmp_path, monkeypatch):

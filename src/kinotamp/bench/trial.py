@@ -41,10 +41,19 @@ class TrialJob:
     perturb: str = ""
     vlm: dict = field(default_factory=dict)
     config_hash: str = ""
+    hard_limit: float | None = None  # s; None: the timeout, GRACE and REPLAY_GRACE per perturbed replay
+
+    def __post_init__(self) -> None:
+        if not self.timeout > 0:
+            raise ValueError(f"TrialJob.timeout: expected a positive number of seconds, got {self.timeout}")
+        if self.hard_limit is not None and not self.hard_limit > 0:
+            raise ValueError(f"TrialJob.hard_limit: expected a positive number of seconds or None, got {self.hard_limit}")
 
     @property
     def limit(self) -> float:
         """The hard wall-clock limit of the trial's process (s)."""
+        if self.hard_limit is not None:
+            return self.hard_limit
         return self.timeout + GRACE + self.robustness * REPLAY_GRACE
 
 
