@@ -118,6 +118,13 @@ class RayExecutor:
 
     def __init__(self, address: str | None = None, jobs: int | None = None,
                  connect_timeout: float = CONNECT_TIMEOUT) -> None:  # fmt: skip
+        hp = _split_address(address) if address else None
+        if hp is not None and hp[0] in ("127.0.0.1", "localhost"):
+            # Ray turns a loopback address into this machine's network address before it connects
+            # (ray._private.services.resolve_ip_for_localhost), which misses a head bound to
+            # 127.0.0.1; with multi-node mode off for this driver, that address is 127.0.0.1 itself.
+            # (Read when Ray is imported: it has no effect on a Ray imported before.)
+            os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
         try:
             import ray
         except ImportError:
