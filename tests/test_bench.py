@@ -55,7 +55,8 @@ def test_tiny_protocol_writes_rows_a_table_and_a_plot_and_resumes(tmp_path):
     for r in rows:
         run_dir = out / r["run_dir"]
         names = {f.name for f in run_dir.iterdir()}
-        assert {"solution.json", "stats.json", "scene.json", "domain.pddl", "problem.pddl", "replay.json"} <= names
+        kept = {"solution.json", "stats.json", "scene.json", "domain.pddl", "problem.pddl", "replay.json"}
+        assert kept <= names
         assert ("tree.json" in names) == (r["method"] == "ours")
         stats = json.loads((run_dir / "stats.json").read_text())
         assert stats["status"] == "solved" and stats["nodes"] == int(r["nodes"])
@@ -80,7 +81,8 @@ def test_a_results_file_with_other_columns_is_refused_and_left_as_it_is(tmp_path
     old_columns = [c for c in COLUMNS if c not in ("commit", "config_hash", "run_dir")] + ["wall_clock"]
     text = ",".join(old_columns) + "\n" + ",".join("1" for _ in old_columns) + "\n"
     (out / "results.csv").write_text(text)
-    p = run("bench", "--domain", "blocksworld", "--n", "3", "--instances", "1", "--methods", "ours", "--out", str(out))
+    p = run("bench", "--domain", "blocksworld", "--n", "3", "--instances", "1", "--methods", "ours",
+            "--out", str(out))
     assert p.returncode == ExitCode.BAD_INPUT
     (line,) = p.stderr.strip().splitlines()
     assert str(out / "results.csv") in line and "missing run_dir, commit, config_hash" in line
@@ -112,8 +114,10 @@ def test_a_trial_past_its_hard_limit_is_killed_with_its_whole_process_tree():
 def test_kill_tree_ends_descendants_in_sessions_of_their_own():
     """As the K* planner does: a grandchild in its own session, outside the child's group."""
     code = ("import subprocess, sys, time; g = subprocess.Popen([sys.executable, '-c', 'import time; "
-            "time.sleep(60)'], start_new_session=True); print(g.pid, flush=True); time.sleep(60)")  # fmt: skip
-    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, start_new_session=True)
+            "time.sleep(60)'], start_new_session=True); print(g.pid, flush=True); "
+            "time.sleep(60)")  # fmt: skip
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True,
+                             start_new_session=True)  # fmt: skip
     grandchild = int(child.stdout.readline())
     assert grandchild in descendants(child.pid)
     assert kill_tree(child.pid) == 2
@@ -129,16 +133,19 @@ def test_kill_tree_ends_descendants_in_sessions_of_their_own():
 
 def test_the_table_gives_median_iqr_and_failure_causes():
     rows = [{"method": "ours", "domain": "kitchen", "n": "4", "success": "True", "status": "solved",
-             "planning_time_s": str(t), "viol_collision": "2"} for t in (1.0, 2.0, 3.0, 4.0, 10.0)]  # fmt: skip
+             "planning_time_s": str(t), "viol_collision": "2"}
+            for t in (1.0, 2.0, 3.0, 4.0, 10.0)]  # fmt: skip
     rows += [{"method": "ours", "domain": "kitchen", "n": "4", "success": "False", "status": s,
               "planning_time_s": "600", "replay_violation": v, "viol_collision": "5", "viol_slip": "1"}
-             for s, v in (("timeout", ""), ("timeout", ""), ("replay_failed", "execution_violation:slip"))]  # fmt: skip
+             for s, v in (("timeout", ""), ("timeout", ""),
+                          ("replay_failed", "execution_violation:slip"))]  # fmt: skip
     s = summarise(rows)[("ours", "kitchen", 4)]
     assert (s.runs, s.successes, s.median, s.iqr) == (8, 5, 3.0, (2.0, 4.0))
     assert s.failures == {"timeout": 2, "replay execution_violation:slip": 1}
     assert s.violations == {"collision": 25, "slip": 3}
     text = markdown_table(rows)
-    assert "| kinotamp ours | 5/8, 3.0 s [2.0-4.0]; failed: timeout 2, replay execution_violation:slip 1 |" in text
+    cell = "5/8, 3.0 s [2.0-4.0]; failed: timeout 2, replay execution_violation:slip 1"
+    assert f"| kinotamp ours | {cell} |" in text
     assert "| kinotamp ours | collision 25, slip 3 |" in text
 
 

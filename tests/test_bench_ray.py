@@ -22,7 +22,8 @@ from kinotamp.bench.runner import default_instances_dir
 from kinotamp.cli import ExitCode
 
 KINOTAMP = [sys.executable, "-m", "kinotamp.cli"]
-SAME = ("success", "status", "nodes", "refinements", "retries", "backtracks", "actions", "replay_ok", "config_hash",
+SAME = ("success", "status", "nodes", "refinements", "retries", "backtracks", "actions", "replay_ok",
+        "config_hash",
         "commit", "kinotamp")  # fmt: skip
 HEAD = """import sys, ray
 ctx = ray.init(address="local", num_cpus=2, _node_ip_address="127.0.0.1", include_dashboard=False,
@@ -51,7 +52,8 @@ def free_port() -> int:
 @pytest.fixture
 def cluster():
     """A running Ray head on 127.0.0.1 with 2 CPUs, in a process of its own: its GCS address."""
-    head = subprocess.Popen([sys.executable, "-c", HEAD], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+    head = subprocess.Popen([sys.executable, "-c", HEAD], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            text=True,
                             start_new_session=True)  # fmt: skip
     try:
         address = head.stdout.readline().strip()
@@ -98,7 +100,8 @@ def test_a_sweep_on_an_existing_cluster_by_address_with_a_crashing_trial(tmp_pat
     shutil.copyfile(paper / "domain.pddl", inst / "domain.pddl")
     (inst / "index.json").write_text(json.dumps(index))
     out = tmp_path / "b"
-    args = ("bench", "--domain", "blocksworld", "--n", "3", "--instances", "2", "--methods", "sequencing-first",
+    args = ("bench", "--domain", "blocksworld", "--n", "3", "--instances", "2", "--methods",
+            "sequencing-first",
             "--instances-dir", str(tmp_path / "instances"), "--timeout", "60", "--executor", "ray",
             "--address", cluster, "--out", str(out))  # fmt: skip
     p = run(*args)
@@ -106,7 +109,8 @@ def test_a_sweep_on_an_existing_cluster_by_address_with_a_crashing_trial(tmp_pat
     assert f"on Ray cluster at {cluster}" in p.stderr
     rows = rows_of(out)
     good, bad = rows[(index[0]["name"], "sequencing-first")], rows[(index[1]["name"], "sequencing-first")]
-    assert good["success"] == "True" and good["executor"] == "ray" and (out / good["run_dir"] / "solution.json").is_file()
+    assert good["success"] == "True" and good["executor"] == "ray"
+    assert (out / good["run_dir"] / "solution.json").is_file()
     assert bad["success"] == "False" and bad["status"] == "error" and bad["commit"] == good["commit"]
     assert bad["detail"].startswith("worker exited with code 1: ") and "scene" in bad["detail"]
     assert "failed: error 1" in (out / "table.md").read_text()
@@ -115,7 +119,8 @@ def test_a_sweep_on_an_existing_cluster_by_address_with_a_crashing_trial(tmp_pat
 
 def test_an_unreachable_address_is_a_one_line_error_in_seconds(tmp_path):
     t = time.perf_counter()
-    p = run("bench", "--executor", "ray", "--address", f"127.0.0.1:{free_port()}", "--out", str(tmp_path), timeout=60)
+    p = run("bench", "--executor", "ray", "--address", f"127.0.0.1:{free_port()}", "--out", str(tmp_path),
+            timeout=60)
     assert time.perf_counter() - t < 30
     assert p.returncode == ExitCode.BAD_INPUT
     (line,) = p.stderr.strip().splitlines()
@@ -128,7 +133,8 @@ def test_an_address_that_is_not_a_ray_cluster_is_refused_within_the_limit():
         s.bind(("127.0.0.1", 0))
         s.listen()
         t = time.perf_counter()
-        with pytest.raises(BenchError, match=r"--address 127\.0\.0\.1:\d+: (no Ray cluster answered|cannot connect)"):
+        with pytest.raises(BenchError,
+                           match=r"--address 127\.0\.0\.1:\d+: (no Ray cluster answered|cannot connect)"):
             RayExecutor(f"127.0.0.1:{s.getsockname()[1]}", connect_timeout=5)
         assert time.perf_counter() - t < 15
     assert not ray.is_initialized()

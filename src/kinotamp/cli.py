@@ -250,13 +250,14 @@ def build_parser() -> argparse.ArgumentParser:
         "bench",
         help="run the paper's benchmark protocol, or report on its results",
         description="Run domains x n x instances x methods, one process per run with a hard time limit, in "
-        "parallel (local processes, or Ray tasks with --executor ray); append one row per run to DIR/results.csv "
-        "(rows already there are not run again; each with the commit, the configuration's hash and the versions) "
-        "and keep each run's folder under DIR/runs/DOMAIN/INSTANCE/METHOD, then "
+        "parallel (local processes, or Ray tasks with --executor ray); append one row per run to "
+        "DIR/results.csv (rows already there are not run again; each with the commit, the configuration's "
+        "hash and the versions) and keep each run's folder under DIR/runs/DOMAIN/INSTANCE/METHOD, then "
         "write DIR/table.md (laid out like the paper's Table I, the paper's numbers beside ours) and DIR/plot.png. "
         "'kinotamp bench report CSV' writes the table and the plot for an existing results file.",
         epilog="examples:\n  kinotamp bench --domain blocksworld --n 3 --instances 2 --methods ours --out out/bench\n"
-        "  kinotamp bench --domain blocksworld --n 3 --instances 2 --executor ray --jobs 2 --out out/bench-ray\n"
+        "  kinotamp bench --domain blocksworld --n 3 --instances 2 --executor ray --jobs 2 "
+        "--out out/bench-ray\n"
         "  kinotamp bench report out/bench/results.csv --out out/bench\n\n" + EXIT_CODES_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -275,10 +276,12 @@ def build_parser() -> argparse.ArgumentParser:
                     help="comma-separated: ours, ours-bfs, ours-vlm, sequencing-first, llm3")  # fmt: skip
     be.add_argument("--timeout", type=_positive_float, default=600.0, metavar="S", help="per run (default 600)")
     be.add_argument("--jobs", type=_positive_int,
-                    help="runs in parallel (default: one per core; with --executor ray --address: the cluster's CPUs)")
+                    help="runs in parallel (default: one per core; with --executor ray --address: the "
+                         "cluster's CPUs)")
     be.add_argument("--executor", choices=("local", "ray"), default="local",
-                    help="local: processes on this machine (default); ray: Ray tasks, one worker process each, on "
-                         "a local Ray runtime or the cluster at --address (needs pip install -e '.[ray]')")
+                    help="local: processes on this machine (default); ray: Ray tasks, one worker process "
+                         "each, on a local Ray runtime or the cluster at --address "
+                         "(needs pip install -e '.[ray]')")
     be.add_argument("--address", metavar="ADDR",
                     help="with --executor ray: a running cluster's head, HOST:PORT (of 'ray start --head'), "
                          "ray://HOST:PORT or auto (default: start a local Ray runtime for the sweep)")
@@ -650,8 +653,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
         executor = LocalExecutor(args.jobs or os.cpu_count() or 1)
         where = "local processes"
-    print(f"benchmark   {len(specs)} runs ({len(instances)} instances x {len(methods)} methods), {executor.slots} at "
-          f"a time on {where}, timeout {args.timeout:g} s -> {csv_path}", file=sys.stderr)  # fmt: skip
+    print(f"benchmark   {len(specs)} runs ({len(instances)} instances x {len(methods)} methods), "
+          f"{executor.slots} at a time on {where}, timeout {args.timeout:g} s -> {csv_path}",
+          file=sys.stderr)  # fmt: skip
 
     def progress(done: int, total: int, eta: float, spec, row) -> None:
         bar = "#" * int(30 * done / total) + "." * (30 - int(30 * done / total))
@@ -668,8 +672,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     table, png = _bench_report(csv_path, args.out, paper_csv)
     print(table.read_text(), end="")
     print(f"runs        {ran} run now, {skipped} already in {csv_path}")
-    print(f"wall        {wall:.1f} s on {where}: {t2 - t1:.1f} s running trials, {wall - (t2 - t1):.1f} s starting "
-          "and stopping the executor")  # fmt: skip
+    print(f"wall        {wall:.1f} s on {where}: {t2 - t1:.1f} s running trials, "
+          f"{wall - (t2 - t1):.1f} s starting and stopping the executor")  # fmt: skip
     print(f"wrote       {csv_path}, {table}, {png} and {args.out / 'runs'}/")
     return ExitCode.OK
 

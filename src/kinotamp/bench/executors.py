@@ -27,6 +27,7 @@ __all__ = ["Executor", "LocalExecutor", "RayExecutor", "RAY_INSTALL", "EXECUTORS
 EXECUTORS = ("local", "ray")
 RAY_INSTALL = "pip install -e '.[ray]'"
 CONNECT_TIMEOUT = 30.0  # s to reach a cluster before the sweep is refused
+ADDRESS_HELP = "give the address of a running Ray head (HOST:PORT of 'ray start --head', or auto)"
 RAY_SLACK = 120.0  # s past a trial's own limit before the driver gives up on its Ray task
 
 
@@ -40,7 +41,8 @@ class Executor(Protocol):
 
 
 def _failed(job: TrialJob, status: str, detail: str, wall: float = 0.0) -> TrialResult:
-    row = {"success": False, "status": status, "planning_time_s": wall, "detail": detail[:300], **provenance(),
+    row = {"success": False, "status": status, "planning_time_s": wall, "detail": detail[:300],
+           **provenance(),
            "config_hash": job.config_hash}  # fmt: skip
     return TrialResult(row, {}, wall)
 
@@ -85,19 +87,21 @@ def _probe(address: str, timeout: float) -> None:
         try:
             socket.create_connection(hp, timeout=min(10.0, timeout)).close()
         except OSError as e:
-            raise BenchError(f"--address {address}: cannot reach {hp[0]}:{hp[1]} ({e.strerror or e}); give the "
-                             "address of a running Ray head (HOST:PORT of 'ray start --head', or auto)") from None
+            why = e.strerror or e
+            where = f"{hp[0]}:{hp[1]}"
+            raise BenchError(f"--address {address}: cannot reach {where} ({why}); {ADDRESS_HELP}") from None
     code = ("import ray, sys; ray.init(address=sys.argv[1], include_dashboard=False, logging_level='ERROR', "
             "log_to_driver=False); print(int(ray.cluster_resources().get('CPU', 0)))")  # fmt: skip
-    proc = subprocess.Popen([sys.executable, "-c", code, address], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    proc = subprocess.Popen([sys.executable, "-c", code, address], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE,
                             text=True, start_new_session=True)  # fmt: skip
     try:
         out, err = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
         kill_tree(proc.pid)
         proc.communicate()
-        raise BenchError(f"--address {address}: no Ray cluster answered within {timeout:.0f} s; give the address "
-                         "of a running Ray head (HOST:PORT of 'ray start --head', or auto)") from None
+        why = f"no Ray cluster answered within {timeout:.0f} s"
+        raise BenchError(f"--address {address}: {why}; {ADDRESS_HELP}") from None
     if proc.returncode != 0:
         lines = [ln for ln in err.strip().splitlines() if ln.strip()] or ["no output"]
         raise BenchError(f"--address {address}: cannot connect to Ray: {lines[-1][:200]}")
@@ -128,7 +132,8 @@ class RayExecutor:
         try:
             import ray
         except ImportError:
-            raise BenchError(f"--executor ray: Ray is not installed for {sys.executable}; {RAY_INSTALL}") from None
+            raise BenchError(f"--executor ray: Ray is not installed for {sys.executable}; {RAY_INSTALL}") \
+                from None
         self._ray = ray
         self._own = False
         opts = {"include_dashboard": False, "logging_level": "ERROR", "log_to_driver": False}
@@ -161,13 +166,15 @@ class RayExecutor:
                         yield i, ray.get(ref)
                     except Exception as e:  # the task died: its worker crashed, its node was lost, ...
                         first = (str(e).strip().splitlines() or [""])[0]
-                        yield i, _failed(jobs[i], "error", f"ray: {type(e).__name__}: {first}", time.monotonic() - t)
+                        yield i, _failed(jobs[i], "error", f"ray: {type(e).__name__}: {first}",
+                                         time.monotonic() - t)
                 now = time.monotonic()
                 for ref, (i, t) in list(pending.items()):
                     if now - t > jobs[i].limit + RAY_SLACK:  # never hang on a task that does not come back
                         ray.cancel(ref, force=True)
                         del pending[ref]
-                        yield i, _failed(jobs[i], "killed", f"ray: no result within {jobs[i].limit + RAY_SLACK:.0f} s "
+                        yield i, _failed(jobs[i], "killed",
+                                         f"ray: no result within {jobs[i].limit + RAY_SLACK:.0f} s "
                                          "of submitting the task; cancelled", now - t)  # fmt: skip
         finally:
             for ref in pending:

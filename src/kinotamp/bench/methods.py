@@ -62,7 +62,8 @@ def method_config(method: str, seed: int, timeout: float, vlm: VLMConfig) -> Pla
     if method not in METHODS:
         raise ValueError(f"unknown method '{method}'; valid: {', '.join(METHODS)}")
     model = dataclasses.replace(vlm, api_key=None) if needs_endpoint(method) else VLMConfig()
-    return PlannerConfig(seed=seed, timeout=timeout, workers=1, guide=GUIDE.get(method, "heuristic"), vlm=model)
+    guide = GUIDE.get(method, "heuristic")
+    return PlannerConfig(seed=seed, timeout=timeout, workers=1, guide=guide, vlm=model)
 
 
 def method_config_hash(method: str, timeout: float, vlm: VLMConfig) -> str:
@@ -122,9 +123,9 @@ def _ours(method, domain_file, problem_file, scene, seed, timeout, vlm) -> Metho
     sol = solve(domain_file, problem_file, scene=scene, config=cfg)
     st = sol.stats
     doc = sol.to_dict()
+    stats = {"status": sol.status.value, **st.to_dict()}
     documents = {"solution.json": json.dumps(doc, indent=1), "tree.json": sol.tree.to_json(),
-                 "graph.json": sol.graph.to_json(),
-                 "stats.json": json.dumps({"status": sol.status.value, **st.to_dict()}, indent=1)}  # fmt: skip
+                 "graph.json": sol.graph.to_json(), "stats.json": json.dumps(stats, indent=1)}  # fmt: skip
     return MethodResult(
         sol.solved, sol.status.value, st.wall, st.nodes, st.retries, st.backtracks, len(sol.steps),
         dict(st.violations), dict(st.stages), int(st.guide.get("calls", 0)),
@@ -192,12 +193,13 @@ class _Refining:
     def elapsed(self) -> float:
         return time.perf_counter() - self.t0
 
-    def result(self, success: bool, status: str, retries: int, backtracks: int, actions: int, guide_calls: int,
-               detail: str = "", steps: list | None = None) -> MethodResult:  # fmt: skip
+    def result(self, success: bool, status: str, retries: int, backtracks: int, actions: int,
+               guide_calls: int, detail: str = "", steps: list | None = None) -> MethodResult:  # fmt: skip
         """The counts of :class:`MethodResult`, with a stats.json (and solution.json if solved)."""
         sol = self.solution(steps) if success else None
-        res = MethodResult(success, status, self.elapsed(), 1 + self.feasible, retries, backtracks, actions,
-                           self.violations, self.stages, guide_calls, detail, sol, self.refinements)  # fmt: skip
+        res = MethodResult(success, status, self.elapsed(), 1 + self.feasible, retries, backtracks,
+                           actions, self.violations, self.stages, guide_calls, detail, sol,
+                           self.refinements)  # fmt: skip
         stats = {"status": status, "wall_s": round(res.planning_time, 4), "nodes": res.nodes,
                  "refinements": res.refinements, "feasible_refinements": self.feasible, "retries": retries,
                  "backtracks": backtracks, "violations": dict(self.violations),
@@ -246,7 +248,8 @@ def _sequencing_first(domain_file, problem_file, scene, cfg: PlannerConfig) -> M
             return r.result(True, "solved", retries_done, tried - 1, len(top.plans[si]), 0,
                             f"skeleton {tried} of {len(top.plans)}", steps)  # fmt: skip
     status = "timeout" if r.elapsed() > timeout else "exhausted"
-    return r.result(False, status, retries_done, max(0, tried - 1), 0, 0, f"{tried} of {len(top.plans)} skeletons tried")
+    detail = f"{tried} of {len(top.plans)} skeletons tried"
+    return r.result(False, status, retries_done, max(0, tried - 1), 0, 0, detail)
 
 
 LLM3_PROMPT = """You plan for a robot arm. Domain (PDDL):
@@ -261,7 +264,8 @@ from the current state to the goal; give "xy" for every put-down on the table (w
 centre should go).{feedback}"""
 
 
-def _llm3(domain_file, problem_file, scene, pcfg: PlannerConfig, vlm: VLMConfig, replans: int = 10) -> MethodResult:
+def _llm3(domain_file, problem_file, scene, pcfg: PlannerConfig, vlm: VLMConfig,
+          replans: int = 10) -> MethodResult:
     """The model proposes action sequences with placement positions, and re-plans on failures."""
     from pathlib import Path
 

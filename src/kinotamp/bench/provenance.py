@@ -20,7 +20,8 @@ from pathlib import Path
 
 __all__ = ["PROVENANCE_COLUMNS", "provenance", "code_version", "config_hash"]
 
-PROVENANCE_COLUMNS = ("commit", "dirty", "kinotamp", "config_hash", "host", "machine", "cpus", "python", "mujoco",
+PROVENANCE_COLUMNS = ("commit", "dirty", "kinotamp", "config_hash", "host", "machine", "cpus", "python",
+                      "mujoco",
                       "ompl")  # fmt: skip
 
 

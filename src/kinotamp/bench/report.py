@@ -131,9 +131,11 @@ def markdown_table(rows: list[dict], paper: dict | None = None) -> str:
     cols = sorted({(d, n) for (_, d, n) in s}, key=lambda x: (x[0], x[1]))
     domains = sorted({d for d, _ in cols})
     methods = _methods(s)
-    header = ["| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |", "|" + "---|" * (len(cols) + 1)]
-    lines = ["Successes/runs, median planning time of the successful runs [interquartile range, s], and the "
-             "failure causes (the run's status; \"replay X\": the plan failed its replay with a violation X).", ""]
+    header = ["| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |",
+              "|" + "---|" * (len(cols) + 1)]
+    lines = ["Successes/runs, median planning time of the successful runs [interquartile range, s], and "
+             "the failure causes (the run's status; \"replay X\": the plan failed its replay with a "
+             "violation X).", ""]
     lines += header
     for m in methods:
         cells = ["" if (m, d, n) not in s else _spread_cell(s[(m, d, n)]) for d, n in cols]
@@ -167,8 +169,8 @@ def _violations_table(s: dict, cols, methods) -> list[str]:
     """Refinement failures met in the search, by category, summed over a cell's runs (top three)."""
     if not any(c.violations for c in s.values()):
         return []
-    lines = ["", "Refinement failures met in the search, by category, over all runs of a cell (the three most "
-             "frequent).", "", "| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |",
+    lines = ["", "Refinement failures met in the search, by category, over all runs of a cell (the three "
+             "most frequent).", "", "| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |",
              "|" + "---|" * (len(cols) + 1)]  # fmt: skip
     for m in methods:
         cells = []

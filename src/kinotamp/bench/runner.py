@@ -30,15 +30,15 @@ from kinotamp.motion.feedback import ViolationKind
 if TYPE_CHECKING:
     from kinotamp.bench.executors import Executor
 
-__all__ = ["Instance", "RunSpec", "COLUMNS", "paper_instances", "generated_instances", "run_benchmark", "machine",
-           "check_results_file", "run_folder", "trial_job", "GRACE", "REPLAY_GRACE"]  # fmt: skip
+__all__ = ["Instance", "RunSpec", "COLUMNS", "paper_instances", "generated_instances", "run_benchmark",
+           "machine", "check_results_file", "run_folder", "trial_job", "GRACE", "REPLAY_GRACE"]  # fmt: skip
 
 STAGE_COLUMNS = ("symbolic", "sampling", "ik", "collision", "motion_planning", "timing", "simulation", "guide")
 COLUMNS = (
-    "domain", "n", "instance", "seed", "method", "success", "status", "planning_time_s", "nodes", "refinements",
-    "retries", "backtracks", "actions", *(f"viol_{k.value}" for k in ViolationKind),
-    *(f"t_{s}_s" for s in STAGE_COLUMNS), "guide_calls", "timeout_s", "replay_ok", "replay_violation", "replay_s",
-    "robustness", "detail", "run_dir", "executor", *PROVENANCE_COLUMNS,
+    "domain", "n", "instance", "seed", "method", "success", "status", "planning_time_s", "nodes",
+    "refinements", "retries", "backtracks", "actions", *(f"viol_{k.value}" for k in ViolationKind),
+    *(f"t_{s}_s" for s in STAGE_COLUMNS), "guide_calls", "timeout_s", "replay_ok", "replay_violation",
+    "replay_s", "robustness", "detail", "run_dir", "executor", *PROVENANCE_COLUMNS,
 )  # fmt: skip
 
 
@@ -141,10 +141,10 @@ def check_results_file(csv_path: Path) -> None:
         return
     missing = [c for c in COLUMNS if c not in header]
     extra = [c for c in header if c not in COLUMNS]
-    what = "; ".join(x for x in (f"missing {', '.join(missing)}" if missing else "",
-                                 f"extra {', '.join(extra)}" if extra else "") if x) or "columns in another order"
-    raise BenchError(f"{csv_path}: written by another version of kinotamp bench ({what}); its rows are left as "
-                     "they are: give a new --out DIR (or 'kinotamp bench report' it)")  # fmt: skip
+    parts = [f"{word} {', '.join(cols)}" for word, cols in (("missing", missing), ("extra", extra)) if cols]
+    what = "; ".join(parts) or "columns in another order"
+    raise BenchError(f"{csv_path}: written by another version of kinotamp bench ({what}); its rows are left "
+                     "as they are: give a new --out DIR (or 'kinotamp bench report' it)")  # fmt: skip
 
 
 def _done_keys(csv_path: Path) -> set[tuple]:

@@ -47,7 +47,8 @@ class TrialJob:
         if not self.timeout > 0:
             raise ValueError(f"TrialJob.timeout: expected a positive number of seconds, got {self.timeout}")
         if self.hard_limit is not None and not self.hard_limit > 0:
-            raise ValueError(f"TrialJob.hard_limit: expected a positive number of seconds or None, got {self.hard_limit}")
+            raise ValueError(f"TrialJob.hard_limit: expected a positive number of seconds or None, "
+                             f"got {self.hard_limit}")
 
     @property
     def limit(self) -> float:
@@ -111,8 +112,9 @@ def run_trial(job: TrialJob) -> TrialResult:
                    "detail": f"killed after {job.limit:.0f} s (the process group and every process below it)"}
         elif proc.returncode != 0 or not lines:
             last = (err.strip().splitlines() or ["no output"])[-1]
+            code = f"{proc.returncode}{_signal_name(proc.returncode)}"
             row = {"success": False, "status": "error", "planning_time_s": wall,
-                   "detail": f"worker exited with code {proc.returncode}{_signal_name(proc.returncode)}: {last}"[:300]}
+                   "detail": f"worker exited with code {code}: {last}"[:300]}
         else:
             row = json.loads(lines[-1])
         files = {str(p.relative_to(run)): p.read_bytes() for p in sorted(run.rglob("*")) if p.is_file()} \

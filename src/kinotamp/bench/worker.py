@@ -57,7 +57,9 @@ def main() -> int:
     run = Path(job["run_dir"]) if job.get("run_dir") else None
     if run is not None:
         run.mkdir(parents=True, exist_ok=True)
-        for src, name in (("domain_file", "domain.pddl"), ("problem_file", "problem.pddl"), ("scene_file", "scene.json")):
+        inputs = (("domain_file", "domain.pddl"), ("problem_file", "problem.pddl"),
+                  ("scene_file", "scene.json"))
+        for src, name in inputs:
             shutil.copyfile(job[src], run / name)
     scene = load_scene(job["scene_file"])
     res = run_method(job["method"], job["domain_file"], job["problem_file"], scene,
