@@ -284,19 +284,25 @@ def test_hostile_model_answers_are_refused_and_the_heuristic_decides(tmp_path):
 
 
 def test_a_benchmark_run_killed_at_its_limit_takes_its_planner_with_it(tmp_path):
-    from kinotamp.bench.runner import RunSpec, _run_one, generated_instances
+    import dataclasses
+
+    from kinotamp.bench.runner import RunSpec, generated_instances, trial_job
+    from kinotamp.bench.trial import run_trial
 
     inst = generated_instances("blocksworld", [16], 1, tmp_path / "inst")[0]  # K* takes > 20 s here
+    job = dataclasses.replace(trial_job(RunSpec(inst, "ours", 60.0)), hard_limit=8.0)
+    before = set(_procs())
     rows = []
-    th = threading.Thread(target=lambda: rows.append(_run_one(RunSpec(inst, "ours", 60.0), {}, limit=6.0)))
+    th = threading.Thread(target=lambda: rows.append(run_trial(job).row))
     th.start()
     kstar = []
     t = time.monotonic()
     while not kstar and time.monotonic() - t < 25:
-        kstar = [p for p, (_, cmd) in _procs().items() if "kstar" in cmd and inst.problem_file in cmd]
+        kstar = [p for p, (_, cmd) in _procs().items() if "kstar" in cmd and "kinotamp-trial-" in cmd]
         time.sleep(0.1)
     assert kstar, "K* did not start"
     th.join(60)
     assert rows and rows[0]["status"] == "killed"
-    left = [(p, cmd) for p, (pp, cmd) in _procs().items() if str(tmp_path) in cmd or p in kstar]
+    left = [(p, cmd) for p, (pp, cmd) in _procs().items()
+            if p not in before and ("kinotamp-trial-" in cmd or "kinotamp.bench.worker" in cmd or p in kstar)]  # fmt: skip
     assert not left, left

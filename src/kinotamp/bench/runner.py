@@ -1,48 +1,45 @@
 """The benchmark protocol: domains x n x instances x methods, one process per run.
 
 Each run is its own ``python -m kinotamp.bench.worker`` process with a hard time limit (the
-planner's timeout plus a grace period, then it is killed); runs go in parallel up to ``jobs``.
-A run starts in a session of its own; ending it ends its whole process group and the groups of
-every process it started (K* runs in a group of its own), so nothing of a run outlives it: not at
-its time limit, and not when the benchmark itself is stopped (an exception, Ctrl-C, SIGTERM made
-an exception by the caller).
-Every finished run appends one row to the CSV at once, so an interrupted benchmark resumes where
-it stopped: rows already in the file are not run again.
+planner's timeout plus a grace period, then its process group and every process below it are
+killed), started by an executor (:mod:`kinotamp.bench.executors`): local processes, ``jobs`` at a
+time, or Ray tasks on a cluster. Every finished run appends one row to the CSV at once (with the
+commit, the configuration's hash and the versions that produced it) and keeps its run folder
+under ``runs/``, so an interrupted benchmark resumes where it stopped: rows already in the file
+are not run again.
 """
 
 from __future__ import annotations
 
 import csv
 import json
-import os
-import platform
-import signal
-import subprocess
-import sys
-import threading
+import shutil
+import tempfile
 import time
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from kinotamp.bench.errors import BenchError
+from kinotamp.bench.provenance import PROVENANCE_COLUMNS, provenance
+from kinotamp.bench.trial import GRACE, REPLAY_GRACE, TrialJob
 from kinotamp.errors import ConfigError
 from kinotamp.motion.feedback import ViolationKind
 
-__all__ = [
-    "Instance", "RunSpec", "COLUMNS", "paper_instances", "generated_instances", "run_benchmark", "machine",
-    "RunGroups", "end_run", "run_limit",
-]  # fmt: skip
+if TYPE_CHECKING:
+    from kinotamp.bench.executors import Executor
+
+__all__ = ["Instance", "RunSpec", "COLUMNS", "paper_instances", "generated_instances", "run_benchmark",
+           "machine", "check_results_file", "run_folder", "trial_job", "GRACE", "REPLAY_GRACE"]  # fmt: skip
 
 STAGE_COLUMNS = ("symbolic", "sampling", "ik", "collision", "motion_planning", "timing", "simulation", "guide")
 COLUMNS = (
-    "domain", "n", "instance", "seed", "method", "success", "status", "planning_time_s", "nodes", "retries",
-    "backtracks", "actions", *(f"viol_{k.value}" for k in ViolationKind), *(f"t_{s}_s" for s in STAGE_COLUMNS),
-    "guide_calls", "timeout_s", "replay_ok", "replay_s", "robustness", "detail", "machine", "cpus", "python", "kinotamp", "mujoco", "ompl",
+    "domain", "n", "instance", "seed", "method", "success", "status", "planning_time_s", "nodes",
+    "refinements", "retries", "backtracks", "actions", *(f"viol_{k.value}" for k in ViolationKind),
+    *(f"t_{s}_s" for s in STAGE_COLUMNS), "guide_calls", "timeout_s", "replay_ok", "replay_violation",
+    "replay_s", "robustness", "detail", "run_dir", "executor", *PROVENANCE_COLUMNS,
 )  # fmt: skip
-GRACE = 60.0  # s a run may overrun its planner timeout before it is killed (the replay included)
-REPLAY_GRACE = 20.0  # s more per perturbed replay
 
 
 def default_instances_dir() -> Path:
@@ -125,22 +122,29 @@ def generated_instances(domain: str, ns, count: int, folder: Path, extra_distrac
 
 
 def machine() -> dict:
-    def v(dist: str) -> str:
-        try:
-            return metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            return ""
+    """The provenance of this process (commit, versions, machine), as a row records it."""
+    return provenance()
 
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"machine": cpu, "cpus": os.cpu_count(), "python": platform.python_version(), "kinotamp": v("kinotamp"),
-            "mujoco": v("mujoco"), "ompl": v("ompl")}  # fmt: skip
+
+def read_header(csv_path: Path) -> list[str]:
+    with csv_path.open(newline="") as f:
+        return next(csv.reader(f), [])
+
+
+def check_results_file(csv_path: Path) -> None:
+    """Refuse to append to a results file whose columns are not :data:`COLUMNS` (one written by
+    another version): its rows are kept as they are, and the sweep goes to a new folder."""
+    if not csv_path.is_file() or csv_path.stat().st_size == 0:
+        return
+    header = read_header(csv_path)
+    if tuple(header) == COLUMNS:
+        return
+    missing = [c for c in COLUMNS if c not in header]
+    extra = [c for c in header if c not in COLUMNS]
+    parts = [f"{word} {', '.join(cols)}" for word, cols in (("missing", missing), ("extra", extra)) if cols]
+    what = "; ".join(parts) or "columns in another order"
+    raise BenchError(f"{csv_path}: written by another version of kinotamp bench ({what}); its rows are left "
+                     "as they are: give a new --out DIR (or 'kinotamp bench report' it)")  # fmt: skip
 
 
 def _done_keys(csv_path: Path) -> set[tuple]:
@@ -150,128 +154,42 @@ def _done_keys(csv_path: Path) -> set[tuple]:
         return {(r["domain"], r["n"], r["instance"], r["seed"], r["method"]) for r in csv.DictReader(f)}
 
 
-def _descendants(pid: int) -> dict[int, int]:
-    """Every process below ``pid`` (children, their children, ...) with its process group, from
-    ``/proc``; empty where there is no ``/proc``."""
-    children: dict[int, list[tuple[int, int]]] = {}
-    try:
-        entries = [e for e in os.listdir("/proc") if e.isdigit()]
-    except OSError:
-        return {}
-    for e in entries:
-        try:
-            stat = Path(f"/proc/{e}/stat").read_text()
-        except OSError:
-            continue  # it has just ended
-        fields = stat[stat.rfind(")") + 2 :].split()  # after "pid (comm) ": state ppid pgrp ...
-        children.setdefault(int(fields[1]), []).append((int(e), int(fields[2])))
-    out: dict[int, int] = {}
-    todo = [pid]
-    while todo:
-        for child, group in children.get(todo.pop(), []):
-            if child not in out:
-                out[child] = group
-                todo.append(child)
-    return out
+def run_folder(out: Path, spec: RunSpec) -> Path:
+    """``out/runs/<domain>/<instance>/<method>``: where a trial's run folder is kept."""
+    return Path(out) / "runs" / spec.instance.domain / spec.instance.name / spec.method
 
 
-def end_run(proc: subprocess.Popen) -> None:
-    """Kill a run started in its own session: its process group, and every process group that
-    its descendants are in (K*'s own group among them); then reap it. A run that has already
-    ended (and been reaped) has only its group killed: its pid may belong to another process now."""
-    below: dict[int, int] = {}
-    if proc.poll() is None:
-        try:
-            os.killpg(proc.pid, signal.SIGSTOP)  # frozen, it starts nothing new while its tree is read
-        except (ProcessLookupError, PermissionError):
-            pass
-        below = _descendants(proc.pid)
-    for group in {proc.pid, *below.values()}:
-        if group == os.getpgid(0):
-            continue  # never this process's own group
-        try:
-            os.killpg(group, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-    for pid in below:
-        try:
-            os.kill(pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-    try:
-        proc.wait(timeout=10)
-    except subprocess.TimeoutExpired:  # pragma: no cover - SIGKILL is not refused
-        pass
+def trial_job(spec: RunSpec, vlm: dict | None = None) -> TrialJob:
+    """The job of ``spec``: the instance's texts, so that it runs the same on any machine."""
+    from kinotamp.bench.methods import method_config_hash
+    from kinotamp.config import VLMConfig
 
-
-class RunGroups:
-    """The runs going on now, so that a stopped benchmark can end all of them."""
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._live: dict[int, subprocess.Popen] = {}
-        self.stopping = False
-
-    def start(self, argv: list[str], env: dict) -> subprocess.Popen | None:
-        """Start a run in its own session; None once :meth:`end_all` was called."""
-        with self._lock:
-            if self.stopping:
-                return None
-            pipe = subprocess.PIPE
-            proc = subprocess.Popen(argv, stdin=pipe, stdout=pipe, stderr=pipe, text=True, env=env,
-                                    start_new_session=True)  # fmt: skip
-            self._live[proc.pid] = proc
-            return proc
-
-    def end(self, proc: subprocess.Popen) -> None:
-        end_run(proc)
-        with self._lock:
-            self._live.pop(proc.pid, None)
-
-    def end_all(self) -> None:
-        with self._lock:
-            self.stopping = True
-            live = list(self._live.values())
-        for proc in live:
-            end_run(proc)
-
-
-def run_limit(spec: RunSpec) -> float:
-    """Seconds a run may take before it is killed: its timeout, the grace, the perturbed replays."""
-    return spec.timeout + GRACE + spec.robustness * REPLAY_GRACE
-
-
-def _run_one(spec: RunSpec, vlm: dict, groups: RunGroups | None = None, limit: float | None = None) -> dict:
-    """One run in its own process (and session), killed with everything it started at ``limit``
-    seconds (default :func:`run_limit`)."""
     inst = spec.instance
-    job = {"method": spec.method, "domain_file": inst.domain_file, "problem_file": inst.problem_file,
-           "scene_file": inst.scene_file, "seed": inst.seed, "timeout": spec.timeout, "vlm": vlm,
-           "robustness": spec.robustness, "perturb": spec.perturb}  # fmt: skip
-    limit = run_limit(spec) if limit is None else limit
-    groups = groups or RunGroups()
-    t0 = time.perf_counter()
-    env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
-    proc = groups.start([sys.executable, "-m", "kinotamp.bench.worker"], env)
-    if proc is None:
-        return {"success": False, "status": "error", "planning_time_s": 0.0,
-                "detail": "the benchmark was stopped"}  # fmt: skip
-    try:
+
+    def text(path: str) -> str:
         try:
-            out, err = proc.communicate(json.dumps(job), timeout=limit)
-        except subprocess.TimeoutExpired:
-            groups.end(proc)
-            proc.communicate()
-            return {"success": False, "status": "killed", "planning_time_s": time.perf_counter() - t0,
-                    "detail": f"killed after {limit:.0f} s"}  # fmt: skip
-    finally:
-        groups.end(proc)  # whatever way it ended, nothing it started is left
-    lines = [ln for ln in out.splitlines() if ln.startswith("{")]
-    if proc.returncode != 0 or not lines:
-        tail = (err.strip().splitlines() or ["no output"])[-1]
-        return {"success": False, "status": "error", "planning_time_s": time.perf_counter() - t0,
-                "detail": tail[:300]}  # fmt: skip
-    return json.loads(lines[-1])
+            return Path(path).read_text(encoding="utf-8")
+        except OSError as e:
+            raise BenchError(f"{path}: cannot read the instance of {inst.name}: {e.strerror or e}") from None
+
+    return TrialJob(spec.method, inst.seed, spec.timeout, text(inst.domain_file), text(inst.problem_file),
+                    text(inst.scene_file), spec.robustness, spec.perturb, dict(vlm or {}),
+                    method_config_hash(spec.method, spec.timeout, VLMConfig(**(vlm or {}))))  # fmt: skip
+
+
+def _keep_run(folder: Path, files: dict[str, bytes]) -> None:
+    """Write a trial's run folder: into a fresh sibling first, then in place of an older one."""
+    if not files:
+        return
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+    for name, data in files.items():
+        path = tmp / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
+    if folder.exists():
+        shutil.rmtree(folder)
+    tmp.rename(folder)
 
 
 def run_benchmark(
@@ -280,49 +198,50 @@ def run_benchmark(
     jobs: int,
     vlm: dict | None = None,
     progress: Callable[[int, int, float, RunSpec, dict], None] | None = None,
+    executor: Executor | None = None,
 ) -> tuple[int, int]:
-    """Run every spec not yet in ``csv_path``; returns (runs done now, runs skipped as done)."""
+    """Run every spec not yet in ``csv_path`` on ``executor`` (default: ``jobs`` local processes)
+    and keep each trial's run folder under ``runs/`` beside ``csv_path`` (:func:`run_folder`);
+    returns (runs done now, runs skipped as done). Each row is written and flushed as its trial
+    finishes, after its run folder."""
+    from kinotamp.bench.executors import LocalExecutor
+
     csv_path = Path(csv_path)
+    check_results_file(csv_path)
     csv_path.parent.mkdir(parents=True, exist_ok=True)
+    out = csv_path.parent
     done = _done_keys(csv_path)
     todo = [s for s in specs if s.key not in done]
     skipped = len(specs) - len(todo)
-    info = machine()
-    lock = threading.Lock()
+    trial_jobs = [trial_job(s, vlm) for s in todo]
+    executor = executor or LocalExecutor(jobs)
     new_file = not csv_path.is_file() or csv_path.stat().st_size == 0
-    columns = COLUMNS
-    if not new_file:  # rows appended to an earlier file keep its columns (a newer kinotamp may have more)
-        with csv_path.open(newline="") as f:
-            columns = tuple(next(csv.reader(f), None) or COLUMNS)
     with csv_path.open("a", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
+        writer = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
         if new_file:
             writer.writeheader()
             f.flush()
         t0 = time.perf_counter()
         finished = 0
-        groups = RunGroups()
-        with ThreadPoolExecutor(max(1, jobs)) as pool:
-            futures = {pool.submit(_run_one, s, vlm or {}, groups): s for s in todo}
+        for i, res in executor.run(trial_jobs):
+            spec = todo[i]
+            inst = spec.instance
+            folder = run_folder(out, spec)
+            row = {"domain": inst.domain, "n": inst.n, "instance": inst.name, "seed": inst.seed,
+                   "method": spec.method, "timeout_s": spec.timeout, "executor": executor.name}  # fmt: skip
+            row.update({k: v for k, v in res.row.items() if k in COLUMNS and k not in row})
+            row["planning_time_s"] = round(float(row.get("planning_time_s", 0.0)), 3)
             try:
-                for fut in as_completed(futures):
-                    spec = futures[fut]
-                    res = fut.result()
-                    inst = spec.instance
-                    row = {"domain": inst.domain, "n": inst.n, "instance": inst.name, "seed": inst.seed,
-                           "method": spec.method, "timeout_s": spec.timeout, **info}  # fmt: skip
-                    row.update({k: v for k, v in res.items() if k in COLUMNS})
-                    row["planning_time_s"] = round(float(row.get("planning_time_s", 0.0)), 3)
-                    with lock:
-                        writer.writerow(row)
-                        f.flush()
-                        finished += 1
-                    if progress is not None:
-                        elapsed = time.perf_counter() - t0
-                        eta = elapsed / finished * (len(todo) - finished)
-                        progress(finished, len(todo), eta, spec, row)
-            except BaseException:  # stopped (Ctrl-C, SIGTERM made an exception, an error): end every run
-                pool.shutdown(wait=False, cancel_futures=True)
-                groups.end_all()
-                raise
+                _keep_run(folder, res.files)
+                row["run_dir"] = str(folder.relative_to(out)) if res.files else ""
+            except OSError as e:
+                row["run_dir"] = ""
+                row["detail"] = f"{row.get('detail', '')} (run folder not kept: {e.strerror or e})".strip()
+            writer.writerow(row)
+            f.flush()
+            finished += 1
+            if progress is not None:
+                elapsed = time.perf_counter() - t0
+                eta = elapsed / finished * (len(todo) - finished)
+                progress(finished, len(todo), eta, spec, row)
     return len(todo), skipped
