@@ -242,3 +242,30 @@ def test_query_is_inspectable_and_validated(tmp_path, bw):
         TopKQuery(*bw, k=0)
     with pytest.raises(ValueError, match="timeout must be positive"):
         TopKQuery(*bw, timeout=0)
+
+
+def test_a_satisficing_plan_when_optimal_top_k_runs_out_of_time(tmp_path):
+    """Blocksworld n=14: K* finds no plan in a few seconds, the greedy search does; the graph holds
+    that one plan and it is a valid plan of the grounded task."""
+    import subprocess
+    import sys
+
+    from kinotamp.symbolic.graph import plan_state_graph
+    from kinotamp.symbolic.pddl import load_task
+
+    out = tmp_path / "bw14"
+    p = subprocess.run([sys.executable, "-m", "kinotamp.cli", "generate", "blocksworld", "--n", "14", "--seed", "3100",
+                        "--out", str(out)], capture_output=True, text=True)  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    task = load_task(out / "domain.pddl", out / "problem.pddl")
+    res = plan_state_graph(task, k=30, timeout=3.0, satisficing=20.0)
+    assert "greedy search" in res.topk.detail and len(res.graph.plans) == 1
+    state = task.init
+    for name in res.graph.plans[0]:
+        action = task.action(name)
+        assert action.applicable(state), name
+        state = action.apply(state)
+    assert task.is_goal(state)
+    assert res.graph.distance[res.graph.init] == len(res.graph.plans[0])
+    with pytest.raises(PlannerTimeoutError):  # without the fallback, the same call finds nothing
+        plan_state_graph(task, k=30, timeout=3.0, satisficing=0)

@@ -255,7 +255,9 @@ class Planner:
             left = self.time_left()
             if left <= 0:
                 raise PlannerTimeoutError(f"the time limit of {config.timeout:g} s was spent before K* ran")
-            graph = plan_state_graph(task, config.k, min(config.topk_timeout, left)).graph
+            budget = min(config.topk_timeout, left)
+            # a satisficing plan where K* runs out of its share: with what time is left after K*
+            graph = plan_state_graph(task, config.k, budget, satisficing=max(0.0, min(30.0, left - budget))).graph
         self.graph = graph
         self.stats.plans = len(graph.plans)
         self.stats.graph_nodes = len(graph)

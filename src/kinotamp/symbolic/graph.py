@@ -200,11 +200,23 @@ class GraphResult:
     topk: TopKResult
 
 
-def plan_state_graph(task: Task, k: int = 30, timeout: float = 60.0) -> GraphResult:
+def plan_state_graph(task: Task, k: int = 30, timeout: float = 60.0, satisficing: float = 30.0) -> GraphResult:
     """Run K* on the task's files and merge its plans into a :class:`StateGraph`.
 
-    Raises :class:`UnsolvableError`, :class:`PlannerTimeoutError` or :class:`PlannerCrashError`
-    when no plan came back; a timeout after some plans were found keeps those plans.
+    When K* runs out of time without a plan (optimal top-k planning grows exponentially with the
+    problem: Blocksworld n=14 already takes more than a minute), a satisficing greedy search
+    (:func:`~kinotamp.symbolic.topk.plan_satisficing`, up to ``satisficing`` seconds; 0: none)
+    supplies one plan instead. Raises :class:`UnsolvableError`, :class:`PlannerTimeoutError` or
+    :class:`PlannerCrashError` when no plan came back; a timeout after some plans were found keeps
+    those plans.
     """
-    result = plan_topk(task.domain_file, task.problem_file, k=k, timeout=timeout).raise_for_status()
+    from kinotamp.symbolic.topk import TopKStatus, plan_satisficing
+
+    result = plan_topk(task.domain_file, task.problem_file, k=k, timeout=timeout)
+    if not result.plans and result.status is TopKStatus.TIMEOUT and satisficing > 0:
+        greedy = plan_satisficing(task.domain_file, task.problem_file, satisficing)
+        if greedy.plans:
+            result = greedy.__class__(greedy.status, greedy.plans, greedy.costs, result.seconds + greedy.seconds,
+                                      f"K* found no plan within {result.detail}; {greedy.detail}")  # fmt: skip
+    result.raise_for_status()
     return GraphResult(build_state_graph(task, result.plans), result)

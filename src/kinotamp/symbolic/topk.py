@@ -29,7 +29,13 @@ from pathlib import Path
 
 from kinotamp.errors import PlannerCrashError, PlannerTimeoutError, UnsolvableError
 
-__all__ = ["TopKStatus", "TopKResult", "TopKQuery", "plan_topk", "DEFAULT_K"]
+__all__ = ["TopKStatus", "TopKResult", "TopKQuery", "plan_topk", "plan_satisficing", "DEFAULT_K", "GREEDY_SEARCH"]
+
+# The satisficing route where optimal top-k planning cannot finish: Fast Downward's lazy greedy
+# best-first search with the (inadmissible) FF heuristic and its preferred operators, from the same
+# binaries kstar-planner ships. Measured on Blocksworld n=14 (seed 500): K* with lmcut and with ff
+# both found no plan in 40 s; this finds n=14 and n=16 plans in about 0.01 s of search.
+GREEDY_SEARCH = "lazy_greedy([ff()], preferred=[ff()])"
 
 DEFAULT_K = 30
 
@@ -200,6 +206,54 @@ def run_query(query: TopKQuery) -> TopKResult:
         note = "" if not bad_file else "; its plans file was incomplete"
         return TopKResult(TopKStatus.TIMEOUT, plans, costs, seconds, f"{query.timeout:g} s (killed{note})")
     return _classify(query, proc.returncode, out, err, plans, costs, bad_file, seconds)
+
+
+def plan_satisficing(domain_file: str | Path, problem_file: str | Path, timeout: float = 30.0) -> TopKResult:
+    """One plan, not necessarily the cheapest, from :data:`GREEDY_SEARCH` within ``timeout``
+    seconds (the same budget and clean-up guarantees as :func:`plan_topk`). The result's status is
+    SOLVED with one plan, TIMEOUT, UNSOLVABLE only when the search proved it, or CRASHED."""
+    import kstar_planner
+
+    start = time.monotonic()
+    deadline = start + timeout - _slack(timeout)
+    build = Path(kstar_planner.__file__).parent / "builds" / "release" / "bin"
+    seconds = max(1, math.floor(timeout * 0.9))
+    with tempfile.TemporaryDirectory(prefix="kinotamp-greedy-") as tmp:
+        plan_file = Path(tmp) / "found_plans" / "sas_plan"  # where kstar-planner's driver puts it
+        argv = [sys.executable, "-B", "-m", "kstar_planner.driver.main", "--build", str(build),
+                "--overall-time-limit", f"{seconds + 1}s",
+                str(Path(domain_file).resolve()), str(Path(problem_file).resolve()), "--search", GREEDY_SEARCH]  # fmt: skip
+        try:
+            proc = subprocess.Popen(argv, cwd=tmp, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                    start_new_session=True, env={**os.environ, "PYTHONHASHSEED": "0"})  # fmt: skip
+        except OSError as exc:
+            return TopKResult(TopKStatus.CRASHED, (), (), 0.0, f"cannot start the planner: {exc}")
+        killed = False
+        try:
+            try:
+                out, _ = proc.communicate(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                killed = True
+                _end_group(proc)
+                out, _ = proc.communicate()
+        finally:
+            _end_group(proc)
+            for pipe in (proc.stdout, proc.stderr):
+                if pipe is not None:
+                    pipe.close()
+        text = plan_file.read_text(encoding="utf-8", errors="replace") if plan_file.is_file() else ""
+    took = time.monotonic() - start
+    # (the driver's own compiled-in goal action, "__extra_goal_operator", is not the problem's)
+    actions = tuple(a for a in (" ".join(ln.strip().strip("()").lower().split()) for ln in text.splitlines()
+                                if ln.strip().startswith("(")) if not a.startswith("__"))  # fmt: skip
+    if actions:
+        return TopKResult(TopKStatus.SOLVED, (actions,), (float(len(actions)),), took, "one plan by greedy search")
+    if killed:
+        return TopKResult(TopKStatus.TIMEOUT, (), (), took, f"{timeout:g} s (greedy search, killed)")
+    log = out.decode("utf-8", errors="replace") if isinstance(out, bytes) else str(out)
+    if proc.returncode in _FD_UNSOLVABLE or any(p in log for p in _PROOFS):
+        return TopKResult(TopKStatus.UNSOLVABLE, (), (), took, "proved by the greedy search")
+    return TopKResult(TopKStatus.CRASHED, (), (), took, f"the greedy search exited with {proc.returncode} and no plan")
 
 
 def _end_group(proc: subprocess.Popen) -> None:
