@@ -28,8 +28,8 @@ Contacts and tracking are checked after every physics step; object displacement,
 speeds after every control period (two physics steps, 4 ms).
 
 After the segments, :func:`check_pick` and :func:`check_place` test the paper's grasp and release
-constraints (held after closing; released, not moved more than ``MOVE_TOL`` after release,
-upright), and :func:`settle` lets a final scene come to rest (every object slower than
+constraints that the per-step monitors do not already watch (held after closing; out of the hand
+and upright after release: its "not moved more than ``MOVE_TOL``" is the release monitor), and :func:`settle` lets a final scene come to rest (every object slower than
 ``REST_SPEED`` = 1 cm/s and ``REST_SPIN`` = 0.1 rad/s) under the same monitors.
 """
 
@@ -98,7 +98,6 @@ class ExecutionLog:
     start_poses: dict[str, np.ndarray]
     sim_seconds: float = 0.0
     violation: Violation | None = None  # the first monitor that fired; execution stopped there
-    end_of: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)  # label -> object poses
     held_after: dict[str, list[str]] = field(default_factory=dict)
     # the largest values the monitors saw (m, rad, or a fraction of the speed limit)
     peaks: dict[str, float] = field(default_factory=lambda: dict.fromkeys(
@@ -300,7 +299,6 @@ def run(world: World, segments: list[Segment], watch: Watch = Watch(),
                         return log
             if on_period is not None:
                 on_period()
-        log.end_of[seg.label] = world.object_poses()
         log.held_after[seg.label] = world.held_objects()
     log.sim_seconds = float(d.time - t0)
     return log
@@ -341,10 +339,6 @@ def settle(world: World, seconds: float = 1.0, on_period: Callable[[], None] | N
     return log.violation, log
 
 
-def _moved(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.linalg.norm(a[:3] - b[:3]))
-
-
 def _exec(cause: ExecutionCause, detail: str, objects, segment: str) -> Violation:
     return Violation(ViolationKind.EXECUTION_VIOLATION, detail, tuple(objects), cause, {"segment": segment})
 
@@ -361,19 +355,13 @@ def check_pick(world: World, log: ExecutionLog, obj: str) -> Violation | None:
     return None
 
 
-def check_place(world: World, log: ExecutionLog, obj: str, support: str, move_tol: float = MOVE_TOL) -> Violation | None:
-    """The monitors' verdict, then the release constraint after a place."""
+def check_place(world: World, log: ExecutionLog, obj: str, support: str) -> Violation | None:
+    """The monitors' verdict (which watched the placed object from its release on), then the rest
+    of the release constraint after a place: out of the hand, upright."""
     if log.violation is not None:
         return log.violation
     if obj in world.held_objects():
         return _exec(ExecutionCause.RELEASE_FAILED, f"{obj} stayed in the hand after it opened", (obj,), "release")
-    at_release = log.end_of.get("descend")
-    if at_release is not None:
-        moved = _moved(world.object_poses()[obj], at_release[obj])
-        if moved > move_tol:
-            return _exec(ExecutionCause.RELEASE_FAILED,
-                         f"{obj} moved {moved * 100:.1f} cm after release on {support} (limit {move_tol * 100:.0f} cm): "
-                         f"the support did not hold it", (obj, support), "release")  # fmt: skip
     if world.tilt(obj) > TILT_TOL:
         return _exec(ExecutionCause.RELEASE_FAILED,
                      f"{obj} tilted {np.degrees(world.tilt(obj)):.0f} degrees after release on {support}",

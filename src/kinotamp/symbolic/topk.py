@@ -91,19 +91,11 @@ class TopKQuery:
 
     @property
     def planner_seconds(self) -> int:
-        """The planner's own time limit: whole seconds (what Fast Downward takes), a tenth below
-        the budget so that it can stop and write its plans before the budget is spent."""
-        return max(1, math.floor(self.timeout * 0.9))
+        """The planner's own time limit: see :func:`_planner_seconds`."""
+        return _planner_seconds(self.timeout)
 
     def argv(self, plans_json: Path) -> list[str]:
-        import kstar_planner  # found lazily: importing kinotamp never needs the planner
-
-        build = Path(kstar_planner.__file__).parent / "builds" / "release" / "bin"
-        if not build.is_dir():
-            raise PlannerCrashError(
-                f"kstar-planner is installed without its Fast Downward binaries (looked in {build}); "
-                "reinstall it with 'pip install --force-reinstall kstar-planner==1.6.0'"
-            )
+        build = _build_dir()
         seconds = self.planner_seconds
         search = (
             f"kstar({self.heuristic}, k={self.k}, max_time={seconds}, find_unordered_plans=false, "
@@ -164,6 +156,53 @@ _PROOFS = (
 )
 
 
+def _planner_seconds(timeout: float) -> int:
+    """A planner's own time limit: whole seconds (what Fast Downward takes), a tenth below the
+    budget so that it can stop and write its plans before the budget is spent."""
+    return max(1, math.floor(timeout * 0.9))
+
+
+def _build_dir() -> Path:
+    """The Fast Downward binaries that kstar-planner ships."""
+    import kstar_planner  # found lazily: importing kinotamp never needs the planner
+
+    build = Path(kstar_planner.__file__).parent / "builds" / "release" / "bin"
+    if not build.is_dir():
+        raise PlannerCrashError(
+            f"kstar-planner is installed without its Fast Downward binaries (looked in {build}); "
+            "reinstall it with 'pip install --force-reinstall kstar-planner==1.6.0'"
+        )
+    return build
+
+
+def _run_group(argv: list[str], cwd: str, deadline: float) -> tuple[int, bytes, bytes, bool]:
+    """Run ``argv`` in ``cwd`` as its own process group until it ends or ``deadline``
+    (``time.monotonic()``); the whole group is killed in every exit path. Returns (exit code,
+    stdout, stderr, killed at the deadline); raises ``OSError`` if it cannot start."""
+    proc = subprocess.Popen(
+        argv,
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        start_new_session=True,  # its own process group, so that all of it can be ended
+        env={**os.environ, "PYTHONHASHSEED": "0"},
+    )
+    killed = False
+    try:
+        try:
+            out, err = proc.communicate(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            killed = True
+            _end_group(proc)
+            out, err = proc.communicate()
+    finally:
+        _end_group(proc)
+        for pipe in (proc.stdout, proc.stderr):
+            if pipe is not None:
+                pipe.close()
+    return proc.returncode, out, err, killed
+
+
 def _slack(timeout: float) -> float:
     """Seconds kept back from the budget for killing the planner and cleaning up."""
     return min(0.25, timeout / 10)
@@ -177,70 +216,32 @@ def run_query(query: TopKQuery) -> TopKResult:
         plans_json = Path(tmp) / "plans.json"
         argv = query.argv(plans_json)
         try:
-            proc = subprocess.Popen(
-                argv,
-                cwd=tmp,
-                stdout=subprocess.PIPE,
-                stderr=subprocess.PIPE,
-                start_new_session=True,  # its own process group, so that all of it can be ended
-                env={**os.environ, "PYTHONHASHSEED": "0"},
-            )
+            code, out, err, killed = _run_group(argv, tmp, deadline)
         except OSError as exc:
             return TopKResult(TopKStatus.CRASHED, (), (), 0.0, f"cannot start the planner: {exc}")
-        killed = False
-        try:
-            try:
-                out, err = proc.communicate(timeout=max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                killed = True
-                _end_group(proc)
-                out, err = proc.communicate()
-        finally:
-            _end_group(proc)
-            for pipe in (proc.stdout, proc.stderr):
-                if pipe is not None:
-                    pipe.close()
         plans, costs, bad_file = _read_plans(plans_json)
     seconds = time.monotonic() - start
     if killed:
         note = "" if not bad_file else "; its plans file was incomplete"
         return TopKResult(TopKStatus.TIMEOUT, plans, costs, seconds, f"{query.timeout:g} s (killed{note})")
-    return _classify(query, proc.returncode, out, err, plans, costs, bad_file, seconds)
+    return _classify(query, code, out, err, plans, costs, bad_file, seconds)
 
 
 def plan_satisficing(domain_file: str | Path, problem_file: str | Path, timeout: float = 30.0) -> TopKResult:
     """One plan, not necessarily the cheapest, from :data:`GREEDY_SEARCH` within ``timeout``
     seconds (the same budget and clean-up guarantees as :func:`plan_topk`). The result's status is
     SOLVED with one plan, TIMEOUT, UNSOLVABLE only when the search proved it, or CRASHED."""
-    import kstar_planner
-
     start = time.monotonic()
     deadline = start + timeout - _slack(timeout)
-    build = Path(kstar_planner.__file__).parent / "builds" / "release" / "bin"
-    seconds = max(1, math.floor(timeout * 0.9))
     with tempfile.TemporaryDirectory(prefix="kinotamp-greedy-") as tmp:
         plan_file = Path(tmp) / "found_plans" / "sas_plan"  # where kstar-planner's driver puts it
-        argv = [sys.executable, "-B", "-m", "kstar_planner.driver.main", "--build", str(build),
-                "--overall-time-limit", f"{seconds + 1}s",
+        argv = [sys.executable, "-B", "-m", "kstar_planner.driver.main", "--build", str(_build_dir()),
+                "--overall-time-limit", f"{_planner_seconds(timeout) + 1}s",
                 str(Path(domain_file).resolve()), str(Path(problem_file).resolve()), "--search", GREEDY_SEARCH]  # fmt: skip
         try:
-            proc = subprocess.Popen(argv, cwd=tmp, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                    start_new_session=True, env={**os.environ, "PYTHONHASHSEED": "0"})  # fmt: skip
+            code, out, _, killed = _run_group(argv, tmp, deadline)
         except OSError as exc:
             return TopKResult(TopKStatus.CRASHED, (), (), 0.0, f"cannot start the planner: {exc}")
-        killed = False
-        try:
-            try:
-                out, _ = proc.communicate(timeout=max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                killed = True
-                _end_group(proc)
-                out, _ = proc.communicate()
-        finally:
-            _end_group(proc)
-            for pipe in (proc.stdout, proc.stderr):
-                if pipe is not None:
-                    pipe.close()
         text = plan_file.read_text(encoding="utf-8", errors="replace") if plan_file.is_file() else ""
     took = time.monotonic() - start
     # (the driver's own compiled-in goal action, "__extra_goal_operator", is not the problem's)
@@ -251,9 +252,9 @@ def plan_satisficing(domain_file: str | Path, problem_file: str | Path, timeout:
     if killed:
         return TopKResult(TopKStatus.TIMEOUT, (), (), took, f"{timeout:g} s (greedy search, killed)")
     log = out.decode("utf-8", errors="replace") if isinstance(out, bytes) else str(out)
-    if proc.returncode in _FD_UNSOLVABLE or any(p in log for p in _PROOFS):
+    if code in _FD_UNSOLVABLE or any(p in log for p in _PROOFS):
         return TopKResult(TopKStatus.UNSOLVABLE, (), (), took, "proved by the greedy search")
-    return TopKResult(TopKStatus.CRASHED, (), (), took, f"the greedy search exited with {proc.returncode} and no plan")
+    return TopKResult(TopKStatus.CRASHED, (), (), took, f"the greedy search exited with {code} and no plan")
 
 
 def _end_group(proc: subprocess.Popen) -> None:

@@ -45,15 +45,17 @@ def _quat_xyzw(q_wxyz) -> list[float]:
     return [x, y, z, w]
 
 
+def _moving_bodies(m) -> list[int]:
+    """The bodies whose pose can change: those not welded to the world."""
+    return [b for b in range(1, m.nbody) if m.body_weldid[b] != 0 or m.body_mocapid[b] >= 0]
+
+
 def _log_geometry(rr, rec, world) -> list[int]:
     """Static meshes and boxes of every visible geom under its body; returns the bodies that move."""
     import mujoco
 
     m = world.model
-    moving = []
-    for b in range(1, m.nbody):
-        if m.body_weldid[b] != 0 or m.body_mocapid[b] >= 0:
-            moving.append(b)
+    moving = _moving_bodies(m)
     for g in range(m.ngeom):
         b = int(m.geom_bodyid[g])
         t = int(m.geom_type[g])
@@ -155,7 +157,7 @@ class PoseRecorder:
     def on_step(self, w, t: float) -> None:
         if self.moving is None:
             m = w.model
-            self.moving = [b for b in range(1, m.nbody) if m.body_weldid[b] != 0 or m.body_mocapid[b] >= 0]
+            self.moving = _moving_bodies(m)
         if self.times and t + 1e-9 < self.times[-1] + FRAME_DT:
             return
         self.times.append(t)
@@ -170,6 +172,8 @@ def write_recording(run: str | Path, out: str | Path | None = None, views: bool 
     """Write ``run/run.rrd`` (or ``out``) for a finished run folder; returns its path. With
     ``recorder`` and ``result`` (a :class:`PoseRecorder` that watched a replay already run, and
     that replay's :class:`~kinotamp.replay.ReplayResult`) no second replay is run."""
+    import mujoco
+
     try:
         import rerun as rr
     except ImportError:  # pragma: no cover - a declared dependency
@@ -232,8 +236,6 @@ def write_recording(run: str | Path, out: str | Path | None = None, views: bool 
             qs.append(tr.q)
             for q in tr.waypoints:
                 fk.set_arm(q)
-                import mujoco
-
                 mujoco.mj_kinematics(fk.model, fk.data)
                 tcp.append(fk.tcp_pose()[0])
             t += tr.duration
