@@ -71,12 +71,14 @@ def main(argv=None) -> int:
     ap.add_argument("--tries", type=int, default=3)
     ap.add_argument("--step", type=float, default=0.03, help="grid step, m")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--x", type=float, nargs=2, default=(0.36, 0.725), metavar=("FROM", "TO"), help="grid x range, m")
+    ap.add_argument("--y", type=float, nargs=2, default=(0.08, 0.625), metavar=("FROM", "TO"), help="grid y range, m")
     args = ap.parse_args(argv)
     if not 1 <= args.height <= len(NAMES):
         ap.error(f"--height must be 1..{len(NAMES)}, got {args.height}")
     base = build_scene_for("blocksworld", DOMAINS["blocksworld"].generate(3, 0))
-    xs = np.arange(0.36, 0.725, args.step)
-    ys = np.arange(0.08, 0.625, args.step + 0.01)
+    xs = np.arange(args.x[0], args.x[1], args.step)
+    ys = np.arange(args.y[0], args.y[1], args.step + 0.01)
     print(f"tower of {args.height}; columns x = {xs[0]:.2f} .. {xs[-1]:.2f} step {args.step}", flush=True)
     for y in ys:
         row = ""

@@ -65,6 +65,7 @@ def _one_of(choices: tuple[str, ...]) -> _Range:
 _PLANNER_RANGES: dict[str, _Range] = {
     "k": _at_least(1),
     "topk_timeout": _POSITIVE,
+    "topk_wait": _POSITIVE,
     "retries": _at_least(0),
     "max_backtracks": _at_least(1),
     "max_revisits": _at_least(0),
@@ -74,6 +75,8 @@ _PLANNER_RANGES: dict[str, _Range] = {
     "guide": _one_of(GUIDES),
     "expansion": _one_of(EXPANSIONS),
     "lazy_batch": _at_least(0, "0 (a whole distance level) or more"),
+    "replans": _at_least(0, "0 (never replan) or more"),
+    "replan_timeout": _POSITIVE,
 }
 _VLM_RANGES: dict[str, _Range] = {
     "timeout": _POSITIVE,
@@ -245,6 +248,9 @@ class VLMConfig:
 class PlannerConfig:
     k: int = 30  # top-k symbolic plans merged into the state graph
     topk_timeout: float = 60.0  # s for K* (a wall-clock budget it never exceeds)
+    # s the search waits for K* before it starts on a satisficing plan (K* then goes on in the
+    # background and its plans join the graph when it finishes)
+    topk_wait: float = 10.0
     retries: int = 5  # refinement retries at a node before backtracking (the paper's K)
     max_backtracks: int = 3  # times one node may be resumed from
     max_revisits: int = 1  # times a branch may return to a discrete state it has been in
@@ -261,6 +267,11 @@ class PlannerConfig:
     # here, not taken from the worker count, so that the result does not depend on how many
     # processes refine
     lazy_batch: int = 1
+    # Replanning from failure: plans asked of the symbolic layer from a discrete state the tree
+    # reached, with the actions already tried there forbidden as first steps, when a node has
+    # used up its retries (once per node) and when the whole tree is exhausted. 0: never.
+    replans: int = 1
+    replan_timeout: float = 30.0  # s for one replanning call (at most a quarter of the time left)
     motion: MotionConfig = field(default_factory=MotionConfig)
     vlm: VLMConfig = field(default_factory=VLMConfig)
 

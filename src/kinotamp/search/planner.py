@@ -42,7 +42,7 @@ from kinotamp.motion.refine import STAGES
 from kinotamp.search.expand import RefineJob, job_seed, make_expander
 from kinotamp.search.tree import Attempt, HybridNode, HybridTree
 from kinotamp.stopwatch import Stopwatch
-from kinotamp.symbolic.graph import StateGraph, plan_state_graph
+from kinotamp.symbolic.graph import StateGraph, merge_plans, start_state_graph
 from kinotamp.symbolic.pddl import Task, load_task
 from kinotamp.world.abstraction import disagreement
 from kinotamp.world.mujoco_world import World
@@ -95,6 +95,8 @@ class SearchStats:
     feasible_refinements: int = 0
     retries: int = 0
     backtracks: int = 0
+    replans: int = 0  # symbolic replanning calls from reached states
+    graph_extensions: list[dict] = field(default_factory=list)
     violations: dict[str, int] = field(default_factory=lambda: {k.value: 0 for k in ViolationKind})
     sim_seconds: float = 0.0
     plans: int = 0
@@ -115,7 +117,8 @@ class SearchStats:
             "refinement_cpu_s": {k: round(v, 4) for k, v in self.refinement_cpu.items()},
             "nodes": self.nodes, "expansions": self.expansions, "refinements": self.refinements,
             "feasible_refinements": self.feasible_refinements, "retries": self.retries,
-            "backtracks": self.backtracks, "violations": dict(self.violations),
+            "backtracks": self.backtracks, "replans": self.replans, "graph_extensions": list(self.graph_extensions),
+            "violations": dict(self.violations),
             "simulated_s": round(self.sim_seconds, 3), "plans": self.plans, "graph_nodes": self.graph_nodes,
             "graph_edges": self.graph_edges, "workers": self.workers, "guide": self.guide,
         }  # fmt: skip
@@ -239,6 +242,7 @@ class Planner:
         checkpoint: Callable[[HybridTree, SearchStats], None] | None = None,
         checkpoint_every: float = 5.0,
     ) -> None:
+        self._topk_job = None  # K* still running in the background (see start_state_graph)
         self.t0 = time.perf_counter() if started is None else started
         self.deadline = self.t0 + config.timeout
         self.checkpoint = checkpoint
@@ -256,34 +260,43 @@ class Planner:
             if left <= 0:
                 raise PlannerTimeoutError(f"the time limit of {config.timeout:g} s was spent before K* ran")
             budget = min(config.topk_timeout, left)
-            # a satisficing plan where K* runs out of its share: with what time is left after K*
-            graph = plan_state_graph(task, config.k, budget, satisficing=max(0.0, min(30.0, left - budget))).graph
-        self.graph = graph
-        self.stats.plans = len(graph.plans)
-        self.stats.graph_nodes = len(graph)
-        self.stats.graph_edges = len(graph.edges)
-        self.clock.lap("symbolic")
-        self.world = World(scene)
-        off = disagreement(self.binding.abstract(self.world), task.init, self.binding.GEOMETRIC)
-        if off:
-            raise SceneError(
-                f"{scene.source or 'scene'}: the initial scene disagrees with the problem's :init on "
-                f"{', '.join(off)} (+: true in the scene only, -: in the problem only)"
-            )
-        self.guide = guide if guide is not None else make_guide(config)
-        self.progress = progress
-        self.tree = HybridTree()
-        self._renderer = None
-        self._views: dict[int, dict] = {}
-        self._goal_views: dict | None = None
-        self.ctx = GuideContext(
-            self.tree, graph, domain_text, problem_text, self._node_views, self._goal_scene_views,
-            frozenset(self.world.object_names), self.deadline,
-        )  # fmt: skip
-        self.expander = make_expander(self.world, scene, self.domain, self.binding, config.motion,
-                                      config.worker_count)  # fmt: skip
-        self.stats.workers = config.worker_count if config.worker_count > 1 else 1
-        self.clock.lap("setup")
+            wait = min(config.topk_wait, budget)
+            # a satisficing plan where K* has not finished within the wait: with what time is left
+            started, self._topk_job = start_state_graph(task, config.k, budget, wait,
+                                                        satisficing=max(0.0, min(30.0, left - wait)))  # fmt: skip
+            graph = started.graph
+        try:
+            self.graph = graph
+            self.stats.plans = len(graph.plans)
+            self.stats.graph_nodes = len(graph)
+            self.stats.graph_edges = len(graph.edges)
+            self.clock.lap("symbolic")
+            self.world = World(scene)
+            off = disagreement(self.binding.abstract(self.world), task.init, self.binding.GEOMETRIC)
+            if off:
+                raise SceneError(
+                    f"{scene.source or 'scene'}: the initial scene disagrees with the problem's :init on "
+                    f"{', '.join(off)} (+: true in the scene only, -: in the problem only)"
+                )
+            self.guide = guide if guide is not None else make_guide(config)
+            self.progress = progress
+            self.tree = HybridTree()
+            self._asked: set = set()  # (graph node, ReplanQuery) pairs already put to the replanner
+            self._renderer = None
+            self._views: dict[int, dict] = {}
+            self._goal_views: dict | None = None
+            self.ctx = GuideContext(
+                self.tree, graph, domain_text, problem_text, self._node_views, self._goal_scene_views,
+                frozenset(self.world.object_names), self.deadline,
+            )  # fmt: skip
+            self.expander = make_expander(self.world, scene, self.domain, self.binding, config.motion,
+                                          config.worker_count)  # fmt: skip
+            self.stats.workers = config.worker_count if config.worker_count > 1 else 1
+            self.clock.lap("setup")
+        except BaseException:
+            if self._topk_job is not None:  # nothing of the planner outlives a failed set-up
+                self._topk_job.cancel()
+            raise
 
     def time_left(self) -> float:
         return self.deadline - time.perf_counter()
@@ -474,6 +487,8 @@ class Planner:
                     steps.append(PlanStep(i, n.action, n.id, n.refinement))
             self.clock.lap("bookkeeping")
         finally:
+            if self._topk_job is not None:
+                self._topk_job.cancel()
             self.expander.close(abandon=abandon)
             if self._renderer is not None:
                 self._renderer.close()
@@ -496,6 +511,7 @@ class Planner:
                 status = SolveStatus.TIMEOUT
                 break
             self._maybe_checkpoint()
+            self._poll_topk()
             node = current
             if self.graph.is_goal(node.state):
                 missing = self._settled_goal_missing(node)
@@ -525,10 +541,16 @@ class Planner:
                     self.stats.retries += 1
                     self._notify(node, f"no successor at {node.name}: retry {node.rounds}/{cfg.retries}")
                     continue
+                if self._replan_from(node, "its actions failed in every retry"):
+                    continue
                 node.exhausted = True
             candidates = [n for n in self.tree.nodes if n.id != node.id and n.backtracked_to < cfg.max_backtracks
                           and not (self.graph.is_goal(n.state) and n.exhausted)]  # fmt: skip
             if not candidates:
+                again = self._replan_anywhere()
+                if again is not None:
+                    current = again
+                    continue
                 status = SolveStatus.EXHAUSTED
                 final = None
                 break
@@ -546,6 +568,101 @@ class Planner:
             current = back
             self._notify(back, f"backtrack from {node.name} to {back.name}: {choice.reason}")
         return status, final, missing
+
+    # -- replanning from failure ---------------------------------------------------------------
+
+    def _replan_from(self, node: HybridNode, why: str) -> bool:
+        """Ask the symbolic layer for a plan from ``node``'s discrete state whose first action is
+        none of those tried from there; merge it into the graph. True when it added an edge at
+        ``node`` (the node is then resumable); at most ``config.replans`` times per node."""
+        from kinotamp.symbolic.replan import ReplanQuery, replan
+
+        cfg = self.config
+        left = self.time_left()
+        if len(node.replans) >= cfg.replans or self.graph.is_goal(node.state) or left < 1.0:
+            return False
+        tried = frozenset(a.action for a in node.attempts)
+        # What geometry refused here (tried, never refined): first asked to be avoided everywhere in
+        # the new plan, since forbidding it only as the first step invites a detour that comes
+        # straight back to it (stack b c, unstack b c, the same put-down); where that leaves no plan
+        # (the goal needs the action), only as the first step.
+        refused = frozenset(a for a in tried if not any(b.feasible for b in node.attempts if b.action == a))
+        here = self.graph.states[node.state]
+        queries = [ReplanQuery(here, not_first=tried, never=refused)]
+        if refused:  # refused until something is taken from where they put things; then first only
+            queries += [ReplanQuery(here, not_first=tried, blocked=refused), ReplanQuery(here, not_first=tried)]
+        node.replans.append({"why": why})  # counts towards the limit even where nothing is asked
+        result = None
+        for q in queries:
+            if (node.state, q) in self._asked or self.time_left() < 1.0:
+                continue
+            self._asked.add((node.state, q))
+            self.clock.lap("bookkeeping")
+            result = replan(self.task, q, min(cfg.replan_timeout, self.time_left() / 4))
+            self.clock.lap("symbolic")
+            self.stats.replans += 1
+            if result.plans and result.plans[0]:
+                break
+        if result is None:
+            return False
+        record = node.replans[-1]
+        record.update({"forbidden_first": sorted(q.not_first), "forbidden": sorted(q.never), "blocked": sorted(q.blocked),
+                       "status": result.status.value, "seconds": round(result.seconds, 3),
+                       "plan_length": len(result.plans[0]) if result.plans else 0})  # fmt: skip
+        if not result.plans or not result.plans[0]:
+            node.notes.append(f"replanning from here found no plan avoiding {len(tried)} tried actions "
+                              f"({result.status.value}: {result.detail})")  # fmt: skip
+            return False
+        before = len(self.graph.out_edges(node.state))
+        ext = self.graph.extend(node.state, result.plans[0], f"{why} at {node.name}", result.seconds)
+        self.stats.graph_extensions.append({"node": node.id, **ext.to_dict()})
+        record.update(new_edges=ext.new_edges, new_states=ext.new_states, first=result.plans[0][0])
+        self._graph_grew()
+        if len(self.graph.out_edges(node.state)) == before:
+            return False
+        node.notes.append(f"graph extended here ({why}): a {len(result.plans[0])}-action plan starting "
+                          f"'{result.plans[0][0]}', {ext.new_states} new states, {ext.new_edges} new edges")  # fmt: skip
+        node.exhausted, node.rounds = False, 0
+        node.backtracked_to = min(node.backtracked_to, cfg.max_backtracks - 1)
+        self._notify(node, f"replanned from {node.name}: {len(result.plans[0])} actions, first "
+                           f"'{result.plans[0][0]}'")  # fmt: skip
+        return True
+
+    def _poll_topk(self) -> None:
+        """Merge K*'s plans into the graph once it finishes in the background."""
+        job = self._topk_job
+        if job is None:
+            return
+        result = job.poll()
+        if result is None:
+            return
+        self._topk_job = None
+        if result.plans:
+            self.clock.lap("bookkeeping")
+            merge_plans(self.graph, result.plans, "K* finished in the background", result.seconds)
+            self.clock.lap("symbolic")
+            self.stats.plans = len(self.graph.plans)
+            self.stats.graph_extensions.append({"node": 0, **self.graph.extensions[-1].to_dict()})
+            self._graph_grew()
+            self._notify(self.tree.root, f"K* finished: {len(result.plans)} plans join the graph")
+
+    def _graph_grew(self) -> None:
+        self.stats.graph_nodes, self.stats.graph_edges = len(self.graph), len(self.graph.edges)
+        for n in self.tree.nodes:  # new plans may bring nodes closer to the goal
+            n.distance = self.graph.distance[n.state]
+
+    def _replan_anywhere(self) -> HybridNode | None:
+        """With the whole tree exhausted: replan from the reached nodes nearest the goal (deepest
+        first among equals) until one gains an edge; that node, or None."""
+        order = sorted((n for n in self.tree.nodes if len(n.replans) < self.config.replans
+                        and not self.graph.is_goal(n.state)),
+                       key=lambda n: (10**6 if n.distance is None else n.distance, -n.depth, n.id))  # fmt: skip
+        for n in order:
+            if self.time_left() < 1.0:
+                return None
+            if self._replan_from(n, "the whole tree was exhausted"):
+                return n
+        return None
 
     def _ask(self, call, fallback) -> Choice:
         self.clock.lap("bookkeeping")

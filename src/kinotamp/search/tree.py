@@ -74,6 +74,7 @@ class HybridNode:
     exhausted: bool = False  # out of retries
     notes: list[str] = field(default_factory=list)  # the guide's words on choosing this node
     deferred: list[str] = field(default_factory=list)  # actions tried last from here (a guide's avoid)
+    replans: list[dict] = field(default_factory=list)  # symbolic replanning asked for from here
     snapshot: Snapshot | None = None  # not part of the JSON
     refinement: object | None = None  # the Refinement that led here (segments), not part of the JSON
 
@@ -95,7 +96,7 @@ class HybridNode:
             "action": self.action, "params": self.params, "distance_to_goal": self.distance,
             "children": list(self.children), "rounds": self.total_rounds, "backtracked_to": self.backtracked_to,
             "exhausted": self.exhausted, "notes": list(self.notes), "deferred": list(self.deferred),
-            "edges": [a.to_dict() for a in self.attempts],
+            "replans": list(self.replans), "edges": [a.to_dict() for a in self.attempts],
         }  # fmt: skip
 
     @classmethod
@@ -109,6 +110,7 @@ class HybridNode:
             attempts=[Attempt.from_dict(a) for a in d.get("edges", [])], total_rounds=d.get("rounds", 0),
             backtracked_to=d.get("backtracked_to", 0), exhausted=d.get("exhausted", False),
             notes=list(d.get("notes", [])), deferred=list(d.get("deferred", [])),
+            replans=list(d.get("replans", [])),
         )  # fmt: skip
 
 

@@ -8,15 +8,17 @@ error, never silently skipped. Loops in plans are harmless: a revisited state is
 from __future__ import annotations
 
 import json
+import math
 from collections import deque
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 from kinotamp.errors import PlanError
 from kinotamp.symbolic.pddl import Task, normalise_action
-from kinotamp.symbolic.topk import TopKResult, plan_topk
+from kinotamp.symbolic.topk import TopKJob, TopKResult, plan_topk
 
-__all__ = ["GraphEdge", "GraphResult", "StateGraph", "build_state_graph", "plan_state_graph"]
+__all__ = ["GraphEdge", "GraphExtension", "GraphResult", "StateGraph", "build_state_graph", "plan_state_graph", "start_state_graph",
+           "merge_plans"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -24,6 +26,22 @@ class GraphEdge:
     source: int
     target: int
     action: str
+
+
+@dataclass(frozen=True, slots=True)
+class GraphExtension:
+    """A plan merged into the graph from a state the search reached, and why it was asked for."""
+
+    source: int
+    plan: tuple[str, ...]
+    reason: str
+    new_edges: int
+    new_states: int
+    seconds: float = 0.0
+
+    def to_dict(self) -> dict:
+        return {"source": self.source, "reason": self.reason, "plan": list(self.plan),
+                "new_edges": self.new_edges, "new_states": self.new_states, "seconds": round(self.seconds, 3)}  # fmt: skip
 
 
 class StateGraph:
@@ -35,6 +53,7 @@ class StateGraph:
         self._ids: dict[frozenset[str], int] = {}
         self._out: list[dict[str, GraphEdge]] = []  # per node: action -> edge
         self.plans: list[tuple[str, ...]] = []
+        self.extensions: list[GraphExtension] = []
         self._distance: list[int | None] | None = None
         self.init = self._node(task.init)
 
@@ -49,10 +68,13 @@ class StateGraph:
             self._out.append({})
         return nid
 
-    def add_plan(self, plan: Sequence[str], label: str = "plan") -> None:
-        """Replay ``plan`` from the initial state and merge its states and actions."""
-        state = self.task.init
-        here = self.init
+    def add_plan(self, plan: Sequence[str], label: str = "plan", start: int | None = None) -> int:
+        """Replay ``plan`` from the initial state (or from node ``start``) and merge its states and
+        actions; returns how many edges were new. A plan from ``start`` is kept in
+        :attr:`extensions`, one from the initial state in :attr:`plans`."""
+        here = self.init if start is None else start
+        state = self.states[here]
+        before = sum(len(e) for e in self._out)
         steps = tuple(normalise_action(a) for a in plan)
         for i, name in enumerate(steps, start=1):
             if not self.task.has_action(name):
@@ -75,7 +97,18 @@ class StateGraph:
         if not self.task.is_goal(state):
             unmet = sorted(self.task.goal_pos - state) + [f"(not {a})" for a in sorted(self.task.goal_neg & state)]
             raise PlanError(f"{label} ends in a state that misses the goal: {', '.join(unmet)}")
-        self.plans.append(steps)
+        if start is None:
+            self.plans.append(steps)
+        return sum(len(e) for e in self._out) - before
+
+    def extend(self, start: int, plan: Sequence[str], reason: str, seconds: float = 0.0) -> GraphExtension:
+        """Merge a plan found from node ``start`` (by replanning) and record where and why."""
+        new_states = len(self.states)
+        new_edges = self.add_plan(plan, label=f"replanned plan from node {start}", start=start)
+        ext = GraphExtension(start, tuple(normalise_action(a) for a in plan), reason, new_edges,
+                             len(self.states) - new_states, seconds)  # fmt: skip
+        self.extensions.append(ext)
+        return ext
 
     @property
     def distance(self) -> list[int | None]:
@@ -134,6 +167,7 @@ class StateGraph:
             "init": self.init,
             "goal": sorted(self.task.goal_pos) + [f"(not {a})" for a in sorted(self.task.goal_neg)],
             "plans": [list(p) for p in self.plans],
+            "extensions": [x.to_dict() for x in self.extensions],
             "nodes": [
                 {
                     "id": i,
@@ -198,6 +232,65 @@ class GraphResult:
 
     graph: StateGraph
     topk: TopKResult
+
+
+def start_state_graph(
+    task: Task, k: int = 30, timeout: float = 60.0, wait: float = 10.0, satisficing: float = 30.0
+) -> tuple[GraphResult, TopKJob | None]:
+    """The anytime symbolic layer: a state graph to start the search with as soon as there is
+    one, and K* still at work in the background where it has not finished yet.
+
+    K* (``k`` plans, ``timeout`` seconds in all) gets ``wait`` seconds; where it ends within them
+    the graph holds its plans and nothing runs on (the paper's configuration wherever K* is
+    quick). Otherwise a satisficing greedy search (up to ``satisficing`` seconds) supplies one
+    plan to start with and the returned job is K*, still running at a lower CPU priority: merge its
+    plans with :meth:`StateGraph.add_plan` when :meth:`TopKJob.poll` gives them, and cancel it when
+    the search ends. Raises as :func:`plan_state_graph` when no plan comes at all.
+    """
+    from kinotamp.symbolic.topk import TopKStatus, plan_satisficing, start_topk
+
+    job = start_topk(task.domain_file, task.problem_file, k=k, timeout=timeout)
+    try:
+        result = job.poll(wait=min(wait, timeout))
+        if result is None and satisficing > 0:
+            greedy = plan_satisficing(task.domain_file, task.problem_file, satisficing)
+            if greedy.plans:
+                detail = f"K* still running after {wait:g} s; {greedy.detail}"
+                greedy = greedy.__class__(greedy.status, greedy.plans, greedy.costs, greedy.seconds, detail)
+                return GraphResult(build_state_graph(task, greedy.plans), greedy), job
+        if result is None:
+            result = job.poll(wait=math.inf)
+        assert result is not None
+        if not result.plans and result.status is TopKStatus.TIMEOUT and satisficing > 0:
+            greedy = plan_satisficing(task.domain_file, task.problem_file, satisficing)
+            if greedy.plans:
+                result = greedy.__class__(greedy.status, greedy.plans, greedy.costs, result.seconds + greedy.seconds,
+                                          f"K* found no plan within {result.detail}; {greedy.detail}")  # fmt: skip
+        result.raise_for_status()
+        return GraphResult(build_state_graph(task, result.plans), result), None
+    except BaseException:
+        job.cancel()
+        raise
+
+
+def merge_plans(graph: StateGraph, plans: Iterable[Sequence[str]], reason: str, seconds: float = 0.0) -> int:
+    """Merge further plans from the initial state (K* finishing in the background); returns the
+    number of new edges and records the growth in :attr:`StateGraph.extensions`."""
+    seen = set(graph.plans)
+    new_edges = new_states = merged = 0
+    for i, plan in enumerate(plans, start=1):
+        key = tuple(normalise_action(a) for a in plan)
+        if key in seen:
+            continue
+        seen.add(key)
+        states = len(graph.states)
+        new_edges += graph.add_plan(key, label=f"{reason}: plan {i}")
+        new_states += len(graph.states) - states
+        merged += 1
+    if merged:
+        graph.extensions.append(GraphExtension(graph.init, (), f"{reason} ({merged} new plans)", new_edges,
+                                               new_states, seconds))  # fmt: skip
+    return new_edges
 
 
 def plan_state_graph(task: Task, k: int = 30, timeout: float = 60.0, satisficing: float = 30.0) -> GraphResult:

@@ -29,13 +29,20 @@ from pathlib import Path
 
 from kinotamp.errors import PlannerCrashError, PlannerTimeoutError, UnsolvableError
 
-__all__ = ["TopKStatus", "TopKResult", "TopKQuery", "plan_topk", "plan_satisficing", "DEFAULT_K", "GREEDY_SEARCH"]
+__all__ = ["TopKStatus", "TopKResult", "TopKQuery", "TopKJob", "start_topk", "plan_topk", "plan_satisficing", "DEFAULT_K", "GREEDY_SEARCH"]
 
-# The satisficing route where optimal top-k planning cannot finish: Fast Downward's lazy greedy
-# best-first search with the (inadmissible) FF heuristic and its preferred operators, from the same
-# binaries kstar-planner ships. Measured on Blocksworld n=14 (seed 500): K* with lmcut and with ff
-# both found no plan in 40 s; this finds n=14 and n=16 plans in about 0.01 s of search.
-GREEDY_SEARCH = "lazy_greedy([ff()], preferred=[ff()])"
+# The satisficing route where optimal top-k planning cannot finish: Fast Downward's lazy weighted
+# A* (w=3) with the (inadmissible) FF heuristic and its preferred operators, from the same binaries
+# kstar-planner ships. Measured on Blocksworld n=14 (seed 500): K* with lmcut and with ff both found
+# no plan in 40 s. On seed 600 (whole call, this machine), plan lengths and seconds:
+#   search                 n=16        n=20        n=24
+#   lazy greedy, ff        88 / 0.4    79 / 0.21   137 / 0.26
+#   lazy wA* w=3, ff       56 / 0.3    65 / 0.20    85 / 0.27
+#   lazy wA* w=2, ff         -         55 / 0.21    83 / 1.17
+#   eager wA* w=2, ff      48 / 0.6    55 / 0.48    81 / 293
+# Every action of a plan is refined in simulation, so the shorter plans matter more than the
+# fraction of a second; eager search blows up at n=24, w=2 is 4x slower there than w=3.
+GREEDY_SEARCH = "lazy_wastar([ff()], w=3, preferred=[ff()])"
 
 DEFAULT_K = 30
 
@@ -227,17 +234,88 @@ def run_query(query: TopKQuery) -> TopKResult:
     return _classify(query, code, out, err, plans, costs, bad_file, seconds)
 
 
-def plan_satisficing(domain_file: str | Path, problem_file: str | Path, timeout: float = 30.0) -> TopKResult:
+class TopKJob:
+    """K* running in the background (at a lower CPU priority): :meth:`poll` gives its result once
+    it has ended or its budget is spent, :meth:`cancel` ends it. The same budget and clean-up
+    guarantees as :func:`plan_topk`, and the whole process group is ended by :meth:`cancel`."""
+
+    def __init__(self, query: TopKQuery, nice: int = 10) -> None:
+        self.query = query
+        self.start = time.monotonic()
+        self.deadline = self.start + query.timeout - _slack(query.timeout)
+        self._tmp = tempfile.TemporaryDirectory(prefix="kinotamp-kstar-")
+        self._plans_json = Path(self._tmp.name) / "plans.json"
+        self.result: TopKResult | None = None
+        try:
+            self._proc: subprocess.Popen | None = subprocess.Popen(
+                query.argv(self._plans_json), cwd=self._tmp.name, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                start_new_session=True, env={**os.environ, "PYTHONHASHSEED": "0"},
+                preexec_fn=(lambda: os.nice(nice)) if nice else None,
+            )  # fmt: skip
+        except OSError as exc:
+            self._proc = None
+            self._finish(TopKResult(TopKStatus.CRASHED, (), (), 0.0, f"cannot start the planner: {exc}"))
+
+    def _finish(self, result: TopKResult) -> TopKResult:
+        self.result = result
+        self._tmp.cleanup()
+        return result
+
+    def poll(self, wait: float = 0.0) -> TopKResult | None:
+        """The result, waiting up to ``wait`` seconds for it; None while K* is still running."""
+        if self.result is not None or self._proc is None:
+            return self.result
+        proc = self._proc
+        killed = False
+        try:
+            out, err = proc.communicate(timeout=max(0.0, min(wait, self.deadline - time.monotonic())))
+        except subprocess.TimeoutExpired:
+            if time.monotonic() < self.deadline:
+                return None
+            killed = True
+            _end_group(proc)
+            out, err = proc.communicate()
+        _end_group(proc)
+        plans, costs, bad_file = _read_plans(self._plans_json)
+        seconds = time.monotonic() - self.start
+        if killed:
+            note = "" if not bad_file else "; its plans file was incomplete"
+            return self._finish(TopKResult(TopKStatus.TIMEOUT, plans, costs, seconds,
+                                           f"{self.query.timeout:g} s (killed{note})"))  # fmt: skip
+        return self._finish(_classify(self.query, proc.returncode, out, err, plans, costs, bad_file, seconds))
+
+    def cancel(self) -> None:
+        """End K* (and every process it started) if it is still running."""
+        if self.result is None and self._proc is not None:
+            _end_group(self._proc)
+            self._proc.communicate()
+            self._finish(TopKResult(TopKStatus.TIMEOUT, (), (), time.monotonic() - self.start, "cancelled"))
+
+
+def start_topk(domain_file: str | Path, problem_file: str | Path, k: int = DEFAULT_K, timeout: float = 60.0) -> TopKJob:
+    """Start K* in the background; see :class:`TopKJob`."""
+    return TopKJob(TopKQuery(Path(domain_file), Path(problem_file), k, timeout))
+
+
+def plan_satisficing(
+    domain_file: str | Path,
+    problem_file: str | Path,
+    timeout: float = 30.0,
+    translate_options: tuple[str, ...] = (),
+) -> TopKResult:
     """One plan, not necessarily the cheapest, from :data:`GREEDY_SEARCH` within ``timeout``
     seconds (the same budget and clean-up guarantees as :func:`plan_topk`). The result's status is
-    SOLVED with one plan, TIMEOUT, UNSOLVABLE only when the search proved it, or CRASHED."""
+    SOLVED with one plan, TIMEOUT, UNSOLVABLE only when the search proved it, or CRASHED.
+    ``translate_options`` go to Fast Downward's translator."""
+    translate = ["--translate-options", *translate_options, "--search-options"] if translate_options else []
     start = time.monotonic()
     deadline = start + timeout - _slack(timeout)
     with tempfile.TemporaryDirectory(prefix="kinotamp-greedy-") as tmp:
         plan_file = Path(tmp) / "found_plans" / "sas_plan"  # where kstar-planner's driver puts it
         argv = [sys.executable, "-B", "-m", "kstar_planner.driver.main", "--build", str(_build_dir()),
                 "--overall-time-limit", f"{_planner_seconds(timeout) + 1}s",
-                str(Path(domain_file).resolve()), str(Path(problem_file).resolve()), "--search", GREEDY_SEARCH]  # fmt: skip
+                str(Path(domain_file).resolve()), str(Path(problem_file).resolve()), *translate,
+                "--search", GREEDY_SEARCH]  # fmt: skip
         try:
             code, out, _, killed = _run_group(argv, tmp, deadline)
         except OSError as exc:

@@ -19,6 +19,7 @@ __all__ = ["COLOURS", "BlocksworldInstance", "generate"]
 COLOURS = (
     "red", "green", "blue", "yellow", "cyan", "magenta", "grey", "brown",
     "white", "orange", "purple", "pink", "black", "olive", "navy", "teal",
+    "lime", "maroon", "coral", "gold", "silver", "indigo", "beige", "violet",
 )  # fmt: skip
 
 MIN_N, MAX_N = 2, len(COLOURS)
@@ -68,16 +69,30 @@ def _split(rng: np.random.Generator, blocks: list[str], stacks: int) -> Stacks:
 
 # The PR2 reaches the top of a six-block tower from above, no higher (see the scene's torso).
 MAX_HEIGHT = 6
+# Past 12 blocks, towers of at most four, in more stacks: with six-block towers the left arm's
+# elbow meets the towers it reaches past (Blocksworld n=20, seed 600: 1364 put-downs refused, the
+# elbow against a tower in the middle of the table), and lower towers widen the part of the
+# table the arm reaches (benchmarks/reach_map.py --height 3: out to x = 0.74 and y = 0.71).
+LARGE_N, LARGE_MAX_HEIGHT = 12, 4
+
+
+def max_height(n: int) -> int:
+    """The tallest tower an instance of ``n`` blocks starts or ends with."""
+    return MAX_HEIGHT if n <= LARGE_N else LARGE_MAX_HEIGHT
 
 
 def _split_capped(rng: np.random.Generator, blocks: list[str], lo: int, hi: int) -> Stacks:
-    """Like :func:`_split` with between ``lo`` and ``hi`` stacks, none taller than MAX_HEIGHT
-    (redrawn until so; for n <= 6 the first draw always is, so those instances are unchanged)."""
-    need = -(-len(blocks) // MAX_HEIGHT)
+    """Like :func:`_split` with between ``lo`` and ``hi`` stacks, none taller than
+    :func:`max_height` (redrawn until so; for n <= 6 the first draw always is, so those instances
+    are unchanged). Past ``LARGE_N`` blocks the fewest stacks that can hold them, or one more."""
+    height = max_height(len(blocks))
+    need = -(-len(blocks) // height)
     lo, hi = max(lo, need), max(hi, need)
+    if len(blocks) > LARGE_N:  # six stacks at most: what fits 0.16 m apart where the arm reaches
+        lo, hi = need, min(need + 1, 6)
     while True:
         stacks = _split(rng, blocks, int(rng.integers(lo, hi + 1)))
-        if max(len(x) for x in stacks) <= MAX_HEIGHT:
+        if max(len(x) for x in stacks) <= height:
             return stacks
 
 
@@ -87,7 +102,11 @@ def _canonical(stacks: Stacks) -> frozenset[tuple[str, ...]]:
 
 def generate(n: int, seed: int) -> BlocksworldInstance:
     if not MIN_N <= n <= MAX_N:
-        raise DomainError(f"blocksworld needs n between {MIN_N} and {MAX_N} blocks, got n={n}")
+        raise DomainError(
+            f"blocksworld needs n between {MIN_N} and {MAX_N} blocks, got n={n} (at most {MAX_N}: the "
+            f"colours that name the blocks, and the {-(-MAX_N // LARGE_MAX_HEIGHT)} towers of "
+            f"{LARGE_MAX_HEIGHT} that the part of the table the PR2's left arm reaches holds)"
+        )
     if seed < 0:
         raise DomainError(f"seed must be a non-negative integer, got {seed}")
     rng = np.random.default_rng([seed, n, 0xB10C])

@@ -7,7 +7,7 @@ import zlib
 
 import numpy as np
 
-from kinotamp.domains.blocksworld.generator import BlocksworldInstance
+from kinotamp.domains.blocksworld.generator import LARGE_N, BlocksworldInstance
 from kinotamp.errors import SceneError
 from kinotamp.world.scene import Box, Camera, Scene, yaw_quat
 
@@ -23,6 +23,12 @@ TABLE = Box("table", size=(0.75, 1.1, 0.05), pos=(0.675, 0.25, TABLE_TOP - 0.025
 # far corners the arm is too short.
 REACH = ((0.40, 0.66), (0.10, 0.60))
 REACH_DISK = (-0.05, 0.34, 0.70)
+# Past generator.LARGE_N blocks no tower is taller than four, and the arm reaches a little further
+# over lower towers (benchmarks/reach_map.py --height 3 --step 0.05 --x 0.34 0.86 --y -0.25 0.85:
+# picks succeed out to x = 0.74 at y = 0.35, 0.64 at y = 0.11 and at 0.59, 0.59 at y = 0.65):
+# stacks may stand in this area, which keeps inside all of those.
+REACH_LARGE = ((0.38, 0.66), (0.08, 0.62))
+REACH_DISK_LARGE = (-0.05, 0.34, 0.72)
 MIN_GAP = 0.16  # centre to centre between stacks
 
 COLOUR_RGBA = {
@@ -31,7 +37,9 @@ COLOUR_RGBA = {
     "grey": (0.5, 0.5, 0.5, 1), "brown": (0.5, 0.3, 0.12, 1), "white": (0.95, 0.95, 0.95, 1),
     "orange": (1.0, 0.5, 0.0, 1), "purple": (0.45, 0.15, 0.65, 1), "pink": (1.0, 0.6, 0.75, 1),
     "black": (0.08, 0.08, 0.08, 1), "olive": (0.5, 0.5, 0.1, 1), "navy": (0.05, 0.1, 0.45, 1),
-    "teal": (0.0, 0.5, 0.5, 1),
+    "teal": (0.0, 0.5, 0.5, 1), "lime": (0.6, 0.95, 0.2, 1), "maroon": (0.45, 0.05, 0.1, 1),
+    "coral": (1.0, 0.45, 0.35, 1), "gold": (0.85, 0.65, 0.1, 1), "silver": (0.75, 0.75, 0.8, 1),
+    "indigo": (0.25, 0.1, 0.55, 1), "beige": (0.9, 0.85, 0.65, 1), "violet": (0.7, 0.45, 0.95, 1),
 }  # fmt: skip
 
 CAMERAS = (
@@ -42,27 +50,38 @@ CAMERAS = (
 )
 
 
-def reachable(x: float, y: float) -> bool:
-    """Whether a stack at (x, y) stays within the arm's reach however tall it grows (six blocks)."""
-    (x0, x1), (y0, y1) = REACH
-    cx, cy, r = REACH_DISK
+def reachable(x: float, y: float, large: bool = False) -> bool:
+    """Whether a stack at (x, y) stays within the arm's reach however tall it grows (six blocks;
+    ``large``: four blocks, in the larger area of instances past generator.LARGE_N blocks)."""
+    (x0, x1), (y0, y1) = REACH_LARGE if large else REACH
+    cx, cy, r = REACH_DISK_LARGE if large else REACH_DISK
     return x0 <= x <= x1 and y0 <= y <= y1 and math.dist((x, y), (cx, cy)) <= r
 
 
-def _spot(rng: np.random.Generator) -> tuple[float, float]:
-    (x0, x1), (y0, y1) = REACH
+def _spot(rng: np.random.Generator, large: bool) -> tuple[float, float]:
+    (x0, x1), (y0, y1) = REACH_LARGE if large else REACH
     while True:
         p = (float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)))
-        if reachable(*p):
+        if reachable(*p, large):
             return p
 
 
-def _spots(rng: np.random.Generator, k: int) -> list[tuple[float, float]]:
+def _spots(rng: np.random.Generator, k: int, large: bool = False) -> list[tuple[float, float]]:
     for _ in range(2000):
-        pts = [_spot(rng) for _ in range(k)]
+        if large:  # one spot at a time, each at MIN_GAP from those before (6-7 stacks fit so)
+            pts: list[tuple[float, float]] = []
+            for _ in range(200 * k):
+                p = _spot(rng, large)
+                if all(math.dist(p, q) >= MIN_GAP for q in pts):
+                    pts.append(p)
+                    if len(pts) == k:
+                        return pts
+            continue
+        pts = [_spot(rng, large) for _ in range(k)]
         if all(math.dist(p, q) >= MIN_GAP for i, p in enumerate(pts) for q in pts[i + 1 :]):
             return pts
-    raise SceneError(f"cannot place {k} stacks {MIN_GAP} m apart within reach {REACH}, {REACH_DISK}")
+    reach = (REACH_LARGE, REACH_DISK_LARGE) if large else (REACH, REACH_DISK)
+    raise SceneError(f"cannot place {k} stacks {MIN_GAP} m apart within reach {reach[0]}, {reach[1]}")
 
 
 def _rgba(name: str) -> tuple[float, float, float, float]:
@@ -77,7 +96,7 @@ def build_scene(inst: BlocksworldInstance, seed: int | None = None) -> Scene:
     """x0 for the instance's initial stacks: each stack at a random spot with a random yaw."""
     rng = np.random.default_rng([inst.seed if seed is None else seed, inst.n, 0x5CE])
     objects = []
-    for (x, y), stack in zip(_spots(rng, len(inst.init)), inst.init):
+    for (x, y), stack in zip(_spots(rng, len(inst.init), inst.n > LARGE_N), inst.init):
         yaw = float(rng.uniform(-math.pi / 4, math.pi / 4))
         for level, name in enumerate(stack):
             z = TABLE_TOP + CUBE / 2 + level * CUBE

@@ -1,0 +1,185 @@
+"""Replanning from failure and the anytime symbolic layer: plans from reached states with what
+geometry refused forbidden, K* finishing in the background, and the search using both."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import time
+
+import pytest
+
+from kinotamp.config import PlannerConfig
+from kinotamp.domains import DOMAINS
+from kinotamp.domains.blocksworld import scene as bs
+from kinotamp.search.planner import Planner, SolveStatus
+from kinotamp.symbolic.graph import build_state_graph, merge_plans
+from kinotamp.symbolic.pddl import ground, load_task, parse_domain, parse_problem
+from kinotamp.symbolic.replan import ReplanQuery, grounded_pddl, place_predicates, replan
+from kinotamp.symbolic.topk import TopKStatus, start_topk
+from kinotamp.world.scene import Box, Scene
+
+SIX = """(define (problem six) (:domain blocksworld-original) (:objects a b c d e f)
+  (:init (arm-empty) (on-table a) (on b a) (on c b) (clear c) (on-table d) (on e d) (on f e) (clear f))
+  (:goal (and (on a d) (on d f) (on-table f) (on b e) (on-table e) (on-table c))))"""
+
+
+@pytest.fixture
+def six():
+    dom = parse_domain(text=DOMAINS["blocksworld"].domain_text())
+    return ground(dom, parse_problem(dom, text=SIX))
+
+
+def _run(task, plan, start=None):
+    state = task.init if start is None else start
+    for i, a in enumerate(plan):
+        act = task.action(a)
+        assert act.applicable(state), f"step {i} '{a}' does not apply"
+        state = act.apply(state)
+    return state
+
+
+def test_a_replanned_plan_reaches_the_goal_from_a_reached_state(six):
+    mid = _run(six, ["unstack c b", "putdown c", "unstack f e"])
+    res = replan(six, ReplanQuery(mid), 20)
+    assert res.status is TopKStatus.SOLVED
+    assert six.is_goal(_run(six, res.plans[0], mid))
+
+
+def test_forbidden_first_and_forbidden_actions_are_avoided(six):
+    first = replan(six, ReplanQuery(six.init), 20).plans[0]
+    res = replan(six, ReplanQuery(six.init, not_first=frozenset({first[0]})), 20)
+    assert res.plans[0][0] != first[0]
+    assert six.is_goal(_run(six, res.plans[0]))
+    # a and b need not touch the table (they may wait on c, say): forbidden, they never appear
+    res = replan(six, ReplanQuery(six.init, never=frozenset({"putdown a", "putdown b"})), 20)
+    assert res.status is TopKStatus.SOLVED
+    assert not {"putdown a", "putdown b"} & set(res.plans[0])
+    assert six.is_goal(_run(six, res.plans[0]))
+
+
+def test_a_goal_that_needs_a_forbidden_action_is_proved_to_have_no_plan(six):
+    # c must end on the table: with every way of putting it there forbidden there is no plan
+    res = replan(six, ReplanQuery(six.init, never=frozenset({"putdown c"})), 20)
+    assert res.status is TopKStatus.UNSOLVABLE and not res.plans
+
+
+def test_a_blocked_put_down_waits_until_something_left_the_table(six):
+    assert place_predicates(six, "putdown c") == {"on-table"}
+    assert place_predicates(six, "stack c e") == {"on"}
+    mid = _run(six, ["unstack c b"])  # holding c; a and d on the table
+    res = replan(six, ReplanQuery(mid, blocked=frozenset({"putdown c"})), 20)
+    plan = res.plans[0]
+    assert six.is_goal(_run(six, plan, mid))
+    assert "putdown c" in plan  # the goal needs it ...
+    before = plan[: plan.index("putdown c")]
+    # ... only after a or d (on the table at the start) was picked up; not after a block the
+    # plan itself put down and picked up again
+    assert {"pickup a", "pickup d"} & set(before), plan
+
+
+def test_the_grounded_encoding_is_propositional_pddl(six):
+    g = grounded_pddl(six, ReplanQuery(six.init, never=frozenset({"putdown a"})))
+    assert "putdown a" not in g.actions and len(g.actions) == len(six.actions) - 1
+    assert ":parameters ()" in g.domain and "?" not in g.domain
+
+
+def test_graph_extensions_record_where_and_why(six):
+    g = build_state_graph(six, [replan(six, ReplanQuery(six.init), 20).plans[0]])
+    mid = g.id_of(_run(six, g.plans[0][:2]))
+    other = replan(six, ReplanQuery(g.states[mid], not_first=frozenset(e.action for e in g.out_edges(mid))), 20)
+    edges_before = len(g.edges)
+    ext = g.extend(mid, other.plans[0], "a test")
+    assert ext.new_edges == len(g.edges) - edges_before > 0
+    assert len(g.out_edges(mid)) == 2 and g.distance[mid] is not None
+    assert json.loads(g.to_json())["extensions"][0]["source"] == mid
+    assert len(g.plans) == 1  # an extension is not a plan from the initial state
+
+
+def _kstar_processes() -> int:
+    out = subprocess.run(["pgrep", "-fc", "kstar_planner.driver"], capture_output=True, text=True)
+    return int(out.stdout.strip() or 0)
+
+
+def test_kstar_in_the_background_gives_its_plans_or_is_cancelled(tmp_path):
+    dom, prob = DOMAINS["blocksworld"].write(5, 3, tmp_path)
+    job = start_topk(dom, prob, k=5, timeout=30)
+    deadline = time.monotonic() + 30
+    result = None
+    while result is None and time.monotonic() < deadline:
+        result = job.poll(wait=0.2)
+    assert result is not None and result.status is TopKStatus.SOLVED and len(result.plans) == 5
+    task = load_task(dom, prob)
+    g = build_state_graph(task, result.plans[:1])
+    assert merge_plans(g, result.plans, "K* finished") >= 0 and len(g.plans) == 5
+    assert g.extensions[-1].reason.startswith("K* finished")
+    # a job cancelled while it runs leaves no process behind
+    dom16, prob16 = DOMAINS["blocksworld"].write(16, 600, tmp_path / "big")
+    job = start_topk(dom16, prob16, k=30, timeout=30)
+    assert job.poll(wait=0.5) is None
+    job.cancel()
+    assert job.result is not None and job.result.status is TopKStatus.TIMEOUT
+    time.sleep(0.2)
+    assert _kstar_processes() == 0
+
+
+def _far_block_scene(tmp_path):
+    """a, b and d within reach, c far out at the back of the table where no IK reaches it."""
+    cube = (bs.CUBE,) * 3
+    z = bs.TABLE_TOP + bs.CUBE / 2
+
+    def box(name, x, y, rgba):
+        return Box(name, cube, (x, y, z), (1, 0, 0, 0), rgba, mass=0.2, friction=1.0)
+
+    objs = (box("a", 0.48, 0.32, (0.85, 0.1, 0.1, 1)), box("b", 0.48, 0.52, (0.1, 0.7, 0.2, 1)),
+            box("c", 1.00, -0.25, (0.1, 0.25, 0.9, 1)), box("d", 0.60, 0.18, (0.95, 0.85, 0.1, 1)))  # fmt: skip
+    scene = Scene(robot="pr2", table=bs.TABLE, objects=objs, cameras=bs.CAMERAS, domain="blocksworld")
+    problem = tmp_path / "p.pddl"
+    problem.write_text(
+        "(define (problem far) (:domain blocksworld-original) (:objects a b c d)\n"
+        "  (:init (arm-empty) (on-table a) (clear a) (on-table b) (clear b) (on-table c) (clear c)\n"
+        "         (on-table d) (clear d))\n"
+        "  (:goal (and (on a b) (on b d))))\n"
+    )
+    domain = tmp_path / "d.pddl"
+    domain.write_text(DOMAINS["blocksworld"].domain_text())
+    return load_task(domain, problem), scene
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("replans", [1, 0])
+def test_the_search_replans_past_an_action_that_geometry_refuses(tmp_path, replans):
+    task, scene = _far_block_scene(tmp_path)
+    # the only plan the graph knows goes by c, which the arm cannot reach
+    plan = ["pickup a", "stack a c", "pickup b", "stack b d", "unstack a c", "stack a b"]
+    graph = build_state_graph(task, [plan])
+    assert [e.action for e in graph.out_edges(graph.id_of(task.action("pickup a").apply(task.init)))] == ["stack a c"]
+    cfg = PlannerConfig(workers=1, timeout=120, retries=1, max_backtracks=1, replans=replans)
+    sol = Planner(task, scene, cfg, graph=graph).run()
+    if replans == 0:
+        assert sol.status is SolveStatus.EXHAUSTED
+        assert sol.stats.replans == 0
+        return
+    assert sol.status is SolveStatus.SOLVED, sol.stats.to_dict()
+    assert "stack a c" not in sol.actions
+    assert sol.stats.replans >= 1 and sol.stats.graph_extensions
+    node = sol.tree[sol.stats.graph_extensions[0]["node"]]
+    assert node.replans and "stack a c" in node.replans[0]["forbidden_first"]
+    assert any("graph extended here" in note for note in node.notes)
+    assert json.loads(sol.tree.to_json())["nodes"][node.id]["replans"]
+
+
+@pytest.mark.slow
+def test_the_search_starts_on_a_satisficing_plan_and_merges_kstar_when_it_finishes(tmp_path):
+    dom, prob = DOMAINS["blocksworld"].write(4, 2, tmp_path)
+    scene = bs.build_scene(DOMAINS["blocksworld"].generate(4, 2))
+    # a wait too short for K*: the search starts on the greedy plan, K* joins in the background
+    cfg = PlannerConfig(workers=1, timeout=120, topk_wait=0.05, seed=2)
+    planner = Planner(load_task(dom, prob), scene, cfg)
+    assert len(planner.graph.plans) == 1
+    sol = planner.run()
+    assert sol.status is SolveStatus.SOLVED
+    joined = [x for x in sol.stats.graph_extensions if x["reason"].startswith("K* finished")]
+    if joined:  # K* finished before the search did: its plans are in the graph
+        assert len(sol.graph.plans) > 1
+    assert _kstar_processes() == 0
