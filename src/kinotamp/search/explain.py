@@ -125,9 +125,13 @@ def explain(tree: dict, graph: dict, stats: dict, scene: dict, status: str) -> d
                    f"{explored['states_reached']} of {n_graph} discrete states")  # fmt: skip
     else:
         summary = f"{status}: no refinement failed; the tree reached {explored['states_reached']} of {n_graph} states"
+    if status == "timeout":  # the symbolic stage running out ends before the search (exit 5 too)
+        summary = "out of time in refinement" + summary[len("timeout"):]
     worst_states = [{"state": f"s{s}", "action": a, "failed": c} for (s, a), c in by_state.most_common(5)]
+    symbolic = {"plans": stats.get("plans", len(graph.get("plans", []))), "replans": stats.get("replans", 0),
+                "extensions": len(stats.get("graph_extensions", graph.get("extensions", [])))}  # fmt: skip
     return {"status": status, "summary": summary, "time": time, "failures": failures, "worst_states": worst_states,
-            "explored": explored, "suggestions": suggestions}  # fmt: skip
+            "explored": explored, "symbolic": symbolic, "suggestions": suggestions}  # fmt: skip
 
 
 def explanation_lines(why: dict) -> list[str]:
@@ -146,5 +150,9 @@ def explanation_lines(why: dict) -> list[str]:
     ex = why["explored"]
     out.append(f"explored {ex['states_reached']} of {ex['graph_states']} discrete states "
                f"(closest: {ex['closest_to_goal']} actions from a goal)")  # fmt: skip
+    sym = why.get("symbolic")
+    if sym:
+        out.append(f"symbolic layer: {sym['plans']} plans from the start, {sym['replans']} replanning calls, "
+                   f"{sym['extensions']} graph extensions")  # fmt: skip
     out += [f"try: {s}" for s in why["suggestions"]]
     return out
