@@ -110,7 +110,9 @@ def generate(n: int, seed: int) -> BlocksworldInstance:
     if seed < 0:
         raise DomainError(f"seed must be a non-negative integer, got {seed}")
     rng = np.random.default_rng([seed, n, 0xB10C])
-    blocks = [COLOURS[i] for i in sorted(rng.choice(len(COLOURS), size=n, replace=False))]
+    # the first 16 colours up to 16 blocks (the instances made before there were 24 stay as they were)
+    palette = COLOURS[:16] if n <= 16 else COLOURS
+    blocks = [palette[i] for i in sorted(rng.choice(len(palette), size=n, replace=False))]
     blocks = [blocks[i] for i in rng.permutation(n)]
     init = _split_capped(rng, blocks, 2, min(3, n))
     while True:
