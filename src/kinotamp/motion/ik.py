@@ -18,7 +18,7 @@ import numpy as np
 
 from kinotamp.geometry import Pose, rotation_angle
 from kinotamp.world.mujoco_world import World
-from kinotamp.world.robots import build_robot
+from kinotamp.world.robots import build_robot, place_base
 
 __all__ = ["IKResult", "IKSolver", "POS_TOL", "ROT_TOL"]
 
@@ -42,8 +42,8 @@ class IKSolver:
     """Tool-frame IK for one world's robot."""
 
     def __init__(self, world: World, max_iters: int = 60) -> None:
-        spec, robot = build_robot(world.robot.name)
-        spec.body(robot.base_body).pos = list(world.scene.robot_base)
+        spec, robot = build_robot(world.robot.key or world.robot.name)
+        place_base(spec, robot, world.scene.robot_base)
         self.model = spec.compile()
         m = self.model
         self.arm_qpos = np.array([m.jnt_qposadr[m.joint(j).id] for j in robot.arm_joints])

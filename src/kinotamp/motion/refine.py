@@ -26,7 +26,6 @@ from kinotamp.motion.rrt import RRTQuery, plan_path
 from kinotamp.motion.timing import hold, time_parameterise
 from kinotamp.stopwatch import Stopwatch
 from kinotamp.world.mujoco_world import World
-from kinotamp.world.robots import HAND
 
 __all__ = ["MotionConfig", "Primitive", "PrimitiveKind", "Refinement", "Refiner", "STAGES"]
 
@@ -125,7 +124,7 @@ class Refiner:
         self.ik = IKSolver(world)
         self.vel = np.array(world.robot.vel_limits)
         self.acc = np.array(world.robot.acc_limits)
-        self.travel = HAND.finger_travel
+        self.travel = world.robot.finger_travel
         self._last_goal_failure: Violation | None = None
 
     # -- shared pieces ------------------------------------------------------------------------

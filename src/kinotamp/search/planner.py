@@ -177,9 +177,9 @@ def solution_document(task: Task, scene: Scene, config: PlannerConfig, status: s
 
 
 def _arm_joints(robot: str) -> tuple[str, ...]:
-    from kinotamp.world.robots import IIWA_ARM, PR2_ARM
+    from kinotamp.world.robots import robot_spec
 
-    return {"pr2": PR2_ARM, "iiwa": IIWA_ARM}[robot]
+    return robot_spec(robot).arm_joints
 
 
 @dataclass(frozen=True, slots=True)

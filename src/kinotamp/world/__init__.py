@@ -10,6 +10,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 from kinotamp.world.mujoco_world import Snapshot, World, build_world
+from kinotamp.world.robot_file import RobotFile, load_robot_file
+from kinotamp.world.robot_registry import RobotEntry, find_robot, robot_catalogue, robot_names
+from kinotamp.world.robots import RobotSpec, build_robot, robot_spec
 from kinotamp.world.scene import Box, Camera, Region, Scene, load_scene
 
-__all__ = ["Box", "Camera", "Region", "Scene", "Snapshot", "World", "build_world", "load_scene"]
+__all__ = [
+    "Box", "Camera", "Region", "Scene", "Snapshot", "World", "build_world", "load_scene",
+    "RobotFile", "load_robot_file", "RobotEntry", "find_robot", "robot_catalogue", "robot_names",
+    "RobotSpec", "build_robot", "robot_spec",
+]  # fmt: skip

@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from kinotamp.world.robots import (
-    OBJECT_GROUP, ROBOT_GROUP, WORLD_GROUP, RobotSpec, add_self_collision_excludes, build_robot,
+    OBJECT_GROUP, ROBOT_GROUP, WORLD_GROUP, RobotSpec, add_self_collision_excludes, build_robot, place_base,
 )  # fmt: skip
 from kinotamp.world.scene import Scene
 
@@ -80,8 +80,7 @@ def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
     spec.visual.headlight.diffuse = [0.35, 0.35, 0.35]
     spec.visual.headlight.specular = [0.0, 0.0, 0.0]
     world = spec.worldbody
-    base = spec.body(robot.base_body)
-    base.pos = list(scene.robot_base)
+    place_base(spec, robot, scene.robot_base)
 
     light = world.add_light(name="sun", pos=[0.3, 0, 3.0], dir=[0, 0, -1])
     light.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
@@ -144,7 +143,7 @@ class World:
         self.object_body = {n: m.body(n).id for n in self.object_names}
         self.object_qpos = {n: m.jnt_qposadr[m.joint(f"{n}_free").id] for n in self.object_names}
         self.object_dof = {n: m.jnt_dofadr[m.joint(f"{n}_free").id] for n in self.object_names}
-        self.pad_geoms = (m.geom("pad_left").id, m.geom("pad_right").id)
+        self.pad_geoms = (m.geom(self.robot.pad_geoms[0]).id, m.geom(self.robot.pad_geoms[1]).id)
         self.object_geom = {n: m.geom(n).id for n in self.object_names}
         self.hand_bodies = frozenset(
             i for i in range(m.nbody) if self._under(i, m.body(self.robot.hand_body).id)

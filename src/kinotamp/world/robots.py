@@ -1,32 +1,34 @@
-"""Robot models, loaded at run time from installed packages and made ready for MuJoCo.
+"""Robot models, built for MuJoCo from robot files (see :mod:`kinotamp.world.robot_file`).
 
-- ``pr2``: the PR2 of ``example-robot-data``; only the seven left-arm joints move. The torso is
-  fixed at a working height and the right arm is fixed in a tucked pose by folding those joint
-  angles into the link frames. The PR2's own linkage gripper is replaced by the parallel-jaw
-  hand below (its mimic-joint linkage does not grasp reliably in MuJoCo).
-- ``iiwa``: the KUKA LBR iiwa 14 of ``pybullet``'s data, with the same parallel-jaw hand.
+A robot is described, not coded: a robot file names the model (URDF or MJCF, in an installed
+package or at a path), the arm joints, the base, the limits and the hand; :func:`build_robot`
+turns any such file into an MjSpec with actuators, and nothing here names a robot. The shipped
+files are in ``kinotamp/world/robot_files/`` (see :mod:`kinotamp.world.robot_registry`).
 
-The hand: a palm and two box fingers on slide joints, kept symmetric by a joint equality and
-driven together through a fixed tendon by one position actuator with a bounded force, so an
+The built-in hand: a palm and two box fingers on slide joints, kept symmetric by a joint equality
+and driven together through a fixed tendon by one position actuator with a bounded force, so an
 object is held by friction only. Its tool frame is the site ``tcp`` between the finger pads; the
-hand approaches along the site's +z axis and closes along its y axis.
+hand approaches along the site's +z axis and closes along its y axis. A model's own two-finger
+gripper is adapted to the same interface (same tendon, servo, equality, ``tcp`` site and
+``pad_left``/``pad_right`` geoms), so the rest of kinotamp cannot tell the two apart.
 """
 
 from __future__ import annotations
 
-import math
+import re
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
-from importlib import metadata
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from kinotamp.errors import RobotModelError
+from kinotamp.world.robot_file import BUILTIN_TRAVEL, BuiltinHand, ModelHand, RobotFile
+from kinotamp.world.robot_registry import find_robot
 
 __all__ = [
-    "RobotSpec", "HAND", "build_robot", "self_collision_excludes", "add_self_collision_excludes", "touching_pairs",
+    "RobotSpec", "HAND", "build_robot", "robot_spec", "place_base", "self_collision_excludes", "add_self_collision_excludes", "touching_pairs",
     "ROBOT_GROUP", "WORLD_GROUP", "OBJECT_GROUP",
 ]  # fmt: skip
 
@@ -36,7 +38,7 @@ WORLD_GROUP, OBJECT_GROUP, ROBOT_GROUP = 1, 2, 4
 
 @dataclass(frozen=True, slots=True)
 class HandSpec:
-    finger_travel: float = 0.055  # each finger's opening from closed, m
+    finger_travel: float = BUILTIN_TRAVEL  # each finger's opening from closed, m
     finger_len: float = 0.055  # along the approach axis
     finger_width: float = 0.022  # across the closing direction
     finger_thick: float = 0.01
@@ -65,17 +67,15 @@ class RobotSpec:
     finger_joints: tuple[str, str] = ("finger_left", "finger_right")
     gripper_actuator: str = "gripper"
     moving_root: str = ""  # the first body that the arm joints move; everything above it is fixed
+    key: str = ""  # what the robot was built from: a registered name or a robot file's path
+    finger_travel: float = BUILTIN_TRAVEL  # each finger's opening from closed, m
+    pad_geoms: tuple[str, str] = ("pad_left", "pad_right")
+    base_quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
 
-
-def _dist_path(dist: str, rel: str) -> Path:
-    try:
-        d = metadata.distribution(dist)
-    except metadata.PackageNotFoundError:
-        raise RobotModelError(f"the package '{dist}' is not installed; run 'pip install -e .' in the project") from None
-    p = Path(str(d.locate_file(rel)))
-    if not p.exists():
-        raise RobotModelError(f"'{dist}' is installed but has no {rel} (looked at {p})")
-    return p
+    @property
+    def open_width(self) -> float:
+        """The widest object the hand opens around (between the pads), m."""
+        return 2 * self.finger_travel
 
 
 def _quat_mul(a, b):
@@ -136,12 +136,14 @@ def _add_hand(parent: mujoco.MjsBody, pos, quat, hand: HandSpec = HAND) -> None:
         )  # fmt: skip
 
 
-def _finish_hand(spec: mujoco.MjSpec, hand: HandSpec = HAND) -> None:
-    eq = spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1="finger_left", name2="finger_right")
+def _finish_hand(
+    spec: mujoco.MjSpec, hand: HandSpec = HAND, fingers: tuple[str, str] = ("finger_left", "finger_right")
+) -> None:
+    eq = spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1=fingers[0], name2=fingers[1])
     eq.data[:5] = [0, 1, 0, 0, 0]
     ten = spec.add_tendon(name="grip")
-    ten.wrap_joint("finger_left", 0.5)
-    ten.wrap_joint("finger_right", 0.5)
+    ten.wrap_joint(fingers[0], 0.5)
+    ten.wrap_joint(fingers[1], 0.5)
     act = spec.add_actuator(name="gripper", target="grip", trntype=mujoco.mjtTrn.mjTRN_TENDON)
     act.set_to_position(kp=hand.kp, kv=20.0)
     act.ctrlrange = [0, hand.finger_travel]
@@ -182,7 +184,7 @@ def _robot_collisions(spec: mujoco.MjSpec, moving_root: str) -> None:
             b.gravcomp = 1
 
 
-# (robot name) -> body pairs that touch by construction, measured once per process
+# (robot key) -> body pairs that touch by construction, measured once per process
 _EXCLUDES: dict[str, tuple[tuple[str, str], ...]] = {}
 CHAIN_EXCLUDE = 3  # a moving body is never checked against its parent, grandparent or great-grandparent
 
@@ -254,116 +256,200 @@ def _under_root(m: mujoco.MjModel, b: int, root_name: str) -> bool:
 def add_self_collision_excludes(spec: mujoco.MjSpec, robot: RobotSpec) -> tuple[tuple[str, str], ...]:
     """Add :func:`self_collision_excludes` to ``spec`` (measured on a robot-only copy, once per
     robot and process); returns the pairs."""
-    if robot.name not in _EXCLUDES:
-        probe, _ = build_robot(robot.name)
-        _EXCLUDES[robot.name] = self_collision_excludes(probe.compile(), robot)
-    for a, b in _EXCLUDES[robot.name]:
+    key = robot.key or robot.name
+    if key not in _EXCLUDES:
+        probe, _ = build_robot(key)
+        _EXCLUDES[key] = self_collision_excludes(probe.compile(), robot)
+    for a, b in _EXCLUDES[key]:
         spec.add_exclude(bodyname1=a, bodyname2=b)
-    return _EXCLUDES[robot.name]
+    return _EXCLUDES[key]
 
 
-PR2_ARM = (
-    "l_shoulder_pan_joint", "l_shoulder_lift_joint", "l_upper_arm_roll_joint", "l_elbow_flex_joint",
-    "l_forearm_roll_joint", "l_wrist_flex_joint", "l_wrist_roll_joint",
-)  # fmt: skip
-# The PR2's usual tucked right arm, and the torso near its top (0.31 m) so a top-down grasp reaches
-# from a 0.71 m table to the top of a six-block tower.
-PR2_FIXED = {
-    "torso_lift_joint": 0.30,
-    "r_shoulder_pan_joint": -0.0236, "r_shoulder_lift_joint": 1.1073, "r_upper_arm_roll_joint": -1.5567,
-    "r_elbow_flex_joint": -2.1244, "r_forearm_roll_joint": -1.4175, "r_wrist_flex_joint": -1.8417,
-    "r_wrist_roll_joint": 0.2144, "head_tilt_joint": 0.6,
-}  # fmt: skip
-IIWA_ARM = tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8))
+# -- building a robot from its file ------------------------------------------------------------
+
+_MESH_FILE = re.compile(r'(<mesh\b[^>]*?\bfilename=")([^"]+)(")')
 
 
-def _urdf_velocities(text: str, joints: tuple[str, ...]) -> tuple[float, ...]:
-    """The ``<limit velocity=...>`` of each named joint of a URDF."""
-    root = ET.fromstring(text)
+def _resolve_mesh(uri: str, model: Path, where: str) -> str:
+    """An absolute path for a URDF mesh reference: ``package://NAME/rest`` is looked up as
+    ``NAME/rest`` in the model file's ancestor folders (where a ROS-style share folder keeps its
+    packages), a relative path against the model file's folder."""
+    if uri.startswith("package://"):
+        rest = uri[len("package://") :]
+        for folder in model.parents:
+            cand = folder / rest
+            if cand.is_file():
+                return str(cand)
+        raise RobotModelError(f"{where}: mesh '{uri}' of {model} is in no folder above the model file")
+    if uri.startswith("file://"):
+        uri = uri[len("file://") :]
+    p = Path(uri)
+    if not p.is_absolute():
+        p = model.parent / p
+    if not p.is_file():
+        raise RobotModelError(f"{where}: mesh '{uri}' of {model} does not exist (looked at {p})")
+    return str(p)
+
+
+def _model_spec(rf: RobotFile) -> tuple[mujoco.MjSpec, str]:
+    """The robot's model as an MjSpec, and the URDF text ('' for MJCF)."""
+    where = f"{rf.source}: model"
+    path = rf.model.resolve(where)
+    text = ""
+    try:
+        if path.suffix.lower() == ".urdf":
+            text = path.read_text(encoding="utf-8")
+            text = _MESH_FILE.sub(lambda mt: mt[1] + _resolve_mesh(mt[2], path, f"{where}.path") + mt[3], text)
+            spec = mujoco.MjSpec.from_string(text)
+        elif path.suffix.lower() == ".xml":
+            spec = mujoco.MjSpec.from_file(str(path))
+        else:
+            raise RobotModelError(f"{where}.path: {path} is neither a URDF (.urdf) nor an MJCF (.xml) file")
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise RobotModelError(f"{where}.path: {path} does not load: {str(exc).strip().splitlines()[0]}") from None
+    spec.compiler.balanceinertia = True
+    spec.compiler.fusestatic = False
+    spec.compiler.discardvisual = True
+    return spec, text
+
+
+def _urdf_velocity_map(text: str) -> dict[str, float]:
     found = {}
-    for j in root.iter("joint"):
-        lim = j.find("limit")
-        if lim is not None and lim.get("velocity") is not None:
-            found[j.get("name")] = float(lim.get("velocity"))
-    missing = [j for j in joints if j not in found]
-    if missing:
-        raise RobotModelError(f"the URDF gives no velocity limit for {', '.join(missing)}")
-    return tuple(found[j] for j in joints)
+    if text:
+        for j in ET.fromstring(text).iter("joint"):
+            lim = j.find("limit")
+            if lim is not None and lim.get("velocity") is not None:
+                found[str(j.get("name"))] = float(lim.get("velocity"))  # type: ignore[arg-type]
+    return found
 
 
-# Acceleration limits are not part of a URDF. These are conservative values for smooth, grasp-safe
-# motion (the PR2's arm is light; the iiwa's figures are well inside KUKA's own).
-PR2_ACC = (3.0, 3.0, 4.0, 4.0, 6.0, 6.0, 6.0)
-# pybullet's iiwa URDF gives a placeholder 10 rad/s for every joint: the LBR iiwa 14 R820 data
-# sheet's axis speeds (85, 85, 100, 75, 130, 135, 135 deg/s) are used instead.
-IIWA_VEL = tuple(round(math.radians(v), 4) for v in (85, 85, 100, 75, 130, 135, 135))
-IIWA_ACC = (3.0, 3.0, 4.0, 4.0, 6.0, 6.0, 6.0)
+def _velocities(rf: RobotFile, text: str) -> tuple[float, ...]:
+    """Per arm joint: the smaller of the robot file's cap and the model's own limit."""
+    model = _urdf_velocity_map(text)
+    out = []
+    for i, j in enumerate(rf.arm.joints):
+        caps = [model[j]] if j in model else []
+        if rf.arm.velocity:
+            caps.append(rf.arm.velocity[i])
+        if not caps:
+            raise RobotModelError(
+                f"{rf.source}: arm.velocity: the model gives no velocity limit for {j}; give one per arm joint"
+            )
+        out.append(min(caps))
+    return tuple(out)
 
 
-def _pr2() -> tuple[mujoco.MjSpec, RobotSpec]:
-    robots = _dist_path("example-robot-data", "cmeel.prefix/share/example-robot-data/robots")
-    urdf = robots / "pr2_description" / "urdf" / "pr2.urdf"
-    if not urdf.is_file():
-        raise RobotModelError(f"example-robot-data has no PR2 URDF at {urdf}")
-    text = urdf.read_text().replace("package://example-robot-data/robots/", str(robots) + "/")
-    spec = mujoco.MjSpec.from_string(text)
-    spec.compiler.balanceinertia = True
-    spec.compiler.fusestatic = False
-    spec.compiler.discardvisual = True
-    for name in ("l_gripper_l_finger_link", "l_gripper_r_finger_link", "l_gripper_l_parallel_link", "l_gripper_r_parallel_link"):
-        spec.delete(spec.body(name))
-    _freeze(spec, PR2_FIXED, set(PR2_ARM))
-    for name in ("l_forearm_roll_joint", "l_wrist_roll_joint"):  # continuous in the URDF
+def _names(items) -> list[str]:
+    return [x.name for x in items if x.name]
+
+
+def _need_body(spec: mujoco.MjSpec, name: str, where: str) -> mujoco.MjsBody:
+    body = spec.body(name) if name else None
+    if body is None:
+        shown = ", ".join(_names(spec.bodies)[:40])
+        raise RobotModelError(f"{where}: '{name}' is not a body of the model; bodies: {shown}")
+    return body
+
+
+def _need_joint(spec: mujoco.MjSpec, name: str, where: str) -> mujoco.MjsJoint:
+    joint = spec.joint(name) if name else None
+    if joint is None:
+        shown = ", ".join(_names(spec.joints)[:40])
+        raise RobotModelError(f"{where}: '{name}' is not a joint of the model; joints: {shown or '(none)'}")
+    return joint
+
+
+def _adapt_model_hand(spec: mujoco.MjSpec, hand: ModelHand, where: str) -> None:
+    """Give the model's own gripper the built-in hand's interface: the ``tcp`` site, the pads."""
+    body = _need_body(spec, hand.body, f"{where}.body")
+    for i, name in enumerate(hand.fingers):
+        j = _need_joint(spec, name, f"{where}.fingers[{i}]")
+        if j.type != mujoco.mjtJoint.mjJNT_SLIDE:
+            raise RobotModelError(f"{where}.fingers[{i}]: '{name}' is not a slide (prismatic) joint")
+        if float(j.range[1]) < hand.travel - 1e-9:
+            raise RobotModelError(
+                f"{where}.open_width: {hand.open_width:g} m needs {hand.travel:g} m of travel per finger; "
+                f"'{name}' has {float(j.range[1]):g}"
+            )
+        j.damping = [5.0, 0.0, 0.0]
+        j.armature = max(float(j.armature), 0.01)
+    body.add_site(name="tcp", pos=list(hand.tcp_pos), quat=list(hand.tcp_quat), size=[0.005, 0.005, 0.005],
+                  rgba=[1, 0, 0, 0.5])  # fmt: skip
+    for i, ((bname, idx), label) in enumerate(zip(hand.pads, ("pad_left", "pad_right"))):
+        b = _need_body(spec, bname, f"{where}.pads[{i}].body")
+        geoms = list(b.geoms)
+        if idx >= len(geoms):
+            raise RobotModelError(f"{where}.pads[{i}].geom: body '{bname}' has {len(geoms)} geoms; use 0..{len(geoms) - 1}")
+        g = geoms[idx]
+        g.name = label
+        g.friction = [1.5, 0.02, 0.002]
+        g.condim = 4
+        g.solref = [0.005, 1]
+        g.solimp = [0.95, 0.99, 0.001, 0.5, 2]
+
+
+def robot_spec(key: str | RobotFile) -> RobotSpec:
+    """The :class:`RobotSpec` of a robot (a registered name, a robot file's path or a loaded
+    file) without building its model: arm joints, gains, limits from the file alone."""
+    rf = key if isinstance(key, RobotFile) else find_robot(key)
+    travel = rf.hand.travel if isinstance(rf.hand, ModelHand) else HAND.finger_travel
+    fingers = rf.hand.fingers if isinstance(rf.hand, ModelHand) else ("finger_left", "finger_right")
+    return RobotSpec(
+        name=rf.name, arm_joints=rf.arm.joints, home=rf.arm.home, kp=rf.arm.kp, kv=rf.arm.kv,
+        base_body=rf.arm.base_body, vel_limits=rf.arm.velocity, acc_limits=rf.arm.acceleration,
+        hand_body=rf.hand.body if isinstance(rf.hand, ModelHand) else "hand", finger_joints=fingers,
+        moving_root=rf.arm.moving_root, key=key if isinstance(key, str) else rf.source, finger_travel=travel,
+        base_quat=rf.arm.base_quat,
+    )  # fmt: skip
+
+
+def build_robot(key: str | RobotFile) -> tuple[mujoco.MjSpec, RobotSpec]:
+    """A fresh MjSpec holding the robot with its hand and actuators, and its description.
+
+    ``key``: a registered robot's name, the path of a robot file, or a loaded :class:`RobotFile`."""
+    rf = key if isinstance(key, RobotFile) else find_robot(key)
+    src = rf.source
+    spec, text = _model_spec(rf)
+    for i, name in enumerate(rf.model.remove_bodies):
+        spec.delete(_need_body(spec, name, f"{src}: model.remove_bodies[{i}]"))
+    for i, name in enumerate(rf.arm.joints):
+        j = _need_joint(spec, name, f"{src}: arm.joints[{i}]")
+        if j.type not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            raise RobotModelError(f"{src}: arm.joints[{i}]: '{name}' is not a hinge or slide joint")
+    for name, _ in rf.model.fixed_joints:
+        _need_joint(spec, name, f"{src}: model.fixed_joints.{name}")
+    _need_body(spec, rf.arm.base_body, f"{src}: arm.base_body")
+    moving_root = rf.arm.moving_root or spec.joint(rf.arm.joints[0]).parent.name
+    _need_body(spec, moving_root, f"{src}: arm.moving_root")
+    hand_joints = set(rf.hand.fingers) if isinstance(rf.hand, ModelHand) else set()
+    if isinstance(rf.hand, ModelHand):
+        for i, name in enumerate(rf.hand.fingers):
+            _need_joint(spec, name, f"{src}: hand.fingers[{i}]")
+    _freeze(spec, dict(rf.model.fixed_joints), set(rf.arm.joints) | hand_joints)
+    for name, lo, hi in rf.arm.joint_limits:
         j = spec.joint(name)
-        j.range = [-math.pi, math.pi]
+        j.range = [lo, hi]
         j.limited = True
-    robot = RobotSpec(
-        name="pr2",
-        arm_joints=PR2_ARM,
-        home=(1.5, -0.4, 0.0, -2.0, 0.0, -0.5, 0.0),  # folded up, clear of the tallest stacks
-        kp=(800.0, 800.0, 400.0, 400.0, 150.0, 150.0, 80.0),
-        kv=(80.0, 80.0, 40.0, 40.0, 15.0, 15.0, 8.0),
-        base_body="base_footprint",
-        moving_root="l_shoulder_pan_link",
-        vel_limits=_urdf_velocities(text, PR2_ARM),
-        acc_limits=PR2_ACC,
-    )
-    palm = spec.body("l_gripper_palm_link")
-    _add_hand(palm, pos=[0.09, 0, 0], quat=[math.cos(math.pi / 4), 0, math.sin(math.pi / 4), 0])
-    _robot_collisions(spec, robot.moving_root)
-    return spec, robot
+    base = replace(robot_spec(rf), key=key if isinstance(key, str) else src, moving_root=moving_root,
+                        vel_limits=_velocities(rf, text))  # fmt: skip
+    if isinstance(rf.hand, BuiltinHand):
+        parent = _need_body(spec, rf.hand.attach_body, f"{src}: hand.attach_body")
+        _add_hand(parent, pos=list(rf.hand.pos), quat=list(rf.hand.quat))
+    else:
+        _adapt_model_hand(spec, rf.hand, f"{src}: hand")
+    _robot_collisions(spec, moving_root)
+    if isinstance(rf.hand, BuiltinHand):
+        _finish_hand(spec)
+    else:
+        _finish_hand(spec, HandSpec(finger_travel=rf.hand.travel, grip_force=rf.hand.grip_force, kp=rf.hand.kp),
+                     rf.hand.fingers)  # fmt: skip
+    _add_arm_actuators(spec, base)
+    return spec, base
 
 
-def _iiwa() -> tuple[mujoco.MjSpec, RobotSpec]:
-    base = _dist_path("pybullet", "pybullet_data/kuka_iiwa")
-    urdf = base / "model.urdf"
-    text = urdf.read_text().replace('filename="meshes/', f'filename="{base}/meshes/')
-    spec = mujoco.MjSpec.from_string(text)
-    spec.compiler.balanceinertia = True
-    spec.compiler.fusestatic = False
-    spec.compiler.discardvisual = True
-    robot = RobotSpec(
-        name="iiwa",
-        arm_joints=IIWA_ARM,
-        home=(0.0, 0.5, 0.0, -1.6, 0.0, 1.05, 0.0),
-        kp=(1500.0, 1500.0, 800.0, 800.0, 300.0, 200.0, 100.0),
-        kv=(150.0, 150.0, 80.0, 80.0, 30.0, 20.0, 10.0),
-        base_body="lbr_iiwa_link_0",
-        moving_root="lbr_iiwa_link_1",
-        vel_limits=tuple(min(a, b) for a, b in zip(IIWA_VEL, _urdf_velocities(text, IIWA_ARM))),
-        acc_limits=IIWA_ACC,
-    )
-    _add_hand(spec.body("lbr_iiwa_link_7"), pos=[0, 0, 0.045], quat=[1, 0, 0, 0])
-    _robot_collisions(spec, robot.moving_root)
-    return spec, robot
-
-
-def build_robot(name: str) -> tuple[mujoco.MjSpec, RobotSpec]:
-    """A fresh MjSpec holding the robot with its hand and actuators, and its description."""
-    builders = {"pr2": _pr2, "iiwa": _iiwa}
-    if name not in builders:
-        raise RobotModelError(f"unknown robot '{name}'; valid: {', '.join(builders)}")
-    spec, robot = builders[name]()
-    _finish_hand(spec)
-    _add_arm_actuators(spec, robot)
-    return spec, robot
+def place_base(spec: mujoco.MjSpec, robot: RobotSpec, pos) -> None:
+    """Put the robot's base body at ``pos`` (the scene's ``robot_base``) with the file's orientation."""
+    base = spec.body(robot.base_body)
+    base.pos = list(pos)
+    if robot.base_quat != (1.0, 0.0, 0.0, 0.0):
+        base.quat = list(robot.base_quat)

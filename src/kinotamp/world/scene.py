@@ -13,13 +13,13 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from kinotamp.errors import SceneError
+from kinotamp.errors import RobotModelError, SceneError
 from kinotamp.fileio import write_text_atomic
+from kinotamp.world.robot_registry import find_robot, is_robot_path, robot_names
 
-__all__ = ["Box", "Region", "Camera", "Scene", "ROBOTS", "SCENE_VERSION", "load_scene", "yaw_quat"]
+__all__ = ["Box", "Region", "Camera", "Scene", "SCENE_VERSION", "load_scene", "yaw_quat"]
 
 SCENE_VERSION = 1
-ROBOTS = ("pr2", "iiwa")
 # Objects may touch (a stack) but not interpenetrate by more than this.
 OVERLAP_TOL = 0.002
 # An object's bottom must be within this of a support (table or another object).
@@ -180,8 +180,10 @@ class Scene:
     source: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
-        if self.robot not in ROBOTS:
-            raise SceneError(f"{self._where('robot')}: unknown robot '{self.robot}'; valid: {', '.join(ROBOTS)}")
+        try:
+            find_robot(self.robot)
+        except RobotModelError as exc:
+            raise SceneError(f"{self._where('robot')}: {exc}") from None
         names: set[str] = set()
         for b in (*self.objects, *self.fixtures, *self.regions):
             if b.name in names:
@@ -286,8 +288,10 @@ class Scene:
             if req not in data:
                 raise SceneError(f"{pre}missing field '{req}'")
         if not isinstance(data["robot"], str):
-            valid = ", ".join(ROBOTS)
-            raise SceneError(f"{pre}robot: expected a string, one of {valid}; got {_show(data['robot'])}")
+            valid = ", ".join(robot_names())
+            raise SceneError(
+                f"{pre}robot: expected a string, one of {valid} or a robot file's path; got {_show(data['robot'])}"
+            )
         if not isinstance(data.get("domain", ""), str):
             got = _show(data["domain"])
             raise SceneError(f"{pre}domain: expected a string (a shipped domain's name or ''), got {got}")
@@ -297,8 +301,11 @@ class Scene:
         regions = tuple(_region(r, f"{pre}regions[{i}]") for i, r in enumerate(_list(data.get("regions", []), f"{pre}regions")))
         cameras = tuple(_camera(c, f"{pre}cameras[{i}]") for i, c in enumerate(_list(data.get("cameras", []), f"{pre}cameras")))
         base = _vec(data.get("robot_base", [0, 0, 0]), 3, f"{pre}robot_base")
+        robot = data["robot"]
+        if is_robot_path(robot) and source and not Path(robot).is_absolute():
+            robot = str((Path(source).parent / robot).resolve())  # relative to the scene file
         return cls(
-            robot=data["robot"],
+            robot=robot,
             table=table,
             objects=objects,
             fixtures=fixtures,
