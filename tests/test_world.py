@@ -104,7 +104,7 @@ def _scene_dict():
     [
         (lambda d: d["objects"][0].update(colour=1), r"objects\[0\]: unknown field 'colour'; valid fields: friction"),
         (lambda d: d.update(robots="pr2"), r"scene: unknown field 'robots'"),
-        (lambda d: d.update(robot="ur3"), r"robot: unknown robot 'ur3'; valid: iiwa, pr2"),
+        (lambda d: d.update(robot="ur3"), r"robot: unknown robot 'ur3'; valid: iiwa, panda, pr2, ur5"),
         (lambda d: d["objects"][0]["pos"].__setitem__(2, 1.5), r"the object floats"),
         (lambda d: d["objects"][-1].update(pos=[*d["objects"][-1]["pos"][:2], d["objects"][-1]["pos"][2] - 0.03]), r"'[a-z]+' and '[a-z]+' overlap"),
         (lambda d: d["objects"][0]["pos"].__setitem__(0, 3.0), r"is outside the table"),

@@ -322,6 +322,16 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--out", type=Path, default=Path("out/bench"), metavar="DIR")
     be.set_defaults(func=_cmd_bench)
 
+    ro = sub.add_parser(
+        "robots",
+        help="list the robots a scene can name",
+        description="One line per robot, shipped or installed (entry-point group kinotamp.robots): NAME  SOURCE  "
+        "summary. A scene's robot may also be the path of a robot file (.toml).",
+        epilog="example:\n  kinotamp robots\n\n" + EXIT_CODES_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ro.set_defaults(func=_cmd_robots)
+
     rp = sub.add_parser(
         "report",
         help="write report.html for a finished solve run",
@@ -866,6 +876,17 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from kinotamp.viz.html import write_report
 
     print(f"wrote       {write_report(args.run)}")
+    return ExitCode.OK
+
+
+def _cmd_robots(args: argparse.Namespace) -> int:
+    from kinotamp.world.robot_registry import robot_catalogue
+
+    entries = robot_catalogue()
+    wn = max(len(e.name) for e in entries)
+    ws = max(len(e.source) for e in entries)
+    for e in entries:
+        print(f"{e.name:<{wn}}  {e.source:<{ws}}  {e.summary}")
     return ExitCode.OK
 
 

@@ -22,6 +22,8 @@ __all__ = ["Box", "Region", "Camera", "Scene", "SCENE_VERSION", "load_scene", "y
 SCENE_VERSION = 1
 # Objects may touch (a stack) but not interpenetrate by more than this.
 OVERLAP_TOL = 0.002
+# A grasped object must be this much narrower than the hand's full opening (5 mm per pad).
+GRIP_CLEARANCE = 0.01
 # An object's bottom must be within this of a support (table or another object).
 SUPPORT_TOL = 0.005
 
@@ -181,9 +183,17 @@ class Scene:
 
     def __post_init__(self) -> None:
         try:
-            find_robot(self.robot)
+            robot = find_robot(self.robot)
         except RobotModelError as exc:
             raise SceneError(f"{self._where('robot')}: {exc}") from None
+        widest = robot.open_width - GRIP_CLEARANCE
+        for i, o in enumerate(self.objects):
+            if min(o.size[0], o.size[1]) > widest:
+                raise SceneError(
+                    f"{self._where(f'objects[{i}]')}.size: '{o.name}' is {min(o.size[0], o.size[1]):.3f} m across at "
+                    f"its narrowest, wider than the hand of robot '{robot.name}' grasps ({widest:.3f} m); "
+                    f"make it at most {widest:.3f} m wide in x or y, or use a robot with a wider hand"
+                )
         names: set[str] = set()
         for b in (*self.objects, *self.fixtures, *self.regions):
             if b.name in names:
