@@ -1,10 +1,17 @@
-"""Grasp poses for a box-shaped object, from its bounding box.
+"""Grasp poses for an object, from its bounding box and its shape.
 
 The hand approaches along its tool frame's +z axis and closes along the tool frame's y axis (see
-:mod:`kinotamp.world.robots`). A *top* grasp comes down along the object's -z axis; a *side* grasp
-comes in horizontally through one of its side faces. The roll about the approach axis is drawn at
-random among the face-aligned ones whose width fits between the open fingers (pads must lie flat
-on two opposite faces), with a small random offset of the grasp point along the pads.
+:mod:`kinotamp.world.robots`). Two grasp families, selected by name (:data:`APPROACHES`):
+
+- ``top``: the hand comes down along the object's -z axis. For a box (and a mesh, through its
+  bounding box) the roll about the approach axis is drawn among the face-aligned ones whose width
+  fits between the open fingers (pads lie flat on two opposite faces); for an upright cylinder any
+  roll closes across its diameter, so the roll is drawn uniformly.
+- ``side``: the hand comes in horizontally at the object's mid-height, its x axis up. For a box
+  through one of its side faces (closing across the other horizontal extent); for a cylinder from
+  any horizontal direction, closing across its diameter.
+
+A small random offset of the grasp point along the pads is added to both.
 """
 
 from __future__ import annotations
@@ -15,9 +22,10 @@ import numpy as np
 
 from kinotamp.geometry import Pose
 
-__all__ = ["Grasp", "APPROACHES", "sample_grasp", "pre_opening"]
+__all__ = ["Grasp", "APPROACHES", "GRASP_SHAPES", "sample_grasp", "pre_opening"]
 
-APPROACHES = ("top", "side")
+APPROACHES = ("top", "side")  # the grasp families, by name
+GRASP_SHAPES = ("box", "cylinder", "mesh")  # a mesh is grasped through its bounding box
 CLEARANCE = 0.015  # each pad stays this far from the object until the hand closes
 
 
@@ -55,17 +63,23 @@ def sample_grasp(
     depth: float = 0.022,
     retreat: float = 0.08,
     jitter: float = 0.005,
+    shape: str = "box",
 ) -> Grasp | None:
-    """One random grasp of a box of ``size`` (3,) at ``obj_pose``; None when no face pair of the
-    box fits ``max_width`` for this approach.
+    """One random grasp of an object of bounding box ``size`` (3,) at ``obj_pose``; None when no
+    face pair of the box (or the cylinder's diameter) fits ``max_width`` for this approach.
 
     ``depth``: how far below the top face (top grasp) or into the side face (side grasp) the tool
-    frame goes; ``retreat``: the pre-grasp stands this far back along the approach axis.
+    frame goes; ``retreat``: the pre-grasp stands this far back along the approach axis; ``shape``:
+    one of :data:`GRASP_SHAPES`.
     """
     if approach not in APPROACHES:
         raise ValueError(f"unknown approach '{approach}'; valid: {', '.join(APPROACHES)}")
+    if shape not in GRASP_SHAPES:
+        raise ValueError(f"unknown shape '{shape}'; valid: {', '.join(GRASP_SHAPES)}")
     size = np.asarray(size, float)
     half = size / 2
+    if shape == "cylinder":
+        return _cylinder_grasp(obj, obj_pose, size, rng, max_width, approach, depth, retreat, jitter)
     if approach == "top":
         # tool z = object -z; tool y along +-x or +-y of the object
         options = []
@@ -102,6 +116,32 @@ def sample_grasp(
         width = float(size[1 - (k % 2)])
         face = half[k % 2]
         pos = n * (face - depth) + x * rng.uniform(-jitter, jitter)
+    obj_T_tcp = Pose(pos, rot)
+    tcp = obj_pose @ obj_T_tcp
+    pre = tcp.translated(-tcp.rot[:, 2] * retreat)
+    return Grasp(obj, approach, tcp, pre, obj_T_tcp, width)
+
+
+def _cylinder_grasp(obj, obj_pose: Pose, size: np.ndarray, rng: np.random.Generator, max_width: float,
+                    approach: str, depth: float, retreat: float, jitter: float) -> Grasp | None:  # fmt: skip
+    """A grasp of an upright cylinder (diameter ``size[0]``, height ``size[2]``): any roll (top)
+    or any horizontal direction (side) closes across the diameter."""
+    width = float(size[0])
+    if width > max_width:
+        return None
+    ang = rng.uniform(0.0, 2 * np.pi)
+    if approach == "top":
+        y = np.array([np.cos(ang), np.sin(ang), 0.0])
+        z = np.array([0.0, 0.0, -1.0])
+        x = np.cross(y, z)
+        pos = np.array([0.0, 0.0, size[2] / 2 - depth]) + x * rng.uniform(-jitter, jitter)
+    else:
+        n = np.array([np.cos(ang), np.sin(ang), 0.0])  # outward direction the hand comes from
+        z = -n
+        x = np.array([0.0, 0.0, 1.0])
+        y = np.cross(z, x)
+        pos = n * (width / 2 - depth) + x * rng.uniform(-jitter, jitter)
+    rot = np.stack([x, y, z], axis=1)
     obj_T_tcp = Pose(pos, rot)
     tcp = obj_pose @ obj_T_tcp
     pre = tcp.translated(-tcp.rot[:, 2] * retreat)

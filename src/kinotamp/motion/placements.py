@@ -24,7 +24,10 @@ import numpy as np
 
 from kinotamp.geometry import Pose, rot_z
 
-__all__ = ["PlaceTarget", "Placement", "sample_placement", "lowest_corner", "packing_order", "heading"]
+__all__ = [
+    "PlaceTarget", "Placement", "sample_placement", "lowest_corner", "packing_order", "heading", "support_area_target",
+    "container_target", "shelf_target",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,6 +78,24 @@ def heading(rot: np.ndarray) -> float:
     return math.atan2(rot[1, 0], rot[0, 0])
 
 
+# The hand's orientation at heading 0: pointing down (a top grasp), or horizontal along +x with its
+# x axis up (a side grasp).
+HAND_DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+HAND_SIDE = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
+
+
+def hand_pose_kind(rot: np.ndarray) -> str:
+    """'side' when the hand's approach axis is closer to horizontal than to vertical, else 'top'."""
+    return "side" if abs(float(rot[2, 2])) < math.sqrt(0.5) else "top"
+
+
+def hand_heading(rot: np.ndarray) -> float:
+    """The heading :func:`sample_placement` expects for a hand at ``rot``."""
+    if hand_pose_kind(rot) == "top":
+        return heading(rot)
+    return math.atan2(rot[1, 2], rot[0, 2])
+
+
 ROOM_ENOUGH = 0.18  # m from the nearest other object beyond which "spread" prefers spots far from the arm
 
 
@@ -121,13 +142,17 @@ def sample_placement(
     retreat: float = 0.06,
     jitter: float = 0.0,
     yaw_jitter: float = 0.05,
+    hand: str = "top",
 ) -> Placement | None:
     """One random placement of the carried ``obj`` on ``target``; None when it cannot fit.
 
     ``jitter``: for a target that is an object's top, how far (m) the centre may stray from the
-    middle; 0 uses the whole face less the object's footprint."""
+    middle; 0 uses the whole face less the object's footprint. ``hand``: how the object is held,
+    "top" (the hand points down; ``hand_yaw`` is the heading of its x axis) or "side" (the hand is
+    horizontal with its x axis up; ``hand_yaw`` is the heading of its approach axis, see
+    :func:`hand_heading`)."""
     size = np.asarray(size, float)
-    down = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+    down = HAND_DOWN if hand == "top" else HAND_SIDE
     # the object's heading for a hand heading of 0, then the hand headings that square it up
     offset = heading((Pose(np.zeros(3), down) @ tcp_T_obj).rot)
     options = [
@@ -183,3 +208,22 @@ def table_area(world, center, half, clearance: float = 0.04, pack: str = "spread
     the samples allow, so the arm can reach down between."""
     return PlaceTarget("area", "table", "table", tuple(center), tuple(half), 0.0, world.scene.table_top,
                        clearance=clearance, pack=pack, reach=None if reach is None else tuple(reach))  # fmt: skip
+
+
+def support_area_target(area, clearance: float = 0.01, pack: str = "corner", name: str = "") -> PlaceTarget:
+    """A :class:`~kinotamp.world.scene.SupportArea` (inside a container, on a shelf board) as a place
+    target: objects put there stand on ``area.support`` and stay inside the free floor."""
+    return PlaceTarget("region", name or area.support, area.support, tuple(area.center), tuple(area.half), 0.0,
+                       area.top, clearance=clearance, pack=pack)  # fmt: skip
+
+
+def container_target(world, name: str, clearance: float = 0.01, pack: str = "corner") -> PlaceTarget:
+    """The floor inside the walled container ``name`` of the world's scene."""
+    scene = world.scene
+    return support_area_target(scene.container(name).area(scene.table_top), clearance, pack, name)
+
+
+def shelf_target(world, name: str, level: int, clearance: float = 0.01, pack: str = "spread") -> PlaceTarget:
+    """Level ``level`` of the shelf ``name`` (0: the table under its lowest board)."""
+    scene = world.scene
+    return support_area_target(scene.shelf(name).area(scene.table_top, level), clearance, pack, name)

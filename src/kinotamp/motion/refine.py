@@ -16,12 +16,14 @@ from enum import Enum
 import numpy as np
 
 from kinotamp.geometry import Pose
-from kinotamp.motion.collision import Carry, CollisionChecker
+from kinotamp.motion.collision import Carry, CollisionChecker, Contact
 from kinotamp.motion.execute import Segment, Watch, check_pick, check_place, run
 from kinotamp.motion.feedback import Violation, ViolationKind
 from kinotamp.motion.grasps import Grasp, pre_opening, sample_grasp
 from kinotamp.motion.ik import IKSolver
-from kinotamp.motion.placements import Placement, PlaceTarget, heading, packing_order, sample_placement
+from kinotamp.motion.placements import (
+    Placement, PlaceTarget, hand_heading, hand_pose_kind, heading, packing_order, sample_placement,
+)
 from kinotamp.motion.rrt import RRTQuery, plan_path
 from kinotamp.motion.timing import hold, time_parameterise
 from kinotamp.stopwatch import Stopwatch
@@ -240,11 +242,13 @@ class Refiner:
         pos, quat = w.object_pose(obj)
         obj_pose = Pose.from_pos_quat(pos, quat)
         size = w.object_size(obj)
+        shape = w.object_shape(obj)
         max_width = 2 * (self.travel - 0.005)
 
         def samples():
             for _ in range(c.goal_samples):
-                g = sample_grasp(obj, obj_pose, size, rng, max_width, str(rng.choice(approaches)), retreat=c.retreat)
+                g = sample_grasp(obj, obj_pose, size, rng, max_width, str(rng.choice(approaches)), retreat=c.retreat,
+                                 shape=shape)  # fmt: skip
                 if g is not None:
                     yield g.tcp, g.pregrasp, {"grasp": g, "opening": pre_opening(g.width, self.travel)}
 
@@ -253,8 +257,15 @@ class Refiner:
         def lift(q_grasp, q_pre, payload):
             # the lift carries the object off its support: that contact is expected
             g = payload["grasp"]
+            q_up = q_pre
+            if g.approach == "side":  # a side grasp lifts straight up, not back along the approach
+                up = self.ik.solve(g.tcp.translated([0.0, 0.0, c.retreat]), q_grasp, rng, 1)
+                if not up.converged:
+                    return Contact(obj, "the lift (no IK solution above the grasp)", 0.0)
+                q_up = up.q
+            payload["q_lift"] = q_up
             self.checker.set_query(Carry(obj, g.obj_T_tcp.inverse(), g.width / 2), allow=allow)
-            return self.checker.segment_contact(q_grasp, q_pre)
+            return self.checker.segment_contact(q_grasp, q_up)
 
         def hand(payload):  # the transit and the approach: open to the pre-grasp width, carrying nothing
             return None, payload["opening"]
@@ -270,12 +281,13 @@ class Refiner:
         _, opening = hand(payload)
         ref.params.update(grasp=grasp.to_dict(), q_pregrasp=q_pre.round(6).tolist(), q_grasp=q_grasp.round(6).tolist())
         dt = c.control_dt
+        q_lift = payload["q_lift"]
         ref.segments = [
             Segment("transit", self._timed(path), opening),
             Segment("approach", self._timed(np.stack([q_pre, q_grasp]), slow=True), opening),
             Segment("grasp", hold(q_grasp, c.close_time, dt), 0.0),
-            Segment("lift", self._timed(np.stack([q_grasp, q_pre]), slow=True), 0.0, obj),
-            Segment("settle", hold(q_pre, c.settle_time, dt), 0.0, obj),
+            Segment("lift", self._timed(np.stack([q_grasp, q_lift]), slow=True), 0.0, obj),
+            Segment("settle", hold(q_lift, c.settle_time, dt), 0.0, obj),
         ]
         ref.motion_cost = _path_length(path) + 2 * _path_length(np.stack([q_pre, q_grasp]))
         clock.lap("timing")
@@ -306,11 +318,14 @@ class Refiner:
         opening = pre_opening(2 * carry.opening, self.travel)
         blocked: Counter = Counter()
 
+        held = hand_pose_kind(hand_rot)
+        hand_yaw = heading(hand_rot) if held == "top" else hand_heading(hand_rot)
+
         def samples():
             free = []
             for _ in range(c.spot_samples):
-                pl = sample_placement(obj, size, carry.tcp_T_obj, heading(hand_rot), target, rng,
-                                      retreat=c.retreat, jitter=jitter)  # fmt: skip
+                pl = sample_placement(obj, size, carry.tcp_T_obj, hand_yaw, target, rng,
+                                      retreat=c.retreat, jitter=jitter, hand=held)  # fmt: skip
                 if pl is None:
                     continue
                 hit = self.checker.object_contact(obj, pl.obj_pose, target.clearance, allow=(target.support_geom,))

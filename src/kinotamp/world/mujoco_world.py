@@ -16,7 +16,8 @@ import numpy as np
 from kinotamp.world.robots import (
     OBJECT_GROUP, ROBOT_GROUP, WORLD_GROUP, RobotSpec, add_self_collision_excludes, build_robot, place_base,
 )  # fmt: skip
-from kinotamp.world.scene import Scene
+from kinotamp.world.meshes import mesh_bounds
+from kinotamp.world.scene import Box, Scene
 
 __all__ = ["CarryRef", "Snapshot", "World", "build_world", "build_spec", "TIMESTEP"]
 
@@ -105,23 +106,45 @@ def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
             pos=[r.center[0], r.center[1], scene.table_top + r.height / 2], rgba=list(r.rgba),
             contype=WORLD_GROUP, conaffinity=OBJECT_GROUP | ROBOT_GROUP, friction=[1.0, 0.005, 0.0001],
         )  # fmt: skip
-    for f in scene.fixtures:
-        world.add_geom(
-            name=f.name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in f.size], pos=list(f.pos),
-            quat=list(f.quat), rgba=list(f.rgba), contype=WORLD_GROUP, conaffinity=OBJECT_GROUP | ROBOT_GROUP,
-        )  # fmt: skip
+    for f in scene.all_fixtures:
+        if f.shape == "box":
+            world.add_geom(
+                name=f.name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in f.size], pos=list(f.pos),
+                quat=list(f.quat), rgba=list(f.rgba), contype=WORLD_GROUP, conaffinity=OBJECT_GROUP | ROBOT_GROUP,
+            )  # fmt: skip
+        else:
+            g = world.add_geom(name=f.name, pos=list(f.pos), quat=list(f.quat), rgba=list(f.rgba),
+                               contype=WORLD_GROUP, conaffinity=OBJECT_GROUP | ROBOT_GROUP)  # fmt: skip
+            _shape(spec, g, f)
     for o in scene.objects:
         b = world.add_body(name=o.name, pos=list(o.pos), quat=list(o.quat))
         b.add_freejoint(name=f"{o.name}_free")
-        b.add_geom(
+        g = b.add_geom(
             name=o.name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in o.size], rgba=list(o.rgba),
             mass=o.mass, friction=[o.friction, 0.005, 0.0001], condim=4,
             solref=[0.004, 1], solimp=[0.99, 0.999, 0.0005, 0.5, 2],
             contype=OBJECT_GROUP, conaffinity=WORLD_GROUP | OBJECT_GROUP | ROBOT_GROUP,
         )  # fmt: skip
+        if o.shape != "box":
+            _shape(spec, g, o)
     for c in scene.cameras:
         world.add_camera(name=c.name, pos=list(c.pos), quat=_look_at_quat(c.pos, c.lookat), fovy=c.fovy)
     return spec, robot
+
+
+def _shape(spec: mujoco.MjSpec, g: mujoco.MjsGeom, b: Box) -> None:
+    """Make geom ``g`` the cylinder or mesh ``b`` describes, its bounding box centred on its frame.
+    A mesh collides through its convex hull (MuJoCo's rule); its inertia is the hull's, for ``mass``."""
+    if b.shape == "cylinder":
+        g.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+        g.size = [b.size[0] / 2, b.size[2] / 2, 0.0]
+        return
+    lo, hi = mesh_bounds(b.mesh, b.scale, f"{b.name}.mesh")
+    mesh = spec.add_mesh(name=f"{b.name}_mesh", file=b.mesh, scale=[b.scale] * 3)
+    mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_CONVEX
+    g.type = mujoco.mjtGeom.mjGEOM_MESH
+    g.meshname = mesh.name
+    g.pos = list(np.asarray(g.pos) - (lo + hi) / 2)
 
 
 class World:
@@ -144,6 +167,8 @@ class World:
         self.object_qpos = {n: m.jnt_qposadr[m.joint(f"{n}_free").id] for n in self.object_names}
         self.object_dof = {n: m.jnt_dofadr[m.joint(f"{n}_free").id] for n in self.object_names}
         self.pad_geoms = (m.geom(self.robot.pad_geoms[0]).id, m.geom(self.robot.pad_geoms[1]).id)
+        self.object_sizes = {o.name: np.array(o.size, float) for o in scene.objects}
+        self.object_shapes = {o.name: o.shape for o in scene.objects}
         self.object_geom = {n: m.geom(n).id for n in self.object_names}
         self.hand_bodies = frozenset(
             i for i in range(m.nbody) if self._under(i, m.body(self.robot.hand_body).id)
@@ -250,7 +275,12 @@ class World:
         return g.name or self.model.body(self.model.geom_bodyid[geom]).name
 
     def object_size(self, name: str) -> np.ndarray:
-        return 2 * self.model.geom_size[self.object_geom[name]]
+        """Full extents (3,) of the object's bounding box in its own frame."""
+        return self.object_sizes[name].copy()
+
+    def object_shape(self, name: str) -> str:
+        """'box', 'cylinder' or 'mesh'."""
+        return self.object_shapes[name]
 
     def contacts_of(self, geom: int) -> set[int]:
         """Geoms in contact with ``geom`` now."""

@@ -1,8 +1,16 @@
 """Scene descriptions: what a world contains, independent of MuJoCo, readable from and writable to JSON.
 
 A scene is what a perception system would report: a table, fixed fixtures, flat regions on the
-table (sink, stove), free objects (size, pose, colour, mass, friction), the robot and the cameras.
-Sizes are full extents in metres; quaternions are (w, x, y, z) as in MuJoCo.
+table (sink, stove), walled containers (bins, trays) and shelves, free objects (shape, size, pose,
+colour, mass, friction), the robot and the cameras. Sizes are full extents in metres (a cylinder's
+are its bounding box: diameter, diameter, height; a mesh's are its file's bounding box, scaled);
+quaternions are (w, x, y, z) as in MuJoCo. An object's ``pos`` is the centre of its bounding box.
+
+Object shapes: ``box`` (default), ``cylinder`` (upright, along z) and ``mesh`` (an OBJ or STL
+file, relative to the scene file or absolute; MuJoCo collides it through its convex hull).
+Containers and shelves are fixtures made of boxes (floor and walls; side panels, back and boards)
+whose parts are named ``NAME_floor``, ``NAME_wall_{n,s,e,w}``, ``NAME_side_{l,r}``, ``NAME_back``,
+``NAME_board_K``; both stand axis-aligned on the table.
 """
 
 from __future__ import annotations
@@ -15,9 +23,15 @@ from pathlib import Path
 
 from kinotamp.errors import RobotModelError, SceneError
 from kinotamp.fileio import write_text_atomic
+from kinotamp.world.meshes import mesh_bounds
 from kinotamp.world.robot_registry import find_robot, is_robot_path, robot_names
 
-__all__ = ["Box", "Region", "Camera", "Scene", "SCENE_VERSION", "load_scene", "yaw_quat"]
+__all__ = [
+    "Box", "SceneObject", "SHAPES", "Region", "Container", "Shelf", "SupportArea", "Camera", "Scene", "SCENE_VERSION",
+    "load_scene", "yaw_quat",
+]  # fmt: skip
+
+SHAPES = ("box", "cylinder", "mesh")
 
 SCENE_VERSION = 1
 # Objects may touch (a stack) but not interpenetrate by more than this.
@@ -88,7 +102,8 @@ def _rgba(d: Mapping, default: list[float], where: str) -> tuple[float, ...]:
 
 @dataclass(frozen=True, slots=True)
 class Box:
-    """A box-shaped object or fixture; ``pos`` is its centre."""
+    """An object or fixture: a box, an upright cylinder or a mesh; ``pos`` is the centre of its
+    bounding box ``size``."""
 
     name: str
     size: tuple[float, float, float]
@@ -97,12 +112,24 @@ class Box:
     rgba: tuple[float, float, float, float] = (0.6, 0.6, 0.6, 1.0)
     mass: float = 0.1
     friction: float = 1.0
+    shape: str = "box"
+    mesh: str = ""  # the OBJ or STL file of a mesh object
+    scale: float = 1.0  # of the mesh file's coordinates (0.001: a file in millimetres)
 
     def __post_init__(self) -> None:
         for f in ("size", "pos", "quat", "rgba"):  # plain floats, so JSON round-trips exactly
             object.__setattr__(self, f, tuple(float(v) for v in getattr(self, f)))
         object.__setattr__(self, "mass", float(self.mass))
         object.__setattr__(self, "friction", float(self.friction))
+        object.__setattr__(self, "scale", float(self.scale))
+        if self.shape not in SHAPES:
+            raise SceneError(f"object '{self.name}': shape must be one of {', '.join(SHAPES)}, got {self.shape!r}")
+        if self.shape == "cylinder" and abs(self.size[0] - self.size[1]) > 1e-9:
+            raise SceneError(
+                f"object '{self.name}': a cylinder's size is [diameter, diameter, height], got {list(self.size)}"
+            )
+        if (self.shape == "mesh") != bool(self.mesh):
+            raise SceneError(f"object '{self.name}': a mesh file is given with shape 'mesh' (and only then)")
         if not self.name or not self.name.replace("-", "").replace("_", "").isalnum():
             raise SceneError(f"object name {self.name!r}: use letters, digits, '-' and '_'")
         if any(s <= 0 for s in self.size):
@@ -154,6 +181,124 @@ class Region:
         )
 
 
+SceneObject = Box  # the same class: boxes, cylinders and meshes
+
+
+@dataclass(frozen=True, slots=True)
+class SupportArea:
+    """A flat rectangle things can be put on: inside a container, on a shelf board."""
+
+    support: str  # the geom the placed object stands on
+    center: tuple[float, float]
+    half: tuple[float, float]  # half-extents of the free floor
+    top: float  # height of the surface
+
+
+@dataclass(frozen=True, slots=True)
+class Container:
+    """A walled container (a bin, a tray) standing on the table: a floor and four walls."""
+
+    name: str
+    center: tuple[float, float]
+    size: tuple[float, float, float]  # outer extents; size[2] is the walls' height
+    wall: float = 0.01  # wall thickness
+    floor: float = 0.01  # floor thickness
+    rgba: tuple[float, float, float, float] = (0.35, 0.45, 0.6, 1.0)
+
+    def __post_init__(self) -> None:
+        for f in ("center", "size", "rgba"):
+            object.__setattr__(self, f, tuple(float(v) for v in getattr(self, f)))
+        if min(self.size[0], self.size[1]) <= 2 * self.wall or self.size[2] <= self.floor:
+            raise SceneError(f"container '{self.name}': size {list(self.size)} leaves no room inside walls of {self.wall:g}")
+
+    def parts(self, table_top: float) -> tuple[Box, ...]:
+        (cx, cy), (sx, sy, sz), w = self.center, self.size, self.wall
+        z = table_top + sz / 2
+        return (
+            Box(f"{self.name}_floor", (sx - 2 * w, sy - 2 * w, self.floor), (cx, cy, table_top + self.floor / 2),
+                rgba=self.rgba),
+            Box(f"{self.name}_wall_n", (sx, w, sz), (cx, cy + sy / 2 - w / 2, z), rgba=self.rgba),
+            Box(f"{self.name}_wall_s", (sx, w, sz), (cx, cy - sy / 2 + w / 2, z), rgba=self.rgba),
+            Box(f"{self.name}_wall_e", (w, sy - 2 * w, sz), (cx + sx / 2 - w / 2, cy, z), rgba=self.rgba),
+            Box(f"{self.name}_wall_w", (w, sy - 2 * w, sz), (cx - sx / 2 + w / 2, cy, z), rgba=self.rgba),
+        )  # fmt: skip
+
+    def area(self, table_top: float) -> SupportArea:
+        """The free floor inside the walls."""
+        w = self.wall
+        half = (self.size[0] / 2 - w, self.size[1] / 2 - w)
+        return SupportArea(f"{self.name}_floor", self.center, half, table_top + self.floor)
+
+    def contains(self, x: float, y: float, margin: float = 0.0) -> bool:
+        """Whether (x, y) is inside the walls (``margin`` further in)."""
+        hx, hy = self.size[0] / 2 - self.wall - margin, self.size[1] / 2 - self.wall - margin
+        return abs(x - self.center[0]) <= hx and abs(y - self.center[1]) <= hy
+
+
+@dataclass(frozen=True, slots=True)
+class Shelf:
+    """A shelf standing on the table: two side panels, a back panel (on the side ``back`` names; the
+    shelf opens towards the other) and ``levels`` boards evenly spaced up to its top. Level 0 is the
+    table between the sides; level k >= 1 is the top of board k."""
+
+    name: str
+    center: tuple[float, float]
+    size: tuple[float, float, float]  # outer extents
+    levels: int = 2
+    board: float = 0.02  # board and panel thickness
+    back: str = "+x"  # the side the back panel is on: +x, -x, +y or -y (open towards the opposite side)
+    rgba: tuple[float, float, float, float] = (0.55, 0.42, 0.3, 1.0)
+
+    def __post_init__(self) -> None:
+        for f in ("center", "size", "rgba"):
+            object.__setattr__(self, f, tuple(float(v) for v in getattr(self, f)))
+        if self.back not in ("+x", "-x", "+y", "-y"):
+            raise SceneError(f"shelf '{self.name}': back must be +x, -x, +y or -y, got {self.back!r}")
+        if self.levels < 1 or self.size[2] / self.levels <= self.board:
+            raise SceneError(f"shelf '{self.name}': {self.levels} levels do not fit a height of {self.size[2]:g}")
+
+    def _frame(self):
+        """Unit vector towards the back, and the shelf's depth and width along it and across it."""
+        axis = 0 if self.back[1] == "x" else 1
+        sign = 1.0 if self.back[0] == "+" else -1.0
+        return axis, sign, self.size[axis], self.size[1 - axis]
+
+    def _box(self, name: str, along: float, across: float, d_along: float, d_across: float, z: float, h: float) -> Box:
+        axis, _, _, _ = self._frame()
+        c = [0.0, 0.0]
+        c[axis], c[1 - axis] = self.center[axis] + along, self.center[1 - axis] + across
+        s = [0.0, 0.0]
+        s[axis], s[1 - axis] = d_along, d_across
+        return Box(f"{self.name}_{name}", (s[0], s[1], h), (c[0], c[1], z), rgba=self.rgba)
+
+    def parts(self, table_top: float) -> tuple[Box, ...]:
+        axis, sign, depth, width = self._frame()
+        b, h = self.board, self.size[2]
+        inner = width - 2 * b
+        out = [
+            self._box("side_l", 0.0, -(width / 2 - b / 2), depth, b, table_top + h / 2, h),
+            self._box("side_r", 0.0, width / 2 - b / 2, depth, b, table_top + h / 2, h),
+            self._box("back", sign * (depth / 2 - b / 2), 0.0, b, inner, table_top + h / 2, h),
+        ]
+        for k in range(1, self.levels + 1):
+            top = table_top + k * h / self.levels
+            out.append(self._box(f"board_{k}", -sign * b / 2, 0.0, depth - b, inner, top - b / 2, b))
+        return tuple(out)
+
+    def area(self, table_top: float, level: int) -> SupportArea:
+        """The free surface of level ``level`` (0: the table under the lowest board)."""
+        if not 0 <= level <= self.levels:
+            raise SceneError(f"shelf '{self.name}': level {level} does not exist; use 0..{self.levels}")
+        axis, sign, depth, width = self._frame()
+        c = list(self.center)
+        c[axis] -= sign * self.board / 2
+        half = [0.0, 0.0]
+        half[axis], half[1 - axis] = (depth - self.board) / 2, width / 2 - self.board
+        top = table_top + level * self.size[2] / self.levels
+        support = "table" if level == 0 else f"{self.name}_board_{level}"
+        return SupportArea(support, (c[0], c[1]), (half[0], half[1]), top)
+
+
 @dataclass(frozen=True, slots=True)
 class Camera:
     name: str
@@ -180,6 +325,8 @@ class Scene:
     robot_base: tuple[float, float, float] = (0.0, 0.0, 0.0)
     domain: str = ""
     source: str = field(default="", compare=False)
+    containers: tuple[Container, ...] = ()
+    shelves: tuple[Shelf, ...] = ()
 
     def __post_init__(self) -> None:
         try:
@@ -195,7 +342,7 @@ class Scene:
                     f"make it at most {widest:.3f} m wide in x or y, or use a robot with a wider hand"
                 )
         names: set[str] = set()
-        for b in (*self.objects, *self.fixtures, *self.regions):
+        for b in (*self.objects, *self.fixtures, *self.regions, *self.containers, *self.shelves, *self.fixture_parts()):
             if b.name in names:
                 raise SceneError(f"{self._where('objects')}: name '{b.name}' is used twice")
             names.add(b.name)
@@ -207,6 +354,28 @@ class Scene:
     @property
     def table_top(self) -> float:
         return self.table.pos[2] + self.table.size[2] / 2
+
+    def fixture_parts(self) -> tuple[Box, ...]:
+        """The boxes the containers and shelves are made of."""
+        top = self.table_top
+        return tuple(p for f in (*self.containers, *self.shelves) for p in f.parts(top))
+
+    @property
+    def all_fixtures(self) -> tuple[Box, ...]:
+        """Every fixed box of the world: the fixtures, then the containers' and shelves' parts."""
+        return (*self.fixtures, *self.fixture_parts())
+
+    def container(self, name: str) -> Container:
+        for c in self.containers:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def shelf(self, name: str) -> Shelf:
+        for c in self.shelves:
+            if c.name == name:
+                return c
+        raise KeyError(name)
 
     def object(self, name: str) -> Box:
         for o in self.objects:
@@ -225,14 +394,21 @@ class Scene:
         tx, ty = self.table.pos[0], self.table.pos[1]
         hx, hy = self.table.size[0] / 2, self.table.size[1] / 2
         top = self.table_top
-        boxes = [*self.objects, *self.fixtures]
+        top_z = self.table_top
+        owner = {p.name: f.name for f in (*self.containers, *self.shelves) for p in f.parts(top_z)}
+        boxes = [*self.objects, *self.fixtures, *self.fixture_parts()]
         for i, a in enumerate(boxes):
             for b in boxes[i + 1 :]:
+                if a.name in owner and owner[a.name] == owner.get(b.name):
+                    continue  # the parts of one container or shelf meet by construction
                 if _penetration(a, b) > OVERLAP_TOL:
                     raise SceneError(f"{self._where('objects')}: '{a.name}' and '{b.name}' overlap")
         for i, b in enumerate(boxes):
-            kind = "objects" if i < len(self.objects) else "fixtures"
+            kind = "objects" if i < len(self.objects) else "fixtures" if i < len(self.objects) + len(self.fixtures) else "parts"
             where = self._where(f"{kind}[{b.name}]")
+            if kind == "parts":  # name the container or shelf, which the scene file holds
+                group = "containers" if any(c.name == owner[b.name] for c in self.containers) else "shelves"
+                where = self._where(f"{group}[{owner[b.name]}]")
             if not b.upright:
                 raise SceneError(f"{where}.quat: only upright boxes (a rotation about z) are supported, got {b.quat}")
             fx, fy = b.footprint()
@@ -244,7 +420,7 @@ class Scene:
             bottom = b.pos[2] - b.size[2] / 2
             if bottom < top - OVERLAP_TOL:
                 raise SceneError(f"{where}.pos: bottom z={bottom:.4f} is below the table top z={top:.4f}")
-            supported = abs(bottom - top) <= SUPPORT_TOL or any(
+            supported = kind == "parts" or abs(bottom - top) <= SUPPORT_TOL or any(
                 o is not b
                 and abs(bottom - (o.pos[2] + o.size[2] / 2)) <= SUPPORT_TOL
                 and _overlap_xy(b, o) > 0
@@ -264,8 +440,18 @@ class Scene:
             if not full:
                 d.pop("mass")
                 d.pop("friction")
+            if b.shape == "box":  # a box scene reads as it always did
+                d.pop("shape")
+            if b.shape != "mesh":
+                d.pop("mesh")
+                d.pop("scale")
             return d
 
+        extra = {}
+        if self.containers:
+            extra["containers"] = [asdict(c) for c in self.containers]
+        if self.shelves:
+            extra["shelves"] = [asdict(c) for c in self.shelves]
         return {
             "version": SCENE_VERSION,
             "domain": self.domain,
@@ -276,6 +462,7 @@ class Scene:
             "fixtures": [box(f, False) for f in self.fixtures],
             "regions": [asdict(r) for r in self.regions],
             "cameras": [asdict(c) for c in self.cameras],
+            **extra,
         }
 
     def to_json(self) -> str:
@@ -289,7 +476,8 @@ class Scene:
         pre = f"{source}: " if source else ""
         if not isinstance(data, Mapping):
             raise SceneError(f"{pre}expected a JSON object at the top level")
-        keys = {"version", "domain", "robot", "robot_base", "table", "objects", "fixtures", "regions", "cameras"}
+        keys = {"version", "domain", "robot", "robot_base", "table", "objects", "fixtures", "regions", "cameras",
+                "containers", "shelves"}  # fmt: skip
         _no_unknown(data, keys, f"{pre}scene")
         version = data.get("version", SCENE_VERSION)
         if not _is_number(version) or version != SCENE_VERSION:
@@ -305,9 +493,16 @@ class Scene:
         if not isinstance(data.get("domain", ""), str):
             got = _show(data["domain"])
             raise SceneError(f"{pre}domain: expected a string (a shipped domain's name or ''), got {got}")
-        table = _box(data["table"], f"{pre}table", full=False, name_default="table")
-        objects = tuple(_box(o, f"{pre}objects[{i}]", full=True) for i, o in enumerate(_list(data["objects"], f"{pre}objects")))
-        fixtures = tuple(_box(o, f"{pre}fixtures[{i}]", full=False) for i, o in enumerate(_list(data.get("fixtures", []), f"{pre}fixtures")))
+        base_dir = Path(source).parent if source else Path(".")
+        table = _box(data["table"], f"{pre}table", full=False, name_default="table", shapes=False)
+        objects = tuple(_box(o, f"{pre}objects[{i}]", full=True, base_dir=base_dir)
+                        for i, o in enumerate(_list(data["objects"], f"{pre}objects")))  # fmt: skip
+        fixtures = tuple(_box(o, f"{pre}fixtures[{i}]", full=False, base_dir=base_dir)
+                         for i, o in enumerate(_list(data.get("fixtures", []), f"{pre}fixtures")))  # fmt: skip
+        containers = tuple(_container(c, f"{pre}containers[{i}]")
+                           for i, c in enumerate(_list(data.get("containers", []), f"{pre}containers")))  # fmt: skip
+        shelves = tuple(_shelf(c, f"{pre}shelves[{i}]")
+                        for i, c in enumerate(_list(data.get("shelves", []), f"{pre}shelves")))  # fmt: skip
         regions = tuple(_region(r, f"{pre}regions[{i}]") for i, r in enumerate(_list(data.get("regions", []), f"{pre}regions")))
         cameras = tuple(_camera(c, f"{pre}cameras[{i}]") for i, c in enumerate(_list(data.get("cameras", []), f"{pre}cameras")))
         base = _vec(data.get("robot_base", [0, 0, 0]), 3, f"{pre}robot_base")
@@ -324,6 +519,8 @@ class Scene:
             robot_base=base,  # type: ignore[arg-type]
             domain=data.get("domain", ""),
             source=source,
+            containers=containers,
+            shelves=shelves,
         )
 
 
@@ -339,22 +536,44 @@ def _list(v, where: str) -> list:
     return v
 
 
-def _box(d, where: str, full: bool, name_default: str | None = None) -> Box:
+def _box(d, where: str, full: bool, name_default: str | None = None, shapes: bool = True,
+         base_dir: Path = Path(".")) -> Box:  # fmt: skip
     if not isinstance(d, Mapping):
         raise SceneError(f"{where}: expected an object with name, size, pos, ...")
     allowed = {"name", "size", "pos", "quat", "rgba"} | ({"mass", "friction"} if full else set())
+    if shapes:
+        allowed |= {"shape", "mesh", "scale"}
     _no_unknown(d, allowed, where)
     name = _name(d, where, name_default)
+    shape = d.get("shape", "box")
+    if shape not in SHAPES:
+        raise SceneError(f"{where}.shape: expected one of {', '.join(SHAPES)}, got {_show(shape)}")
+    kw: dict = {"shape": shape}
+    if shape == "mesh":
+        if not isinstance(d.get("mesh"), str) or not d["mesh"]:
+            raise SceneError(f"{where}.mesh: expected the path of an OBJ or STL file, got {_show(d.get('mesh'))}")
+        mesh = Path(d["mesh"])
+        mesh = mesh if mesh.is_absolute() else (base_dir / mesh).resolve()
+        scale = _number(d, "scale", 1.0, where)
+        lo, hi = mesh_bounds(mesh, scale, f"{where}.mesh")
+        computed = [float(v) for v in hi - lo]
+        if "size" in d and any(abs(a - b) > 5e-4 for a, b in zip(_vec(d["size"], 3, f"{where}.size"), computed)):
+            raise SceneError(f"{where}.size: {_show(d['size'])} is not the mesh's bounding box {computed}; leave it out")
+        d = {**d, "size": computed}
+        kw.update(mesh=str(mesh), scale=scale)
+    elif "mesh" in d or "scale" in d:
+        raise SceneError(f"{where}.mesh: only an object with shape 'mesh' has a mesh file (this one is a {shape})")
     for req in ("size", "pos"):
         if req not in d:
             raise SceneError(f"{where}: missing field '{req}'")
-    kw = {}
     if full:
         kw["mass"] = _number(d, "mass", 0.1, where)
         kw["friction"] = _number(d, "friction", 1.0, where)
     size = _vec(d["size"], 3, f"{where}.size")
     if not all(v > 0 for v in size):
         raise SceneError(f"{where}.size: must be positive, got {size}")
+    if shape == "cylinder" and size[0] != size[1]:
+        raise SceneError(f"{where}.size: a cylinder's size is [diameter, diameter, height], got {list(size)}")
     try:
         return Box(
             name=name,
@@ -387,6 +606,47 @@ def _region(d, where: str) -> Region:
         _rgba(d, [0.8, 0.2, 0.2, 1], where),  # type: ignore[arg-type]
         _number(d, "height", 0.01, where),
     )
+
+
+def _container(d, where: str) -> Container:
+    if not isinstance(d, Mapping):
+        raise SceneError(f"{where}: expected an object with name, center, size")
+    _no_unknown(d, {"name", "center", "size", "wall", "floor", "rgba"}, where)
+    for req in ("name", "center", "size"):
+        if req not in d:
+            raise SceneError(f"{where}: missing field '{req}'")
+    size = _vec(d["size"], 3, f"{where}.size")
+    if not all(v > 0 for v in size):
+        raise SceneError(f"{where}.size: must be positive, got {size}")
+    try:
+        return Container(_name(d, where), _vec(d["center"], 2, f"{where}.center"), size,  # type: ignore[arg-type]
+                         _number(d, "wall", 0.01, where), _number(d, "floor", 0.01, where),
+                         _rgba(d, [0.35, 0.45, 0.6, 1], where))  # type: ignore[arg-type]  # fmt: skip
+    except SceneError as exc:
+        raise SceneError(f"{where}.size: {exc}") from None
+
+
+def _shelf(d, where: str) -> Shelf:
+    if not isinstance(d, Mapping):
+        raise SceneError(f"{where}: expected an object with name, center, size")
+    _no_unknown(d, {"name", "center", "size", "levels", "board", "back", "rgba"}, where)
+    for req in ("name", "center", "size"):
+        if req not in d:
+            raise SceneError(f"{where}: missing field '{req}'")
+    size = _vec(d["size"], 3, f"{where}.size")
+    if not all(v > 0 for v in size):
+        raise SceneError(f"{where}.size: must be positive, got {size}")
+    levels = d.get("levels", 2)
+    if not isinstance(levels, int) or isinstance(levels, bool) or levels < 1:
+        raise SceneError(f"{where}.levels: expected a whole number of at least 1, got {_show(levels)}")
+    back = d.get("back", "+x")
+    if back not in ("+x", "-x", "+y", "-y"):
+        raise SceneError(f"{where}.back: expected '+x', '-x', '+y' or '-y', got {_show(back)}")
+    try:
+        return Shelf(_name(d, where), _vec(d["center"], 2, f"{where}.center"), size, levels,  # type: ignore[arg-type]
+                     _number(d, "board", 0.02, where), back, _rgba(d, [0.55, 0.42, 0.3, 1], where))  # type: ignore[arg-type]  # fmt: skip
+    except SceneError as exc:
+        raise SceneError(f"{where}: {exc}") from None
 
 
 def _camera(d, where: str) -> Camera:
