@@ -45,10 +45,29 @@ def test_robot_spec_reads_the_file_without_building_a_model():
 
 # Hashes of the compiled PR2 and iiwa worlds' arrays (bodies, geoms, joints, actuators, equalities),
 # measured on the code before robots became data: the robot files must rebuild them bit for bit.
-_ARRAYS = ("body_pos", "body_quat", "body_mass", "body_inertia", "geom_size", "geom_pos", "geom_quat", "geom_contype",
-           "geom_conaffinity", "geom_friction", "jnt_range", "actuator_gainprm", "actuator_biasprm", "dof_armature",
-           "dof_damping", "geom_type", "body_gravcomp", "actuator_forcerange", "actuator_ctrlrange", "eq_data",
-           "exclude_signature")  # fmt: skip
+_ARRAYS = (
+    "body_pos",
+    "body_quat",
+    "body_mass",
+    "body_inertia",
+    "geom_size",
+    "geom_pos",
+    "geom_quat",
+    "geom_contype",
+    "geom_conaffinity",
+    "geom_friction",
+    "jnt_range",
+    "actuator_gainprm",
+    "actuator_biasprm",
+    "dof_armature",
+    "dof_damping",
+    "geom_type",
+    "body_gravcomp",
+    "actuator_forcerange",
+    "actuator_ctrlrange",
+    "eq_data",
+    "exclude_signature",
+)
 _BEFORE = {
     "blocksworld": "57b8dba6e70b57484119a55138cf49ab6734a12ef6c356d51ac8807b1bd1a1f6",
     "kitchen": "4a2dfc9e993ea4d411b44b9c591418026928dd997c7b72d8408acf260df6c59e",
@@ -113,7 +132,9 @@ def test_new_robots_pick_carry_and_place_a_block_in_physics(name):
     assert world.held_objects() == ["block"]
     assert world.object_pose("block")[0][2] > scene.table_top + 0.035 + 0.03  # lifted by friction alone
     goal = scene.region("goal")
-    target = PlaceTarget("region", "goal", "goal", goal.center, (0.04, 0.04), 0.0, scene.table_top + goal.height)
+    target = PlaceTarget(
+        "region", "goal", "goal", goal.center, (0.04, 0.04), 0.0, scene.table_top + goal.height
+    )
     placed = None
     for _ in range(5):
         snap = world.snapshot()
@@ -180,17 +201,31 @@ def test_an_installed_package_adds_a_robot_through_an_entry_point(tmp_path, monk
 @pytest.mark.parametrize(
     "edit, message",
     [
-        (lambda t: t.replace('"wrist_2_joint", "wrist_3', '"wrist_two", "wrist_3'),
-         r"arm\.joints\[4\]: 'wrist_two' is not a joint of the model; joints: .*wrist_2_joint"),
-        (lambda t: t.replace('attach_body = "tool0"', 'attach_body = "flange"'),
-         r"hand\.attach_body: 'flange' is not a body of the model; bodies: .*tool0"),
-        (lambda t: t.replace('path = "robots/ur_description', 'path = "robots/nope_description'),
-         r"model\.path: 'robots/nope_description/urdf/ur5_robot\.urdf' is not a file of the installed package"),
-        (lambda t: t.replace('package = "example-robot-data"', 'package = "no-such-robot-data"'),
-         r"model\.package: the package 'no-such-robot-data' is not installed"),
-        (lambda t: t.replace("kp = [1500.0, 1500.0, 800.0, 300.0, 200.0, 100.0]", "kp = [1.0]"),
-         r"arm\.kp: expected 6 numbers, got 1"),
-        (lambda t: t.replace('type = "builtin"', 'type = "suction"'), r"hand\.type: expected 'builtin' or 'model'"),
+        (
+            lambda t: t.replace('"wrist_2_joint", "wrist_3', '"wrist_two", "wrist_3'),
+            r"arm\.joints\[4\]: 'wrist_two' is not a joint of the model; joints: .*wrist_2_joint",
+        ),
+        (
+            lambda t: t.replace('attach_body = "tool0"', 'attach_body = "flange"'),
+            r"hand\.attach_body: 'flange' is not a body of the model; bodies: .*tool0",
+        ),
+        (
+            lambda t: t.replace('path = "robots/ur_description', 'path = "robots/nope_description'),
+            r"model\.path: 'robots/nope_description/urdf/ur5_robot\.urdf' "
+            r"is not a file of the installed package",
+        ),
+        (
+            lambda t: t.replace('package = "example-robot-data"', 'package = "no-such-robot-data"'),
+            r"model\.package: the package 'no-such-robot-data' is not installed",
+        ),
+        (
+            lambda t: t.replace("kp = [1500.0, 1500.0, 800.0, 300.0, 200.0, 100.0]", "kp = [1.0]"),
+            r"arm\.kp: expected 6 numbers, got 1",
+        ),
+        (
+            lambda t: t.replace('type = "builtin"', 'type = "suction"'),
+            r"hand\.type: expected 'builtin' or 'model'",
+        ),
         (lambda t: t + "\n[extra]\n", r"extra: unknown field; valid fields: arm, hand, model, name, summary"),
         (lambda t: t.replace("[arm]", "[arm"), r"invalid TOML"),
     ],
@@ -203,16 +238,27 @@ def test_bad_robot_files_name_the_file_and_field(tmp_path, edit, message):
 
 
 def test_a_model_hand_with_a_missing_pad_geom_is_rejected(tmp_path):
-    path = _copy_robot(tmp_path, "panda", lambda t: t.replace('body = "panda_leftfinger", geom = 3', 'body = "panda_leftfinger", geom = 9'))
-    with pytest.raises(RobotModelError, match=r"hand\.pads\[0\]\.geom: body 'panda_leftfinger' has 4 geoms; use 0\.\.3"):
+    path = _copy_robot(
+        tmp_path,
+        "panda",
+        lambda t: t.replace('body = "panda_leftfinger", geom = 3', 'body = "panda_leftfinger", geom = 9'),
+    )
+    with pytest.raises(
+        RobotModelError, match=r"hand\.pads\[0\]\.geom: body 'panda_leftfinger' has 4 geoms; use 0\.\.3"
+    ):
         build_robot(str(path))
 
 
 def test_a_model_file_that_is_not_a_model_is_rejected(tmp_path):
     bad = tmp_path / "arm.urdf"
     bad.write_text("<robot name='x'><link name='a'/><joint name='j' type='revolute'>")
-    path = _copy_robot(tmp_path, "ur5", lambda t: t.replace('package = "example-robot-data"\n', "").replace(
-        'path = "robots/ur_description/urdf/ur5_robot.urdf"', f'path = "{bad.name}"'))
+    path = _copy_robot(
+        tmp_path,
+        "ur5",
+        lambda t: t.replace('package = "example-robot-data"\n', "").replace(
+            'path = "robots/ur_description/urdf/ur5_robot.urdf"', f'path = "{bad.name}"'
+        ),
+    )
     with pytest.raises(RobotModelError, match=r"model\.path: .*arm\.urdf does not load"):
         build_robot(str(path))
 
@@ -222,8 +268,19 @@ def test_a_missing_robot_file_in_a_scene_is_exit_3_with_one_line(tmp_path, capsy
     d["robot"] = "nowhere/arm.toml"
     (tmp_path / "scene.json").write_text(json.dumps(d))
     (tmp_path / "p.pddl").write_text("(define (problem p) (:domain d))")
-    rc = main(["scene", "--scene", str(tmp_path / "scene.json"), "--problem", str(tmp_path / "p.pddl"),
-               "--domain-file", str(tmp_path / "p.pddl"), "--out", str(tmp_path / "out")])  # fmt: skip
+    rc = main(
+        [
+            "scene",
+            "--scene",
+            str(tmp_path / "scene.json"),
+            "--problem",
+            str(tmp_path / "p.pddl"),
+            "--domain-file",
+            str(tmp_path / "p.pddl"),
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
     err = capsys.readouterr().err
     assert rc == 3 and len(err.strip().splitlines()) == 1
     assert "scene.json: robot:" in err and "arm.toml: robot file not found" in err
@@ -236,12 +293,25 @@ def test_a_bad_arm_joint_through_the_cli_is_exit_3_and_writes_nothing(tmp_path, 
     d["robot"] = str(robot)
     (tmp_path / "scene.json").write_text(json.dumps(d))
     dom = tmp_path / "d.pddl"
-    dom.write_text("(define (domain d) (:requirements :strips) (:predicates (p ?x) (q ?x)) (:action a :parameters (?x) "
-                   ":precondition (p ?x) :effect (q ?x)))")  # fmt: skip
+    dom.write_text(
+        "(define (domain d) (:requirements :strips) (:predicates (p ?x) (q ?x)) (:action a :parameters (?x) "
+        ":precondition (p ?x) :effect (q ?x)))"
+    )
     prob = tmp_path / "p.pddl"
     prob.write_text("(define (problem r) (:domain d) (:objects block) (:init (p block)) (:goal (q block)))")
-    rc = main(["scene", "--scene", str(tmp_path / "scene.json"), "--problem", str(prob), "--domain-file", str(dom),
-               "--out", str(tmp_path / "out")])  # fmt: skip
+    rc = main(
+        [
+            "scene",
+            "--scene",
+            str(tmp_path / "scene.json"),
+            "--problem",
+            str(prob),
+            "--domain-file",
+            str(dom),
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
     err = capsys.readouterr().err
     assert rc == 3 and len(err.strip().splitlines()) == 1, err
     assert f"{robot}: arm.joints[6]: 'panda_joint9' is not a joint of the model" in err
@@ -251,7 +321,9 @@ def test_a_bad_arm_joint_through_the_cli_is_exit_3_and_writes_nothing(tmp_path, 
 def test_an_object_wider_than_the_hand_opens_is_rejected():
     scene = _tiny_scene("panda")
     wide = Box("crate", (0.09, 0.12, 0.06), (0.45, 0.0, scene.table_top + 0.03))
-    with pytest.raises(SceneError, match=r"objects\[1\]\.size: 'crate' is 0\.090 m across.*robot 'panda' grasps \(0\.070 m\)"):
+    with pytest.raises(
+        SceneError, match=r"objects\[1\]\.size: 'crate' is 0\.090 m across.*robot 'panda' grasps \(0\.070 m\)"
+    ):
         Scene(robot="panda", table=scene.table, objects=(*scene.objects, wide), robot_base=scene.robot_base)
     # the PR2's built-in hand opens wider: the same crate is fine there
     Scene(robot="pr2", table=scene.table, objects=(*scene.objects, wide), robot_base=scene.robot_base)

@@ -23,7 +23,7 @@ from kinotamp.motion.grasps import Grasp, pre_opening, sample_grasp
 from kinotamp.motion.ik import IKSolver
 from kinotamp.motion.placements import (
     Placement, PlaceTarget, hand_heading, hand_pose_kind, heading, packing_order, sample_placement,
-)
+)  # fmt: skip
 from kinotamp.motion.rrt import RRTQuery, plan_path
 from kinotamp.motion.timing import hold, time_parameterise
 from kinotamp.stopwatch import Stopwatch

@@ -31,8 +31,12 @@ def _stl(data: bytes) -> np.ndarray:
     if len(data) >= 84:
         (n,) = struct.unpack_from("<I", data, 80)
         if 84 + 50 * n == len(data):  # binary STL
-            tri = np.frombuffer(data, dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]),
-                                count=n, offset=84)  # fmt: skip
+            tri = np.frombuffer(
+                data,
+                dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]),
+                count=n,
+                offset=84,
+            )
             return tri["v"].reshape(-1, 3).astype(float)
     rows = []
     for line in data.decode("ascii", errors="replace").splitlines():
@@ -57,9 +61,13 @@ def mesh_vertices(path: str | Path, where: str = "mesh") -> np.ndarray:
     try:
         verts = _obj(data) if path.suffix.lower() == ".obj" else _stl(data)
     except (ValueError, struct.error) as exc:
-        raise SceneError(f"{where}: mesh file '{path}' is not a valid {path.suffix[1:].upper()} file: {exc}") from None
+        raise SceneError(
+            f"{where}: mesh file '{path}' is not a valid {path.suffix[1:].upper()} file: {exc}"
+        ) from None
     if len(verts) < 4 or not np.all(np.isfinite(verts)) or np.any(np.ptp(verts, axis=0) <= 0):
-        raise SceneError(f"{where}: mesh file '{path}' has no volume ({len(verts)} vertices); give a closed 3-D mesh")
+        raise SceneError(
+            f"{where}: mesh file '{path}' has no volume ({len(verts)} vertices); give a closed 3-D mesh"
+        )
     return verts
 
 

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from kinotamp.world.meshes import mesh_bounds
 from kinotamp.world.robots import (
     OBJECT_GROUP, ROBOT_GROUP, WORLD_GROUP, RobotSpec, add_self_collision_excludes, build_robot, place_base,
 )  # fmt: skip
-from kinotamp.world.meshes import mesh_bounds
 from kinotamp.world.scene import Box, Scene
 
 __all__ = ["CarryRef", "Snapshot", "World", "build_world", "build_spec", "TIMESTEP"]

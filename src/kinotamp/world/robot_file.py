@@ -64,9 +64,15 @@ from pathlib import Path
 from kinotamp.errors import RobotModelError
 
 __all__ = [
-    "ModelSource", "ArmSpec", "BuiltinHand", "ModelHand", "RobotFile", "load_robot_file", "parse_robot_file",
+    "ModelSource",
+    "ArmSpec",
+    "BuiltinHand",
+    "ModelHand",
+    "RobotFile",
+    "load_robot_file",
+    "parse_robot_file",
     "BUILTIN_TRAVEL",
-]  # fmt: skip
+]
 
 BUILTIN_TRAVEL = 0.055  # each finger of the built-in hand opens this far from closed, m
 
@@ -183,7 +189,9 @@ class _Reader:
             raise RobotModelError(f"{where}: expected a table with fields {', '.join(sorted(allowed))}")
         unknown = sorted(set(table) - allowed)
         if unknown:
-            raise RobotModelError(f"{where}.{unknown[0]}: unknown field; valid fields: {', '.join(sorted(allowed))}")
+            raise RobotModelError(
+                f"{where}.{unknown[0]}: unknown field; valid fields: {', '.join(sorted(allowed))}"
+            )
         self.t, self.where = table, where
 
     def has(self, key: str) -> bool:
@@ -255,12 +263,24 @@ def parse_robot_file(data: Mapping, source: str = "<string>", origin: Path | Non
         if not isinstance(v, (int, float)) or isinstance(v, bool):
             raise RobotModelError(f"{source}: model.fixed_joints.{k}: expected a number, got {v!r}")
     model = ModelSource(
-        path=mr.string("path"), package=mr.string("package", ""), remove_bodies=mr.strings("remove_bodies", []),
+        path=mr.string("path"),
+        package=mr.string("package", ""),
+        remove_bodies=mr.strings("remove_bodies", []),
         fixed_joints=tuple((k, float(v)) for k, v in fixed.items()),
         origin=origin if origin is not None else Path("."),
-    )  # fmt: skip
-    arm_keys = {"joints", "home", "kp", "kv", "base_body", "moving_root", "base_quat", "velocity", "acceleration",
-                "joint_limits"}  # fmt: skip
+    )
+    arm_keys = {
+        "joints",
+        "home",
+        "kp",
+        "kv",
+        "base_body",
+        "moving_root",
+        "base_quat",
+        "velocity",
+        "acceleration",
+        "joint_limits",
+    }
     ar = _Reader(top.table("arm"), f"{source}: arm", arm_keys)
     joints = ar.strings("joints")
     if len(set(joints)) != len(joints):
@@ -268,42 +288,73 @@ def parse_robot_file(data: Mapping, source: str = "<string>", origin: Path | Non
     n = len(joints)
     limits = []
     for k, v in ar.table("joint_limits", {}).items():
-        ok = isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) for x in v) and v[0] < v[1]
+        ok = (
+            isinstance(v, list)
+            and len(v) == 2
+            and all(isinstance(x, (int, float)) for x in v)
+            and v[0] < v[1]
+        )
         if not ok:
-            raise RobotModelError(f"{source}: arm.joint_limits.{k}: expected [lower, upper] with lower < upper, got {v!r}")
+            raise RobotModelError(
+                f"{source}: arm.joint_limits.{k}: expected [lower, upper] with lower < upper, got {v!r}"
+            )
         if k not in joints:
-            raise RobotModelError(f"{source}: arm.joint_limits.{k}: not an arm joint; arm joints: {', '.join(joints)}")
+            raise RobotModelError(
+                f"{source}: arm.joint_limits.{k}: not an arm joint; arm joints: {', '.join(joints)}"
+            )
         limits.append((k, float(v[0]), float(v[1])))
     arm = ArmSpec(
-        joints=joints, home=ar.numbers("home", n), kp=ar.numbers("kp", n), kv=ar.numbers("kv", n),
-        base_body=ar.string("base_body"), acceleration=ar.numbers("acceleration", n),
+        joints=joints,
+        home=ar.numbers("home", n),
+        kp=ar.numbers("kp", n),
+        kv=ar.numbers("kv", n),
+        base_body=ar.string("base_body"),
+        acceleration=ar.numbers("acceleration", n),
         moving_root=ar.string("moving_root", ""),
         base_quat=_unit_quat(ar.numbers("base_quat", 4, [1, 0, 0, 0]), f"{source}: arm.base_quat"),
-        velocity=ar.numbers("velocity", n, []) if ar.has("velocity") else (), joint_limits=tuple(limits),
-    )  # fmt: skip
+        velocity=ar.numbers("velocity", n, []) if ar.has("velocity") else (),
+        joint_limits=tuple(limits),
+    )
     for key in ("kp", "kv", "acceleration", "velocity"):
         if any(v <= 0 for v in getattr(arm, key)):
-            raise RobotModelError(f"{source}: arm.{key}: every value must be positive, got {list(getattr(arm, key))}")
+            raise RobotModelError(
+                f"{source}: arm.{key}: every value must be positive, got {list(getattr(arm, key))}"
+            )
     hand_t = top.table("hand")
     kind = hand_t.get("type")
     hand: BuiltinHand | ModelHand
     if kind == "builtin":
         hr = _Reader(hand_t, f"{source}: hand", {"type", "attach_body", "pos", "quat"})
         hand = BuiltinHand(
-            attach_body=hr.string("attach_body"), pos=hr.numbers("pos", 3, [0, 0, 0]),  # type: ignore[arg-type]
+            attach_body=hr.string("attach_body"),
+            pos=hr.numbers("pos", 3, [0, 0, 0]),  # type: ignore[arg-type]
             quat=_unit_quat(hr.numbers("quat", 4, [1, 0, 0, 0]), f"{source}: hand.quat"),
-        )  # fmt: skip
+        )
     elif kind == "model":
-        keys = {"type", "body", "fingers", "tcp_pos", "tcp_quat", "open_width", "closed_width", "pads", "grip_force",
-                "kp"}  # fmt: skip
+        keys = {
+            "type",
+            "body",
+            "fingers",
+            "tcp_pos",
+            "tcp_quat",
+            "open_width",
+            "closed_width",
+            "pads",
+            "grip_force",
+            "kp",
+        }
         hr = _Reader(hand_t, f"{source}: hand", keys)
         fingers = hr.strings("fingers")
         if len(fingers) != 2:
-            raise RobotModelError(f"{source}: hand.fingers: expected the two finger slide joints, got {list(fingers)}")
+            raise RobotModelError(
+                f"{source}: hand.fingers: expected the two finger slide joints, got {list(fingers)}"
+            )
         pads_v = hr._get("pads", _REQUIRED, "two tables {body, geom}")
         pads = []
         if not isinstance(pads_v, list) or len(pads_v) != 2:
-            raise RobotModelError(f"{source}: hand.pads: expected two tables {{ body = NAME, geom = INDEX }}, got {pads_v!r}")
+            raise RobotModelError(
+                f"{source}: hand.pads: expected two tables {{ body = NAME, geom = INDEX }}, got {pads_v!r}"
+            )
         for i, p in enumerate(pads_v):
             pr = _Reader(p, f"{source}: hand.pads[{i}]", {"body", "geom"})
             g = pr.number("geom", 0)
@@ -312,13 +363,20 @@ def parse_robot_file(data: Mapping, source: str = "<string>", origin: Path | Non
             pads.append((pr.string("body"), int(g)))
         open_w, closed_w = hr.number("open_width", positive=True), hr.number("closed_width", 0.0)
         if not 0 <= closed_w < open_w:
-            raise RobotModelError(f"{source}: hand.closed_width: must be from 0 to open_width ({open_w:g}), got {closed_w:g}")
+            raise RobotModelError(
+                f"{source}: hand.closed_width: must be from 0 to open_width ({open_w:g}), got {closed_w:g}"
+            )
         hand = ModelHand(
-            body=hr.string("body"), fingers=(fingers[0], fingers[1]), pads=(pads[0], pads[1]),
-            open_width=open_w, closed_width=closed_w, tcp_pos=hr.numbers("tcp_pos", 3, [0, 0, 0]),  # type: ignore[arg-type]
+            body=hr.string("body"),
+            fingers=(fingers[0], fingers[1]),
+            pads=(pads[0], pads[1]),
+            open_width=open_w,
+            closed_width=closed_w,
+            tcp_pos=hr.numbers("tcp_pos", 3, [0, 0, 0]),  # type: ignore[arg-type]
             tcp_quat=_unit_quat(hr.numbers("tcp_quat", 4, [1, 0, 0, 0]), f"{source}: hand.tcp_quat"),
-            grip_force=hr.number("grip_force", 20.0, positive=True), kp=hr.number("kp", 1000.0, positive=True),
-        )  # fmt: skip
+            grip_force=hr.number("grip_force", 20.0, positive=True),
+            kp=hr.number("kp", 1000.0, positive=True),
+        )
     else:
         raise RobotModelError(f"{source}: hand.type: expected 'builtin' or 'model', got {kind!r}")
     return RobotFile(name, model, arm, hand, top.string("summary", ""), source)

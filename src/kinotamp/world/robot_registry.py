@@ -60,8 +60,10 @@ def _from_entry_point(ep: metadata.EntryPoint) -> RobotFile:
         obj = ep.load()
         if callable(obj):
             obj = obj()
-    except Exception as exc:  # a third-party package's import failure
-        raise RobotModelError(f"entry point '{ep.name}' ({ep.value}) of group {ENTRY_POINT_GROUP} failed: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - a third-party package's import failure, reported
+        raise RobotModelError(
+            f"entry point '{ep.name}' ({ep.value}) of group {ENTRY_POINT_GROUP} failed: {exc}"
+        ) from None
     if isinstance(obj, RobotFile):
         return obj
     if isinstance(obj, (str, Path)):
@@ -86,11 +88,14 @@ def find_robot(key: str) -> RobotFile:
             eps = _entry_points()
             if key not in eps:
                 raise RobotModelError(
-                    f"unknown robot '{key}'; valid: {', '.join(robot_names())}, or the path of a robot file (.toml)"
+                    f"unknown robot '{key}'; valid: {', '.join(robot_names())}, "
+                    "or the path of a robot file (.toml)"
                 )
             robot = _from_entry_point(eps[key])
         if robot.name != key:
-            raise RobotModelError(f"{robot.source}: name: '{robot.name}' is registered as '{key}'; make them equal")
+            raise RobotModelError(
+                f"{robot.source}: name: '{robot.name}' is registered as '{key}'; make them equal"
+            )
     _CACHE[key] = robot
     return robot
 

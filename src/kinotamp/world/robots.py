@@ -281,9 +281,7 @@ def _resolve_mesh(uri: str, model: Path, where: str) -> str:
             if cand.is_file():
                 return str(cand)
         raise RobotModelError(f"{where}: mesh '{uri}' of {model} is in no folder above the model file")
-    if uri.startswith("file://"):
-        uri = uri[len("file://") :]
-    p = Path(uri)
+    p = Path(uri.removeprefix("file://"))
     if not p.is_absolute():
         p = model.parent / p
     if not p.is_file():

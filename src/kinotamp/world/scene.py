@@ -272,7 +272,7 @@ class Shelf:
         return Box(f"{self.name}_{name}", (s[0], s[1], h), (c[0], c[1], z), rgba=self.rgba)
 
     def parts(self, table_top: float) -> tuple[Box, ...]:
-        axis, sign, depth, width = self._frame()
+        _, sign, depth, width = self._frame()
         b, h = self.board, self.size[2]
         inner = width - 2 * b
         out = [
