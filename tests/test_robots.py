@@ -334,3 +334,10 @@ def test_robot_files_parse_without_mujoco():
         rf = load_robot_file(SHIPPED / f"{name}.toml")
         assert rf.name == name and len(rf.arm.home) == len(rf.arm.joints)
     assert "mujoco" in sys.modules  # (imported above by the builder; the parser itself does not need it)
+
+
+def test_the_readme_robot_listing_is_what_kinotamp_robots_prints(capsys):
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    block = readme.split("`kinotamp robots` lists them:\n\n```\n", 1)[1].split("```", 1)[0]
+    assert main(["robots"]) == 0
+    assert capsys.readouterr().out == block
