@@ -325,8 +325,8 @@ def build_parser() -> argparse.ArgumentParser:
     ro = sub.add_parser(
         "robots",
         help="list the robots a scene can name",
-        description="One line per robot, shipped or installed (entry-point group kinotamp.robots): NAME  SOURCE  "
-        "summary. A scene's robot may also be the path of a robot file (.toml).",
+        description="One line per robot, shipped or installed (entry-point group kinotamp.robots): "
+        "NAME  SOURCE  summary. A scene's robot may also be the path of a robot file (.toml).",
         epilog="example:\n  kinotamp robots\n\n" + EXIT_CODES_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -25,8 +25,8 @@ import numpy as np
 from kinotamp.geometry import Pose, rot_z
 
 __all__ = [
-    "PlaceTarget", "Placement", "sample_placement", "lowest_corner", "packing_order", "heading", "support_area_target",
-    "container_target", "shelf_target",
+    "PlaceTarget", "Placement", "sample_placement", "lowest_corner", "packing_order", "heading",
+    "hand_pose_kind", "hand_heading", "support_area_target", "container_target", "shelf_target",
 ]
 
 
@@ -213,8 +213,10 @@ def table_area(world, center, half, clearance: float = 0.04, pack: str = "spread
 def support_area_target(area, clearance: float = 0.01, pack: str = "corner", name: str = "") -> PlaceTarget:
     """A :class:`~kinotamp.world.scene.SupportArea` (inside a container, on a shelf board) as a place
     target: objects put there stand on ``area.support`` and stay inside the free floor."""
-    return PlaceTarget("region", name or area.support, area.support, tuple(area.center), tuple(area.half), 0.0,
-                       area.top, clearance=clearance, pack=pack)  # fmt: skip
+    return PlaceTarget(
+        "region", name or area.support, area.support, tuple(area.center), tuple(area.half), 0.0, area.top,
+        clearance=clearance, pack=pack,
+    )  # fmt: skip
 
 
 def container_target(world, name: str, clearance: float = 0.01, pack: str = "corner") -> PlaceTarget:

@@ -247,8 +247,10 @@ class Refiner:
 
         def samples():
             for _ in range(c.goal_samples):
-                g = sample_grasp(obj, obj_pose, size, rng, max_width, str(rng.choice(approaches)), retreat=c.retreat,
-                                 shape=shape)  # fmt: skip
+                approach = str(rng.choice(approaches))
+                g = sample_grasp(
+                    obj, obj_pose, size, rng, max_width, approach, retreat=c.retreat, shape=shape
+                )
                 if g is not None:
                     yield g.tcp, g.pregrasp, {"grasp": g, "opening": pre_opening(g.width, self.travel)}
 

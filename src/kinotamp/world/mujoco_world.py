@@ -110,7 +110,8 @@ def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
         if f.shape == "box":
             world.add_geom(
                 name=f.name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in f.size], pos=list(f.pos),
-                quat=list(f.quat), rgba=list(f.rgba), contype=WORLD_GROUP, conaffinity=OBJECT_GROUP | ROBOT_GROUP,
+                quat=list(f.quat), rgba=list(f.rgba), contype=WORLD_GROUP,
+                conaffinity=OBJECT_GROUP | ROBOT_GROUP,
             )  # fmt: skip
         else:
             g = world.add_geom(name=f.name, pos=list(f.pos), quat=list(f.quat), rgba=list(f.rgba),

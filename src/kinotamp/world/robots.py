@@ -28,7 +28,8 @@ from kinotamp.world.robot_file import BUILTIN_TRAVEL, BuiltinHand, ModelHand, Ro
 from kinotamp.world.robot_registry import find_robot
 
 __all__ = [
-    "RobotSpec", "HAND", "build_robot", "robot_spec", "place_base", "self_collision_excludes", "add_self_collision_excludes", "touching_pairs",
+    "RobotSpec", "HAND", "build_robot", "robot_spec", "place_base", "self_collision_excludes",
+    "add_self_collision_excludes", "touching_pairs",
     "ROBOT_GROUP", "WORLD_GROUP", "OBJECT_GROUP",
 ]  # fmt: skip
 
@@ -297,14 +298,16 @@ def _model_spec(rf: RobotFile) -> tuple[mujoco.MjSpec, str]:
     try:
         if path.suffix.lower() == ".urdf":
             text = path.read_text(encoding="utf-8")
-            text = _MESH_FILE.sub(lambda mt: mt[1] + _resolve_mesh(mt[2], path, f"{where}.path") + mt[3], text)
+            where_path = f"{where}.path"
+            text = _MESH_FILE.sub(lambda mt: mt[1] + _resolve_mesh(mt[2], path, where_path) + mt[3], text)
             spec = mujoco.MjSpec.from_string(text)
         elif path.suffix.lower() == ".xml":
             spec = mujoco.MjSpec.from_file(str(path))
         else:
             raise RobotModelError(f"{where}.path: {path} is neither a URDF (.urdf) nor an MJCF (.xml) file")
     except (OSError, UnicodeDecodeError, ValueError) as exc:
-        raise RobotModelError(f"{where}.path: {path} does not load: {str(exc).strip().splitlines()[0]}") from None
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise RobotModelError(f"{where}.path: {path} does not load: {first}") from None
     spec.compiler.balanceinertia = True
     spec.compiler.fusestatic = False
     spec.compiler.discardvisual = True
@@ -331,7 +334,8 @@ def _velocities(rf: RobotFile, text: str) -> tuple[float, ...]:
             caps.append(rf.arm.velocity[i])
         if not caps:
             raise RobotModelError(
-                f"{rf.source}: arm.velocity: the model gives no velocity limit for {j}; give one per arm joint"
+                f"{rf.source}: arm.velocity: the model gives no velocity limit for {j}; "
+                "give one per arm joint"
             )
         out.append(min(caps))
     return tuple(out)
@@ -377,7 +381,9 @@ def _adapt_model_hand(spec: mujoco.MjSpec, hand: ModelHand, where: str) -> None:
         b = _need_body(spec, bname, f"{where}.pads[{i}].body")
         geoms = list(b.geoms)
         if idx >= len(geoms):
-            raise RobotModelError(f"{where}.pads[{i}].geom: body '{bname}' has {len(geoms)} geoms; use 0..{len(geoms) - 1}")
+            raise RobotModelError(
+                f"{where}.pads[{i}].geom: body '{bname}' has {len(geoms)} geoms; use 0..{len(geoms) - 1}"
+            )
         g = geoms[idx]
         g.name = label
         g.friction = [1.5, 0.02, 0.002]
@@ -439,8 +445,8 @@ def build_robot(key: str | RobotFile) -> tuple[mujoco.MjSpec, RobotSpec]:
     if isinstance(rf.hand, BuiltinHand):
         _finish_hand(spec)
     else:
-        _finish_hand(spec, HandSpec(finger_travel=rf.hand.travel, grip_force=rf.hand.grip_force, kp=rf.hand.kp),
-                     rf.hand.fingers)  # fmt: skip
+        adapted = HandSpec(finger_travel=rf.hand.travel, grip_force=rf.hand.grip_force, kp=rf.hand.kp)
+        _finish_hand(spec, adapted, rf.hand.fingers)
     _add_arm_actuators(spec, base)
     return spec, base
 

@@ -27,8 +27,8 @@ from kinotamp.world.meshes import mesh_bounds
 from kinotamp.world.robot_registry import find_robot, is_robot_path, robot_names
 
 __all__ = [
-    "Box", "SceneObject", "SHAPES", "Region", "Container", "Shelf", "SupportArea", "Camera", "Scene", "SCENE_VERSION",
-    "load_scene", "yaw_quat",
+    "Box", "SceneObject", "SHAPES", "Region", "Container", "Shelf", "SupportArea", "Camera", "Scene",
+    "SCENE_VERSION", "load_scene", "yaw_quat",
 ]  # fmt: skip
 
 SHAPES = ("box", "cylinder", "mesh")
@@ -123,10 +123,13 @@ class Box:
         object.__setattr__(self, "friction", float(self.friction))
         object.__setattr__(self, "scale", float(self.scale))
         if self.shape not in SHAPES:
-            raise SceneError(f"object '{self.name}': shape must be one of {', '.join(SHAPES)}, got {self.shape!r}")
+            raise SceneError(
+                f"object '{self.name}': shape must be one of {', '.join(SHAPES)}, got {self.shape!r}"
+            )
         if self.shape == "cylinder" and abs(self.size[0] - self.size[1]) > 1e-9:
             raise SceneError(
-                f"object '{self.name}': a cylinder's size is [diameter, diameter, height], got {list(self.size)}"
+                f"object '{self.name}': a cylinder's size is [diameter, diameter, height], "
+                f"got {list(self.size)}"
             )
         if (self.shape == "mesh") != bool(self.mesh):
             raise SceneError(f"object '{self.name}': a mesh file is given with shape 'mesh' (and only then)")
@@ -209,14 +212,17 @@ class Container:
         for f in ("center", "size", "rgba"):
             object.__setattr__(self, f, tuple(float(v) for v in getattr(self, f)))
         if min(self.size[0], self.size[1]) <= 2 * self.wall or self.size[2] <= self.floor:
-            raise SceneError(f"container '{self.name}': size {list(self.size)} leaves no room inside walls of {self.wall:g}")
+            raise SceneError(
+                f"container '{self.name}': size {list(self.size)} leaves no room inside walls of "
+                f"{self.wall:g}"
+            )
 
     def parts(self, table_top: float) -> tuple[Box, ...]:
         (cx, cy), (sx, sy, sz), w = self.center, self.size, self.wall
         z = table_top + sz / 2
         return (
-            Box(f"{self.name}_floor", (sx - 2 * w, sy - 2 * w, self.floor), (cx, cy, table_top + self.floor / 2),
-                rgba=self.rgba),
+            Box(f"{self.name}_floor", (sx - 2 * w, sy - 2 * w, self.floor),
+                (cx, cy, table_top + self.floor / 2), rgba=self.rgba),
             Box(f"{self.name}_wall_n", (sx, w, sz), (cx, cy + sy / 2 - w / 2, z), rgba=self.rgba),
             Box(f"{self.name}_wall_s", (sx, w, sz), (cx, cy - sy / 2 + w / 2, z), rgba=self.rgba),
             Box(f"{self.name}_wall_e", (w, sy - 2 * w, sz), (cx + sx / 2 - w / 2, cy, z), rgba=self.rgba),
@@ -255,7 +261,9 @@ class Shelf:
         if self.back not in ("+x", "-x", "+y", "-y"):
             raise SceneError(f"shelf '{self.name}': back must be +x, -x, +y or -y, got {self.back!r}")
         if self.levels < 1 or self.size[2] / self.levels <= self.board:
-            raise SceneError(f"shelf '{self.name}': {self.levels} levels do not fit a height of {self.size[2]:g}")
+            raise SceneError(
+                f"shelf '{self.name}': {self.levels} levels do not fit a height of {self.size[2]:g}"
+            )
 
     def _frame(self):
         """Unit vector towards the back, and the shelf's depth and width along it and across it."""
@@ -263,7 +271,9 @@ class Shelf:
         sign = 1.0 if self.back[0] == "+" else -1.0
         return axis, sign, self.size[axis], self.size[1 - axis]
 
-    def _box(self, name: str, along: float, across: float, d_along: float, d_across: float, z: float, h: float) -> Box:
+    def _box(
+        self, name: str, along: float, across: float, d_along: float, d_across: float, z: float, h: float
+    ) -> Box:
         axis, _, _, _ = self._frame()
         c = [0.0, 0.0]
         c[axis], c[1 - axis] = self.center[axis] + along, self.center[1 - axis] + across
@@ -337,12 +347,14 @@ class Scene:
         for i, o in enumerate(self.objects):
             if min(o.size[0], o.size[1]) > widest:
                 raise SceneError(
-                    f"{self._where(f'objects[{i}]')}.size: '{o.name}' is {min(o.size[0], o.size[1]):.3f} m across at "
-                    f"its narrowest, wider than the hand of robot '{robot.name}' grasps ({widest:.3f} m); "
+                    f"{self._where(f'objects[{i}]')}.size: '{o.name}' is {min(o.size[0], o.size[1]):.3f} m "
+                    f"across at its narrowest, wider than the hand of robot '{robot.name}' grasps "
+                    f"({widest:.3f} m); "
                     f"make it at most {widest:.3f} m wide in x or y, or use a robot with a wider hand"
                 )
         names: set[str] = set()
-        for b in (*self.objects, *self.fixtures, *self.regions, *self.containers, *self.shelves, *self.fixture_parts()):
+        everything = (*self.objects, *self.fixtures, *self.regions, *self.containers, *self.shelves)
+        for b in (*everything, *self.fixture_parts()):
             if b.name in names:
                 raise SceneError(f"{self._where('objects')}: name '{b.name}' is used twice")
             names.add(b.name)
@@ -404,7 +416,8 @@ class Scene:
                 if _penetration(a, b) > OVERLAP_TOL:
                     raise SceneError(f"{self._where('objects')}: '{a.name}' and '{b.name}' overlap")
         for i, b in enumerate(boxes):
-            kind = "objects" if i < len(self.objects) else "fixtures" if i < len(self.objects) + len(self.fixtures) else "parts"
+            n_obj, n_fix = len(self.objects), len(self.fixtures)
+            kind = "objects" if i < n_obj else "fixtures" if i < n_obj + n_fix else "parts"
             where = self._where(f"{kind}[{b.name}]")
             if kind == "parts":  # name the container or shelf, which the scene file holds
                 group = "containers" if any(c.name == owner[b.name] for c in self.containers) else "shelves"
@@ -476,8 +489,10 @@ class Scene:
         pre = f"{source}: " if source else ""
         if not isinstance(data, Mapping):
             raise SceneError(f"{pre}expected a JSON object at the top level")
-        keys = {"version", "domain", "robot", "robot_base", "table", "objects", "fixtures", "regions", "cameras",
-                "containers", "shelves"}  # fmt: skip
+        keys = {
+            "version", "domain", "robot", "robot_base", "table", "objects", "fixtures", "regions", "cameras",
+            "containers", "shelves",
+        }  # fmt: skip
         _no_unknown(data, keys, f"{pre}scene")
         version = data.get("version", SCENE_VERSION)
         if not _is_number(version) or version != SCENE_VERSION:
@@ -488,7 +503,8 @@ class Scene:
         if not isinstance(data["robot"], str):
             valid = ", ".join(robot_names())
             raise SceneError(
-                f"{pre}robot: expected a string, one of {valid} or a robot file's path; got {_show(data['robot'])}"
+                f"{pre}robot: expected a string, one of {valid} or a robot file's path; "
+                f"got {_show(data['robot'])}"
             )
         if not isinstance(data.get("domain", ""), str):
             got = _show(data["domain"])
@@ -497,10 +513,12 @@ class Scene:
         table = _box(data["table"], f"{pre}table", full=False, name_default="table", shapes=False)
         objects = tuple(_box(o, f"{pre}objects[{i}]", full=True, base_dir=base_dir)
                         for i, o in enumerate(_list(data["objects"], f"{pre}objects")))  # fmt: skip
-        fixtures = tuple(_box(o, f"{pre}fixtures[{i}]", full=False, base_dir=base_dir)
-                         for i, o in enumerate(_list(data.get("fixtures", []), f"{pre}fixtures")))  # fmt: skip
-        containers = tuple(_container(c, f"{pre}containers[{i}]")
-                           for i, c in enumerate(_list(data.get("containers", []), f"{pre}containers")))  # fmt: skip
+        fixture_list = _list(data.get("fixtures", []), f"{pre}fixtures")
+        fixtures = tuple(
+            _box(o, f"{pre}fixtures[{i}]", full=False, base_dir=base_dir) for i, o in enumerate(fixture_list)
+        )
+        container_list = _list(data.get("containers", []), f"{pre}containers")
+        containers = tuple(_container(c, f"{pre}containers[{i}]") for i, c in enumerate(container_list))
         shelves = tuple(_shelf(c, f"{pre}shelves[{i}]")
                         for i, c in enumerate(_list(data.get("shelves", []), f"{pre}shelves")))  # fmt: skip
         regions = tuple(_region(r, f"{pre}regions[{i}]") for i, r in enumerate(_list(data.get("regions", []), f"{pre}regions")))
@@ -551,18 +569,24 @@ def _box(d, where: str, full: bool, name_default: str | None = None, shapes: boo
     kw: dict = {"shape": shape}
     if shape == "mesh":
         if not isinstance(d.get("mesh"), str) or not d["mesh"]:
-            raise SceneError(f"{where}.mesh: expected the path of an OBJ or STL file, got {_show(d.get('mesh'))}")
+            got = _show(d.get("mesh"))
+            raise SceneError(f"{where}.mesh: expected the path of an OBJ or STL file, got {got}")
         mesh = Path(d["mesh"])
         mesh = mesh if mesh.is_absolute() else (base_dir / mesh).resolve()
         scale = _number(d, "scale", 1.0, where)
         lo, hi = mesh_bounds(mesh, scale, f"{where}.mesh")
         computed = [float(v) for v in hi - lo]
-        if "size" in d and any(abs(a - b) > 5e-4 for a, b in zip(_vec(d["size"], 3, f"{where}.size"), computed)):
-            raise SceneError(f"{where}.size: {_show(d['size'])} is not the mesh's bounding box {computed}; leave it out")
+        given = _vec(d["size"], 3, f"{where}.size") if "size" in d else computed
+        if any(abs(a - b) > 5e-4 for a, b in zip(given, computed)):
+            raise SceneError(
+                f"{where}.size: {_show(d['size'])} is not the mesh's bounding box {computed}; leave it out"
+            )
         d = {**d, "size": computed}
         kw.update(mesh=str(mesh), scale=scale)
     elif "mesh" in d or "scale" in d:
-        raise SceneError(f"{where}.mesh: only an object with shape 'mesh' has a mesh file (this one is a {shape})")
+        raise SceneError(
+            f"{where}.mesh: only an object with shape 'mesh' has a mesh file (this one is a {shape})"
+        )
     for req in ("size", "pos"):
         if req not in d:
             raise SceneError(f"{where}: missing field '{req}'")
@@ -619,9 +643,10 @@ def _container(d, where: str) -> Container:
     if not all(v > 0 for v in size):
         raise SceneError(f"{where}.size: must be positive, got {size}")
     try:
-        return Container(_name(d, where), _vec(d["center"], 2, f"{where}.center"), size,  # type: ignore[arg-type]
-                         _number(d, "wall", 0.01, where), _number(d, "floor", 0.01, where),
-                         _rgba(d, [0.35, 0.45, 0.6, 1], where))  # type: ignore[arg-type]  # fmt: skip
+        center = _vec(d["center"], 2, f"{where}.center")
+        wall, floor = _number(d, "wall", 0.01, where), _number(d, "floor", 0.01, where)
+        rgba = _rgba(d, [0.35, 0.45, 0.6, 1], where)
+        return Container(_name(d, where), center, size, wall, floor, rgba)  # type: ignore[arg-type]
     except SceneError as exc:
         raise SceneError(f"{where}.size: {exc}") from None
 
@@ -643,8 +668,9 @@ def _shelf(d, where: str) -> Shelf:
     if back not in ("+x", "-x", "+y", "-y"):
         raise SceneError(f"{where}.back: expected '+x', '-x', '+y' or '-y', got {_show(back)}")
     try:
-        return Shelf(_name(d, where), _vec(d["center"], 2, f"{where}.center"), size, levels,  # type: ignore[arg-type]
-                     _number(d, "board", 0.02, where), back, _rgba(d, [0.55, 0.42, 0.3, 1], where))  # type: ignore[arg-type]  # fmt: skip
+        center = _vec(d["center"], 2, f"{where}.center")
+        board, rgba = _number(d, "board", 0.02, where), _rgba(d, [0.55, 0.42, 0.3, 1], where)
+        return Shelf(_name(d, where), center, size, levels, board, back, rgba)  # type: ignore[arg-type]
     except SceneError as exc:
         raise SceneError(f"{where}: {exc}") from None
 
