@@ -354,3 +354,58 @@ def test_a_robot_files_base_orientation_turns_the_whole_arm(tmp_path):
     b = build_world(Scene(robot=str(turned), table=scene.table, objects=(), robot_base=scene.robot_base)).tcp_pose()[0]
     # half a turn about z: the tool at home is mirrored through the base's vertical axis
     assert b[:2] == pytest.approx(-a[:2], abs=1e-6) and b[2] == pytest.approx(a[2], abs=1e-6)
+
+
+_MJCF_ARM = """<mujoco model="three-link">
+  <worldbody>
+    <body name="base" pos="0 0 0">
+      <geom type="cylinder" size="0.05 0.05" pos="0 0 0.05" mass="2"/>
+      <body name="link1" pos="0 0 0.1">
+        <joint name="j1" type="hinge" axis="0 0 1" range="-3 3"/>
+        <geom type="capsule" fromto="0 0 0 0 0 0.3" size="0.04" mass="1"/>
+        <body name="link2" pos="0 0 0.3">
+          <joint name="j2" type="hinge" axis="0 1 0" range="-2 2"/>
+          <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.035" mass="1"/>
+          <body name="flange" pos="0.3 0 0">
+            <joint name="j3" type="hinge" axis="0 1 0" range="-2.5 2.5"/>
+            <geom type="cylinder" size="0.03 0.02" mass="0.3"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+_MJCF_ROBOT = """name = "three-link"
+summary = "a planar-ish three-link arm in MJCF"
+[model]
+path = "arm.xml"
+[arm]
+joints = ["j1", "j2", "j3"]
+home = [0.0, 0.3, 1.2]
+kp = [500.0, 300.0, 100.0]
+kv = [50.0, 30.0, 10.0]
+base_body = "base"
+acceleration = [3.0, 3.0, 3.0]
+VELOCITY
+[hand]
+type = "builtin"
+attach_body = "flange"
+quat = [0.7071067811865476, 0.0, 0.7071067811865475, 0.0]
+"""
+
+
+def test_an_mjcf_arm_builds_from_a_robot_file_and_needs_velocity_limits(tmp_path):
+    (tmp_path / "arm.xml").write_text(_MJCF_ARM)
+    bad = tmp_path / "no_velocity.toml"
+    bad.write_text(_MJCF_ROBOT.replace("VELOCITY", ""))
+    with pytest.raises(RobotModelError, match=r"arm\.velocity: the model gives no velocity limit for j1"):
+        build_robot(str(bad))
+    good = tmp_path / "arm.toml"
+    good.write_text(_MJCF_ROBOT.replace("VELOCITY", "velocity = [2.0, 2.0, 3.0]"))
+    spec, robot = build_robot(str(good))
+    m = spec.compile()
+    assert robot.vel_limits == (2.0, 2.0, 3.0) and robot.moving_root == "link1"
+    assert m.nu == 4 and m.site("tcp").id >= 0 and m.body("hand").id >= 0
+    assert robot_spec(str(good)).arm_joints == ("j1", "j2", "j3")
