@@ -4,7 +4,7 @@ geometry refused forbidden, K* finishing in the background, and the search using
 from __future__ import annotations
 
 import json
-import subprocess
+import os
 import time
 
 import pytest
@@ -96,9 +96,17 @@ def test_graph_extensions_record_where_and_why(six):
     assert len(g.plans) == 1  # an extension is not a plan from the initial state
 
 
-def _kstar_processes() -> int:
-    out = subprocess.run(["pgrep", "-fc", "kstar_planner.driver"], capture_output=True, text=True)
-    return int(out.stdout.strip() or 0)
+def _group_alive(pgid: int, settle: float = 0.0) -> bool:
+    """Whether any process of the group is left (``settle``: seconds to let killed ones be reaped)."""
+    end = time.monotonic() + settle
+    while True:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return False
+        if time.monotonic() >= end:
+            return True
+        time.sleep(0.05)
 
 
 def test_kstar_in_the_background_gives_its_plans_or_is_cancelled(tmp_path):
@@ -117,10 +125,11 @@ def test_kstar_in_the_background_gives_its_plans_or_is_cancelled(tmp_path):
     dom16, prob16 = DOMAINS["blocksworld"].write(16, 600, tmp_path / "big")
     job = start_topk(dom16, prob16, k=30, timeout=30)
     assert job.poll(wait=0.5) is None
+    pgid = job._proc.pid  # K* runs as its own process group
+    assert _group_alive(pgid)
     job.cancel()
     assert job.result is not None and job.result.status is TopKStatus.TIMEOUT
-    time.sleep(0.2)
-    assert _kstar_processes() == 0
+    assert not _group_alive(pgid, settle=2.0)
 
 
 def _far_block_scene(tmp_path):
@@ -177,9 +186,10 @@ def test_the_search_starts_on_a_satisficing_plan_and_merges_kstar_when_it_finish
     cfg = PlannerConfig(workers=1, timeout=120, topk_wait=0.05, seed=2)
     planner = Planner(load_task(dom, prob), scene, cfg)
     assert len(planner.graph.plans) == 1
+    job = planner._topk_job
     sol = planner.run()
     assert sol.status is SolveStatus.SOLVED
     joined = [x for x in sol.stats.graph_extensions if x["reason"].startswith("K* finished")]
     if joined:  # K* finished before the search did: its plans are in the graph
         assert len(sol.graph.plans) > 1
-    assert _kstar_processes() == 0
+    assert job is not None and job.result is not None and not _group_alive(job._proc.pid, settle=2.0)
