@@ -193,3 +193,14 @@ def test_the_search_starts_on_a_satisficing_plan_and_merges_kstar_when_it_finish
     if joined:  # K* finished before the search did: its plans are in the graph
         assert len(sol.graph.plans) > 1
     assert job is not None and job.result is not None and not _group_alive(job._proc.pid, settle=2.0)
+
+
+def test_an_action_blocked_by_an_object_waits_until_that_object_or_one_on_it_moved(six):
+    # 'unstack f e' refused because the arm ran into c (top of the other tower): c must move first
+    res = replan(six, ReplanQuery(six.init, blocked_by=(("unstack f e", frozenset({"c"})),)), 20)
+    plan = res.plans[0]
+    assert six.is_goal(_run(six, plan))
+    moves_c = [i for i, a in enumerate(plan) if a.split()[0] in ("unstack", "pickup") and a.split()[1] == "c"]
+    assert moves_c and moves_c[0] < plan.index("unstack f e"), plan
+    # without the block the cheapest plan may start with f; with it, it never does
+    assert plan[0] != "unstack f e"

@@ -648,6 +648,9 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             print(f"plan        {len(sol.steps)} actions, {robot_s:.1f} s of robot motion")
             print(f"search      {st.nodes} nodes, {st.refinements} refinements ({st.feasible_refinements} "
                   f"feasible), {st.retries} retries, {st.backtracks} backtracks")  # fmt: skip
+            if st.replans or st.graph_extensions:
+                print(f"symbolic    {st.plans} plans from the start, {st.replans} replanning calls, "
+                      f"{len(st.graph_extensions)} graph extensions ({st.graph_nodes} states)")  # fmt: skip
             bad = ", ".join(f"{k} {v}" for k, v in st.violations.items() if v) or "none"
             print(f"violations  {bad}")
             print(f"seconds     {seconds:.1f} (simulation {st.stages['simulation']:.1f}, motion planning "

@@ -589,7 +589,12 @@ class Planner:
         refused = frozenset(a for a in tried if not any(b.feasible for b in node.attempts if b.action == a))
         here = self.graph.states[node.state]
         queries = [ReplanQuery(here, not_first=tried, never=refused)]
-        if refused:  # refused until something is taken from where they put things; then first only
+        if refused:
+            # refused until the objects they ran into have been moved (where the failures name
+            # any), or until something is taken from where they put things; then first only
+            blockers = self._blockers(node, refused)
+            if blockers:
+                queries.append(ReplanQuery(here, not_first=tried, blocked_by=blockers))
             queries += [ReplanQuery(here, not_first=tried, blocked=refused), ReplanQuery(here, not_first=tried)]
         node.replans.append({"why": why})  # counts towards the limit even where nothing is asked
         result = None
@@ -607,6 +612,7 @@ class Planner:
             return False
         record = node.replans[-1]
         record.update({"forbidden_first": sorted(q.not_first), "forbidden": sorted(q.never), "blocked": sorted(q.blocked),
+                       "blocked_by": {a: sorted(o) for a, o in q.blocked_by},
                        "status": result.status.value, "seconds": round(result.seconds, 3),
                        "plan_length": len(result.plans[0]) if result.plans else 0})  # fmt: skip
         if not result.plans or not result.plans[0]:
@@ -627,6 +633,19 @@ class Planner:
         self._notify(node, f"replanned from {node.name}: {len(result.plans[0])} actions, first "
                            f"'{result.plans[0][0]}'")  # fmt: skip
         return True
+
+    def _blockers(self, node: HybridNode, refused: frozenset[str]) -> tuple[tuple[str, frozenset[str]], ...]:
+        """For each refused action, the scene objects its failures at ``node`` ran into (not the
+        object it handles)."""
+        names = set(self.world.object_names)
+        out = []
+        for a in sorted(refused):
+            handled = set(a.split()[1:2])
+            hit = {o for t in node.attempts if t.action == a and t.violation is not None
+                   for o in t.violation.objects if o in names and o not in handled}  # fmt: skip
+            if hit:
+                out.append((a, frozenset(hit)))
+        return tuple(out)
 
     def _poll_topk(self) -> None:
         """Merge K*'s plans into the graph once it finishes in the background."""

@@ -37,6 +37,9 @@ class ReplanQuery:
     never: frozenset[str] = frozenset()
     # refused where they stand, allowed again once something is taken from a place of their kind
     blocked: frozenset[str] = frozenset()
+    # refused because of these objects (a tower in the arm's way): allowed again once one of them,
+    # or something on it, has been moved (an action deleting a place atom that names one of them)
+    blocked_by: tuple[tuple[str, frozenset[str]], ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
@@ -71,6 +74,16 @@ def _pred(atom: str) -> str:
     return atom[1:].split(" ", 1)[0].rstrip(")")
 
 
+def _args(atom: str) -> list[str]:
+    return atom.strip("()").split()[1:]
+
+
+def _all_places(task: Task) -> frozenset[str]:
+    """Every schema's place predicates (Blocksworld: on, on-table)."""
+    firsts = {a.schema: a.name for a in task.actions}
+    return frozenset(p for name in firsts.values() for p in place_predicates(task, name))
+
+
 def _action_text(
     j: int, act: GroundAction, facts: dict[str, int], not_first: bool, blocked: list[int], frees: list[int]
 ) -> str:
@@ -99,20 +112,33 @@ def grounded_pddl(task: Task, query: ReplanQuery) -> GroundedPDDL:
     # action that takes away something that was in one of its places at the start (not one that
     # the plan itself put there, which would unblock it by putting a block down and up again)
     blocked = sorted(normalise_action(a) for a in query.blocked if normalise_action(a) not in never)
-    places = [place_predicates(task, b) for b in blocked]
-    blocks_of = {b: i for i, b in enumerate(blocked)}
-    preds = " ".join([f"(f{i})" for i in range(len(facts))] + [f"(kt-blocked{i})" for i in range(len(blocked))])
+    # (blocked action, what frees it): a deleted start atom's predicate, or a place atom naming an object
+    freed_by: list[tuple[str, frozenset[str], frozenset[str]]] = [(b, place_predicates(task, b), frozenset())
+                                                                  for b in blocked]  # fmt: skip
+    if query.blocked_by:
+        places = _all_places(task)
+        freed_by += [(normalise_action(a), places, frozenset(objs)) for a, objs in query.blocked_by
+                     if normalise_action(a) not in never]  # fmt: skip
+    blocks_of: dict[str, list[int]] = {}
+    for i, (b, _, _) in enumerate(freed_by):
+        blocks_of.setdefault(b, []).append(i)
+
+    def frees(a: GroundAction) -> list[int]:
+        gone = a.delete & query.state
+        return [i for i, (_, ps, objs) in enumerate(freed_by)
+                if any(_pred(x) in ps and (not objs or objs & set(_args(x))) for x in gone)]  # fmt: skip
+
+    preds = " ".join([f"(f{i})" for i in range(len(facts))] + [f"(kt-blocked{i})" for i in range(len(freed_by))])
     actions = "".join(
-        _action_text(j, a, facts, a.name in not_first, [blocks_of[a.name]] if a.name in blocks_of else [],
-                     [i for i, ps in enumerate(places) if any(_pred(x) in ps for x in a.delete & query.state)])
+        _action_text(j, a, facts, a.name in not_first, blocks_of.get(a.name, []), frees(a))
         for j, a in enumerate(kept)
-    )  # fmt: skip
+    )
     domain = (
         "(define (domain kt-grounded)\n  (:requirements :strips :negative-preconditions)\n"
         f"  (:predicates ({_START}) {preds})\n{actions})\n"
     )
     init = " ".join([f"({_START})", *(f"(f{facts[p]})" for p in sorted(query.state)),
-                     *(f"(kt-blocked{i})" for i in range(len(blocked)))])  # fmt: skip
+                     *(f"(kt-blocked{i})" for i in range(len(freed_by)))])  # fmt: skip
     goal = [f"(f{facts[p]})" for p in sorted(task.goal_pos)]
     goal += [f"(not (f{facts[p]}))" for p in sorted(task.goal_neg)]
     problem = (
