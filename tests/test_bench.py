@@ -11,6 +11,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from kinotamp.bench.procs import descendants, kill_tree
 from kinotamp.bench.report import markdown_table, read_paper, summarise
 from kinotamp.bench.runner import COLUMNS, RunSpec, default_instances_dir, paper_instances, trial_job
@@ -24,6 +26,7 @@ def run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([*KINOTAMP, *args], capture_output=True, text=True)
 
 
+@pytest.mark.slow
 def test_tiny_protocol_writes_rows_a_table_and_a_plot_and_resumes(tmp_path):
     out = tmp_path / "bench"
     args = ("bench", "--domain", "blocksworld", "--n", "3", "--instances", "2", "--methods", "ours,sequencing-first",
@@ -75,6 +78,7 @@ def test_tiny_protocol_writes_rows_a_table_and_a_plot_and_resumes(tmp_path):
     assert rep.returncode == ExitCode.OK and (tmp_path / "rep" / "table.md").read_text() == table
 
 
+@pytest.mark.slow
 def test_a_results_file_with_other_columns_is_refused_and_left_as_it_is(tmp_path):
     out = tmp_path / "old"
     out.mkdir()
@@ -101,6 +105,7 @@ def test_a_trial_whose_worker_crashes_gives_a_row_that_says_so():
     assert set(res.files) == {"domain.pddl", "problem.pddl", "scene.json"}  # what it was given, to re-run it
 
 
+@pytest.mark.slow
 def test_a_trial_past_its_hard_limit_is_killed_with_its_whole_process_tree():
     inst = paper_instances("blocksworld", [6], 1)[0]
     spec = RunSpec(inst, "ours", 600.0)
@@ -149,6 +154,7 @@ def test_the_table_gives_median_iqr_and_failure_causes():
     assert "| kinotamp ours | collision 25, slip 3 |" in text
 
 
+@pytest.mark.slow
 def test_methods_that_need_an_endpoint_are_skipped_with_a_message(tmp_path, monkeypatch):
     for var in ("KINOTAMP_VLM_BASE_URL", "OPENAI_BASE_URL", "KINOTAMP_VLM_MODEL"):
         monkeypatch.delenv(var, raising=False)

@@ -21,6 +21,8 @@ from kinotamp.bench.procs import kill_tree
 from kinotamp.bench.runner import default_instances_dir
 from kinotamp.cli import ExitCode
 
+pytestmark = pytest.mark.slow  # the whole module: see the README's fast tier
+
 KINOTAMP = [sys.executable, "-m", "kinotamp.cli"]
 SAME = ("success", "status", "nodes", "refinements", "retries", "backtracks", "actions", "replay_ok",
         "config_hash",

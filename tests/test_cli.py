@@ -37,6 +37,7 @@ def test_generate_same_seed_byte_identical(tmp_path):
     assert (tmp_path / "a/problem.pddl").read_bytes() == (tmp_path / "b/problem.pddl").read_bytes()
 
 
+@pytest.mark.slow
 def test_concurrent_graph_calls_match_sequential(tmp_path):
     dirs = []
     for i, (dom, n) in enumerate([("blocksworld", 5), ("blocksworld", 7), ("kitchen", 4), ("kitchen", 6)]):
@@ -58,6 +59,7 @@ def test_concurrent_graph_calls_match_sequential(tmp_path):
             assert (tmp_path / f"conc{j}.json").read_text() == seq.read_text()
 
 
+@pytest.mark.slow
 def test_every_paper_problem_graphs(paper_dir, tmp_path):
     cases = [("domain_blocksworld_pr.pddl", "blocksworld_pr"), ("domain_kitchen.pddl", "kitchen")]
     count = 0
@@ -99,6 +101,7 @@ def test_help_lists_exit_codes_and_examples():
     assert p.returncode == 0 and "exit codes:" in p.stdout and "4  unsolvable problem" in p.stdout
 
 
+@pytest.mark.slow
 def test_help_examples_run(tmp_path):
     """The examples in ``kinotamp --help`` are real commands."""
     from kinotamp.cli import EXAMPLES
@@ -111,6 +114,7 @@ def test_help_examples_run(tmp_path):
     assert (tmp_path / "out/bw6/graph.json").is_file()
 
 
+@pytest.mark.slow
 def test_solve_writes_solution_tree_stats_and_views(tmp_path):
     out = tmp_path / "k2"
     p = run("solve", "kitchen", "--n", "2", "--seed", "3", "--workers", "1", "--out", str(out))
@@ -128,6 +132,7 @@ def test_solve_writes_solution_tree_stats_and_views(tmp_path):
         assert (out / f).is_file(), f
 
 
+@pytest.mark.slow
 def test_solve_exit_codes_for_timeout_and_bad_input(tmp_path):
     # K* gets at most the time left: 1 s leaves it its few tenths, then the search runs out of time
     p = run("solve", "kitchen", "--n", "3", "--workers", "1", "--timeout", "1", "--quiet", "--out", str(tmp_path / "t"))

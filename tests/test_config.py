@@ -14,7 +14,7 @@ import pytest
 
 from kinotamp.config import OPENAI_BASE_URL, PAPER_MODEL, PlannerConfig, VLMConfig
 from kinotamp.errors import ConfigError, GuideError
-from kinotamp.motion.refine import MotionConfig
+from kinotamp.config import MotionConfig
 
 KINOTAMP = [sys.executable, "-m", "kinotamp.cli"]
 

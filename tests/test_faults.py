@@ -19,12 +19,14 @@ from kinotamp.cli import ExitCode, main
 from kinotamp.config import PlannerConfig, VLMConfig
 from kinotamp.domains import DOMAINS
 from kinotamp.domains.registry import build_scene_for
-from kinotamp.motion.feedback import ViolationKind
+from kinotamp.model.violations import ViolationKind
 from kinotamp.runfolder import RunFolder, RunFolderError
 from kinotamp.search import expand
 from kinotamp.search.planner import Planner, SolveStatus
 from kinotamp.symbolic.pddl import load_task
 from vlm_server import ScriptedVLM
+
+pytestmark = pytest.mark.slow  # the whole module: see the README's fast tier
 
 KINOTAMP = [sys.executable, "-m", "kinotamp.cli"]
 
@@ -186,7 +188,7 @@ def test_checkpoints_write_the_tree_during_the_search(tmp_path):
 
 def test_a_worker_killed_mid_job_is_counted_as_a_crash_and_the_search_goes_on(tmp_path, monkeypatch):
     marker = tmp_path / "first-job-pid"
-    real = expand._Worker.run
+    real = expand.ActionRefiner.run
 
     def run_first_slowly(self, job):  # in the (forked) worker: the first job announces itself and waits
         try:
@@ -198,7 +200,7 @@ def test_a_worker_killed_mid_job_is_counted_as_a_crash_and_the_search_goes_on(tm
         time.sleep(5)
         return real(self, job)
 
-    monkeypatch.setattr(expand._Worker, "run", run_first_slowly)
+    monkeypatch.setattr(expand.ActionRefiner, "run", run_first_slowly)
     planner = _planner(tmp_path, workers=2, timeout=120)
     killed = []
 
@@ -227,7 +229,7 @@ def test_a_stuck_job_is_abandoned_at_the_time_limit(tmp_path, monkeypatch):
     def stuck(self, job):
         time.sleep(60)
 
-    monkeypatch.setattr(expand._Worker, "run", stuck)
+    monkeypatch.setattr(expand.ActionRefiner, "run", stuck)
     planner = _planner(tmp_path, workers=2, timeout=3)
     sol = planner.run()
     over = time.perf_counter() - planner.t0 - 3

@@ -212,6 +212,7 @@ def test_mutated_scenes_give_only_scene_errors(domain, edits):
     _read_scene(_edit_scene(SCENES[domain], edits))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("domain", sorted(SCENES))
 def test_every_single_field_edit_of_a_real_scene_gives_only_scene_errors(domain):
     # Exhaustive: each field (at any depth) deleted or set to each odd value.
@@ -230,6 +231,7 @@ json_values = st.recursive(
 )
 
 
+@pytest.mark.slow
 @FUZZ
 @given(doc=json_values)
 def test_random_json_documents_give_only_scene_errors(doc):

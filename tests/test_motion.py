@@ -15,7 +15,7 @@ from kinotamp.domains import DOMAINS
 from kinotamp.domains.registry import build_scene_for
 from kinotamp.geometry import Pose, rotation_angle
 from kinotamp.motion.collision import CollisionChecker
-from kinotamp.motion.feedback import ViolationKind
+from kinotamp.model.violations import ViolationKind
 from kinotamp.motion.ik import POS_TOL, ROT_TOL, IKSolver
 from kinotamp.motion.placements import PlaceTarget, sample_placement, table_area
 from kinotamp.motion.refine import Primitive, PrimitiveKind, Refiner
@@ -204,6 +204,7 @@ def test_releasing_onto_a_support_too_small_is_an_execution_violation():
     assert name in ref.violation.objects and "post" in ref.violation.detail
 
 
+@pytest.mark.slow
 def test_pick_and_place_round_trips_with_both_robots():
     sys.path.insert(0, str(ROOT / "benchmarks"))
     try:

@@ -22,6 +22,7 @@ def test_all_resolves(module):
         assert hasattr(mod, name), f"{module}.{name}"
 
 
+@pytest.mark.slow
 def test_readme_example_commands_run(tmp_path):
     """The README's example commands, run as written (from a scratch folder)."""
     text = (ROOT / "README.md").read_text()
@@ -33,6 +34,7 @@ def test_readme_example_commands_run(tmp_path):
     assert (tmp_path / "out/bw6/graph.json").is_file()
 
 
+@pytest.mark.slow
 def test_readme_python_example_runs(tmp_path):
     text = (ROOT / "README.md").read_text()
     (code,) = re.findall(r"```python\n(.*?)```", text, flags=re.S)

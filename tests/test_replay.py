@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from kinotamp.motion.feedback import ExecutionCause
+from kinotamp.model.violations import ExecutionCause
 
 KINOTAMP = [sys.executable, "-m", "kinotamp.cli"]
 
@@ -101,6 +101,7 @@ def test_every_robot_geom_collides_and_only_pairs_touching_by_construction_are_e
 # -- plan what you execute -------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_every_executed_segment_is_free_at_its_own_finger_opening(paper_dir, tmp_path):
     """kitchen6_1_t1: its pick transits were checked with the fingers fully open but executed at the
     pre-grasp opening, and pressed a pad into a distractor. Checked as executed they must be free."""
@@ -136,6 +137,7 @@ def test_every_executed_segment_is_free_at_its_own_finger_opening(paper_dir, tmp
 # -- replay ------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_replay_of_a_solved_plan_passes_and_prints_a_line_per_action(bw_run):
     p = subprocess.run([*KINOTAMP, "replay", str(bw_run), "--json", str(bw_run / "verdict.json")],
                        capture_output=True, text=True)  # fmt: skip
@@ -148,6 +150,7 @@ def test_replay_of_a_solved_plan_passes_and_prints_a_line_per_action(bw_run):
     assert doc["replay"]["ok"] and doc["replay"]["goal_reached"]
 
 
+@pytest.mark.slow
 def test_replay_under_perturbation_reports_a_fraction(bw_run):
     from kinotamp.replay import Perturbation, robustness
 
@@ -187,6 +190,7 @@ def _retime(seg, offset):
     tr["qd"] = np.gradient(q, t, axis=0).tolist() if len(t) > 1 else tr["qd"]
 
 
+@pytest.mark.slow
 def test_hand_opening_during_a_lift_is_a_slip(bw_run):
     files = _files(bw_run)
     sol = copy.deepcopy(files.solution)
@@ -235,6 +239,7 @@ def _ik(world, pos, quat, seed):
     return r.q if r.converged else None
 
 
+@pytest.mark.slow
 def test_a_transit_through_the_table_is_an_unplanned_contact(bw_run):
     """The first transit is sent down through a free part of the table on its way."""
     files = _files(bw_run)
@@ -257,6 +262,7 @@ def test_a_transit_through_the_table_is_an_unplanned_contact(bw_run):
     assert v.where["segment"] == "transit" and "table" in v.where["geoms"] and v.where["depth"] > 0
 
 
+@pytest.mark.slow
 def test_a_neighbour_knocked_by_a_transfer_is_caught(bw_run):
     """The first put-down's transfer dips the carried block into the top of another block."""
     from kinotamp.motion.collision import Carry
@@ -302,6 +308,7 @@ def test_a_neighbour_knocked_by_a_transfer_is_caught(bw_run):
     assert v.where["segment"] == "transfer" and n.name in v.objects, v
 
 
+@pytest.mark.slow
 def test_a_trajectory_played_four_times_faster_is_a_tracking_violation(bw_run):
     files = _files(bw_run)
     sol = copy.deepcopy(files.solution)
@@ -315,6 +322,7 @@ def test_a_trajectory_played_four_times_faster_is_a_tracking_violation(bw_run):
     assert "speed limit" in res.violation.detail or "off its trajectory" in res.violation.detail
 
 
+@pytest.mark.slow
 def test_a_final_block_let_go_off_its_support_fails_the_replay(bw_run):
     files = _files(bw_run)
     sol = copy.deepcopy(files.solution)
@@ -336,6 +344,7 @@ def test_a_final_block_let_go_off_its_support_fails_the_replay(bw_run):
 # -- bad input -----------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_replay_refuses_bad_run_folders_with_one_line(bw_run, tmp_path):
     def run(folder):
         p = subprocess.run([*KINOTAMP, "replay", str(folder)], capture_output=True, text=True)
@@ -365,6 +374,7 @@ def test_replay_refuses_bad_run_folders_with_one_line(bw_run, tmp_path):
 # -- the Rerun recording -------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_rerun_recording_holds_the_scene_the_replay_the_tree_and_the_attempts(bw_run):
     import pyarrow as pa
     from rerun.chunk import RrdReader

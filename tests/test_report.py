@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
+pytestmark = pytest.mark.slow  # the whole module: see the README's fast tier
+
 KINOTAMP = [sys.executable, "-m", "kinotamp.cli"]
 
 

@@ -13,7 +13,7 @@ from kinotamp.domains.registry import build_scene_for, get_binding
 from kinotamp.errors import ConfigError, GuideError, SceneError
 from kinotamp.guide.vlm import VLMGuide
 from kinotamp.search.planner import Planner, SolveStatus, solve
-from kinotamp.search.tree import HybridTree
+from kinotamp.model.tree import HybridTree
 from kinotamp.symbolic.pddl import load_task
 from kinotamp.world import build_world
 from vlm_server import ScriptedVLM
@@ -36,7 +36,7 @@ def _final_state_satisfies_goal(sol) -> bool:
 
 
 @pytest.mark.parametrize(("domain", "n"), [("blocksworld", 4), ("kitchen", 3)])
-@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("seed", [0, *(pytest.param(s, marks=pytest.mark.slow) for s in range(1, 5))])
 def test_default_guide_solves_and_the_final_simulated_state_satisfies_the_goal(tmp_path, domain, n, seed):
     dom, prob, scene = _instance(tmp_path, domain, n, seed)
     sol = solve(dom, prob, scene=scene, config=PlannerConfig(seed=seed, workers=1, timeout=60))
@@ -54,6 +54,7 @@ def test_default_guide_solves_and_the_final_simulated_state_satisfies_the_goal(t
     assert sol.stats.accounted >= 0.95
 
 
+@pytest.mark.slow
 def test_same_seed_gives_an_identical_solution_in_one_or_two_processes(tmp_path):
     dom, prob, scene = _instance(tmp_path, "blocksworld", 3, 1)
     a = solve(dom, prob, scene=scene, config=PlannerConfig(seed=1, workers=1))
@@ -63,6 +64,7 @@ def test_same_seed_gives_an_identical_solution_in_one_or_two_processes(tmp_path)
     assert a.tree.to_json() == b.tree.to_json()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("batch", [1, 0])
 def test_lazy_expansion_refines_the_nearest_candidates_first_and_still_solves(tmp_path, batch):
     dom, prob, scene = _instance(tmp_path, "blocksworld", 4, 2)
@@ -153,6 +155,7 @@ def test_vlm_guide_needs_an_endpoint(monkeypatch):
         VLMGuide(VLMConfig())
 
 
+@pytest.mark.slow
 def test_vlm_guide_survives_bad_answers_and_the_planner_finishes(tmp_path):
     dom, prob, scene = _instance(tmp_path, "kitchen", 2, 0)
     script = ["malformed", "out_of_range", "timeout", "500"]
@@ -174,6 +177,7 @@ def test_vlm_guide_survives_bad_answers_and_the_planner_finishes(tmp_path):
     assert g["prompt_tokens"] > 0
 
 
+@pytest.mark.slow
 def test_vlm_answers_are_cached_and_replayed(tmp_path):
     dom, prob, scene = _instance(tmp_path, "kitchen", 2, 0)
     cache = tmp_path / "cache"
@@ -189,6 +193,7 @@ def test_vlm_answers_are_cached_and_replayed(tmp_path):
     assert again.actions == live.actions
 
 
+@pytest.mark.slow
 def test_vlm_backtrack_prompt_names_a_candidate(tmp_path):
     dom, prob, scene = _instance(tmp_path, "kitchen", 2, 0)
     task = load_task(dom, prob)
@@ -205,11 +210,11 @@ def test_vlm_backtrack_prompt_names_a_candidate(tmp_path):
 
 
 def test_heuristic_backtrack_undoes_the_move_of_the_blockers_root_not_a_stack_onto_it():
-    from kinotamp.guide.base import GuideContext
+    from kinotamp.model.guide import GuideContext
     from kinotamp.guide.heuristic import HeuristicGuide
-    from kinotamp.motion.feedback import Violation, ViolationKind
+    from kinotamp.model.violations import Violation, ViolationKind
     from kinotamp.motion.refine import Refinement
-    from kinotamp.search.tree import HybridNode
+    from kinotamp.model.tree import HybridNode
 
     tree = HybridTree()
     steps = [(None, None, "none"), ("putdown blue", "blue", "place"), ("pickup teal", "teal", "pick"),
@@ -228,11 +233,11 @@ def test_heuristic_backtrack_undoes_the_move_of_the_blockers_root_not_a_stack_on
 
 
 def test_heuristic_backtrack_defers_the_action_that_built_up_an_unmoved_stack():
-    from kinotamp.guide.base import GuideContext
+    from kinotamp.model.guide import GuideContext
     from kinotamp.guide.heuristic import HeuristicGuide
-    from kinotamp.motion.feedback import Violation, ViolationKind
+    from kinotamp.model.violations import Violation, ViolationKind
     from kinotamp.motion.refine import Refinement
-    from kinotamp.search.tree import HybridNode
+    from kinotamp.model.tree import HybridNode
 
     # grey stands where the scene put it; navy went onto it, and the tall stack is in the way
     atoms = frozenset({"(on-table grey)", "(on navy grey)", "(holding blue)"})

@@ -93,6 +93,7 @@ def _assert_group_gone(pgid: int) -> None:
     assert _alive_in_group(pgid) == []
 
 
+@pytest.mark.slow
 def test_timeout_keeps_to_the_budget_and_leaves_no_planner_process(tmp_path, started):
     dom, prob = DOMAINS["blocksworld"].write(16, 1, tmp_path)
     t0 = time.monotonic()
@@ -107,6 +108,7 @@ def test_timeout_keeps_to_the_budget_and_leaves_no_planner_process(tmp_path, sta
             res.raise_for_status()
 
 
+@pytest.mark.slow
 def test_a_planner_that_overruns_its_own_limit_is_killed_at_the_budget(tmp_path, started, monkeypatch):
     # The real K*, told a limit far beyond the budget: only the wall-clock budget stops it.
     monkeypatch.setattr(TopKQuery, "planner_seconds", property(lambda self: 600))
@@ -123,6 +125,7 @@ class _Term(Exception):
     """What a program's SIGTERM handler raises."""
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", ["keyboard-interrupt", "sigterm", "other-error"])
 def test_an_interrupted_call_ends_the_whole_planner_group(tmp_path, started, how):
     dom, prob = DOMAINS["blocksworld"].write(16, 1, tmp_path)
@@ -244,6 +247,7 @@ def test_query_is_inspectable_and_validated(tmp_path, bw):
         TopKQuery(*bw, timeout=0)
 
 
+@pytest.mark.slow
 def test_a_satisficing_plan_when_optimal_top_k_runs_out_of_time(tmp_path):
     """Blocksworld n=14: K* finds no plan in a few seconds, the greedy search does; the graph holds
     that one plan and it is a valid plan of the grounded task."""

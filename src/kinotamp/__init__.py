@@ -34,7 +34,7 @@ _LAZY = {
     "SolveStatus": "kinotamp.search.planner",
     "PlannerConfig": "kinotamp.config",
     "VLMConfig": "kinotamp.config",
-    "MotionConfig": "kinotamp.motion.refine",
+    "MotionConfig": "kinotamp.config",
 }
 
 

@@ -5,7 +5,7 @@ Every value is checked against its field's annotated type (a whole number must b
 not ``true``/``false``; a number may be written as an integer; ``str | None`` is a string) and
 range, whether the configuration is built in Python or read from a file. A refusal is a
 :class:`ConfigError` with one line that names the file, the dotted field (``vlm.timeout``), the
-bad value and what would be valid. :class:`~kinotamp.motion.refine.MotionConfig`'s fields are
+bad value and what would be valid. :class:`MotionConfig`'s fields are
 found by introspection, so new ones are checked without a change here: a whole number must be at
 least 1 (0 or more for ``*_restarts``, a count of further tries), a real number positive and
 finite.
@@ -26,10 +26,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from kinotamp.errors import ConfigError
-from kinotamp.motion.refine import MotionConfig
 
 __all__ = [
-    "ConfigError", "GUIDES", "EXPANSIONS", "OPENAI_BASE_URL", "PAPER_MODEL", "VLMConfig", "PlannerConfig",
+    "ConfigError", "GUIDES", "EXPANSIONS", "OPENAI_BASE_URL", "PAPER_MODEL", "MotionConfig", "VLMConfig",
+    "PlannerConfig",
 ]  # fmt: skip
 
 GUIDES = ("heuristic", "bfs", "vlm")
@@ -239,6 +239,33 @@ class VLMConfig:
         API key where the base URL is the official endpoint (which refuses requests without one)."""
         official = bool(self.base_url) and self.base_url.rstrip("/") == OPENAI_BASE_URL
         return bool(self.base_url and self.model) and (bool(self.api_key) or not official)
+
+
+@dataclass(frozen=True, slots=True)
+class MotionConfig:
+    """The motion layer's settings: goal samples, IK and RRT-Connect budgets, speeds and timings
+    (read by :class:`kinotamp.motion.refine.Refiner`)."""
+
+    goal_samples: int = 12  # grasp or placement poses tried per refinement
+    rrt_goals: int = 3  # collision-free goal configurations handed to RRT-Connect before giving up
+    ik_restarts: int = 3
+    ik_collision_restarts: int = 3  # fresh IK postures tried when a goal configuration collides
+    rrt_checks: int = 20000  # collision checks per RRT-Connect call
+    retreat: float = 0.06  # pre-grasp / pre-place distance, m
+    spot_samples: int = 128  # placement spots drawn (and checked for room) per refinement
+    speed: float = 0.8  # fraction of the joint limits for free and carrying motion
+    slow: float = 0.3  # fraction for the short approach, descent, lift and retreat
+    close_time: float = 0.3  # s for the fingers to close (or open) with the arm still
+    settle_time: float = 0.15  # s to let the scene settle after a primitive
+    control_dt: float = 0.004  # s between trajectory samples (two physics steps)
+
+    def __post_init__(self) -> None:
+        for f in ("goal_samples", "rrt_goals"):
+            if getattr(self, f) < 1:
+                raise ValueError(f"MotionConfig.{f} must be at least 1, got {getattr(self, f)}")
+        for f in ("speed", "slow"):
+            if not 0 < getattr(self, f) <= 1:
+                raise ValueError(f"MotionConfig.{f} must be in (0, 1], got {getattr(self, f)}")
 
 
 @dataclass(frozen=True, slots=True)

@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from kinotamp.errors import KinoTampError
-from kinotamp.motion.execute import Segment, Watch, check_pick, check_place, run, settle
-from kinotamp.motion.feedback import ExecutionCause, Violation, ViolationKind
-from kinotamp.motion.timing import Trajectory
+from kinotamp.model.refinement import Trajectory
+from kinotamp.model.violations import ExecutionCause, Violation, ViolationKind
+from kinotamp.motion.execute import SETTLE_S, Segment, Watch, check_pick, check_place, run, settle
 from kinotamp.world.abstraction import consistent
 from kinotamp.world.mujoco_world import World
 from kinotamp.world.scene import Scene
@@ -39,7 +39,6 @@ __all__ = [
     "replay", "robustness", "segments_from_dict", "trajectory_from_dict", "SETTLE_S",
 ]  # fmt: skip
 
-SETTLE_S = 1.0  # s the final scene is left to settle before the goal is checked
 
 
 class ReplayError(KinoTampError):

@@ -20,14 +20,18 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from kinotamp.config import PlannerConfig, VLMConfig
 from kinotamp.errors import GuideError
-from kinotamp.motion.feedback import ViolationKind
-from kinotamp.motion.refine import STAGES
+from kinotamp.model import STAGES, ViolationKind
+
+if TYPE_CHECKING:
+    from kinotamp.motion.refine import Primitive
 
 __all__ = ["METHODS", "MethodResult", "run_method", "needs_endpoint", "endpoint_missing", "method_config",
            "method_config_hash"]
@@ -139,7 +143,7 @@ class _Refining:
 
     def __init__(self, domain_file, problem_file, scene, cfg: PlannerConfig) -> None:
         from kinotamp.domains.registry import check_scene_against, domain_for_pddl, get_binding
-        from kinotamp.search.expand import _Worker
+        from kinotamp.search.expand import ActionRefiner
         from kinotamp.symbolic.pddl import load_task
         from kinotamp.world.mujoco_world import World
 
@@ -149,7 +153,7 @@ class _Refining:
         self.domain = domain_for_pddl(self.task.domain_name, scene.domain)
         self.binding = get_binding(self.domain)
         self.world = World(scene)
-        self.worker = _Worker(self.world, self.binding, cfg.motion)
+        self.refiner = ActionRefiner(self.world, self.binding, cfg.motion)
         self.x0 = self.world.snapshot()
         self.seed = cfg.seed
         self.stages = dict.fromkeys(("setup", "symbolic", *STAGES, "guide"), 0.0)
@@ -159,14 +163,15 @@ class _Refining:
         self.scene = scene
         self.stages["setup"] = time.perf_counter() - self.t0
 
-    def refine(self, snapshot, state, action: str, attempt: int, key: int, place_at=None):
-        """Refine ``action`` from (state, snapshot): (next state, next snapshot) or the violation."""
+    def refine(self, snapshot, state, action: str, attempt: int, key: int,
+               adjust: Callable[[Primitive], Primitive] | None = None):  # fmt: skip
+        """Refine ``action`` from (state, snapshot): (next state, next snapshot) or the violation;
+        ``adjust`` may change the primitive before it is refined."""
         from kinotamp.search.expand import RefineJob, job_seed
 
         nxt = self.task.action(action).apply(state)
-        job = RefineJob(key, action, 0, nxt, snapshot, job_seed(self.seed, key, action, attempt), attempt,
-                        None if place_at is None else (float(place_at[0]), float(place_at[1])))  # fmt: skip
-        out = self.worker.run(job)
+        job = RefineJob(key, action, 0, nxt, snapshot, job_seed(self.seed, key, action, attempt), attempt)
+        out = self.refiner.run(job, adjust)
         self.refinements += 1
         for k, v in out.refinement.times.items():
             self.stages[k] += v
@@ -325,7 +330,24 @@ def _llm3(domain_file, problem_file, scene, pcfg: PlannerConfig, vlm: VLMConfig,
     return r.result(False, status, 0, max(0, calls - 1), 0, calls, feedback.strip()[:200])
 
 
+# m: half the side of the square around an LLM^3 answer's proposed (x, y) that a put-down on a table
+# area is narrowed to (the model proposes the spot; the sampler draws near it)
+LLM3_SPOT_HALF = (0.06, 0.06)
+
+
+def _near(xy: tuple[float, float]) -> Callable[[Primitive], Primitive]:
+    """A primitive adjustment: a put-down on an area goes to the square around ``xy``."""
+
+    def adjust(primitive: Primitive) -> Primitive:
+        if primitive.target is None or primitive.target.kind != "area":
+            return primitive
+        spot = dataclasses.replace(primitive.target, center=xy, half=LLM3_SPOT_HALF, pack="none")
+        return dataclasses.replace(primitive, target=spot)
+
+    return adjust
+
+
 def _llm3_refine(r: _Refining, snap, state, action: str, xy, key: int):
     """Refine one proposed action; a table put-down goes to a small square around the proposed spot."""
     ok_xy = isinstance(xy, (list, tuple)) and len(xy) == 2 and all(isinstance(v, (int, float)) for v in xy)
-    return r.refine(snap, state, action, 0, key, place_at=xy if ok_xy else None)
+    return r.refine(snap, state, action, 0, key, adjust=_near((float(xy[0]), float(xy[1]))) if ok_xy else None)

@@ -25,7 +25,7 @@ from kinotamp.bench.errors import BenchError
 from kinotamp.bench.provenance import PROVENANCE_COLUMNS, provenance
 from kinotamp.bench.trial import GRACE, REPLAY_GRACE, TrialJob
 from kinotamp.errors import ConfigError
-from kinotamp.motion.feedback import ViolationKind
+from kinotamp.model.violations import ViolationKind
 
 if TYPE_CHECKING:
     from kinotamp.bench.executors import Executor

@@ -7,9 +7,9 @@ reached (the first unvisited discrete node); failing that, the earliest-made nod
 
 from __future__ import annotations
 
-from kinotamp.guide.base import Choice, GuideContext, GuideStats
-from kinotamp.motion.feedback import Violation
-from kinotamp.search.tree import HybridNode
+from kinotamp.model.guide import Choice, GuideContext, GuideStats
+from kinotamp.model.tree import HybridNode
+from kinotamp.model.violations import Violation
 
 __all__ = ["BFSGuide"]
 

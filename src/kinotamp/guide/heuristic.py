@@ -20,9 +20,9 @@ resumed.
 
 from __future__ import annotations
 
-from kinotamp.guide.base import Choice, GuideContext, GuideStats
-from kinotamp.motion.feedback import Violation
-from kinotamp.search.tree import HybridNode
+from kinotamp.model.guide import Choice, GuideContext, GuideStats
+from kinotamp.model.tree import HybridNode
+from kinotamp.model.violations import Violation
 
 __all__ = ["HeuristicGuide", "blockers", "moved_object", "root", "stack_below"]
 

@@ -31,10 +31,10 @@ import numpy as np
 from kinotamp.config import VLMConfig
 from kinotamp.errors import GuideError
 from kinotamp.fileio import write_text_atomic
-from kinotamp.guide.base import Choice, GuideContext, GuideStats
 from kinotamp.guide.heuristic import HeuristicGuide
-from kinotamp.motion.feedback import Violation
-from kinotamp.search.tree import HybridNode
+from kinotamp.model.guide import Choice, GuideContext, GuideStats
+from kinotamp.model.tree import HybridNode
+from kinotamp.model.violations import Violation
 
 __all__ = ["VLMGuide", "parse_answer", "MIN_REQUEST_S"]
 

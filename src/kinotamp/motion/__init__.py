@@ -4,9 +4,9 @@ Data flows grasps/placements -> ik -> collision -> rrt -> timing -> execute; :cl
 strings them together for one pick or place (see :mod:`kinotamp.motion.refine`).
 """
 
+from kinotamp.model.violations import Violation, ViolationKind
 from kinotamp.motion.collision import Carry, CollisionChecker, Contact
 from kinotamp.motion.execute import Segment
-from kinotamp.motion.feedback import Violation, ViolationKind
 from kinotamp.motion.grasps import Grasp, sample_grasp
 from kinotamp.motion.ik import IKResult, IKSolver
 from kinotamp.motion.placements import Placement, PlaceTarget, sample_placement

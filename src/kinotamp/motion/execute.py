@@ -4,7 +4,7 @@ A primitive is a list of :class:`Segment` s: a timed joint trajectory with a gri
 :func:`run` follows them with the arm's position servos (the command leads the reference by the
 servo lag, ``q + (kv/kp) qd``, so the arm tracks the timed trajectory closely) and watches every
 physics step (2 ms); the first thing that goes wrong stops the execution and becomes an
-:class:`~kinotamp.motion.feedback.Violation` with its :class:`ExecutionCause`, the segment, the
+:class:`~kinotamp.model.Violation` with its :class:`ExecutionCause`, the segment, the
 simulated time and, for a contact, the two geoms and the depth:
 
 - **unplanned contact**: a robot geom touches anything other than the handled object through
@@ -43,14 +43,15 @@ import mujoco
 import numpy as np
 
 from kinotamp.geometry import Pose
-from kinotamp.motion.feedback import ExecutionCause, Violation, ViolationKind
-from kinotamp.motion.timing import Trajectory
+from kinotamp.model.refinement import Segment
+from kinotamp.model.state import CarryRef
+from kinotamp.model.violations import ExecutionCause, Violation, ViolationKind
 from kinotamp.world.abstraction import TILT_TOL
-from kinotamp.world.mujoco_world import CarryRef, World
+from kinotamp.world.mujoco_world import World
 from kinotamp.world.robots import ROBOT_GROUP
 
 __all__ = [
-    "Segment", "Watch", "ExecutionLog", "run", "settle", "check_pick", "check_place", "SLIP_TOL", "SLIP_ROT_TOL",
+    "Segment", "SETTLE_S", "Watch", "ExecutionLog", "run", "settle", "check_pick", "check_place", "SLIP_TOL", "SLIP_ROT_TOL",
     "MOVE_TOL", "DISTURB_TOL", "CONTACT_TOL", "TRACKING_TOL", "SPEED_TOL", "REST_SPEED", "REST_SPIN", "PAD_SEGMENTS",
 ]  # fmt: skip
 
@@ -63,25 +64,12 @@ TRACKING_TOL = 0.05  # rad per joint between the arm and its commanded trajector
 SPEED_TOL = 1.1  # times the joint speed limit
 REST_SPEED = 0.01  # m/s: an object at rest moves slower
 REST_SPIN = 0.1  # rad/s: and turns slower
+SETTLE_S = 1.0  # s a final scene is left to settle before a goal is checked (search and replay)
 # segments in which the finger pads may touch the handled object (the settle of a carry, too)
 PAD_SEGMENTS = frozenset({"grasp", "lift", "transfer", "descend", "release"})
 
 # geom classes of the contact monitor
 _PASSIVE, _PAD, _ROBOT, _HANDLED, _PICK_SUPPORT, _PLACE_SUPPORT = range(6)
-
-
-@dataclass(frozen=True, slots=True)
-class Segment:
-    label: str  # "transit", "approach", "grasp", "lift", "transfer", "descend", "release", "retreat", "settle"
-    trajectory: Trajectory
-    gripper: float  # finger opening commanded during the segment, m
-    carrying: str | None = None  # the object that should be in the hand throughout
-
-    def to_dict(self) -> dict:
-        return {
-            "label": self.label, "gripper": round(self.gripper, 6), "carrying": self.carrying,
-            "trajectory": self.trajectory.to_dict(),
-        }  # fmt: skip
 
 
 @dataclass(frozen=True, slots=True)

@@ -10,15 +10,17 @@ and leave the world in the state the primitive ends in; each returns a :class:`R
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
 
+from kinotamp.config import MotionConfig
 from kinotamp.geometry import Pose
+from kinotamp.model.refinement import STAGES, Refinement, Segment
+from kinotamp.model.violations import Violation, ViolationKind
 from kinotamp.motion.collision import Carry, CollisionChecker
-from kinotamp.motion.execute import Segment, Watch, check_pick, check_place, run
-from kinotamp.motion.feedback import Violation, ViolationKind
+from kinotamp.motion.execute import Watch, check_pick, check_place, run
 from kinotamp.motion.grasps import Grasp, pre_opening, sample_grasp
 from kinotamp.motion.ik import IKSolver
 from kinotamp.motion.placements import Placement, PlaceTarget, heading, packing_order, sample_placement
@@ -30,7 +32,6 @@ from kinotamp.world.robots import HAND
 
 __all__ = ["MotionConfig", "Primitive", "PrimitiveKind", "Refinement", "Refiner", "STAGES"]
 
-STAGES = ("sampling", "ik", "collision", "motion_planning", "timing", "simulation")
 PICK_CLEARANCE = 0.01  # m the transit to a grasp keeps from the object to be grasped
 
 
@@ -53,62 +54,6 @@ class Primitive:
     def __post_init__(self) -> None:
         if self.kind is PrimitiveKind.PLACE and self.target is None:
             raise ValueError("a place primitive needs a target")
-
-
-@dataclass(frozen=True, slots=True)
-class MotionConfig:
-    goal_samples: int = 12  # grasp or placement poses tried per refinement
-    rrt_goals: int = 3  # collision-free goal configurations handed to RRT-Connect before giving up
-    ik_restarts: int = 3
-    ik_collision_restarts: int = 3  # fresh IK postures tried when a goal configuration collides
-    rrt_checks: int = 20000  # collision checks per RRT-Connect call
-    retreat: float = 0.06  # pre-grasp / pre-place distance, m
-    spot_samples: int = 128  # placement spots drawn (and checked for room) per refinement
-    speed: float = 0.8  # fraction of the joint limits for free and carrying motion
-    slow: float = 0.3  # fraction for the short approach, descent, lift and retreat
-    close_time: float = 0.3  # s for the fingers to close (or open) with the arm still
-    settle_time: float = 0.15  # s to let the scene settle after a primitive
-    control_dt: float = 0.004  # s between trajectory samples (two physics steps)
-
-    def __post_init__(self) -> None:
-        for f in ("goal_samples", "rrt_goals"):
-            if getattr(self, f) < 1:
-                raise ValueError(f"MotionConfig.{f} must be at least 1, got {getattr(self, f)}")
-        for f in ("speed", "slow"):
-            if not 0 < getattr(self, f) <= 1:
-                raise ValueError(f"MotionConfig.{f} must be in (0, 1], got {getattr(self, f)}")
-
-
-@dataclass(slots=True)
-class Refinement:
-    """One attempt at a primitive: its sampled parameters, its segments, and its outcome."""
-
-    primitive: str  # "pick" or "place"
-    obj: str
-    params: dict = field(default_factory=dict)
-    segments: list[Segment] = field(default_factory=list)
-    violation: Violation | None = None
-    times: dict[str, float] = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
-    sim_seconds: float = 0.0
-    motion_cost: float = 0.0  # joint-space length of the planned motion, rad
-
-    @property
-    def ok(self) -> bool:
-        return self.violation is None
-
-    def to_dict(self, trajectories: bool = True, timings: bool = False) -> dict:
-        """Plain data; wall-clock ``timings`` are left out by default so that the same seed gives
-        the same document."""
-        out = {
-            "primitive": self.primitive, "object": self.obj, "params": self.params,
-            "violation": None if self.violation is None else self.violation.to_dict(),
-            "sim_seconds": round(self.sim_seconds, 4), "motion_cost": round(self.motion_cost, 4),
-        }  # fmt: skip
-        if timings:
-            out["times"] = {k: round(v, 6) for k, v in self.times.items()}
-        if trajectories:
-            out["segments"] = [s.to_dict() for s in self.segments]
-        return out
 
 
 def _path_length(path: np.ndarray) -> float:

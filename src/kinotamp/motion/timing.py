@@ -16,39 +16,12 @@ with velocities, that a position-controlled arm (or the simulator's servos) can 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
+from kinotamp.model.refinement import Trajectory
+
 __all__ = ["Trajectory", "time_parameterise", "hold"]
-
-
-@dataclass(frozen=True, slots=True)
-class Trajectory:
-    """Samples every ``dt`` seconds: ``q`` (N, dof) positions and ``qd`` (N, dof) velocities."""
-
-    dt: float
-    q: np.ndarray
-    qd: np.ndarray
-    waypoints: np.ndarray
-
-    @property
-    def duration(self) -> float:
-        return (len(self.q) - 1) * self.dt
-
-    def to_dict(self, every: int = 5) -> dict:
-        """JSON form: the waypoints and the samples every ``every`` control periods."""
-        idx = list(range(0, len(self.q), every))
-        if idx[-1] != len(self.q) - 1:
-            idx.append(len(self.q) - 1)
-        return {
-            "dt": self.dt,
-            "duration": round(self.duration, 6),
-            "waypoints": np.round(self.waypoints, 6).tolist(),
-            "t": [round(i * self.dt, 6) for i in idx],
-            "q": np.round(self.q[idx], 6).tolist(),
-            "qd": np.round(self.qd[idx], 6).tolist(),
-        }
 
 
 def _profile(vmax: float, amax: float) -> tuple[float, float, float]:

@@ -1,21 +1,13 @@
-"""The hybrid state tree search: the tree, node expansion, and the planner (``kinotamp.solve``).
+"""The hybrid state tree search: node expansion and the planner (``kinotamp.solve``).
 
-The planner's names are imported on first use: guides import this package's tree types, and the
-planner imports the guides.
+The tree itself and what a guide is live in :mod:`kinotamp.model`, which this package and
+:mod:`kinotamp.guide` both import.
 """
 
-from kinotamp.search.expand import LocalExpander, PoolExpander, RefineJob, RefineOutcome
-from kinotamp.search.tree import Attempt, HybridNode, HybridTree
+from kinotamp.search.expand import ActionRefiner, LocalExpander, PoolExpander, RefineJob, RefineOutcome
+from kinotamp.search.planner import Planner, PlanStep, Progress, SearchStats, Solution, SolveStatus, solve
 
-_PLANNER = ("Planner", "PlanStep", "Progress", "SearchStats", "Solution", "SolveStatus", "solve")
-
-
-def __getattr__(name: str):
-    if name in _PLANNER:
-        from kinotamp.search import planner
-
-        return getattr(planner, name)
-    raise AttributeError(f"module 'kinotamp.search' has no attribute '{name}'")
-
-
-__all__ = ["LocalExpander", "PoolExpander", "RefineJob", "RefineOutcome", "Attempt", "HybridNode", "HybridTree", *_PLANNER]
+__all__ = [
+    "ActionRefiner", "LocalExpander", "PoolExpander", "RefineJob", "RefineOutcome", "Planner", "PlanStep", "Progress",
+    "SearchStats", "Solution", "SolveStatus", "solve",
+]  # fmt: skip

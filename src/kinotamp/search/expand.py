@@ -21,26 +21,30 @@ pool is rebuilt, and the search goes on.
 
 from __future__ import annotations
 
-import dataclasses
 import multiprocessing
 import os
 import signal
 import time
 import zlib
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
-from kinotamp.motion.feedback import Violation, ViolationKind
-from kinotamp.motion.refine import MotionConfig, Refinement, Refiner
-from kinotamp.world.abstraction import consistent
-from kinotamp.world.mujoco_world import Snapshot, World
+from kinotamp.model.atoms import atom_objects
+from kinotamp.model.refinement import Refinement
+from kinotamp.model.state import Snapshot
+from kinotamp.model.violations import Violation, ViolationKind
+from kinotamp.motion.refine import MotionConfig, Primitive, Refiner
+from kinotamp.world.abstraction import Binding, consistent
+from kinotamp.world.mujoco_world import World
 from kinotamp.world.scene import Scene
 
 __all__ = [
-    "RefineJob", "RefineOutcome", "LocalExpander", "PoolExpander", "job_seed", "make_expander",
+    "ActionRefiner", "DomainBinding", "RefineJob", "RefineOutcome", "LocalExpander", "PoolExpander", "job_seed", "make_expander",
     "crashed_outcome",
 ]  # fmt: skip
 
@@ -60,7 +64,6 @@ class RefineJob:
     snapshot: Snapshot
     seed: int
     round: int
-    place_at: tuple[float, float] | None = None  # narrow a table put-down to a square around this
 
 
 @dataclass(slots=True)
@@ -75,31 +78,32 @@ class RefineOutcome:
         return self.refinement.ok
 
 
-def _atom_objects(atoms: list[str]) -> tuple[str, ...]:
-    out: list[str] = []
-    for a in atoms:
-        for part in a.lstrip("+-").strip("()").split()[1:]:
-            if part not in out:
-                out.append(part)
-    return tuple(out)
+class DomainBinding(Binding, Protocol):
+    """A domain's binding as the search uses it: the geometric facts of a world (``abstract``) and
+    the motion primitive of a ground action (see ``kinotamp.domains.<d>.binding``)."""
+
+    def primitive(self, action: str, world: World) -> Primitive: ...
 
 
-class _Worker:
-    """A world, its refiner and its domain binding: runs jobs one at a time."""
+class ActionRefiner:
+    """Refines ground actions in one world with a domain's binding: runs :class:`RefineJob` s one
+    at a time (the expanders' unit of work, and the public refinement API of the baselines)."""
 
-    def __init__(self, world: World, binding, config: MotionConfig) -> None:
+    def __init__(self, world: World, binding: DomainBinding, config: MotionConfig) -> None:
         self.world = world
         self.binding = binding
         self.refiner = Refiner(world, config)
 
-    def run(self, job: RefineJob) -> RefineOutcome:
+    def run(self, job: RefineJob, adjust: Callable[[Primitive], Primitive] | None = None) -> RefineOutcome:
+        """Restore the job's snapshot, refine and execute its action, and check the result against
+        the symbolic successor state. ``adjust`` may change the primitive the binding made of the
+        action before it is refined (e.g. narrow where a put-down may go)."""
         t0 = time.perf_counter()
         w = self.world
         w.restore(job.snapshot)
         primitive = self.binding.primitive(job.action, w)
-        if job.place_at is not None and primitive.target is not None and primitive.target.kind == "area":
-            spot = dataclasses.replace(primitive.target, center=tuple(job.place_at), half=(0.06, 0.06), pack="none")
-            primitive = dataclasses.replace(primitive, target=spot)
+        if adjust is not None:
+            primitive = adjust(primitive)
         ref = self.refiner.refine(primitive, np.random.default_rng(job.seed))
         snap = None
         if ref.ok:
@@ -110,7 +114,7 @@ class _Worker:
                 ref.violation = Violation(
                     ViolationKind.EXECUTION_VIOLATION,
                     f"after '{job.action}' the simulated state disagrees with its symbolic effect: {', '.join(off)}",
-                    _atom_objects(off),
+                    atom_objects(off),
                 )
             else:
                 snap = w.snapshot()
@@ -123,8 +127,8 @@ class LocalExpander:
 
     workers = 1
 
-    def __init__(self, world: World, binding, config: MotionConfig) -> None:
-        self._worker = _Worker(world, binding, config)
+    def __init__(self, world: World, binding: DomainBinding, config: MotionConfig) -> None:
+        self._worker = ActionRefiner(world, binding, config)
 
     def run(self, jobs: list[RefineJob], deadline: float | None = None) -> list[RefineOutcome]:
         out = []
@@ -138,7 +142,7 @@ class LocalExpander:
         pass
 
 
-_WORKER: _Worker | None = None
+_WORKER: ActionRefiner | None = None
 
 
 def _die_with(parent: int) -> None:
@@ -168,7 +172,7 @@ def _init_worker(scene_dict: dict, domain: str, config: MotionConfig, parent: in
     os.environ.setdefault("MUJOCO_GL", "egl")
     from kinotamp.domains.registry import get_binding
 
-    _WORKER = _Worker(World(Scene.from_dict(scene_dict)), get_binding(domain), config)
+    _WORKER = ActionRefiner(World(Scene.from_dict(scene_dict)), get_binding(domain), config)
 
 
 def _run_job(job: RefineJob) -> RefineOutcome:
@@ -267,7 +271,10 @@ class PoolExpander:
             self._pool.shutdown(wait=True, cancel_futures=True)
 
 
-def make_expander(world: World, scene: Scene, domain: str, binding, config: MotionConfig, workers: int):
+def make_expander(
+    world: World, scene: Scene, domain: str, binding: DomainBinding, config: MotionConfig, workers: int
+) -> LocalExpander | PoolExpander:
+    """In-process refinement with one worker, a process pool with more."""
     if workers <= 1:
         return LocalExpander(world, binding, config)
     return PoolExpander(scene, domain, config, workers)

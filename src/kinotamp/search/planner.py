@@ -26,7 +26,6 @@ from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
 
-
 from kinotamp.config import PlannerConfig
 from kinotamp.domains.registry import (
     check_scene_against,
@@ -36,11 +35,17 @@ from kinotamp.domains.registry import (
     scene_for_task,
 )
 from kinotamp.errors import PlannerTimeoutError, SceneError
-from kinotamp.guide.base import Choice, GuideContext
-from kinotamp.motion.feedback import ViolationKind
-from kinotamp.motion.refine import STAGES
+from kinotamp.model import (
+    STAGES,
+    Attempt,
+    Choice,
+    GuideContext,
+    HybridNode,
+    HybridTree,
+    Refinement,
+    ViolationKind,
+)
 from kinotamp.search.expand import RefineJob, job_seed, make_expander
-from kinotamp.search.tree import Attempt, HybridNode, HybridTree
 from kinotamp.stopwatch import Stopwatch
 from kinotamp.symbolic.graph import StateGraph, plan_state_graph
 from kinotamp.symbolic.pddl import Task, load_task
@@ -77,7 +82,7 @@ class PlanStep:
     index: int
     action: str
     node: int  # the tree node it leads to
-    refinement: object  # kinotamp.motion.refine.Refinement
+    refinement: Refinement
 
     def to_dict(self) -> dict:
         r = self.refinement
@@ -347,8 +352,7 @@ class Planner:
     def _settled_goal_missing(self, node: HybridNode) -> list[str]:
         """A goal node counts only once its scene has settled (``SETTLE_S`` under the execution
         monitors, every object at rest) and the goal holds in the settled state."""
-        from kinotamp.motion.execute import settle
-        from kinotamp.replay import SETTLE_S
+        from kinotamp.motion.execute import SETTLE_S, settle
 
         self.world.restore(node.snapshot)
         v, log = settle(self.world, SETTLE_S)

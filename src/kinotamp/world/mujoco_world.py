@@ -8,44 +8,24 @@ a snapshot, never a model.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
+from kinotamp.model.state import CarryRef, Snapshot
 from kinotamp.world.robots import (
-    OBJECT_GROUP, ROBOT_GROUP, WORLD_GROUP, RobotSpec, add_self_collision_excludes, build_robot,
+    OBJECT_GROUP,
+    ROBOT_GROUP,
+    WORLD_GROUP,
+    RobotSpec,
+    add_self_collision_excludes,
+    build_robot,
 )  # fmt: skip
 from kinotamp.world.scene import Scene
 
 __all__ = ["CarryRef", "Snapshot", "World", "build_world", "build_spec", "TIMESTEP"]
 
 TIMESTEP = 0.002
-
-
-@dataclass(frozen=True, slots=True)
-class CarryRef:
-    """How an object sat in the hand when the fingers closed on it: the reference that slip is
-    measured against from the grasp to the release (across the pick and the place)."""
-
-    name: str
-    pos: np.ndarray  # (3,) object position in the tool frame
-    rot: np.ndarray  # (3, 3) object orientation in the tool frame
-
-
-@dataclass(frozen=True, slots=True)
-class Snapshot:
-    """The full dynamic state of a world at one instant (and the grasp reference, if carrying)."""
-
-    time: float
-    qpos: np.ndarray
-    qvel: np.ndarray
-    act: np.ndarray
-    ctrl: np.ndarray
-    qacc_warmstart: np.ndarray
-    mocap_pos: np.ndarray
-    mocap_quat: np.ndarray
-    carry: CarryRef | None = None
 
 
 def _look_at_quat(pos, target) -> np.ndarray:

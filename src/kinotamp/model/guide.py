@@ -1,29 +1,48 @@
 """What a guide is: it picks the successor to follow and the node to back up to.
 
-A guide sees the search through a :class:`GuideContext`: the tree, the state graph, the task's
-PDDL text, views of any node rendered on demand, and the search's deadline. Guides return a
-:class:`Choice` naming a node and saying why; a guide that could not decide by itself (a model that failed to answer) says so
-with ``fallback=True``.
+A guide sees the search through a :class:`GuideContext`: the tree, the state graph (as a
+:class:`GraphView`: the out-edges of a state), the task's PDDL text, views of any node rendered on
+demand, and the search's deadline. Guides return a :class:`Choice` naming a node and saying why; a
+guide that could not decide by itself (a model that failed to answer) says so with
+``fallback=True``. The guides are in :mod:`kinotamp.guide`; the search calls them through
+:class:`Guide` and nothing else.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
 
-from kinotamp.motion.feedback import Violation
-from kinotamp.search.tree import HybridNode, HybridTree
-from kinotamp.symbolic.graph import StateGraph
+from kinotamp.model.tree import HybridNode, HybridTree
+from kinotamp.model.violations import Violation
 
-__all__ = ["Choice", "GuideContext", "GuideStats", "Guide"]
+__all__ = ["Choice", "EdgeView", "GraphView", "GuideContext", "GuideStats", "Guide"]
+
+
+class EdgeView(Protocol):
+    """An edge of the state graph as a guide reads it (:class:`kinotamp.symbolic.GraphEdge`)."""
+
+    @property
+    def target(self) -> int: ...
+
+    @property
+    def action(self) -> str: ...
+
+
+class GraphView(Protocol):
+    """The state graph as a guide reads it (:class:`kinotamp.symbolic.StateGraph`)."""
+
+    def out_edges(self, node: int) -> Sequence[EdgeView]: ...
 
 
 @dataclass(frozen=True, slots=True)
 class Choice:
+    """A guide's decision: the node to follow (or resume at), why, and whether it fell back."""
+
     node: int
     reason: str
     fallback: bool = False
@@ -34,6 +53,8 @@ class Choice:
 
 @dataclass(slots=True)
 class GuideStats:
+    """What a guide did: decisions, fallbacks, model requests and their tokens and latency."""
+
     calls: int = 0
     fallbacks: int = 0
     model_requests: int = 0
@@ -44,6 +65,7 @@ class GuideStats:
     errors: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict:
+        """Plain data for ``stats.json``."""
         return {
             "calls": self.calls, "fallbacks": self.fallbacks, "model_requests": self.model_requests,
             "cache_hits": self.cache_hits, "prompt_tokens": self.prompt_tokens,
@@ -54,8 +76,10 @@ class GuideStats:
 
 @dataclass(slots=True)
 class GuideContext:
+    """The search as a guide sees it (built by the planner, read by the guide)."""
+
     tree: HybridTree
-    graph: StateGraph
+    graph: GraphView
     domain_text: str
     problem_text: str
     views: Callable[[HybridNode], dict[str, np.ndarray]]  # front, top, left, right
@@ -71,11 +95,17 @@ class GuideContext:
 
 
 class Guide(Protocol):
+    """Picks the successor to follow and, when the search is stuck, the node to back up to."""
+
     name: str
     stats: GuideStats
 
-    def choose_successor(self, ctx: GuideContext, node: HybridNode, children: list[HybridNode]) -> Choice: ...
+    def choose_successor(self, ctx: GuideContext, node: HybridNode, children: list[HybridNode]) -> Choice:
+        """The child of ``node`` to follow next."""
+        ...
 
     def choose_backtrack(
         self, ctx: GuideContext, stuck: HybridNode, candidates: list[HybridNode], feedback: list[Violation]
-    ) -> Choice: ...
+    ) -> Choice:
+        """The node among ``candidates`` to resume at, given why ``stuck`` had no successor."""
+        ...

@@ -1,7 +1,7 @@
 """The hybrid state tree T: nodes h = (s, x) joined by refined actions.
 
 A :class:`HybridNode` holds its discrete state (a node of the state graph), its continuous state
-(a simulator :class:`~kinotamp.world.Snapshot` plus the object poses and arm configuration in
+(a simulator :class:`~kinotamp.model.state.Snapshot` plus the object poses and arm configuration in
 plain numbers), the action and sampled parameters that led to it, and every refinement tried from
 it with its outcome. :meth:`HybridTree.to_json` is the tree as a guide (or a person) reads it:
 each node with its name, discrete and continuous state, each edge with its action label,
@@ -13,8 +13,9 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 
-from kinotamp.motion.feedback import Violation
-from kinotamp.world.mujoco_world import Snapshot
+from kinotamp.model.refinement import Refinement
+from kinotamp.model.state import Snapshot
+from kinotamp.model.violations import Violation
 
 __all__ = ["Attempt", "HybridNode", "HybridTree"]
 
@@ -75,7 +76,7 @@ class HybridNode:
     notes: list[str] = field(default_factory=list)  # the guide's words on choosing this node
     deferred: list[str] = field(default_factory=list)  # actions tried last from here (a guide's avoid)
     snapshot: Snapshot | None = None  # not part of the JSON
-    refinement: object | None = None  # the Refinement that led here (segments), not part of the JSON
+    refinement: Refinement | None = None  # the refinement that led here (segments), not part of the JSON
 
     @property
     def name(self) -> str:

@@ -1,0 +1,94 @@
+"""What a refined action is, as data: a timed joint :class:`Trajectory`, the :class:`Segment` s of a
+primitive (transit, approach, grasp, ...), and the :class:`Refinement` of one pick or place with
+its sampled parameters, segments, outcome and time by stage.
+
+The motion layer makes them (:mod:`kinotamp.motion.timing`, :mod:`kinotamp.motion.refine`); the
+tree, the plan, the replay and the reports read them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from kinotamp.model.violations import Violation
+
+__all__ = ["STAGES", "Trajectory", "Segment", "Refinement"]
+
+# the stages of a refinement that its clock splits the time into
+STAGES = ("sampling", "ik", "collision", "motion_planning", "timing", "simulation")
+
+
+@dataclass(frozen=True, slots=True)
+class Trajectory:
+    """Samples every ``dt`` seconds: ``q`` (N, dof) positions and ``qd`` (N, dof) velocities."""
+
+    dt: float
+    q: np.ndarray
+    qd: np.ndarray
+    waypoints: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        return (len(self.q) - 1) * self.dt
+
+    def to_dict(self, every: int = 5) -> dict:
+        """JSON form: the waypoints and the samples every ``every`` control periods."""
+        idx = list(range(0, len(self.q), every))
+        if idx[-1] != len(self.q) - 1:
+            idx.append(len(self.q) - 1)
+        return {
+            "dt": self.dt,
+            "duration": round(self.duration, 6),
+            "waypoints": np.round(self.waypoints, 6).tolist(),
+            "t": [round(i * self.dt, 6) for i in idx],
+            "q": np.round(self.q[idx], 6).tolist(),
+            "qd": np.round(self.qd[idx], 6).tolist(),
+        }
+
+
+@dataclass(frozen=True, slots=True)
+class Segment:
+    label: str  # "transit", "approach", "grasp", "lift", "transfer", "descend", "release", "retreat", "settle"
+    trajectory: Trajectory
+    gripper: float  # finger opening commanded during the segment, m
+    carrying: str | None = None  # the object that should be in the hand throughout
+
+    def to_dict(self) -> dict:
+        return {
+            "label": self.label, "gripper": round(self.gripper, 6), "carrying": self.carrying,
+            "trajectory": self.trajectory.to_dict(),
+        }  # fmt: skip
+
+
+@dataclass(slots=True)
+class Refinement:
+    """One attempt at a primitive: its sampled parameters, its segments, and its outcome."""
+
+    primitive: str  # "pick" or "place"
+    obj: str
+    params: dict = field(default_factory=dict)
+    segments: list[Segment] = field(default_factory=list)
+    violation: Violation | None = None
+    times: dict[str, float] = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
+    sim_seconds: float = 0.0
+    motion_cost: float = 0.0  # joint-space length of the planned motion, rad
+
+    @property
+    def ok(self) -> bool:
+        return self.violation is None
+
+    def to_dict(self, trajectories: bool = True, timings: bool = False) -> dict:
+        """Plain data; wall-clock ``timings`` are left out by default so that the same seed gives
+        the same document."""
+        out = {
+            "primitive": self.primitive, "object": self.obj, "params": self.params,
+            "violation": None if self.violation is None else self.violation.to_dict(),
+            "sim_seconds": round(self.sim_seconds, 4), "motion_cost": round(self.motion_cost, 4),
+        }  # fmt: skip
+        if timings:
+            out["times"] = {k: round(v, 6) for k, v in self.times.items()}
+        if trajectories:
+            out["segments"] = [s.to_dict() for s in self.segments]
+        return out

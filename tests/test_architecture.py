@@ -1,0 +1,144 @@
+"""The package's layers (docs/ARCHITECTURE.md): no import cycle between kinotamp's packages, no
+private name imported from another package, the core model and the configuration import nothing
+heavy."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "kinotamp"
+
+# What each package may import of kinotamp (besides itself). The leaves (errors, geometry,
+# stopwatch, fileio, config) import only other leaves; the table is the one in docs/ARCHITECTURE.md.
+LEAVES = {"errors", "geometry", "stopwatch", "fileio", "config"}
+ALLOWED = {
+    "model": set(),
+    "symbolic": {"model"},
+    "world": {"model"},
+    "motion": {"model", "world"},
+    "domains": {"model", "world", "motion", "symbolic"},
+    "guide": {"model", "world"},
+    "search": {"model", "symbolic", "world", "motion", "domains", "guide"},
+    "replay": {"model", "symbolic", "world", "motion", "domains", "search"},
+    "viz": {"model", "symbolic", "world", "motion", "domains", "search", "replay"},
+    "runfolder": set(),
+    "bench": {"model", "symbolic", "world", "motion", "domains", "guide", "search", "replay", "runfolder"},
+    "cli": {"model", "symbolic", "world", "motion", "domains", "guide", "search", "replay", "viz", "runfolder", "bench"},
+}
+
+HEAVY = ("mujoco", "mink", "ompl", "kstar_planner", "openai", "matplotlib", "imageio", "rerun", "PIL")
+
+
+def _unit(module: str) -> str:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else ""
+
+
+def _imports() -> list[tuple[str, str, str, int]]:
+    """(importing module, imported module, imported name or "", line) for every kinotamp import in
+    src/, wherever it stands (module level, inside a function, under TYPE_CHECKING)."""
+    out = []
+    for f in sorted(SRC.rglob("*.py")):
+        rel = f.relative_to(SRC.parent).with_suffix("")
+        mod = ".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts)
+        for node in ast.walk(ast.parse(f.read_text(), str(f))):
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                out += [(mod, node.module, a.name, node.lineno) for a in node.names]
+            elif isinstance(node, ast.Import):
+                out += [(mod, a.name, "", node.lineno) for a in node.names]
+    return [i for i in out if i[1] == "kinotamp" or i[1].startswith("kinotamp.")]
+
+
+def _graph() -> dict[str, set[str]]:
+    graph: dict[str, set[str]] = {}
+    for mod, target, _, _ in _imports():
+        a, b = _unit(mod), _unit(target)
+        if a and b and a != b:
+            graph.setdefault(a, set()).add(b)
+    return graph
+
+
+def test_the_import_walker_sees_the_imports():
+    graph = _graph()
+    assert {"model", "world", "motion"} <= graph["search"]  # the walker itself works
+    assert "model" in graph["guide"]
+
+
+def test_no_import_cycle_between_packages():
+    graph = _graph()
+    # strongly connected components (Tarjan); any with more than one package is a cycle
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    cycles: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                cycles.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    assert cycles == []
+
+
+def test_every_package_imports_only_the_layers_below_it():
+    wrong = []
+    for mod, target, _, line in _imports():
+        a, b = _unit(mod), _unit(target)
+        if not a or not b or a == b or b in LEAVES:
+            continue
+        if a in LEAVES:
+            wrong.append(f"{mod}:{line} imports {target} (a leaf imports only leaves)")
+        elif b not in ALLOWED.get(a, set()):
+            wrong.append(f"{mod}:{line} imports {target}")
+    assert wrong == []
+
+
+def test_the_table_of_layers_covers_every_package():
+    units = {p.stem if p.is_file() else p.name for p in SRC.iterdir()
+             if (p.suffix == ".py" and p.stem != "__init__") or (p.is_dir() and any(p.glob("*.py")))}  # fmt: skip
+    assert units == set(ALLOWED) | LEAVES
+
+
+def _private(name: str) -> bool:
+    return name.startswith("_") and not name.endswith("__")
+
+
+def test_no_private_name_is_imported_from_another_package():
+    wrong = [f"{mod}:{line} imports {target}.{name}" for mod, target, name, line in _imports()
+             if _unit(mod) != _unit(target) and (_private(name) or any(map(_private, target.split("."))))]
+    assert wrong == []
+
+
+@pytest.mark.parametrize("module", ["kinotamp", "kinotamp.config", "kinotamp.model", "kinotamp.errors"])
+def test_reading_a_configuration_or_the_model_loads_nothing_heavy(module):
+    code = (f"import sys, {module}; heavy = {HEAVY!r}; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy "
+            "or m.startswith(('kinotamp.motion', 'kinotamp.world', 'kinotamp.search', 'kinotamp.guide'))))")  # fmt: skip
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert p.stdout.strip() == "[]", p.stdout
+
+
+def test_the_model_imports_no_other_kinotamp_package():
+    assert _graph().get("model", set()) == set()
