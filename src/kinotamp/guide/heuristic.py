@@ -20,6 +20,9 @@ resumed.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
+from kinotamp.model.atoms import Atom
 from kinotamp.model.guide import Choice, GuideContext, GuideStats
 from kinotamp.model.tree import HybridNode
 from kinotamp.model.violations import Violation
@@ -35,14 +38,13 @@ def blockers(feedback: list[Violation], movable: frozenset[str]) -> set[str]:
     return out
 
 
-def stack_below(atoms, obj: str, movable: frozenset[str]) -> list[str]:
+def stack_below(atoms: Iterable[str], obj: str, movable: frozenset[str]) -> list[str]:
     """``obj`` and what it stands on, down to the bottom of its stack (``(on a b)`` atoms,
     movable supports only)."""
     below = {}
-    for a in atoms:
-        parts = a.strip("()").split()
-        if parts[0] == "on" and len(parts) == 3 and parts[2] in movable:
-            below[parts[1]] = parts[2]
+    for a in map(Atom.parse, atoms):
+        if a.pred == "on" and len(a.args) == 2 and a.args[1] in movable:
+            below[a.args[0]] = a.args[1]
     out = [obj]
     while obj in below and below[obj] not in out:
         obj = below[obj]
@@ -50,7 +52,7 @@ def stack_below(atoms, obj: str, movable: frozenset[str]) -> list[str]:
     return out
 
 
-def root(atoms, obj: str, movable: frozenset[str]) -> str:
+def root(atoms: Iterable[str], obj: str, movable: frozenset[str]) -> str:
     """The bottom of the stack ``obj`` stands in."""
     return stack_below(atoms, obj, movable)[-1]
 

@@ -10,6 +10,7 @@ parts are parsed once, where the atom is made (:meth:`Atom.parse`), and read as 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable
 
 __all__ = ["Atom", "atom_objects"]
@@ -35,10 +36,7 @@ class Atom(str):
         """The atom written ``text`` (``"(on a b)"``, spaces free); an :class:`Atom` is returned as is."""
         if isinstance(text, Atom):
             return text
-        parts = text.strip().removeprefix("(").removesuffix(")").split()
-        if not parts:
-            raise ValueError(f"not an atom: {text!r} (valid: '(pred arg ...)')")
-        return cls(parts[0], *parts[1:])
+        return _parse(text)
 
     def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError(f"Atom is immutable (tried to set {name!r})")
@@ -48,6 +46,15 @@ class Atom(str):
 
     def __repr__(self) -> str:
         return f"Atom({', '.join(repr(p) for p in (self.pred, *self.args))})"
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _parse(text: str) -> Atom:
+    """One parse per distinct text (states repeat the same atoms over and over)."""
+    parts = text.strip().removeprefix("(").removesuffix(")").split()
+    if not parts:
+        raise ValueError(f"not an atom: {text!r} (valid: '(pred arg ...)')")
+    return Atom(parts[0], *parts[1:])
 
 
 def atom_objects(atoms: Iterable[str]) -> tuple[str, ...]:

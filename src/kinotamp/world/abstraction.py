@@ -17,6 +17,7 @@ import math
 from collections.abc import Iterable
 from typing import Protocol
 
+from kinotamp.model.atoms import Atom
 from kinotamp.world.mujoco_world import World
 
 __all__ = [
@@ -116,7 +117,7 @@ def disagreement(
     preds = set(predicates)
 
     def keep(a: str) -> bool:
-        return a[1:].split(" ", 1)[0].rstrip(")") in preds
+        return Atom.parse(a).pred in preds
 
     obs = {a for a in observed if keep(a)}
     sym = {a for a in symbolic if keep(a)}
