@@ -10,7 +10,7 @@ and leave the world in the state the primitive ends in; each returns a :class:`R
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 
 import numpy as np
@@ -60,6 +60,29 @@ def _path_length(path: np.ndarray) -> float:
     return float(np.abs(np.diff(path, axis=0)).sum()) if len(path) > 1 else 0.0
 
 
+@dataclass(slots=True)
+class GoalFailures:
+    """Why goal samples of one refinement were refused: counts by kind and the first of each."""
+
+    counts: Counter[ViolationKind] = field(default_factory=Counter)
+    examples: dict[ViolationKind, Violation] = field(default_factory=dict)
+
+    def add(self, v: Violation) -> None:
+        """Count one refused sample."""
+        self.counts[v.kind] += 1
+        self.examples.setdefault(v.kind, v)
+
+    def summary(self) -> Violation | None:
+        """One violation for them all (a collision if any sample collided, else no IK), or None."""
+        if not self.counts:
+            return None
+        kind = ViolationKind.GOAL_IN_COLLISION if ViolationKind.GOAL_IN_COLLISION in self.counts else ViolationKind.NO_IK
+        v = self.examples[kind]
+        n = sum(self.counts.values())
+        counts = ", ".join(f"{k.label} x{c}" for k, c in self.counts.items())
+        return Violation(kind, f"{v.detail} [{n} samples: {counts}]", v.objects)
+
+
 class Refiner:
     """Refines picks and places in one world; reuses its checker and IK solver across calls."""
 
@@ -71,7 +94,6 @@ class Refiner:
         self.vel = np.array(world.robot.vel_limits)
         self.acc = np.array(world.robot.acc_limits)
         self.travel = HAND.finger_travel
-        self._last_goal_failure: Violation | None = None
 
     # -- shared pieces ------------------------------------------------------------------------
 
@@ -79,13 +101,12 @@ class Refiner:
         c = self.config
         return time_parameterise(path, self.vel, self.acc, c.control_dt, c.slow if slow else c.speed)
 
-    def _goal_configs(self, samples, seed_q, rng, ref: Refinement, clock: Stopwatch, carry=None, allow=(), after=None):
+    def _goal_configs(self, samples, seed_q, rng, ref: Refinement, clock: Stopwatch, failures: GoalFailures,
+                      carry=None, allow=(), after=None):  # fmt: skip
         """IK and collision checks of (pose, pre-pose, payload) samples, in order; yields the
-        (q_goal, q_pre, payload) that pass, and records why the others failed. ``after(q_goal,
-        q_pre, payload)`` checks what follows the goal (the lift, the back-off) and returns the
-        offending contact or None."""
-        failures: Counter = Counter()
-        examples: dict[ViolationKind, Violation] = {}
+        (q_goal, q_pre, payload) that pass, and adds why the others failed to ``failures``.
+        ``after(q_goal, q_pre, payload)`` checks what follows the goal (the lift, the back-off) and
+        returns the offending contact or None."""
         for pose, pre, payload in samples:
             clock.lap("sampling")
             r_pre = self.ik.solve(pre, seed_q, rng, self.config.ik_restarts)
@@ -94,8 +115,7 @@ class Refiner:
             if r_goal is None or not r_goal.converged:
                 which = "pre-pose" if r_goal is None else "pose"
                 err = r_pre.pos_error if r_goal is None else r_goal.pos_error
-                failures[ViolationKind.NO_IK] += 1
-                examples.setdefault(ViolationKind.NO_IK, Violation(ViolationKind.NO_IK,
+                failures.add(Violation(ViolationKind.NO_IK,
                     f"no IK solution for the {which} at {np.round((pre if r_goal is None else pose).pos, 3).tolist()} "
                     f"(closest {err * 100:.1f} cm away)", (ref.obj,)))  # fmt: skip
                 continue
@@ -115,21 +135,12 @@ class Refiner:
                 if hit2 is None:
                     r_goal, r_pre, hit = r_goal2, r_pre2, None
             if hit is not None:
-                failures[ViolationKind.GOAL_IN_COLLISION] += 1
-                examples.setdefault(ViolationKind.GOAL_IN_COLLISION, Violation(
+                failures.add(Violation(
                     ViolationKind.GOAL_IN_COLLISION, f"at the {ref.primitive} pose for {ref.obj}: {hit}",
                     tuple(x for x in (ref.obj, hit.a, hit.b) if x)))  # fmt: skip
                 continue
             yield r_goal.q, r_pre.q, payload
-        ref.params.setdefault("goal_failures", {k.value: v for k, v in failures.items()})
-        if failures:
-            kind = ViolationKind.GOAL_IN_COLLISION if ViolationKind.GOAL_IN_COLLISION in failures else ViolationKind.NO_IK
-            v = examples[kind]
-            n = sum(failures.values())
-            counts = ", ".join(f"{k.label} x{c}" for k, c in failures.items())
-            self._last_goal_failure = Violation(kind, f"{v.detail} [{n} samples: {counts}]", v.objects)
-        else:
-            self._last_goal_failure = None
+        ref.params.setdefault("goal_failures", {k.value: v for k, v in failures.counts.items()})
 
     def _goal_contact(self, q_goal, q_pre, payload, carry, allow, after):
         self.checker.set_query(carry, None if carry else payload.get("opening"), allow)
@@ -140,13 +151,14 @@ class Refiner:
             hit = after(q_goal, q_pre, payload)
         return hit
 
-    def _plan(self, start, goals, ref: Refinement, clock: Stopwatch, seed: int, hand,
-              keep_clear: str | None = None):
+    def _plan(self, start, goals, failures: GoalFailures, ref: Refinement, clock: Stopwatch, seed: int, hand,
+              keep_clear: str | None = None):  # fmt: skip
         """RRT-Connect from ``start`` to the first goal configuration it can reach. ``hand(payload)``
         gives the (carried object, finger opening) of the goal's motion exactly as it will be
         executed: the same value the segment is then built with. The path keeps
         ``PICK_CLEARANCE`` from the object ``keep_clear`` (the one about to be grasped: the hand
-        sweeping past it at speed must not brush it)."""
+        sweeping past it at speed must not brush it). Without a path: why, as a violation (the
+        goal ``failures`` when no goal configuration was left to plan to)."""
         last = None
         for k, (q_goal, q_pre, payload) in enumerate(goals):
             if k >= self.config.rrt_goals:
@@ -162,7 +174,7 @@ class Refiner:
         if last is not None:
             return Violation(ViolationKind.NO_MOTION_PLAN, f"to the {ref.primitive} of {ref.obj}: {last.reason}",
                              tuple(x for x in (ref.obj, *(() if last.contact is None else (last.contact.a, last.contact.b))) if x))  # fmt: skip
-        return self._last_goal_failure or Violation(
+        return failures.summary() or Violation(
             ViolationKind.NO_GOAL_SAMPLE, f"no {ref.primitive} pose for {ref.obj} could be sampled", (ref.obj,)
         )
 
@@ -206,8 +218,9 @@ class Refiner:
             return None, payload["opening"]
 
         start = w.arm_q
-        got = self._plan(start, self._goal_configs(samples(), start, rng, ref, clock, after=lift), ref, clock,
-                         int(rng.integers(1 << 30)), hand, keep_clear=obj)  # fmt: skip
+        failures = GoalFailures()
+        got = self._plan(start, self._goal_configs(samples(), start, rng, ref, clock, failures, after=lift), failures,
+                         ref, clock, int(rng.integers(1 << 30)), hand, keep_clear=obj)  # fmt: skip
         if isinstance(got, Violation):
             ref.violation = got
             return ref
@@ -285,9 +298,10 @@ class Refiner:
             return hit
 
         start = w.arm_q
-        got = self._plan(start, self._goal_configs(samples(), start, rng, ref, clock, carry=carry,
+        failures = GoalFailures()
+        got = self._plan(start, self._goal_configs(samples(), start, rng, ref, clock, failures, carry=carry,
                                                    allow=((obj, target.support_geom),), after=back_off),
-                         ref, clock, int(rng.integers(1 << 30)), lambda payload: (carry, None))  # fmt: skip
+                         failures, ref, clock, int(rng.integers(1 << 30)), lambda payload: (carry, None))  # fmt: skip
         if isinstance(got, Violation):
             if got.kind is ViolationKind.NO_GOAL_SAMPLE and blocked:
                 names = ", ".join(f"{n} (x{k})" for n, k in blocked.most_common())
