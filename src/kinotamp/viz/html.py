@@ -17,14 +17,17 @@ import base64
 import html
 import io
 import json
+from importlib import resources
 from pathlib import Path
+from string import Template
+from typing import Any
 
 import numpy as np
 
 from kinotamp.errors import KinoTampError
 from kinotamp.fileio import write_text_atomic
 
-__all__ = ["write_report", "graph_svg", "script_json", "OUTCOME_COLOURS"]
+__all__ = ["write_report", "render_template", "Markup", "graph_svg", "script_json", "OUTCOME_COLOURS"]
 
 OUTCOME_COLOURS = {
     "ok": "#2e9b4f", "no_goal_sample": "#8e6bbf", "goal_in_collision": "#e08a1e", "no_ik": "#c0392b",
@@ -54,6 +57,19 @@ def _load(run: Path, name: str) -> dict:
     if not isinstance(data, dict):
         raise KinoTampError(f"{p}: expected a JSON object, as 'kinotamp solve' writes")
     return data
+
+
+class Markup(str):
+    """HTML that is already safe (built here from escaped parts): :func:`render_template` puts it
+    into the page as it is. Every other value is escaped."""
+
+
+def render_template(name: str, **values: object) -> str:
+    """The package's template ``templates/<name>`` with each ``$key`` replaced by ``values[key]``:
+    HTML-escaped text, unless the value is :class:`Markup`. A placeholder without a value is an
+    error (``KeyError``), never left in the page."""
+    text = resources.files("kinotamp.viz").joinpath("templates").joinpath(name).read_text(encoding="utf-8")
+    return Template(text).substitute({k: v if isinstance(v, Markup) else _esc(v) for k, v in values.items()})
 
 
 def _esc(value) -> str:
@@ -118,37 +134,8 @@ def graph_svg(graph: dict, path_states: list[int], width: int = 900) -> str:
     return "".join(out)
 
 
-STYLE = """
-body{font-family:system-ui,sans-serif;margin:1.2em;color:#222} h1{font-size:1.4em} h2{font-size:1.15em;margin-top:1.4em}
-table{border-collapse:collapse} td,th{border:1px solid #ccc;padding:2px 6px;font-size:.9em} pre{background:#f6f6f6;padding:.5em;overflow:auto;max-height:20em}
-#layout{display:flex;gap:1em;align-items:flex-start} #treeview{flex:1 1 55%;max-height:80vh;overflow:auto;border:1px solid #ddd;padding:.4em}
-#details{flex:1 1 45%;position:sticky;top:0;border:1px solid #ddd;padding:.6em;min-height:10em} #details img{width:49%}
-ul.tree{list-style:none;padding-left:1.1em;margin:0} .tnode{margin:2px 0} .node-el{cursor:pointer;display:inline-flex;align-items:center;gap:.4em;padding:1px 3px;border-radius:3px}
-.node-el:hover{background:#eef} .node-el.sel{background:#cde} .node-el img{width:80px;height:60px;border:1px solid #999}
-.goal{font-weight:bold;color:#2e9b4f} .hidden{display:none} .edge{font-size:.8em;margin-left:1.2em} .sw{display:inline-block;width:.8em;height:.8em;border-radius:2px;margin-right:.3em;vertical-align:middle}
-summary{cursor:pointer}
-.bar{display:flex;height:1.2em;width:100%;max-width:60em;border:1px solid #999;margin:.3em 0} .bar div{height:100%;overflow:hidden;font-size:.75em;color:#fff;white-space:nowrap;padding-left:2px}
-#why{border:2px solid #d62728;padding:.6em;background:#fff6f6} #why h2{margin-top:0;color:#b00}
-#playerbox{display:flex;gap:1em;align-items:flex-start} #actions{max-height:22em;overflow:auto;margin:0} #actions li{cursor:pointer;padding:1px 4px}
-#actions li.now{background:#cde;font-weight:bold}
-"""
-
 STAGE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
                  "#bcbd22", "#17becf", "#aec7e8", "#ffbb78")
-
-PLAYER_SCRIPT = """
-(function(){
-  const v = document.getElementById('player'); if(!v) return;
-  const items = Array.from(document.querySelectorAll('#actions li'));
-  items.forEach(li => li.addEventListener('click', () => { v.currentTime = parseFloat(li.dataset.start); v.play(); }));
-  v.addEventListener('timeupdate', () => {
-    let cur = null;
-    items.forEach(li => { if(parseFloat(li.dataset.start) <= v.currentTime + 1e-3) cur = li; });
-    items.forEach(li => li.classList.toggle('now', li === cur));
-    const now = document.getElementById('now'); if(now) now.textContent = cur ? cur.dataset.action : '';
-  });
-})();
-"""
 
 
 def _stage_bar(stages: dict) -> str:
@@ -196,56 +183,9 @@ def _player(run: Path, sol: dict) -> str:
             f'<ol id="actions">{"".join(items)}</ol></div>'
             "<p>The continuous replay of the plan in a fresh simulated world; click an action to jump to it.</p>")
 
-SCRIPT = """
-function show(name){
-  const n = NODES[name]; if(!n) return;
-  document.querySelectorAll('.node-el.sel').forEach(e=>e.classList.remove('sel'));
-  const el = document.getElementById('node-'+name); if(el) el.classList.add('sel');
-  const d = document.getElementById('details');
-  // everything from the run folder goes through esc(): it is text, never markup
-  let h = '<h3>'+esc(name)+(n.goal?' (goal)':'')+'</h3>'
-    + '<div class="action">action: <b>'+esc(n.action||'(root)')+'</b></div>';
-  h += '<div>'+n.views.map((v,i)=>'<img class="view" alt="'+esc(VIEWS[i])+'" title="'+esc(VIEWS[i])
-    + '" src="'+esc(v)+'">').join('')+'</div>';
-  if(n.params) h += '<details><summary>sampled parameters</summary><pre>'
-    + esc(JSON.stringify(n.params,null,1))+'</pre></details>';
-  if(n.notes.length) h += '<div><b>guide</b><ul>'+n.notes.map(t=>'<li>'+esc(t)+'</li>').join('')+'</ul></div>';
-  if(n.edges.length) h += '<div><b>refinements tried here</b><ul>'+n.edges.map(e=>
-    '<li><span class="sw" style="background:'+esc(e.colour)+'"></span>'+esc(e.action)
-    + ' (round '+esc(e.round)+'): '+esc(e.text)+'</li>').join('')+'</ul></div>';
-  d.innerHTML = h;
-}
-function esc(t){
-  return String(t).replace(/&/g,'&amp;').replace(/</g,'&lt;').replace(/>/g,'&gt;')
-    .replace(/"/g,'&quot;').replace(/'/g,'&#39;');
-}
-function search(q){
-  q = q.trim().toLowerCase();
-  document.querySelectorAll('.tnode').forEach(li=>{
-    const hit = !q || li.dataset.name.toLowerCase()===q || li.dataset.action.toLowerCase().includes(q);
-    li.querySelector('.node-el').style.outline = (q && hit) ? '2px solid #d62728' : '';
-    if(q && hit){ let p = li.parentElement; while(p){ if(p.tagName==='DETAILS') p.open = true; p = p.parentElement; } }
-  });
-}
-function expandAll(open){ document.querySelectorAll('#treeview details').forEach(d=>d.open=open); }
-"""
 
-
-def write_report(run: str | Path, out: str | Path | None = None, progress=None) -> Path:
-    """Write ``run/report.html`` (or ``out``) for a finished solve run; returns its path."""
-    import kinotamp.world  # noqa: F401  (MUJOCO_GL before MuJoCo)
-    from kinotamp.viz.state import pose_world
-    from kinotamp.world.mujoco_world import World
-    from kinotamp.world.render import VIEWS, Renderer, composite
-    from kinotamp.world.scene import load_scene
-
-    run = Path(run)
-    tree = _load(run, "tree.json")["nodes"]
-    sol = _load(run, "solution.json")
-    stats = _load(run, "stats.json")
-    graph = _load(run, "graph.json")
-    scene = load_scene(run / "scene.json")
-    world = World(scene)
+def _path_ids(tree: list[dict], sol: dict) -> list[int]:
+    """The node ids from the root to the plan's last node (the root alone without a plan)."""
     by_id = {n["id"]: n for n in tree}
     final_name = sol["actions"][-1]["node"] if sol["actions"] else "h0"
     path_ids = []
@@ -253,8 +193,15 @@ def write_report(run: str | Path, out: str | Path | None = None, progress=None) 
     while nid is not None:
         path_ids.append(nid)
         nid = by_id[nid]["parent"]
-    path_ids.reverse()
-    on_path = set(path_ids)
+    return path_ids[::-1]
+
+
+def _node_data(world: Any, tree: list[dict], progress=None) -> dict[str, dict]:
+    """Per node: its action, parameters, notes, edges (with outcome colours) and its views
+    rendered again from its continuous state, as data URLs."""
+    from kinotamp.viz.state import pose_world
+    from kinotamp.world.render import VIEWS, Renderer, composite
+
     data = {}
     with Renderer(world, 320, 240) as r:
         for k, n in enumerate(tree):
@@ -274,6 +221,13 @@ def write_report(run: str | Path, out: str | Path | None = None, progress=None) 
             }  # fmt: skip
             if progress is not None:
                 progress(k + 1, len(tree))
+    return data
+
+
+def _tree_html(tree: list[dict], data: dict[str, dict], on_path: set[int]) -> str:
+    """The hybrid tree as nested lists: a chain of only children is one flat run of items, the
+    tree indents where it branches, and the branches on the plan's path start open."""
+    by_id = {n["id"]: n for n in tree}
 
     def li(n: dict) -> str:
         d = data[n["name"]]
@@ -294,80 +248,98 @@ def write_report(run: str | Path, out: str | Path | None = None, progress=None) 
         return f'<li {attrs}><details{opened}><summary>{head}</summary><ul class="tree">{kids}</ul></details></li>'
 
     def chain(n: dict) -> str:
-        """A node and its only-child descendants as one flat run of items (no staircase): the tree
-        indents only where it branches."""
         out = [li(n)]
         while len(n["children"]) == 1:
             n = by_id[n["children"][0]]
             out.append(li(n))
         return "".join(out)
 
-    legend = " ".join(f'<span class="sw" style="background:{c}"></span>{k.replace("_", " ")}' for k, c in OUTCOME_COLOURS.items())
-    plan_rows = "".join(
+    return chain(by_id[0])
+
+
+def _plan_rows(sol: dict) -> str:
+    return "".join(
         f"<tr><td>{_num(a['index'] + 1 if isinstance(a['index'], int) else a['index'], 'd')}</td>"
         f"<td>{_esc(a['action'])}</td><td>{_esc(a['node'])}</td>"
         f"<td>{_num(a['sim_seconds'], '.2f')}</td><td>{_num(a['motion_cost'], '.2f')}</td>"
         f"<td>{_num(sum(s['trajectory']['duration'] for s in a.get('segments', [])), '.2f')}</td></tr>"
         for a in sol["actions"]
     )  # fmt: skip
-    stage_rows = "".join(
-        f"<tr><td>{_esc(k)}</td><td>{_num(v, '.3f')}</td></tr>" for k, v in stats["stages_s"].items()
-    )
-    pose_world(world, by_id[path_ids[-1]]["continuous_state"])
-    with Renderer(world, 320, 240) as r:
-        final = composite(r.views())
-    domain_text = (run / "domain.pddl").read_text(encoding="utf-8") if (run / "domain.pddl").is_file() else ""
-    problem_text = (run / "problem.pddl").read_text(encoding="utf-8") if (run / "problem.pddl").is_file() else ""
-    path_states = [by_id[i]["discrete_state"]["graph_node"] for i in path_ids]
-    from kinotamp.search.explain import explain
 
-    why = stats.get("why") or explain({"nodes": tree}, graph, stats, scene.to_dict(), str(stats.get("status", "")))
-    why_html = _why_section(why) if sol["status"] != "solved" else ""
+
+def _violation_rows(why: dict) -> str:
+    """Violations by kind, with the actions that caused most of each."""
     by_kind: dict = {}
     for f in why["failures"]:
         for k, c in f["kinds"].items():
             by_kind.setdefault(k, []).append((c, f["action"]))
-    violation_rows = "".join(
+    return "".join(
         f"<tr><td>{_esc(k)}</td><td>{sum(c for c, _ in v)}</td><td>"
         + _esc(", ".join(f"{a} x{c}" for c, a in sorted(v, reverse=True)[:3])) + "</td></tr>"
         for k, v in sorted(by_kind.items(), key=lambda kv: -sum(c for c, _ in kv[1]))
-    ) or "<tr><td colspan=3>none</td></tr>"
-    rep = (run / "replay.json")
-    replay_note = ""
-    if rep.is_file():
-        try:
-            ok = json.loads(rep.read_text(encoding="utf-8")).get("ok")
-            replay_note = "; replay in a fresh world: " + ("passed" if ok else "FAILED")
-        except (OSError, ValueError):
-            replay_note = ""
-    page = f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>kinotamp: {_esc(sol['problem'])}</title>
-<style>{STYLE}</style></head>
-<body>
-<h1>kinotamp: {_esc(sol['problem'])} ({_esc(sol['domain'])}, {_esc(sol['robot'])}): {_esc(sol['status'])}</h1>
-<section id="summary"><p><b>{_esc(sol['status'])}</b>: {len(sol['actions'])} actions; {_esc(stats['nodes'])} tree nodes,
-{_esc(stats['refinements'])} refinements ({_esc(stats['feasible_refinements'])} feasible), {_esc(stats['retries'])} retries,
-{_esc(stats['backtracks'])} backtracks; {_num(stats['wall_s'], '.1f')} s{replay_note}.</p>
-<p>Time by stage:</p>{_stage_bar(stats['stages_s'])}
-<table id="violations"><tr><th>violation</th><th>count</th><th>actions that caused most</th></tr>{violation_rows}</table></section>
-{why_html}
-<h2>Plan</h2>{_player(run, sol)}
-<h2>Problem</h2><details><summary>domain and problem PDDL</summary>
-<pre>{_esc(domain_text)}</pre><pre>{_esc(problem_text)}</pre></details>
-<h2>Final state</h2><img alt="final views" src="{_jpeg(final)}">
-<h2>Discrete state graph</h2><p>Initial state on the left, goal (green) on the right; the plan's states and actions in red.</p>{graph_svg(graph, path_states)}
-<h2>Hybrid tree</h2><p>Click a node for its four views, action, parameters and the guide's words. A chain of
-actions is one column; the tree indents where it branches (a node with several children). Refinements: {legend}</p>
-<p><input id="search" placeholder="search: node name or action" oninput="search(this.value)" size="40">
-<button onclick="expandAll(true)">expand all</button> <button onclick="expandAll(false)">collapse all</button></p>
-<div id="layout"><div id="treeview"><ul class="tree">{chain(by_id[0])}</ul></div><div id="details">Click a node.</div></div>
-<h2>Plan, action by action</h2><table><tr><th>#</th><th>action</th><th>node</th><th>simulated s</th><th>motion cost (rad)</th><th>trajectory s</th></tr>{plan_rows}</table>
-<h2>Time by stage</h2><table><tr><th>stage</th><th>s</th></tr>{stage_rows}</table>
-<script>const VIEWS = {script_json(list(VIEWS))};
-const NODES = {script_json({k: {kk: vv for kk, vv in v.items() if kk != "thumb"} for k, v in data.items()})};
-{SCRIPT}{PLAYER_SCRIPT}</script>
-</body></html>
-"""
+    ) or "<tr><td colspan=3>none</td></tr>"  # fmt: skip
+
+
+def _replay_note(run: Path) -> str:
+    rep = run / "replay.json"
+    if not rep.is_file():
+        return ""
+    try:
+        ok = json.loads(rep.read_text(encoding="utf-8")).get("ok")
+    except (OSError, ValueError):
+        return ""
+    return "; replay in a fresh world: " + ("passed" if ok else "FAILED")
+
+
+def _text(run: Path, name: str) -> str:
+    return (run / name).read_text(encoding="utf-8") if (run / name).is_file() else ""
+
+
+def write_report(run: str | Path, out: str | Path | None = None, progress=None) -> Path:
+    """Write ``run/report.html`` (or ``out``) for a finished solve run; returns its path.
+
+    The page is ``templates/report.html`` filled with escaped text and with markup built here from
+    escaped parts (:func:`render_template`)."""
+    import kinotamp.world  # noqa: F401  (MUJOCO_GL before MuJoCo)
+    from kinotamp.search.explain import explain
+    from kinotamp.viz.state import pose_world
+    from kinotamp.world.mujoco_world import World
+    from kinotamp.world.render import VIEWS, Renderer, composite
+    from kinotamp.world.scene import load_scene
+
+    run = Path(run)
+    tree = _load(run, "tree.json")["nodes"]
+    sol = _load(run, "solution.json")
+    stats = _load(run, "stats.json")
+    graph = _load(run, "graph.json")
+    scene = load_scene(run / "scene.json")
+    world = World(scene)
+    by_id = {n["id"]: n for n in tree}
+    path_ids = _path_ids(tree, sol)
+    data = _node_data(world, tree, progress)
+    pose_world(world, by_id[path_ids[-1]]["continuous_state"])
+    with Renderer(world, 320, 240) as r:
+        final = composite(r.views())
+    why = stats.get("why") or explain({"nodes": tree}, graph, stats, scene.to_dict(), str(stats.get("status", "")))
+    legend = " ".join(f'<span class="sw" style="background:{c}"></span>{k.replace("_", " ")}'
+                      for k, c in OUTCOME_COLOURS.items())  # fmt: skip
+    nodes_json = script_json({k: {kk: vv for kk, vv in v.items() if kk != "thumb"} for k, v in data.items()})
+    page = render_template(
+        "report.html",
+        problem=sol["problem"], domain=sol["domain"], robot=sol["robot"], status=sol["status"],
+        actions=len(sol["actions"]), nodes=stats["nodes"], refinements=stats["refinements"],
+        feasible=stats["feasible_refinements"], retries=stats["retries"], backtracks=stats["backtracks"],
+        wall=Markup(_num(stats["wall_s"], ".1f")), replay_note=_replay_note(run),
+        stage_bar=Markup(_stage_bar(stats["stages_s"])), violation_rows=Markup(_violation_rows(why)),
+        why=Markup(_why_section(why) if sol["status"] != "solved" else ""), player=Markup(_player(run, sol)),
+        domain_text=_text(run, "domain.pddl"), problem_text=_text(run, "problem.pddl"),
+        final_image=Markup(_jpeg(final)),
+        graph=Markup(graph_svg(graph, [by_id[i]["discrete_state"]["graph_node"] for i in path_ids])),
+        legend=Markup(legend), tree=Markup(_tree_html(tree, data, set(path_ids))), plan_rows=Markup(_plan_rows(sol)),
+        stage_rows=Markup("".join(f"<tr><td>{_esc(k)}</td><td>{_num(v, '.3f')}</td></tr>"
+                                  for k, v in stats["stages_s"].items())),
+        views_json=Markup(script_json(list(VIEWS))), nodes_json=Markup(nodes_json),
+    )  # fmt: skip
     out = Path(out) if out is not None else run / "report.html"
     write_text_atomic(out, page)
     return out
