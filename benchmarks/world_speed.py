@@ -17,6 +17,7 @@ from kinotamp.domains import DOMAINS  # isort: skip  (kinotamp.world picks MUJOC
 from kinotamp.world import build_world  # isort: skip
 
 import mujoco
+
 from kinotamp.domains.registry import build_scene_for
 from kinotamp.world.render import Renderer
 

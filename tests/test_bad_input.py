@@ -12,7 +12,7 @@ import pytest
 from kinotamp.cli import ExitCode, main
 from kinotamp.domains import DOMAINS
 from kinotamp.errors import PDDLError
-from kinotamp.symbolic.pddl import load_task, parse_domain, parse_problem
+from kinotamp.symbolic.pddl import load_task, parse_domain
 
 BAD = Path(__file__).parent / "bad_pddl"
 

@@ -12,9 +12,8 @@ import typing
 
 import pytest
 
-from kinotamp.config import OPENAI_BASE_URL, PAPER_MODEL, PlannerConfig, VLMConfig
+from kinotamp.config import OPENAI_BASE_URL, PAPER_MODEL, MotionConfig, PlannerConfig, VLMConfig
 from kinotamp.errors import ConfigError, GuideError
-from kinotamp.config import MotionConfig
 
 KINOTAMP = [sys.executable, "-m", "kinotamp.cli"]
 

@@ -14,8 +14,8 @@ from hypothesis import strategies as st
 from kinotamp.domains import DOMAINS
 from kinotamp.domains.registry import build_scene_for
 from kinotamp.geometry import Pose, rotation_angle
-from kinotamp.motion.collision import CollisionChecker
 from kinotamp.model.violations import ViolationKind
+from kinotamp.motion.collision import CollisionChecker
 from kinotamp.motion.ik import POS_TOL, ROT_TOL, IKSolver
 from kinotamp.motion.placements import PlaceTarget, sample_placement, table_area
 from kinotamp.motion.refine import Primitive, PrimitiveKind, Refiner

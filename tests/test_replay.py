@@ -265,8 +265,8 @@ def test_a_transit_through_the_table_is_an_unplanned_contact(bw_run):
 @pytest.mark.slow
 def test_a_neighbour_knocked_by_a_transfer_is_caught(bw_run):
     """The first put-down's transfer dips the carried block into the top of another block."""
-    from kinotamp.motion.collision import Carry
     from kinotamp.geometry import Pose
+    from kinotamp.motion.collision import Carry
 
     files = _files(bw_run)
     sol = files.solution

@@ -12,8 +12,8 @@ from kinotamp.domains import DOMAINS
 from kinotamp.domains.registry import build_scene_for, get_binding
 from kinotamp.errors import ConfigError, GuideError, SceneError
 from kinotamp.guide.vlm import VLMGuide
-from kinotamp.search.planner import Planner, SolveStatus, solve
 from kinotamp.model.tree import HybridTree
+from kinotamp.search.planner import Planner, SolveStatus, solve
 from kinotamp.symbolic.pddl import load_task
 from kinotamp.world import build_world
 from vlm_server import ScriptedVLM
@@ -210,11 +210,11 @@ def test_vlm_backtrack_prompt_names_a_candidate(tmp_path):
 
 
 def test_heuristic_backtrack_undoes_the_move_of_the_blockers_root_not_a_stack_onto_it():
-    from kinotamp.model.guide import GuideContext
     from kinotamp.guide.heuristic import HeuristicGuide
+    from kinotamp.model.guide import GuideContext
+    from kinotamp.model.tree import HybridNode
     from kinotamp.model.violations import Violation, ViolationKind
     from kinotamp.motion.refine import Refinement
-    from kinotamp.model.tree import HybridNode
 
     tree = HybridTree()
     steps = [(None, None, "none"), ("putdown blue", "blue", "place"), ("pickup teal", "teal", "pick"),
@@ -233,11 +233,11 @@ def test_heuristic_backtrack_undoes_the_move_of_the_blockers_root_not_a_stack_on
 
 
 def test_heuristic_backtrack_defers_the_action_that_built_up_an_unmoved_stack():
-    from kinotamp.model.guide import GuideContext
     from kinotamp.guide.heuristic import HeuristicGuide
+    from kinotamp.model.guide import GuideContext
+    from kinotamp.model.tree import HybridNode
     from kinotamp.model.violations import Violation, ViolationKind
     from kinotamp.motion.refine import Refinement
-    from kinotamp.model.tree import HybridNode
 
     # grey stands where the scene put it; navy went onto it, and the tall stack is in the way
     atoms = frozenset({"(on-table grey)", "(on navy grey)", "(holding blue)"})

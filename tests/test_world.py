@@ -11,7 +11,7 @@ from kinotamp.domains.kitchen import binding as k_binding
 from kinotamp.domains.registry import build_scene_for
 from kinotamp.errors import SceneError
 from kinotamp.symbolic.pddl import ground, parse_domain, parse_problem
-from kinotamp.world import Box, Scene, build_world, load_scene
+from kinotamp.world import build_world, load_scene
 from kinotamp.world.abstraction import consistent, disagreement
 from kinotamp.world.render import VIEWS, Renderer, composite
 

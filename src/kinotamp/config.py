@@ -46,7 +46,7 @@ PAPER_MODEL = "gpt-4o"  # the model the paper used
 class _Range:
     """A condition on a value of the right type and how to say it ("at least 1")."""
 
-    test: Callable[[object], bool]
+    test: Callable[[typing.Any], bool]  # called with a value of the field's type
     text: str
 
 
@@ -185,7 +185,7 @@ def _ranges(klass: type) -> dict[str, _Range | None]:
 
 def _validate(obj: object, prefix: str) -> None:
     """Check every field of a constructed config; the message names ``prefix + field``."""
-    klass = type(obj)
+    klass: type = type(obj)
     hints = _hints(klass)
     for name, rng in _ranges(klass).items():
         why = _check_value(prefix + name, getattr(obj, name), hints[name], rng)
@@ -237,7 +237,7 @@ class VLMConfig:
     def has_endpoint(self) -> bool:
         """Whether a model can be asked (after :meth:`resolved`): a base URL and a model, and an
         API key where the base URL is the official endpoint (which refuses requests without one)."""
-        official = bool(self.base_url) and self.base_url.rstrip("/") == OPENAI_BASE_URL
+        official = self.base_url is not None and self.base_url.rstrip("/") == OPENAI_BASE_URL
         return bool(self.base_url and self.model) and (bool(self.api_key) or not official)
 
 
@@ -333,7 +333,7 @@ class PlannerConfig:
                 if isinstance(v, Mapping):
                     raise ConfigError(
                         f"{where}: {path}{k} is a table, expected {_type_text(hints[k]) or 'a value'}"
-                        + (f" ({ranges[k].text})" if ranges[k] else "")
+                        + (f" ({rng.text})" if (rng := ranges[k]) is not None else "")
                     )
                 why = _check_value(path + k, v, hints[k], ranges[k])
                 if why:

@@ -44,9 +44,9 @@ def mat_to_quat(r: np.ndarray) -> np.ndarray:
     else:
         s = 2 * math.sqrt(1 + r[2, 2] - r[0, 0] - r[1, 1])
         q = [(r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, s / 4]
-    q = np.array(q)
-    q /= np.linalg.norm(q)
-    return q if q[0] >= 0 else -q
+    qa = np.array(q)
+    qa /= np.linalg.norm(qa)
+    return qa if qa[0] >= 0 else -qa
 
 
 def rot_z(angle: float) -> np.ndarray:

@@ -30,6 +30,7 @@ from kinotamp.errors import KinoTampError
 from kinotamp.model.refinement import Trajectory
 from kinotamp.model.violations import ExecutionCause, Violation, ViolationKind
 from kinotamp.motion.execute import SETTLE_S, Segment, Watch, check_pick, check_place, run, settle
+from kinotamp.symbolic.pddl import Task
 from kinotamp.world.abstraction import consistent
 from kinotamp.world.mujoco_world import World
 from kinotamp.world.scene import Scene
@@ -173,7 +174,7 @@ class RunFiles:
     """What a replay needs from a run folder."""
 
     scene: Scene
-    task: object  # kinotamp.symbolic.pddl.Task
+    task: Task
     solution: dict
     folder: Path
 
@@ -181,7 +182,7 @@ class RunFiles:
 def load_run(run: str | Path) -> RunFiles:
     """Read ``run/{scene.json, domain.pddl, problem.pddl, solution.json}`` and check that they
     belong together; every problem is a :class:`ReplayError` naming the file and the field."""
-    from kinotamp.symbolic.pddl import load_task
+    from kinotamp.symbolic.pddl import load_task  # noqa: F811
     from kinotamp.world.scene import load_scene
 
     run = Path(run)

@@ -179,8 +179,10 @@ class _Refining:
             self.feasible += 1
             self.last = out.refinement
             return nxt, out.snapshot, None
-        self.violations[out.refinement.violation.kind.value] += 1
-        return None, None, out.refinement.violation
+        violation = out.refinement.violation
+        assert violation is not None  # not ok
+        self.violations[violation.kind.value] += 1
+        return None, None, violation
 
     def solution(self, steps: list) -> dict:
         """The ``solution.json`` document of the plan ``steps`` ((action, Refinement) pairs), in the
@@ -201,7 +203,7 @@ class _Refining:
     def result(self, success: bool, status: str, retries: int, backtracks: int, actions: int,
                guide_calls: int, detail: str = "", steps: list | None = None) -> MethodResult:  # fmt: skip
         """The counts of :class:`MethodResult`, with a stats.json (and solution.json if solved)."""
-        sol = self.solution(steps) if success else None
+        sol = self.solution(steps) if success and steps is not None else None
         res = MethodResult(success, status, self.elapsed(), 1 + self.feasible, retries, backtracks,
                            actions, self.violations, self.stages, guide_calls, detail, sol,
                            self.refinements)  # fmt: skip
@@ -278,8 +280,8 @@ def _llm3(domain_file, problem_file, scene, pcfg: PlannerConfig, vlm: VLMConfig,
 
     cfg = vlm.resolved()
     missing = endpoint_missing(cfg)
-    if missing:
-        raise GuideError(f"llm3: {missing}")
+    if missing or cfg.model is None:
+        raise GuideError(f"llm3: {missing or 'no model'}")
     from openai import OpenAI
 
     client = OpenAI(base_url=cfg.base_url, api_key=cfg.api_key or "not-needed", timeout=cfg.timeout, max_retries=0)

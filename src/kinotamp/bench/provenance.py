@@ -83,6 +83,6 @@ def provenance() -> dict:
 def config_hash(config) -> str:
     """The first 16 hex digits of the SHA-256 of a frozen configuration (a dataclass, nested ones
     included) as sorted JSON; equal configurations give equal hashes on every machine."""
-    data = dataclasses.asdict(config) if dataclasses.is_dataclass(config) else config
+    data = dataclasses.asdict(config) if dataclasses.is_dataclass(config) and not isinstance(config, type) else config
     text = json.dumps(data, sort_keys=True, default=str, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]

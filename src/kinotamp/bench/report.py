@@ -110,7 +110,7 @@ def _time(t: float) -> str:
 
 def _spread_cell(c: Cell) -> str:
     text = f"{c.successes}/{c.runs}"
-    if c.times:
+    if c.times and c.iqr is not None and c.median is not None:
         q1, q3 = c.iqr
         text += f", {_time(c.median)} [{q1:.1f}-{q3:.1f}]"
     if c.failures:
@@ -226,9 +226,10 @@ def plot(rows: list[dict], path: str | Path, paper: dict | None = None) -> Path:
                 t = s[(m, d, n)].times
                 axes[1][j].plot([n + off] * len(t), t, ".", color=line.get_color(), alpha=0.3, markersize=4)
             if timed:
-                med = [s[(m, d, n)].median for n in timed]
-                lo = [s[(m, d, n)].median - s[(m, d, n)].iqr[0] for n in timed]
-                hi = [s[(m, d, n)].iqr[1] - s[(m, d, n)].median for n in timed]
+                med = [float(s[(m, d, n)].median or 0.0) for n in timed]
+                iqr = [s[(m, d, n)].iqr or (0.0, 0.0) for n in timed]
+                lo = [md - q[0] for md, q in zip(med, iqr)]
+                hi = [q[1] - md for md, q in zip(med, iqr)]
                 axes[1][j].errorbar([n + off for n in timed], med, yerr=[lo, hi], fmt="o-", capsize=3,
                                     color=line.get_color(), label=f"kinotamp {m} (median, IQR)")  # fmt: skip
         if paper:

@@ -230,7 +230,7 @@ def run_benchmark(
             row = {"domain": inst.domain, "n": inst.n, "instance": inst.name, "seed": inst.seed,
                    "method": spec.method, "timeout_s": spec.timeout, "executor": executor.name}  # fmt: skip
             row.update({k: v for k, v in res.row.items() if k in COLUMNS and k not in row})
-            row["planning_time_s"] = round(float(row.get("planning_time_s", 0.0)), 3)
+            row["planning_time_s"] = round(float(row.get("planning_time_s", 0.0)), 3)  # type: ignore[arg-type]
             try:
                 _keep_run(folder, res.files)
                 row["run_dir"] = str(folder.relative_to(out)) if res.files else ""

@@ -22,7 +22,7 @@ class BFSGuide:
 
     def choose_successor(self, ctx: GuideContext, node: HybridNode, children: list[HybridNode]) -> Choice:
         self.stats.calls += 1
-        first_at = {}
+        first_at: dict[int, int] = {}
         for n in ctx.tree.nodes:
             first_at.setdefault(n.state, n.id)
         for c in children:

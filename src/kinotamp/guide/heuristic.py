@@ -87,14 +87,14 @@ class HeuristicGuide:
         for conflict in (block, moving):
             roots = {root(stuck.atoms, o, ctx.movable) for o in conflict}
             n = latest_move(roots)
-            if n is not None:
+            if n is not None and n.parent is not None:
                 p = ctx.tree[n.parent]
                 return Choice(p.id, f"{p.name}: undo '{n.action}', the latest move of {moved_object(n)}, "
                                     f"under {', '.join(sorted(conflict))} (in conflict)")  # fmt: skip
             if conflict is block:
                 stacked = set().union(*(stack_below(stuck.atoms, o, ctx.movable) for o in block))
                 n = latest_move(stacked)
-                if n is not None:
+                if n is not None and n.parent is not None and n.action is not None:
                     p = ctx.tree[n.parent]
                     return Choice(p.id, f"{p.name}: undo '{n.action}' and try it last: it built up the stack of "
                                         f"{', '.join(sorted(block))} (in conflict), whose bottom has not moved",

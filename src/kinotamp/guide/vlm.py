@@ -24,7 +24,9 @@ import io
 import json
 import re
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 
@@ -45,6 +47,8 @@ SYSTEM = (
     "simulator. Look at the images and pick the option most likely to lead to the goal. Answer with one "
     "JSON object and nothing else."
 )
+
+T = TypeVar("T")  # what a validated answer is (a child's index, a node)
 
 
 def _png_data_url(image: np.ndarray) -> str:
@@ -158,11 +162,11 @@ class VLMGuide:
             write_text_atomic(path, json.dumps({"request_sha256": path.stem, "model": self.model, "answer": answer}))
         return answer
 
-    def _decide(self, kind: str, messages: list[dict], validate, ctx: GuideContext | None = None
-                ) -> tuple[object, str] | None:  # fmt: skip
+    def _decide(self, kind: str, messages: list[dict], validate: Callable[[dict], T],
+                ctx: GuideContext | None = None) -> tuple[T, str] | None:  # fmt: skip
         """Ask, validate, retry with the error, all within ``ctx``'s deadline; None when every try
         failed or the time ran out."""
-        for attempt in range(self.config.retries + 1):
+        for _attempt in range(self.config.retries + 1):
             left = None if ctx is None else ctx.time_left()
             if left is not None and left < MIN_REQUEST_S:
                 self.stats.errors.append(f"{kind}: the search's time is up ({max(left, 0.0):.1f} s left), "
@@ -207,7 +211,7 @@ class VLMGuide:
                 raise ValueError(f"'choice' must be an integer from 0 to {len(children) - 1}, got {_short(i)}")
             return i
 
-        messages = [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}]
+        messages: list[dict] = [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}]
         got = self._decide("successor", messages, validate, ctx)
         if got is None:
             return self._fallback("successor", node, self.fallback.choose_successor(ctx, node, children))
@@ -240,7 +244,7 @@ class VLMGuide:
                 raise ValueError(f"'node' must name one of the listed nodes, got {_short(name)}")
             return names[name]
 
-        messages = [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}]
+        messages: list[dict] = [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}]
         got = self._decide("backtrack", messages, validate, ctx)
         if got is None:
             return self._fallback("backtrack", stuck, self.fallback.choose_backtrack(ctx, stuck, candidates, feedback))

@@ -82,7 +82,7 @@ class Refinement:
     def to_dict(self, trajectories: bool = True, timings: bool = False) -> dict:
         """Plain data; wall-clock ``timings`` are left out by default so that the same seed gives
         the same document."""
-        out = {
+        out: dict[str, object] = {
             "primitive": self.primitive, "object": self.obj, "params": self.params,
             "violation": None if self.violation is None else self.violation.to_dict(),
             "sim_seconds": round(self.sim_seconds, 4), "motion_cost": round(self.motion_cost, 4),

@@ -73,7 +73,7 @@ class Violation:
         return f"{self.kind.label}: {self.detail}"
 
     def to_dict(self) -> dict:
-        out = {"kind": self.kind.value, "detail": self.detail, "objects": list(self.objects)}
+        out: dict[str, object] = {"kind": self.kind.value, "detail": self.detail, "objects": list(self.objects)}
         if self.cause is not None:
             out["cause"] = self.cause.value
         if self.where:

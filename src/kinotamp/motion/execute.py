@@ -134,7 +134,7 @@ class _Monitor:
         pads_ok = seg is not None and (seg.label in PAD_SEGMENTS or (seg.label == "settle" and carrying))
         if pads_ok:
             lut[_PAD, _HANDLED] = lut[_HANDLED, _PAD] = False
-        if carrying:
+        if seg is not None and carrying:
             for other in (_PASSIVE, _PICK_SUPPORT, _PLACE_SUPPORT):
                 lut[_HANDLED, other] = lut[other, _HANDLED] = True
             if seg.label == "lift":
@@ -142,7 +142,8 @@ class _Monitor:
             if seg.label == "descend":
                 lut[_HANDLED, _PLACE_SUPPORT] = lut[_PLACE_SUPPORT, _HANDLED] = False
         self.lut = lut
-        if seg is not None and seg.label == "release" and self.watch.place_support is not None and not len(self.placed_idx):
+        if (seg is not None and seg.label == "release" and self.watch.place_support is not None
+                and self.watch.obj is not None and not len(self.placed_idx)):  # fmt: skip
             a = self.world.object_qpos[self.watch.obj]
             self.placed_idx = np.arange(a, a + 3)
             self.placed_at = self.world.data.qpos[self.placed_idx].copy()

@@ -95,7 +95,7 @@ class IKSolver:
         """A configuration whose tool frame is ``target``: from ``seed_q``, home, then random starts."""
         self.calls += 1
         starts = [np.asarray(seed_q, float), self.home]
-        best = None
+        best: tuple[np.ndarray, float, float] | None = None
         iters = 0
         for k in range(restarts + 2):
             q0 = starts[k] if k < len(starts) else rng.uniform(self.limits[:, 0], self.limits[:, 1])
@@ -108,5 +108,6 @@ class IKSolver:
                 within = np.all(q >= self.limits[:, 0] - 1e-6) and np.all(q <= self.limits[:, 1] + 1e-6)
                 if within:
                     return IKResult(q, pe, re, True, k, iters)
+        assert best is not None  # restarts + 2 >= 2 tries
         q, pe, re = best
         return IKResult(q, pe, re, False, restarts, iters)

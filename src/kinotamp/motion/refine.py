@@ -182,7 +182,7 @@ class Refiner:
         """Refine and execute one primitive from the world's current state."""
         if primitive.kind is PrimitiveKind.PICK:
             return self.pick(primitive.obj, rng, primitive.support, primitive.approaches)
-        if primitive.kind is PrimitiveKind.PLACE:
+        if primitive.kind is PrimitiveKind.PLACE and primitive.target is not None:  # __post_init__ ensures it
             return self.place(primitive.obj, primitive.target, rng)
         return Refinement("none", primitive.obj)
 

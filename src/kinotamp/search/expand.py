@@ -131,7 +131,8 @@ class LocalExpander:
         self._worker = ActionRefiner(world, binding, config)
 
     def run(self, jobs: list[RefineJob], deadline: float | None = None) -> list[RefineOutcome]:
-        out = []
+        """The jobs' outcomes in order; after ``deadline`` no further job is started."""
+        out: list[RefineOutcome] = []
         for j in jobs:
             if out and deadline is not None and time.perf_counter() >= deadline:
                 break  # the time is up: no further job is started (the first always runs)

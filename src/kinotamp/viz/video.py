@@ -9,11 +9,16 @@ through ``imageio`` (H.264 with its ffmpeg); where no encoder is present, a GIF.
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from kinotamp.errors import KinoTampError, RenderError
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from kinotamp.world.render import Renderer
 
 __all__ = ["render_plan", "plan_duration", "FrameRecorder"]
 
@@ -32,8 +37,8 @@ class FrameRecorder:
         self.total = plan_duration(solution)
         self.count = int(math.floor(self.total * fps + 1e-9)) + 1
         self.frames: list = []
-        self._renderer = None
-        self._last = None
+        self._renderer: Renderer | None = None
+        self._last: np.ndarray | None = None
 
     def on_step(self, world, t: float) -> None:
         if self._renderer is None:
@@ -103,7 +108,7 @@ def render_plan(run: str | Path, camera: str = "front", fps: float = 25.0, width
         with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=8, macro_block_size=8,
                                 ffmpeg_log_level="error") as w:  # fmt: skip
             for f in frames:
-                w.append_data(f)
+                w.append_data(f)  # type: ignore[attr-defined]  # imageio's v2 writer, untyped there
     except ImportError:
         path = Path(out) if out is not None else run / "plan.gif"
         tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Lint, format check and type check, as CI runs them (.ci/run, after set-up, before the tests).
+# Configuration: [tool.ruff] and [tool.mypy] in pyproject.toml. Run from anywhere:
+#   bash scripts/lint.sh          check
+#   bash scripts/lint.sh --fix    apply ruff's safe fixes and format first, then check
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bin=.venv/bin
+[ -x "$bin/ruff" ] || bin="$(dirname "$(command -v python)")"
+paths=(src tests benchmarks scripts)
+if [ "${1:-}" = "--fix" ]; then
+  "$bin/ruff" check --fix "${paths[@]}" || true
+  "$bin/ruff" format "${paths[@]}"
+fi
+status=0
+echo "ruff check" >&2
+"$bin/ruff" check "${paths[@]}" || status=1
+echo "ruff format --check" >&2
+"$bin/ruff" format --check "${paths[@]}" || status=1
+echo "mypy (src/)" >&2
+"$bin/mypy" || status=1
+exit "$status"
