@@ -625,20 +625,34 @@ def parse_domain(path: str | Path | None = None, *, text: str | None = None, nam
 # Problem parsing
 
 
-def parse_problem(
-    domain: Domain, path: str | Path | None = None, *, text: str | None = None, name: str = "<problem>"
-) -> Problem:
-    """Parse a problem against ``domain`` and type-check it."""
-    src = _Source.from_file(path) if text is None else _Source(text, name)
-    pname, sections = _header(src, _read_sexpr(src), "problem")
-    dom_name: str | None = None
-    objects: dict[str, str] = {}
-    init: set[str] = set()
-    goal: list[Literal] = []
-    reqs = set(domain.requirements)
+@dataclass(slots=True)
+class _ProblemSections:
+    """A problem's sections as read, before :init and :goal are checked against the domain."""
+
+    domain_name: str | None = None
+    requirements: set[str] = field(default_factory=set)
+    objects: dict[str, str] = field(default_factory=dict)
+    init: _List | None = None
+    goal: _Expr | None = None
+
+
+def _problem_objects(src: _Source, sec: _List, domain: Domain, typing: bool, objects: dict[str, str]) -> None:
+    """Add the objects of an ``(:objects ...)`` section to ``objects``, each with a declared type."""
+    for sym, t, ttok in _typed_list(src, sec.items[1:], ":objects", typing):
+        if sym.text.startswith("?"):
+            raise src.error(f"object '{sym.text}' cannot start with '?'", sym)
+        if sym.text in objects or sym.text in domain.constants:
+            raise src.error(f"object '{sym.text}' declared twice (or already a domain constant)", sym)
+        if t not in domain.types:
+            known = ", ".join(sorted(domain.types))
+            raise src.error(f"unknown type '{t}' of object '{sym.text}'; declared types: {known}", ttok or sym)
+        objects[sym.text] = t
+
+
+def _problem_sections(src: _Source, sections: tuple[_Expr, ...], domain: Domain) -> _ProblemSections:
+    """Read each section once, in any order; :domain and :goal must be there."""
+    out = _ProblemSections(requirements=set(domain.requirements))
     seen: set[str] = set()
-    goal_expr: _Expr | None = None
-    init_expr: _List | None = None
     for sec in sections:
         sec = _expect_list(src, sec, "a problem section such as '(:init ...)'")
         if not sec.items or not isinstance(sec.items[0], _Sym):
@@ -655,25 +669,17 @@ def parse_problem(
                 raise src.error(
                     f"problem is for domain '{d.text}', but the domain file declares '{domain.name}'", d
                 )
-            dom_name = d.text
+            out.domain_name = d.text
         elif key == ":requirements":
-            reqs |= _check_requirements(src, sec)
+            out.requirements |= _check_requirements(src, sec)
         elif key == ":objects":
-            for sym, t, ttok in _typed_list(src, sec.items[1:], ":objects", ":typing" in reqs):
-                if sym.text.startswith("?"):
-                    raise src.error(f"object '{sym.text}' cannot start with '?'", sym)
-                if sym.text in objects or sym.text in domain.constants:
-                    raise src.error(f"object '{sym.text}' declared twice (or already a domain constant)", sym)
-                if t not in domain.types:
-                    known = ", ".join(sorted(domain.types))
-                    raise src.error(f"unknown type '{t}' of object '{sym.text}'; declared types: {known}", ttok or sym)
-                objects[sym.text] = t
+            _problem_objects(src, sec, domain, ":typing" in out.requirements, out.objects)
         elif key == ":init":
-            init_expr = sec
+            out.init = sec
         elif key == ":goal":
             if len(sec.items) != 2:
                 raise src.error("expected '(:goal FORMULA)' with exactly one formula", sec)
-            goal_expr = sec.items[1]
+            out.goal = sec.items[1]
         elif key in (":metric", ":constraints", ":length"):
             raise src.error(f"section '{key}' is outside the supported STRIPS fragment", sec)
         else:
@@ -681,32 +687,49 @@ def parse_problem(
                 f"unknown problem section '{key}'; expected one of :domain, :requirements, :objects, :init, :goal",
                 sec,
             )
-    if dom_name is None:
+    if out.domain_name is None:
         raise src.error("missing '(:domain NAME)' section")
-    if goal_expr is None:
+    if out.goal is None:
         raise src.error("missing '(:goal ...)' section")
+    return out
+
+
+def _ground_init(src: _Source, view: Domain, init: _List, universe: dict[str, str]) -> set[str]:
+    """The true atoms of an ``(:init ...)`` section, each a ground atom of a declared predicate."""
+    atoms: set[str] = set()
+    for fact in init.items[1:]:
+        fact = _expect_list(src, fact, "a ground atom in :init")
+        if not fact.items:
+            raise src.error("empty atom '()' in :init, expected a ground atom such as '(on a b)'", fact)
+        if fact.items and isinstance(fact.items[0], _Sym) and fact.items[0].text in ("not", "and", "="):
+            raise src.error(f"'{fact.items[0].text}' is not allowed in :init; list the true atoms", fact)
+        (lit,) = _formula(src, view, fact, universe, ":init", effect=True, ground_only=True)
+        atoms.add(str(lit.atom))
+    return atoms
+
+
+def parse_problem(
+    domain: Domain, path: str | Path | None = None, *, text: str | None = None, name: str = "<problem>"
+) -> Problem:
+    """Parse a problem against ``domain`` and type-check it."""
+    src = _Source.from_file(path) if text is None else _Source(text, name)
+    pname, sections = _header(src, _read_sexpr(src), "problem")
+    secs = _problem_sections(src, sections, domain)
+    assert secs.domain_name is not None and secs.goal is not None  # _problem_sections checked them
     view = Domain(
         name=domain.name,
-        requirements=frozenset(reqs),
+        requirements=frozenset(secs.requirements),
         types=domain.types,
         constants=domain.constants,
         predicates=domain.predicates,
         actions={},
     )
-    universe = {**domain.constants, **objects}
-    if init_expr is not None:
-        for fact in init_expr.items[1:]:
-            fact = _expect_list(src, fact, "a ground atom in :init")
-            if not fact.items:
-                raise src.error("empty atom '()' in :init, expected a ground atom such as '(on a b)'", fact)
-            if fact.items and isinstance(fact.items[0], _Sym) and fact.items[0].text in ("not", "and", "="):
-                raise src.error(f"'{fact.items[0].text}' is not allowed in :init; list the true atoms", fact)
-            (lit,) = _formula(src, view, fact, universe, ":init", effect=True, ground_only=True)
-            init.add(str(lit.atom))
-    goal = _formula(src, view, goal_expr, universe, ":goal", effect=False, ground_only=True)
-    if any(l.atom.predicate == "=" for l in goal):
-        raise src.error("'=' in :goal compares two fixed objects; remove it", goal_expr)
-    return Problem(pname, dom_name, objects, frozenset(init), tuple(goal), src.name)
+    universe = {**domain.constants, **secs.objects}
+    init = _ground_init(src, view, secs.init, universe) if secs.init is not None else set()
+    goal = _formula(src, view, secs.goal, universe, ":goal", effect=False, ground_only=True)
+    if any(lit.atom.predicate == "=" for lit in goal):
+        raise src.error("'=' in :goal compares two fixed objects; remove it", secs.goal)
+    return Problem(pname, secs.domain_name, secs.objects, frozenset(init), tuple(goal), src.name)
 
 
 # --------------------------------------------------------------------------------------------
