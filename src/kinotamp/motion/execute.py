@@ -29,8 +29,9 @@ speeds after every control period (two physics steps, 4 ms).
 
 After the segments, :func:`check_pick` and :func:`check_place` test the paper's grasp and release
 constraints that the per-step monitors do not already watch (held after closing; out of the hand
-and upright after release: its "not moved more than ``MOVE_TOL``" is the release monitor), and :func:`settle` lets a final scene come to rest (every object slower than
-``REST_SPEED`` = 1 cm/s and ``REST_SPIN`` = 0.1 rad/s) under the same monitors.
+and upright after release: its "not moved more than ``MOVE_TOL``" is the release monitor), and
+:func:`settle` lets a final scene come to rest (every object slower than ``REST_SPEED`` = 1 cm/s
+and ``REST_SPIN`` = 0.1 rad/s) under the same monitors.
 """
 
 from __future__ import annotations
