@@ -4,8 +4,9 @@ An :class:`RRTQuery` is built first (start, goal, bounds, budgets, seed), then r
 :func:`plan_path`. Both the search and the path simplification stop after a budget of collision
 checks rather than of seconds, so the same seed gives the same path on a fast or a busy machine;
 a wall-clock cap (``time_limit``) only guards against a runaway query. OMPL checks motions at
-``resolution`` of the space's extent; the simplified path is then checked again, edge by edge, at ``edge_step`` radians per joint by the same checker, so a
-returned path never grazes an obstacle between OMPL's samples.
+``resolution`` of the space's extent; the simplified path is then checked again, edge by edge,
+at ``edge_step`` radians per joint by the same checker, so a returned path never grazes an
+obstacle between OMPL's samples.
 """
 
 from __future__ import annotations
