@@ -313,6 +313,14 @@ class Refiner:
         path, q_place, q_pre, payload = got
         pl: Placement = payload["placement"]
         ref.params.update(placement=pl.to_dict(), q_preplace=q_pre.round(6).tolist(), q_place=q_place.round(6).tolist())
+        self._execute_place(ref, clock, target, path, q_place, q_pre, opening)
+        return ref
+
+    def _execute_place(self, ref: Refinement, clock: Stopwatch, target: PlaceTarget, path: np.ndarray,
+                       q_place: np.ndarray, q_pre: np.ndarray, opening: float) -> None:  # fmt: skip
+        """Time the transfer, descent, release, retreat and settle, run them in the simulator and
+        record the outcome in ``ref``."""
+        c, obj = self.config, ref.obj
         dt = c.control_dt
         ref.segments = [
             Segment("transfer", self._timed(path), 0.0, obj),
@@ -323,8 +331,7 @@ class Refiner:
         ]
         ref.motion_cost = _path_length(path) + 2 * _path_length(np.stack([q_pre, q_place]))
         clock.lap("timing")
-        log = run(w, ref.segments, Watch(obj, place_support=target.support_geom))
+        log = run(self.world, ref.segments, Watch(obj, place_support=target.support_geom))
         ref.sim_seconds = log.sim_seconds
-        ref.violation = check_place(w, log, obj, target.name)
+        ref.violation = check_place(self.world, log, obj, target.name)
         clock.lap("simulation")
-        return ref
