@@ -189,3 +189,19 @@ def test_generated_kitchen_with_extra_distractors(tmp_path):
     assert len(scene.fixtures) == 20 and inst.name.endswith("-x8")  # 12 of the paper's layout + 8
     p = run("bench", "--extra-distractors", "3", "--out", str(tmp_path / "b"))
     assert p.returncode == ExitCode.BAD_INPUT and "--set generated --domain kitchen" in p.stderr
+
+
+def test_llm3_narrows_a_table_put_down_to_the_square_around_its_spot_and_nothing_else():
+    from kinotamp.bench.methods import LLM3_SPOT_HALF, _near
+    from kinotamp.motion.placements import PlaceTarget
+    from kinotamp.motion.refine import Primitive, PrimitiveKind
+
+    table = PlaceTarget("area", "table", "table_top", (0.5, 0.0), (0.3, 0.4), 0.0, 0.4, pack="spread")
+    put = _near((0.62, -0.1))(Primitive(PrimitiveKind.PLACE, "b1", target=table))
+    assert put.target is not None and put.target.center == (0.62, -0.1)
+    assert put.target.half == LLM3_SPOT_HALF and put.target.pack == "none" and put.target.name == "table"
+    stack = PlaceTarget("object", "b2", "b2", (0.5, 0.0), (0.025, 0.025), 0.0, 0.45)
+    onto = Primitive(PrimitiveKind.PLACE, "b1", target=stack)
+    assert _near((0.62, -0.1))(onto) is onto
+    pick = Primitive(PrimitiveKind.PICK, "b1", support="table_top")
+    assert _near((0.62, -0.1))(pick) is pick

@@ -206,7 +206,7 @@ def load_run(run: str | Path) -> RunFiles:
     return RunFiles(scene, task, sol, run)
 
 
-def check_solution(sol: dict, scene: Scene, task, where: str = "solution.json") -> None:
+def check_solution(sol: dict, scene: Scene, task: Task, where: str = "solution.json") -> None:
     """The fields a replay reads, and that the solution belongs to this scene and problem."""
     fmt = _field(sol, "format", where, str)
     if not fmt.startswith("kinotamp-solution/"):
@@ -392,7 +392,7 @@ class RobustnessResult:
                 "failures": dict(self.failures)}  # fmt: skip
 
 
-def robustness(scene: Scene, task, solution: dict, perturbation: Perturbation, trials: int, seed: int = 0,
+def robustness(scene: Scene, task: Task, solution: dict, perturbation: Perturbation, trials: int, seed: int = 0,
                progress: Callable[[int, ReplayResult], None] | None = None) -> RobustnessResult:  # fmt: skip
     """Replay ``solution`` ``trials`` times, each in a scene perturbed with its own seed (the
     replay goes on past violations, so the goal decides); the fraction that reach the goal."""

@@ -31,7 +31,10 @@ from kinotamp.errors import GuideError
 from kinotamp.model import STAGES, ViolationKind
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     from kinotamp.motion.refine import Primitive
+    from kinotamp.world.scene import Scene
 
 __all__ = ["METHODS", "MethodResult", "run_method", "needs_endpoint", "endpoint_missing", "method_config",
            "method_config_hash"]
@@ -109,7 +112,8 @@ class MethodResult:
     documents: dict[str, str] = field(default_factory=dict)  # run-folder file name -> text (tree.json, ...)
 
 
-def run_method(method: str, domain_file, problem_file, scene, seed: int, timeout: float, vlm: VLMConfig) -> MethodResult:
+def run_method(method: str, domain_file: str | Path, problem_file: str | Path, scene: Scene, seed: int, timeout: float,
+               vlm: VLMConfig) -> MethodResult:  # fmt: skip
     if method in GUIDE:
         return _ours(method, domain_file, problem_file, scene, seed, timeout, vlm)
     cfg = method_config(method, seed, timeout, vlm)
@@ -141,7 +145,9 @@ def _ours(method, domain_file, problem_file, scene, seed, timeout, vlm) -> Metho
 class _Refining:
     """Shared set-up of the baselines: the task, the world, a refiner, and stage clocks."""
 
-    def __init__(self, domain_file, problem_file, scene, cfg: PlannerConfig) -> None:
+    def __init__(
+        self, domain_file: str | Path, problem_file: str | Path, scene: Scene, cfg: PlannerConfig
+    ) -> None:
         from kinotamp.domains.registry import check_scene_against, domain_for_pddl, get_binding
         from kinotamp.search.expand import ActionRefiner
         from kinotamp.symbolic.pddl import load_task
@@ -217,7 +223,9 @@ class _Refining:
         return res
 
 
-def _sequencing_first(domain_file, problem_file, scene, cfg: PlannerConfig) -> MethodResult:
+def _sequencing_first(
+    domain_file: str | Path, problem_file: str | Path, scene: Scene, cfg: PlannerConfig
+) -> MethodResult:
     from kinotamp.symbolic.topk import plan_topk
 
     timeout, retries = cfg.timeout, cfg.retries
