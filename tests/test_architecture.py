@@ -28,7 +28,19 @@ ALLOWED = {
     "viz": {"model", "symbolic", "world", "motion", "domains", "search", "replay"},
     "runfolder": set(),
     "bench": {"model", "symbolic", "world", "motion", "domains", "guide", "search", "replay", "runfolder"},
-    "cli": {"model", "symbolic", "world", "motion", "domains", "guide", "search", "replay", "viz", "runfolder", "bench"},
+    "cli": {
+        "model",
+        "symbolic",
+        "world",
+        "motion",
+        "domains",
+        "guide",
+        "search",
+        "replay",
+        "viz",
+        "runfolder",
+        "bench",
+    },
 }
 
 HEAVY = ("mujoco", "mink", "ompl", "kstar_planner", "openai", "matplotlib", "imageio", "rerun", "PIL")
@@ -116,8 +128,11 @@ def test_every_package_imports_only_the_layers_below_it():
 
 
 def test_the_table_of_layers_covers_every_package():
-    units = {p.stem if p.is_file() else p.name for p in SRC.iterdir()
-             if (p.suffix == ".py" and p.stem != "__init__") or (p.is_dir() and any(p.glob("*.py")))}  # fmt: skip
+    units = {
+        p.stem if p.is_file() else p.name
+        for p in SRC.iterdir()
+        if (p.suffix == ".py" and p.stem != "__init__") or (p.is_dir() and any(p.glob("*.py")))
+    }
     assert units == set(ALLOWED) | LEAVES
 
 
@@ -126,16 +141,21 @@ def _private(name: str) -> bool:
 
 
 def test_no_private_name_is_imported_from_another_package():
-    wrong = [f"{mod}:{line} imports {target}.{name}" for mod, target, name, line in _imports()
-             if _unit(mod) != _unit(target) and (_private(name) or any(map(_private, target.split("."))))]
+    wrong = [
+        f"{mod}:{line} imports {target}.{name}"
+        for mod, target, name, line in _imports()
+        if _unit(mod) != _unit(target) and (_private(name) or any(map(_private, target.split("."))))
+    ]
     assert wrong == []
 
 
 @pytest.mark.parametrize("module", ["kinotamp", "kinotamp.config", "kinotamp.model", "kinotamp.errors"])
 def test_reading_a_configuration_or_the_model_loads_nothing_heavy(module):
-    code = (f"import sys, {module}; heavy = {HEAVY!r}; "
-            "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy "
-            "or m.startswith(('kinotamp.motion', 'kinotamp.world', 'kinotamp.search', 'kinotamp.guide'))))")  # fmt: skip
+    code = (
+        f"import sys, {module}; heavy = {HEAVY!r}; "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy "
+        "or m.startswith(('kinotamp.motion', 'kinotamp.world', 'kinotamp.search', 'kinotamp.guide'))))"
+    )
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert p.stdout.strip() == "[]", p.stdout
 

@@ -14,7 +14,24 @@ from kinotamp.model.tree import Attempt, HybridNode, HybridTree
 from kinotamp.model.violations import ExecutionCause, Violation, ViolationKind
 
 __all__ = [
-    "Atom", "atom_objects", "Choice", "EdgeView", "GraphView", "Guide", "GuideContext", "GuideStats", "STAGES",
-    "Refinement", "Segment", "Trajectory", "CarryRef", "Snapshot", "Attempt", "HybridNode", "HybridTree",
-    "ExecutionCause", "Violation", "ViolationKind",
-]  # fmt: skip
+    "Atom",
+    "atom_objects",
+    "Choice",
+    "EdgeView",
+    "GraphView",
+    "Guide",
+    "GuideContext",
+    "GuideStats",
+    "STAGES",
+    "Refinement",
+    "Segment",
+    "Trajectory",
+    "CarryRef",
+    "Snapshot",
+    "Attempt",
+    "HybridNode",
+    "HybridTree",
+    "ExecutionCause",
+    "Violation",
+    "ViolationKind",
+]

@@ -23,8 +23,9 @@ class Atom(str):
     args: tuple[str, ...]
 
     def __new__(cls, pred: str, *args: str) -> Atom:
-        if not pred or any(not isinstance(p, str) or not p or " " in p or "(" in p or ")" in p
-                           for p in (pred, *args)):  # fmt: skip
+        if not pred or any(
+            not isinstance(p, str) or not p or " " in p or "(" in p or ")" in p for p in (pred, *args)
+        ):
             raise ValueError(f"an atom's predicate and arguments are single words, got {(pred, *args)!r}")
         self = super().__new__(cls, "(" + " ".join((pred, *args)) + ")")
         object.__setattr__(self, "pred", pred)

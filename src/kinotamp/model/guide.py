@@ -27,16 +27,22 @@ class EdgeView(Protocol):
     """An edge of the state graph as a guide reads it (:class:`kinotamp.symbolic.GraphEdge`)."""
 
     @property
-    def target(self) -> int: ...
+    def target(self) -> int:
+        """The state the edge's action leads to."""
+        ...
 
     @property
-    def action(self) -> str: ...
+    def action(self) -> str:
+        """The ground action, e.g. ``unstack b4 b2``."""
+        ...
 
 
 class GraphView(Protocol):
     """The state graph as a guide reads it (:class:`kinotamp.symbolic.StateGraph`)."""
 
-    def out_edges(self, node: int) -> Sequence[EdgeView]: ...
+    def out_edges(self, node: int) -> Sequence[EdgeView]:
+        """The edges out of state ``node``."""
+        ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,11 +73,15 @@ class GuideStats:
     def to_dict(self) -> dict:
         """Plain data for ``stats.json``."""
         return {
-            "calls": self.calls, "fallbacks": self.fallbacks, "model_requests": self.model_requests,
-            "cache_hits": self.cache_hits, "prompt_tokens": self.prompt_tokens,
-            "completion_tokens": self.completion_tokens, "latency_s": round(self.latency, 3),
+            "calls": self.calls,
+            "fallbacks": self.fallbacks,
+            "model_requests": self.model_requests,
+            "cache_hits": self.cache_hits,
+            "prompt_tokens": self.prompt_tokens,
+            "completion_tokens": self.completion_tokens,
+            "latency_s": round(self.latency, 3),
             "errors": self.errors[:20],
-        }  # fmt: skip
+        }
 
 
 @dataclass(slots=True)

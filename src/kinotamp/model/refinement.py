@@ -31,6 +31,7 @@ class Trajectory:
 
     @property
     def duration(self) -> float:
+        """Seconds from the first sample to the last."""
         return (len(self.q) - 1) * self.dt
 
     def to_dict(self, every: int = 5) -> dict:
@@ -50,16 +51,24 @@ class Trajectory:
 
 @dataclass(frozen=True, slots=True)
 class Segment:
-    label: str  # "transit", "approach", "grasp", "lift", "transfer", "descend", "release", "retreat", "settle"
+    """One phase of a primitive: a timed trajectory with the finger opening commanded during it
+    and the object that should be in the hand throughout (None: nothing)."""
+
+    label: (
+        str  # "transit", "approach", "grasp", "lift", "transfer", "descend", "release", "retreat", "settle"
+    )
     trajectory: Trajectory
     gripper: float  # finger opening commanded during the segment, m
     carrying: str | None = None  # the object that should be in the hand throughout
 
     def to_dict(self) -> dict:
+        """Plain data, as in ``solution.json``'s segments."""
         return {
-            "label": self.label, "gripper": round(self.gripper, 6), "carrying": self.carrying,
+            "label": self.label,
+            "gripper": round(self.gripper, 6),
+            "carrying": self.carrying,
             "trajectory": self.trajectory.to_dict(),
-        }  # fmt: skip
+        }
 
 
 @dataclass(slots=True)
@@ -77,16 +86,20 @@ class Refinement:
 
     @property
     def ok(self) -> bool:
+        """Whether the primitive was refined and executed without a violation."""
         return self.violation is None
 
     def to_dict(self, trajectories: bool = True, timings: bool = False) -> dict:
         """Plain data; wall-clock ``timings`` are left out by default so that the same seed gives
         the same document."""
         out: dict[str, object] = {
-            "primitive": self.primitive, "object": self.obj, "params": self.params,
+            "primitive": self.primitive,
+            "object": self.obj,
+            "params": self.params,
             "violation": None if self.violation is None else self.violation.to_dict(),
-            "sim_seconds": round(self.sim_seconds, 4), "motion_cost": round(self.motion_cost, 4),
-        }  # fmt: skip
+            "sim_seconds": round(self.sim_seconds, 4),
+            "motion_cost": round(self.motion_cost, 4),
+        }
         if timings:
             out["times"] = {k: round(v, 6) for k, v in self.times.items()}
         if trajectories:

@@ -36,26 +36,45 @@ class Attempt:
 
     @property
     def feasible(self) -> bool:
+        """Whether the refinement worked (no violation)."""
         return self.violation is None
 
     def to_dict(self) -> dict:
+        """Plain data, as in ``tree.json``'s edges."""
         return {
-            "action": self.action, "target_state": self.target_state, "round": self.round,
-            "feasible": self.feasible, "violation": None if self.violation is None else self.violation.to_dict(),
-            "child": self.child, "params": self.params, "motion_cost": round(self.motion_cost, 4),
+            "action": self.action,
+            "target_state": self.target_state,
+            "round": self.round,
+            "feasible": self.feasible,
+            "violation": None if self.violation is None else self.violation.to_dict(),
+            "child": self.child,
+            "params": self.params,
+            "motion_cost": round(self.motion_cost, 4),
             "sim_seconds": round(self.sim_seconds, 4),
-        }  # fmt: skip
+        }
 
     @classmethod
     def from_dict(cls, d: dict) -> Attempt:
+        """The attempt :meth:`to_dict` wrote."""
         v = d.get("violation")
-        return cls(d["action"], d["target_state"], d["round"], d.get("params", {}),
-                   None if v is None else Violation.from_dict(v), d.get("child"), d.get("motion_cost", 0.0),
-                   d.get("sim_seconds", 0.0))  # fmt: skip
+        return cls(
+            d["action"],
+            d["target_state"],
+            d["round"],
+            d.get("params", {}),
+            None if v is None else Violation.from_dict(v),
+            d.get("child"),
+            d.get("motion_cost", 0.0),
+            d.get("sim_seconds", 0.0),
+        )
 
 
 @dataclass(slots=True)
 class HybridNode:
+    """A node h = (s, x) of the hybrid tree: its discrete state (a state graph node and its atoms),
+    its continuous state (object poses, arm joints, finger opening, and the simulator snapshot),
+    the action that led here, and the refinements tried from here."""
+
     id: int
     state: int  # node of the state graph
     atoms: frozenset[str]
@@ -80,37 +99,62 @@ class HybridNode:
 
     @property
     def name(self) -> str:
+        """``h<id>``, the node's name in the tree and in a guide's prompts."""
         return f"h{self.id}"
 
     def violations(self) -> list[Violation]:
+        """Why the refinements tried from here failed, in the order they were tried."""
         return [a.violation for a in self.attempts if a.violation is not None]
 
     def to_dict(self) -> dict:
+        """Plain data, as in ``tree.json`` (the snapshot and the refinement left out)."""
         return {
-            "name": self.name, "id": self.id, "parent": self.parent, "depth": self.depth,
+            "name": self.name,
+            "id": self.id,
+            "parent": self.parent,
+            "depth": self.depth,
             "discrete_state": {"graph_node": self.state, "atoms": sorted(self.atoms)},
             "continuous_state": {
                 "objects": {k: [round(float(x), 5) for x in v] for k, v in self.objects.items()},
-                "robot": [round(float(x), 5) for x in self.robot], "gripper": round(float(self.gripper), 5),
+                "robot": [round(float(x), 5) for x in self.robot],
+                "gripper": round(float(self.gripper), 5),
             },
-            "action": self.action, "params": self.params, "distance_to_goal": self.distance,
-            "children": list(self.children), "rounds": self.total_rounds, "backtracked_to": self.backtracked_to,
-            "exhausted": self.exhausted, "notes": list(self.notes), "deferred": list(self.deferred),
+            "action": self.action,
+            "params": self.params,
+            "distance_to_goal": self.distance,
+            "children": list(self.children),
+            "rounds": self.total_rounds,
+            "backtracked_to": self.backtracked_to,
+            "exhausted": self.exhausted,
+            "notes": list(self.notes),
+            "deferred": list(self.deferred),
             "edges": [a.to_dict() for a in self.attempts],
-        }  # fmt: skip
+        }
 
     @classmethod
     def from_dict(cls, d: dict) -> HybridNode:
+        """The node :meth:`to_dict` wrote (without a snapshot or a refinement)."""
         cs = d["continuous_state"]
         return cls(
-            id=d["id"], state=d["discrete_state"]["graph_node"], atoms=frozenset(d["discrete_state"]["atoms"]),
-            objects={k: list(v) for k, v in cs["objects"].items()}, robot=list(cs["robot"]), gripper=cs["gripper"],
-            parent=d["parent"], action=d["action"], params=d.get("params", {}), depth=d["depth"],
-            distance=d.get("distance_to_goal"), children=list(d["children"]),
-            attempts=[Attempt.from_dict(a) for a in d.get("edges", [])], total_rounds=d.get("rounds", 0),
-            backtracked_to=d.get("backtracked_to", 0), exhausted=d.get("exhausted", False),
-            notes=list(d.get("notes", [])), deferred=list(d.get("deferred", [])),
-        )  # fmt: skip
+            id=d["id"],
+            state=d["discrete_state"]["graph_node"],
+            atoms=frozenset(d["discrete_state"]["atoms"]),
+            objects={k: list(v) for k, v in cs["objects"].items()},
+            robot=list(cs["robot"]),
+            gripper=cs["gripper"],
+            parent=d["parent"],
+            action=d["action"],
+            params=d.get("params", {}),
+            depth=d["depth"],
+            distance=d.get("distance_to_goal"),
+            children=list(d["children"]),
+            attempts=[Attempt.from_dict(a) for a in d.get("edges", [])],
+            total_rounds=d.get("rounds", 0),
+            backtracked_to=d.get("backtracked_to", 0),
+            exhausted=d.get("exhausted", False),
+            notes=list(d.get("notes", [])),
+            deferred=list(d.get("deferred", [])),
+        )
 
 
 class HybridTree:
@@ -127,9 +171,11 @@ class HybridTree:
 
     @property
     def root(self) -> HybridNode:
+        """The node h0: the initial discrete and continuous state."""
         return self.nodes[0]
 
     def add(self, node: HybridNode) -> HybridNode:
+        """Append ``node`` (its id must be the next one) and link it to its parent."""
         if node.id != len(self.nodes):
             raise ValueError(f"node id {node.id} out of order (next is {len(self.nodes)})")
         self.nodes.append(node)
@@ -147,13 +193,16 @@ class HybridTree:
         return out[::-1]
 
     def to_dict(self) -> dict:
+        """``{"nodes": [...]}``, every node's plain data."""
         return {"nodes": [n.to_dict() for n in self.nodes]}
 
     def to_json(self, indent: int | None = 1) -> str:
+        """``tree.json``: :meth:`to_dict` as sorted JSON."""
         return json.dumps(self.to_dict(), indent=indent, sort_keys=True)
 
     @classmethod
     def from_dict(cls, data: dict) -> HybridTree:
+        """The tree :meth:`to_dict` wrote."""
         tree = cls()
         for d in data["nodes"]:
             node = HybridNode.from_dict(d)
@@ -162,4 +211,5 @@ class HybridTree:
 
     @classmethod
     def from_json(cls, text: str) -> HybridTree:
+        """The tree :meth:`to_json` wrote."""
         return cls.from_dict(json.loads(text))

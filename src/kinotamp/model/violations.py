@@ -15,6 +15,8 @@ __all__ = ["ViolationKind", "ExecutionCause", "Violation"]
 
 
 class ViolationKind(str, Enum):
+    """Why a refinement failed: the paper's categories, a sample that could not be drawn, a crash."""
+
     NO_GOAL_SAMPLE = "no_goal_sample"  # every sampled grasp / placement pose was blocked
     GOAL_IN_COLLISION = "goal_in_collision"  # the IK solution collides
     NO_IK = "no_ik"  # no joint configuration reaches the pose within tolerance
@@ -24,6 +26,7 @@ class ViolationKind(str, Enum):
 
     @property
     def label(self) -> str:
+        """The category in words, as the paper names it."""
         return {
             "no_goal_sample": "no valid goal sample",
             "goal_in_collision": "goal configuration in collision",
@@ -73,7 +76,12 @@ class Violation:
         return f"{self.kind.label}: {self.detail}"
 
     def to_dict(self) -> dict:
-        out: dict[str, object] = {"kind": self.kind.value, "detail": self.detail, "objects": list(self.objects)}
+        """Plain data (the cause and where only when there are any)."""
+        out: dict[str, object] = {
+            "kind": self.kind.value,
+            "detail": self.detail,
+            "objects": list(self.objects),
+        }
         if self.cause is not None:
             out["cause"] = self.cause.value
         if self.where:
@@ -82,6 +90,12 @@ class Violation:
 
     @classmethod
     def from_dict(cls, d: dict) -> Violation:
+        """The violation :meth:`to_dict` wrote."""
         cause = d.get("cause")
-        return cls(ViolationKind(d["kind"]), d["detail"], tuple(d.get("objects", ())),
-                   None if cause is None else ExecutionCause(cause), dict(d.get("where", {})))  # fmt: skip
+        return cls(
+            ViolationKind(d["kind"]),
+            d["detail"],
+            tuple(d.get("objects", ())),
+            None if cause is None else ExecutionCause(cause),
+            dict(d.get("where", {})),
+        )
