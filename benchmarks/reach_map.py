@@ -84,7 +84,8 @@ def main(argv=None) -> int:
             ok, why = pick_top(float(x), float(y), args.height, args.tries, args.seed, base)
             row += ("#" if ok else why or ".") if in_put_down_area(float(x), float(y)) else ("o" if ok else "-")
         print(f"y = {y:.2f}  {row}", flush=True)
-    print("#: picked inside the put-down area, i/c/m/e: failed inside it (why), o: picked outside, -: failed outside",
+    print("#: picked inside the put-down area, i/c/m/e: failed inside it (why), "
+          "o: picked outside, -: failed outside",
           file=sys.stderr)
     return 0
 

@@ -93,7 +93,8 @@ def test_missing_file_and_directory(tmp_path):
 
 def test_problem_given_as_domain(shipped, tmp_path):
     dom, prob = DOMAINS["blocksworld"].write(3, 0, tmp_path)
-    with pytest.raises(PDDLError, match=r":1:9: expected '\(domain NAME\)', found '\(problem \.\.\.\)' \(this looks like a problem file\)"):
+    with pytest.raises(PDDLError, match=r":1:9: expected '\(domain NAME\)', found '\(problem \.\.\.\)' "
+                                        r"\(this looks like a problem file\)"):
         parse_domain(prob)
 
 

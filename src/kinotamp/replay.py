@@ -286,7 +286,8 @@ def replay(
             off = consistent(world, nxt, binding)
             if off:
                 v = Violation(ViolationKind.EXECUTION_VIOLATION,
-                              f"after '{name}' the simulated state disagrees with its symbolic effect: {', '.join(off)}",
+                              f"after '{name}' the simulated state disagrees with its symbolic effect: "
+                              f"{', '.join(off)}",
                               (), ExecutionCause.INCONSISTENT, {"segment": segs[-1].label if segs else ""})  # fmt: skip
         verdicts.append(ActionVerdict(i, name, v, log.sim_seconds))
         t_robot += log.sim_seconds

@@ -335,7 +335,8 @@ def _llm3(domain_file, problem_file, scene, pcfg: PlannerConfig, vlm: VLMConfig,
             steps.append((action, r.last))
         if failed is None and r.task.is_goal(state) and r.goal_reached(state, snap):
             return r.result(True, "solved", 0, calls - 1, len(done), calls, steps=steps)
-        feedback = f"\nThe last plan failed ({failed or 'it did not reach the goal'}). Plan again from the current state."
+        feedback = (f"\nThe last plan failed ({failed or 'it did not reach the goal'}). "
+                    "Plan again from the current state.")
     status = "timeout" if r.elapsed() > timeout else "exhausted"
     return r.result(False, status, 0, max(0, calls - 1), 0, calls, feedback.strip()[:200])
 

@@ -76,7 +76,8 @@ def paper_instances(domain: str, ns, count: int, root: Path | None = None) -> li
     root = Path(root or default_instances_dir()) / domain
     index_file = root / "index.json"
     if not index_file.is_file():
-        raise ConfigError(f"{index_file}: no paper instances here (run benchmarks/convert_paper_instances.py, or give --instances-dir)")
+        raise ConfigError(f"{index_file}: no paper instances here "
+                          "(run benchmarks/convert_paper_instances.py, or give --instances-dir)")
     index = json.loads(index_file.read_text())
     dom = root / "domain.pddl"
     if not dom.is_file():

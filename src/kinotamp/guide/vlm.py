@@ -183,7 +183,8 @@ class VLMGuide:
             except ValueError as e:
                 self.stats.errors.append(f"{kind}: {e}")
                 messages = [*messages, {"role": "assistant", "content": text},
-                            {"role": "user", "content": f"That answer cannot be used: {e}. Answer again with the JSON object only."}]  # fmt: skip
+                            {"role": "user", "content": f"That answer cannot be used: {e}. "
+                                                               "Answer again with the JSON object only."}]  # fmt: skip
         return None
 
     # -- the two decisions ----------------------------------------------------------------------
@@ -203,7 +204,8 @@ class VLMGuide:
             content.append({"type": "text", "text": f"Candidate {i}: action '{c.action}' leads to {c.name}, "
                             f"{c.distance} symbolic actions from the goal. Its views:"})  # fmt: skip
             content.append({"type": "image_url", "image_url": {"url": _png_data_url(_composite(ctx.views(c)))}})
-        content.append({"type": "text", "text": f'Which candidate should the robot take? Answer {{"choice": <0..{len(children) - 1}>, "reason": "<one sentence>"}}.'})
+        content.append({"type": "text", "text": "Which candidate should the robot take? Answer "
+                        f'{{"choice": <0..{len(children) - 1}>, "reason": "<one sentence>"}}.'})
 
         def validate(data: dict) -> int:
             i = data.get("choice")
@@ -225,7 +227,8 @@ class VLMGuide:
         self.stats.calls += 1
         names = {c.name: c for c in candidates}
         content: list[dict] = [{"type": "text", "text": self._header(ctx) + (
-            f"\nThe search is stuck at {stuck.name}: no action from there could be executed. Its views:"
+            f"\nThe search is stuck at {stuck.name}: no action from there could be executed. "
+            "Its views:"
         )}, {"type": "image_url", "image_url": {"url": _png_data_url(_composite(ctx.views(stuck)))}}]  # fmt: skip
         goal = ctx.goal_views()
         if goal is not None:
@@ -234,7 +237,8 @@ class VLMGuide:
         content.append({"type": "text", "text": "Violation feedback from the failed attempts:\n" + "\n".join(
             f"- {v}" for v in feedback) + "\nThe search tree (JSON):\n" + json.dumps(_tree_summary(ctx)) +
             f"\nNodes you may back up to: {', '.join(sorted(names, key=lambda s: int(s[1:])))}.\n"
-            'Which node should the search resume from? Answer {"node": "<name>", "reason": "<one sentence>"}.'})  # fmt: skip
+            "Which node should the search resume from? "
+            'Answer {"node": "<name>", "reason": "<one sentence>"}.'})  # fmt: skip
 
         def validate(data: dict) -> HybridNode:
             name = data.get("node")

@@ -116,7 +116,8 @@ class Refiner:
                 which = "pre-pose" if r_goal is None else "pose"
                 err = r_pre.pos_error if r_goal is None else r_goal.pos_error
                 failures.add(Violation(ViolationKind.NO_IK,
-                    f"no IK solution for the {which} at {np.round((pre if r_goal is None else pose).pos, 3).tolist()} "
+                    f"no IK solution for the {which} at "
+                    f"{np.round((pre if r_goal is None else pose).pos, 3).tolist()} "
                     f"(closest {err * 100:.1f} cm away)", (ref.obj,)))  # fmt: skip
                 continue
             hit = self._goal_contact(r_goal.q, r_pre.q, payload, carry, allow, after)

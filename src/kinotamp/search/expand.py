@@ -113,7 +113,8 @@ class ActionRefiner:
             if off:
                 ref.violation = Violation(
                     ViolationKind.EXECUTION_VIOLATION,
-                    f"after '{job.action}' the simulated state disagrees with its symbolic effect: {', '.join(off)}",
+                    f"after '{job.action}' the simulated state disagrees with its symbolic effect: "
+                    f"{', '.join(off)}",
                     atom_objects(off),
                 )
             else:

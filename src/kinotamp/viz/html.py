@@ -121,7 +121,8 @@ def graph_svg(graph: dict, path_states: list[int], width: int = 900) -> str:
     for e in graph["edges"]:
         (x1, y1), (x2, y2) = pos[e["source"]], pos[e["target"]]
         hot = (e["source"], e["target"]) in steps
-        out.append(f'<line x1="{x1:.1f}" y1="{y1:.1f}" x2="{x2:.1f}" y2="{y2:.1f}" stroke="{"#d62728" if hot else "#bbb"}" '
+        out.append(f'<line x1="{x1:.1f}" y1="{y1:.1f}" x2="{x2:.1f}" y2="{y2:.1f}" '
+                   f'stroke="{"#d62728" if hot else "#bbb"}" '
                    f'stroke-width="{3 if hot else 1}"><title>{_esc(e["action"])}</title></line>')  # fmt: skip
     for n in nodes:
         x, y = pos[n["id"]]
@@ -160,7 +161,8 @@ def _why_section(why: dict) -> str:
     time = ", ".join(f"{_esc(t['stage'])} {t['seconds']:.1f} s ({t['share']:.0%})" for t in why["time"])
     tips = "".join(f"<li>{_esc(t)}</li>" for t in why["suggestions"])
     return (f'<section id="why"><h2>Why no plan</h2><p id="why-summary">{_esc(why["summary"])}</p>'
-            f"<p>Time went to {time}. The tree reached {ex['states_reached']} of {ex['graph_states']} discrete states "
+            f"<p>Time went to {time}. "
+            f"The tree reached {ex['states_reached']} of {ex['graph_states']} discrete states "
             f"(closest: {_esc(ex['closest_to_goal'])} actions from a goal).</p>"
             "<table><tr><th>action</th><th>failed</th><th>why</th><th>against</th><th>example</th></tr>"
             f"{''.join(rows)}</table><p><b>What to try</b></p><ul>{tips}</ul></section>")  # fmt: skip
@@ -173,7 +175,8 @@ def _player(run: Path, sol: dict) -> str:
         items.append(f'<li data-start="{t:.3f}" data-action="{_esc(a["action"])}">{t:6.1f} s  {_esc(a["action"])}</li>')
         t += sum(s["trajectory"]["duration"] for s in a.get("segments", []))
     if video is None:
-        return f"<p>No plan video in this folder (kinotamp render-plan DIR writes one).</p><ol id=\"actions\">{''.join(items)}</ol>"
+        return ("<p>No plan video in this folder (kinotamp render-plan DIR writes one).</p>"
+                f"<ol id=\"actions\">{''.join(items)}</ol>")
     data = base64.b64encode(video.read_bytes()).decode("ascii")
     if video.suffix == ".gif":
         media = f'<img id="playergif" alt="plan" src="data:image/gif;base64,{data}">'
@@ -245,7 +248,8 @@ def _tree_html(tree: list[dict], data: dict[str, dict], on_path: set[int]) -> st
             return f"<li {attrs}>{head}</li>"
         kids = "".join(chain(by_id[c]) for c in n["children"])
         opened = " open" if any(c in on_path for c in n["children"]) else ""
-        return f'<li {attrs}><details{opened}><summary>{head}</summary><ul class="tree">{kids}</ul></details></li>'
+        return (f'<li {attrs}><details{opened}><summary>{head}</summary>'
+                f'<ul class="tree">{kids}</ul></details></li>')
 
     def chain(n: dict) -> str:
         out = [li(n)]

@@ -81,7 +81,8 @@ def _frames(run: Path, camera: str, fps: float, width: int, height: int):
 
 def _check_camera(run: Path, scene, camera: str) -> None:
     if camera not in {c.name for c in scene.cameras}:
-        raise KinoTampError(f"no camera '{camera}' in {run / 'scene.json'}; cameras: {', '.join(c.name for c in scene.cameras)}")
+        names = ", ".join(c.name for c in scene.cameras)
+        raise KinoTampError(f"no camera '{camera}' in {run / 'scene.json'}; cameras: {names}")
 
 
 def render_plan(run: str | Path, camera: str = "front", fps: float = 25.0, width: int = 320, height: int = 240,

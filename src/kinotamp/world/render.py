@@ -33,7 +33,8 @@ class Renderer:
         except Exception as exc:  # MuJoCo raises FatalError without a usable GL context
             raise RenderError(
                 f"cannot create an offscreen GL context (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {exc}. "
-                "Set MUJOCO_GL=egl (or osmesa) before MuJoCo is first imported, e.g. import kinotamp.world first"
+                "Set MUJOCO_GL=egl (or osmesa) before MuJoCo is first imported, "
+                "e.g. import kinotamp.world first"
             ) from None
         self._opt = mujoco.MjvOption()
         self._shadows = shadows
