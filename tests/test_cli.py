@@ -105,7 +105,7 @@ def test_help_examples_run(tmp_path):
     """The examples in ``kinotamp --help`` are real commands."""
     from kinotamp.cli import EXAMPLES
 
-    lines = [l.strip() for l in EXAMPLES.splitlines() if l.strip().startswith("kinotamp ")]
+    lines = [ln.strip() for ln in EXAMPLES.splitlines() if ln.strip().startswith("kinotamp ")]
     assert len(lines) >= 2
     for line in lines:
         p = subprocess.run([*KINOTAMP, *line.split()[1:]], capture_output=True, text=True, cwd=tmp_path)

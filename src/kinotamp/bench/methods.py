@@ -274,7 +274,8 @@ Problem (PDDL):
 The current state holds these atoms: {state}
 Objects and their positions (x, y, z in metres): {poses}
 Table area for put-downs: {area}
-Answer with JSON only: {{"plan": [{{"action": "<ground action, e.g. stack a b>", "xy": [x, y] or null}}, ...]}}
+Answer with JSON only: {{"plan": [{{"action": "<ground action, e.g. stack a b>", \
+"xy": [x, y] or null}}, ...]}}
 from the current state to the goal; give "xy" for every put-down on the table (where the object's
 centre should go).{feedback}"""
 
