@@ -11,6 +11,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from kinotamp.bench.procs import descendants, kill_tree
 from kinotamp.bench.report import markdown_table, read_paper, summarise
 from kinotamp.bench.runner import COLUMNS, RunSpec, default_instances_dir, paper_instances, trial_job
@@ -24,6 +26,7 @@ def run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([*KINOTAMP, *args], capture_output=True, text=True)
 
 
+@pytest.mark.slow
 def test_tiny_protocol_writes_rows_a_table_and_a_plot_and_resumes(tmp_path):
     out = tmp_path / "bench"
     args = ("bench", "--domain", "blocksworld", "--n", "3", "--instances", "2", "--methods", "ours,sequencing-first",
@@ -75,6 +78,7 @@ def test_tiny_protocol_writes_rows_a_table_and_a_plot_and_resumes(tmp_path):
     assert rep.returncode == ExitCode.OK and (tmp_path / "rep" / "table.md").read_text() == table
 
 
+@pytest.mark.slow
 def test_a_results_file_with_other_columns_is_refused_and_left_as_it_is(tmp_path):
     out = tmp_path / "old"
     out.mkdir()
@@ -101,6 +105,7 @@ def test_a_trial_whose_worker_crashes_gives_a_row_that_says_so():
     assert set(res.files) == {"domain.pddl", "problem.pddl", "scene.json"}  # what it was given, to re-run it
 
 
+@pytest.mark.slow
 def test_a_trial_past_its_hard_limit_is_killed_with_its_whole_process_tree():
     inst = paper_instances("blocksworld", [6], 1)[0]
     spec = RunSpec(inst, "ours", 600.0)
@@ -149,6 +154,7 @@ def test_the_table_gives_median_iqr_and_failure_causes():
     assert "| kinotamp ours | collision 25, slip 3 |" in text
 
 
+@pytest.mark.slow
 def test_methods_that_need_an_endpoint_are_skipped_with_a_message(tmp_path, monkeypatch):
     for var in ("KINOTAMP_VLM_BASE_URL", "OPENAI_BASE_URL", "KINOTAMP_VLM_MODEL"):
         monkeypatch.delenv(var, raising=False)
@@ -183,3 +189,19 @@ def test_generated_kitchen_with_extra_distractors(tmp_path):
     assert len(scene.fixtures) == 20 and inst.name.endswith("-x8")  # 12 of the paper's layout + 8
     p = run("bench", "--extra-distractors", "3", "--out", str(tmp_path / "b"))
     assert p.returncode == ExitCode.BAD_INPUT and "--set generated --domain kitchen" in p.stderr
+
+
+def test_llm3_narrows_a_table_put_down_to_the_square_around_its_spot_and_nothing_else():
+    from kinotamp.bench.methods import LLM3_SPOT_HALF, _near
+    from kinotamp.motion.placements import PlaceTarget
+    from kinotamp.motion.refine import Primitive, PrimitiveKind
+
+    table = PlaceTarget("area", "table", "table_top", (0.5, 0.0), (0.3, 0.4), 0.0, 0.4, pack="spread")
+    put = _near((0.62, -0.1))(Primitive(PrimitiveKind.PLACE, "b1", target=table))
+    assert put.target is not None and put.target.center == (0.62, -0.1)
+    assert put.target.half == LLM3_SPOT_HALF and put.target.pack == "none" and put.target.name == "table"
+    stack = PlaceTarget("object", "b2", "b2", (0.5, 0.0), (0.025, 0.025), 0.0, 0.45)
+    onto = Primitive(PrimitiveKind.PLACE, "b1", target=stack)
+    assert _near((0.62, -0.1))(onto) is onto
+    pick = Primitive(PrimitiveKind.PICK, "b1", support="table_top")
+    assert _near((0.62, -0.1))(pick) is pick

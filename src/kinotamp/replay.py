@@ -27,9 +27,10 @@ from pathlib import Path
 import numpy as np
 
 from kinotamp.errors import KinoTampError
-from kinotamp.motion.execute import Segment, Watch, check_pick, check_place, run, settle
-from kinotamp.motion.feedback import ExecutionCause, Violation, ViolationKind
-from kinotamp.motion.timing import Trajectory
+from kinotamp.model.refinement import Trajectory
+from kinotamp.model.violations import ExecutionCause, Violation, ViolationKind
+from kinotamp.motion.execute import SETTLE_S, Segment, Watch, check_pick, check_place, run, settle
+from kinotamp.symbolic.pddl import Task
 from kinotamp.world.abstraction import consistent
 from kinotamp.world.mujoco_world import World
 from kinotamp.world.scene import Scene
@@ -39,7 +40,6 @@ __all__ = [
     "replay", "robustness", "segments_from_dict", "trajectory_from_dict", "SETTLE_S",
 ]  # fmt: skip
 
-SETTLE_S = 1.0  # s the final scene is left to settle before the goal is checked
 
 
 class ReplayError(KinoTampError):
@@ -174,7 +174,7 @@ class RunFiles:
     """What a replay needs from a run folder."""
 
     scene: Scene
-    task: object  # kinotamp.symbolic.pddl.Task
+    task: Task
     solution: dict
     folder: Path
 
@@ -182,7 +182,7 @@ class RunFiles:
 def load_run(run: str | Path) -> RunFiles:
     """Read ``run/{scene.json, domain.pddl, problem.pddl, solution.json}`` and check that they
     belong together; every problem is a :class:`ReplayError` naming the file and the field."""
-    from kinotamp.symbolic.pddl import load_task
+    from kinotamp.symbolic.pddl import load_task  # noqa: F811
     from kinotamp.world.scene import load_scene
 
     run = Path(run)
@@ -206,7 +206,7 @@ def load_run(run: str | Path) -> RunFiles:
     return RunFiles(scene, task, sol, run)
 
 
-def check_solution(sol: dict, scene: Scene, task, where: str = "solution.json") -> None:
+def check_solution(sol: dict, scene: Scene, task: Task, where: str = "solution.json") -> None:
     """The fields a replay reads, and that the solution belongs to this scene and problem."""
     fmt = _field(sol, "format", where, str)
     if not fmt.startswith("kinotamp-solution/"):
@@ -286,7 +286,8 @@ def replay(
             off = consistent(world, nxt, binding)
             if off:
                 v = Violation(ViolationKind.EXECUTION_VIOLATION,
-                              f"after '{name}' the simulated state disagrees with its symbolic effect: {', '.join(off)}",
+                              f"after '{name}' the simulated state disagrees with its symbolic effect: "
+                              f"{', '.join(off)}",
                               (), ExecutionCause.INCONSISTENT, {"segment": segs[-1].label if segs else ""})  # fmt: skip
         verdicts.append(ActionVerdict(i, name, v, log.sim_seconds))
         t_robot += log.sim_seconds
@@ -392,7 +393,7 @@ class RobustnessResult:
                 "failures": dict(self.failures)}  # fmt: skip
 
 
-def robustness(scene: Scene, task, solution: dict, perturbation: Perturbation, trials: int, seed: int = 0,
+def robustness(scene: Scene, task: Task, solution: dict, perturbation: Perturbation, trials: int, seed: int = 0,
                progress: Callable[[int, ReplayResult], None] | None = None) -> RobustnessResult:  # fmt: skip
     """Replay ``solution`` ``trials`` times, each in a scene perturbed with its own seed (the
     replay goes on past violations, so the goal decides); the fraction that reach the goal."""

@@ -20,14 +20,21 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from kinotamp.config import PlannerConfig, VLMConfig
 from kinotamp.errors import GuideError
-from kinotamp.motion.feedback import ViolationKind
-from kinotamp.motion.refine import STAGES
+from kinotamp.model import STAGES, ViolationKind
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from kinotamp.motion.refine import Primitive
+    from kinotamp.world.scene import Scene
 
 __all__ = ["METHODS", "MethodResult", "run_method", "needs_endpoint", "endpoint_missing", "method_config",
            "method_config_hash"]
@@ -105,7 +112,8 @@ class MethodResult:
     documents: dict[str, str] = field(default_factory=dict)  # run-folder file name -> text (tree.json, ...)
 
 
-def run_method(method: str, domain_file, problem_file, scene, seed: int, timeout: float, vlm: VLMConfig) -> MethodResult:
+def run_method(method: str, domain_file: str | Path, problem_file: str | Path, scene: Scene, seed: int, timeout: float,
+               vlm: VLMConfig) -> MethodResult:  # fmt: skip
     if method in GUIDE:
         return _ours(method, domain_file, problem_file, scene, seed, timeout, vlm)
     cfg = method_config(method, seed, timeout, vlm)
@@ -137,9 +145,11 @@ def _ours(method, domain_file, problem_file, scene, seed, timeout, vlm) -> Metho
 class _Refining:
     """Shared set-up of the baselines: the task, the world, a refiner, and stage clocks."""
 
-    def __init__(self, domain_file, problem_file, scene, cfg: PlannerConfig) -> None:
+    def __init__(
+        self, domain_file: str | Path, problem_file: str | Path, scene: Scene, cfg: PlannerConfig
+    ) -> None:
         from kinotamp.domains.registry import check_scene_against, domain_for_pddl, get_binding
-        from kinotamp.search.expand import _Worker
+        from kinotamp.search.expand import ActionRefiner
         from kinotamp.symbolic.pddl import load_task
         from kinotamp.world.mujoco_world import World
 
@@ -149,7 +159,7 @@ class _Refining:
         self.domain = domain_for_pddl(self.task.domain_name, scene.domain)
         self.binding = get_binding(self.domain)
         self.world = World(scene)
-        self.worker = _Worker(self.world, self.binding, cfg.motion)
+        self.refiner = ActionRefiner(self.world, self.binding, cfg.motion)
         self.x0 = self.world.snapshot()
         self.seed = cfg.seed
         self.stages = dict.fromkeys(("setup", "symbolic", *STAGES, "guide"), 0.0)
@@ -159,14 +169,15 @@ class _Refining:
         self.scene = scene
         self.stages["setup"] = time.perf_counter() - self.t0
 
-    def refine(self, snapshot, state, action: str, attempt: int, key: int, place_at=None):
-        """Refine ``action`` from (state, snapshot): (next state, next snapshot) or the violation."""
+    def refine(self, snapshot, state, action: str, attempt: int, key: int,
+               adjust: Callable[[Primitive], Primitive] | None = None):  # fmt: skip
+        """Refine ``action`` from (state, snapshot): (next state, next snapshot) or the violation;
+        ``adjust`` may change the primitive before it is refined."""
         from kinotamp.search.expand import RefineJob, job_seed
 
         nxt = self.task.action(action).apply(state)
-        job = RefineJob(key, action, 0, nxt, snapshot, job_seed(self.seed, key, action, attempt), attempt,
-                        None if place_at is None else (float(place_at[0]), float(place_at[1])))  # fmt: skip
-        out = self.worker.run(job)
+        job = RefineJob(key, action, 0, nxt, snapshot, job_seed(self.seed, key, action, attempt), attempt)
+        out = self.refiner.run(job, adjust)
         self.refinements += 1
         for k, v in out.refinement.times.items():
             self.stages[k] += v
@@ -174,8 +185,10 @@ class _Refining:
             self.feasible += 1
             self.last = out.refinement
             return nxt, out.snapshot, None
-        self.violations[out.refinement.violation.kind.value] += 1
-        return None, None, out.refinement.violation
+        violation = out.refinement.violation
+        assert violation is not None  # not ok
+        self.violations[violation.kind.value] += 1
+        return None, None, violation
 
     def solution(self, steps: list) -> dict:
         """The ``solution.json`` document of the plan ``steps`` ((action, Refinement) pairs), in the
@@ -196,7 +209,7 @@ class _Refining:
     def result(self, success: bool, status: str, retries: int, backtracks: int, actions: int,
                guide_calls: int, detail: str = "", steps: list | None = None) -> MethodResult:  # fmt: skip
         """The counts of :class:`MethodResult`, with a stats.json (and solution.json if solved)."""
-        sol = self.solution(steps) if success else None
+        sol = self.solution(steps) if success and steps is not None else None
         res = MethodResult(success, status, self.elapsed(), 1 + self.feasible, retries, backtracks,
                            actions, self.violations, self.stages, guide_calls, detail, sol,
                            self.refinements)  # fmt: skip
@@ -210,7 +223,9 @@ class _Refining:
         return res
 
 
-def _sequencing_first(domain_file, problem_file, scene, cfg: PlannerConfig) -> MethodResult:
+def _sequencing_first(
+    domain_file: str | Path, problem_file: str | Path, scene: Scene, cfg: PlannerConfig
+) -> MethodResult:
     from kinotamp.symbolic.topk import plan_topk
 
     timeout, retries = cfg.timeout, cfg.retries
@@ -259,7 +274,8 @@ Problem (PDDL):
 The current state holds these atoms: {state}
 Objects and their positions (x, y, z in metres): {poses}
 Table area for put-downs: {area}
-Answer with JSON only: {{"plan": [{{"action": "<ground action, e.g. stack a b>", "xy": [x, y] or null}}, ...]}}
+Answer with JSON only: {{"plan": [{{"action": "<ground action, e.g. stack a b>", \
+"xy": [x, y] or null}}, ...]}}
 from the current state to the goal; give "xy" for every put-down on the table (where the object's
 centre should go).{feedback}"""
 
@@ -273,8 +289,8 @@ def _llm3(domain_file, problem_file, scene, pcfg: PlannerConfig, vlm: VLMConfig,
 
     cfg = vlm.resolved()
     missing = endpoint_missing(cfg)
-    if missing:
-        raise GuideError(f"llm3: {missing}")
+    if missing or cfg.model is None:
+        raise GuideError(f"llm3: {missing or 'no model'}")
     from openai import OpenAI
 
     client = OpenAI(base_url=cfg.base_url, api_key=cfg.api_key or "not-needed", timeout=cfg.timeout, max_retries=0)
@@ -320,12 +336,30 @@ def _llm3(domain_file, problem_file, scene, pcfg: PlannerConfig, vlm: VLMConfig,
             steps.append((action, r.last))
         if failed is None and r.task.is_goal(state) and r.goal_reached(state, snap):
             return r.result(True, "solved", 0, calls - 1, len(done), calls, steps=steps)
-        feedback = f"\nThe last plan failed ({failed or 'it did not reach the goal'}). Plan again from the current state."
+        feedback = (f"\nThe last plan failed ({failed or 'it did not reach the goal'}). "
+                    "Plan again from the current state.")
     status = "timeout" if r.elapsed() > timeout else "exhausted"
     return r.result(False, status, 0, max(0, calls - 1), 0, calls, feedback.strip()[:200])
+
+
+# m: half the side of the square around an LLM^3 answer's proposed (x, y) that a put-down on a table
+# area is narrowed to (the model proposes the spot; the sampler draws near it)
+LLM3_SPOT_HALF = (0.06, 0.06)
+
+
+def _near(xy: tuple[float, float]) -> Callable[[Primitive], Primitive]:
+    """A primitive adjustment: a put-down on an area goes to the square around ``xy``."""
+
+    def adjust(primitive: Primitive) -> Primitive:
+        if primitive.target is None or primitive.target.kind != "area":
+            return primitive
+        spot = dataclasses.replace(primitive.target, center=xy, half=LLM3_SPOT_HALF, pack="none")
+        return dataclasses.replace(primitive, target=spot)
+
+    return adjust
 
 
 def _llm3_refine(r: _Refining, snap, state, action: str, xy, key: int):
     """Refine one proposed action; a table put-down goes to a small square around the proposed spot."""
     ok_xy = isinstance(xy, (list, tuple)) and len(xy) == 2 and all(isinstance(v, (int, float)) for v in xy)
-    return r.refine(snap, state, action, 0, key, place_at=xy if ok_xy else None)
+    return r.refine(snap, state, action, 0, key, adjust=_near((float(xy[0]), float(xy[1]))) if ok_xy else None)

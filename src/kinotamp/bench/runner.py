@@ -25,7 +25,7 @@ from kinotamp.bench.errors import BenchError
 from kinotamp.bench.provenance import PROVENANCE_COLUMNS, provenance
 from kinotamp.bench.trial import GRACE, REPLAY_GRACE, TrialJob
 from kinotamp.errors import ConfigError
-from kinotamp.motion.feedback import ViolationKind
+from kinotamp.model.violations import ViolationKind
 
 if TYPE_CHECKING:
     from kinotamp.bench.executors import Executor
@@ -76,7 +76,8 @@ def paper_instances(domain: str, ns, count: int, root: Path | None = None) -> li
     root = Path(root or default_instances_dir()) / domain
     index_file = root / "index.json"
     if not index_file.is_file():
-        raise ConfigError(f"{index_file}: no paper instances here (run benchmarks/convert_paper_instances.py, or give --instances-dir)")
+        raise ConfigError(f"{index_file}: no paper instances here "
+                          "(run benchmarks/convert_paper_instances.py, or give --instances-dir)")
     index = json.loads(index_file.read_text())
     dom = root / "domain.pddl"
     if not dom.is_file():
@@ -230,7 +231,7 @@ def run_benchmark(
             row = {"domain": inst.domain, "n": inst.n, "instance": inst.name, "seed": inst.seed,
                    "method": spec.method, "timeout_s": spec.timeout, "executor": executor.name}  # fmt: skip
             row.update({k: v for k, v in res.row.items() if k in COLUMNS and k not in row})
-            row["planning_time_s"] = round(float(row.get("planning_time_s", 0.0)), 3)
+            row["planning_time_s"] = round(float(row.get("planning_time_s", 0.0)), 3)  # type: ignore[arg-type]
             try:
                 _keep_run(folder, res.files)
                 row["run_dir"] = str(folder.relative_to(out)) if res.files else ""

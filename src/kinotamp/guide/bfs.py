@@ -7,9 +7,9 @@ reached (the first unvisited discrete node); failing that, the earliest-made nod
 
 from __future__ import annotations
 
-from kinotamp.guide.base import Choice, GuideContext, GuideStats
-from kinotamp.motion.feedback import Violation
-from kinotamp.search.tree import HybridNode
+from kinotamp.model.guide import Choice, GuideContext, GuideStats
+from kinotamp.model.tree import HybridNode
+from kinotamp.model.violations import Violation
 
 __all__ = ["BFSGuide"]
 
@@ -22,7 +22,7 @@ class BFSGuide:
 
     def choose_successor(self, ctx: GuideContext, node: HybridNode, children: list[HybridNode]) -> Choice:
         self.stats.calls += 1
-        first_at = {}
+        first_at: dict[int, int] = {}
         for n in ctx.tree.nodes:
             first_at.setdefault(n.state, n.id)
         for c in children:

@@ -20,9 +20,12 @@ resumed.
 
 from __future__ import annotations
 
-from kinotamp.guide.base import Choice, GuideContext, GuideStats
-from kinotamp.motion.feedback import Violation
-from kinotamp.search.tree import HybridNode
+from collections.abc import Iterable
+
+from kinotamp.model.atoms import Atom
+from kinotamp.model.guide import Choice, GuideContext, GuideStats
+from kinotamp.model.tree import HybridNode
+from kinotamp.model.violations import Violation
 
 __all__ = ["HeuristicGuide", "blockers", "moved_object", "root", "stack_below"]
 
@@ -35,14 +38,13 @@ def blockers(feedback: list[Violation], movable: frozenset[str]) -> set[str]:
     return out
 
 
-def stack_below(atoms, obj: str, movable: frozenset[str]) -> list[str]:
+def stack_below(atoms: Iterable[str], obj: str, movable: frozenset[str]) -> list[str]:
     """``obj`` and what it stands on, down to the bottom of its stack (``(on a b)`` atoms,
     movable supports only)."""
     below = {}
-    for a in atoms:
-        parts = a.strip("()").split()
-        if parts[0] == "on" and len(parts) == 3 and parts[2] in movable:
-            below[parts[1]] = parts[2]
+    for a in map(Atom.parse, atoms):
+        if a.pred == "on" and len(a.args) == 2 and a.args[1] in movable:
+            below[a.args[0]] = a.args[1]
     out = [obj]
     while obj in below and below[obj] not in out:
         obj = below[obj]
@@ -50,7 +52,7 @@ def stack_below(atoms, obj: str, movable: frozenset[str]) -> list[str]:
     return out
 
 
-def root(atoms, obj: str, movable: frozenset[str]) -> str:
+def root(atoms: Iterable[str], obj: str, movable: frozenset[str]) -> str:
     """The bottom of the stack ``obj`` stands in."""
     return stack_below(atoms, obj, movable)[-1]
 
@@ -85,14 +87,14 @@ class HeuristicGuide:
         for conflict in (block, moving):
             roots = {root(stuck.atoms, o, ctx.movable) for o in conflict}
             n = latest_move(roots)
-            if n is not None:
+            if n is not None and n.parent is not None:
                 p = ctx.tree[n.parent]
                 return Choice(p.id, f"{p.name}: undo '{n.action}', the latest move of {moved_object(n)}, "
                                     f"under {', '.join(sorted(conflict))} (in conflict)")  # fmt: skip
             if conflict is block:
                 stacked = set().union(*(stack_below(stuck.atoms, o, ctx.movable) for o in block))
                 n = latest_move(stacked)
-                if n is not None:
+                if n is not None and n.parent is not None and n.action is not None:
                     p = ctx.tree[n.parent]
                     return Choice(p.id, f"{p.name}: undo '{n.action}' and try it last: it built up the stack of "
                                         f"{', '.join(sorted(block))} (in conflict), whose bottom has not moved",

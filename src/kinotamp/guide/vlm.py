@@ -24,17 +24,19 @@ import io
 import json
 import re
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 
 from kinotamp.config import VLMConfig
 from kinotamp.errors import GuideError
 from kinotamp.fileio import write_text_atomic
-from kinotamp.guide.base import Choice, GuideContext, GuideStats
 from kinotamp.guide.heuristic import HeuristicGuide
-from kinotamp.motion.feedback import Violation
-from kinotamp.search.tree import HybridNode
+from kinotamp.model.guide import Choice, GuideContext, GuideStats
+from kinotamp.model.tree import HybridNode
+from kinotamp.model.violations import Violation
 
 __all__ = ["VLMGuide", "parse_answer", "MIN_REQUEST_S"]
 
@@ -45,6 +47,8 @@ SYSTEM = (
     "simulator. Look at the images and pick the option most likely to lead to the goal. Answer with one "
     "JSON object and nothing else."
 )
+
+T = TypeVar("T")  # what a validated answer is (a child's index, a node)
 
 
 def _png_data_url(image: np.ndarray) -> str:
@@ -158,11 +162,11 @@ class VLMGuide:
             write_text_atomic(path, json.dumps({"request_sha256": path.stem, "model": self.model, "answer": answer}))
         return answer
 
-    def _decide(self, kind: str, messages: list[dict], validate, ctx: GuideContext | None = None
-                ) -> tuple[object, str] | None:  # fmt: skip
+    def _decide(self, kind: str, messages: list[dict], validate: Callable[[dict], T],
+                ctx: GuideContext | None = None) -> tuple[T, str] | None:  # fmt: skip
         """Ask, validate, retry with the error, all within ``ctx``'s deadline; None when every try
         failed or the time ran out."""
-        for attempt in range(self.config.retries + 1):
+        for _attempt in range(self.config.retries + 1):
             left = None if ctx is None else ctx.time_left()
             if left is not None and left < MIN_REQUEST_S:
                 self.stats.errors.append(f"{kind}: the search's time is up ({max(left, 0.0):.1f} s left), "
@@ -179,7 +183,8 @@ class VLMGuide:
             except ValueError as e:
                 self.stats.errors.append(f"{kind}: {e}")
                 messages = [*messages, {"role": "assistant", "content": text},
-                            {"role": "user", "content": f"That answer cannot be used: {e}. Answer again with the JSON object only."}]  # fmt: skip
+                            {"role": "user", "content": f"That answer cannot be used: {e}. "
+                                                               "Answer again with the JSON object only."}]  # fmt: skip
         return None
 
     # -- the two decisions ----------------------------------------------------------------------
@@ -199,7 +204,8 @@ class VLMGuide:
             content.append({"type": "text", "text": f"Candidate {i}: action '{c.action}' leads to {c.name}, "
                             f"{c.distance} symbolic actions from the goal. Its views:"})  # fmt: skip
             content.append({"type": "image_url", "image_url": {"url": _png_data_url(_composite(ctx.views(c)))}})
-        content.append({"type": "text", "text": f'Which candidate should the robot take? Answer {{"choice": <0..{len(children) - 1}>, "reason": "<one sentence>"}}.'})
+        content.append({"type": "text", "text": "Which candidate should the robot take? Answer "
+                        f'{{"choice": <0..{len(children) - 1}>, "reason": "<one sentence>"}}.'})
 
         def validate(data: dict) -> int:
             i = data.get("choice")
@@ -207,7 +213,7 @@ class VLMGuide:
                 raise ValueError(f"'choice' must be an integer from 0 to {len(children) - 1}, got {_short(i)}")
             return i
 
-        messages = [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}]
+        messages: list[dict] = [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}]
         got = self._decide("successor", messages, validate, ctx)
         if got is None:
             return self._fallback("successor", node, self.fallback.choose_successor(ctx, node, children))
@@ -221,7 +227,8 @@ class VLMGuide:
         self.stats.calls += 1
         names = {c.name: c for c in candidates}
         content: list[dict] = [{"type": "text", "text": self._header(ctx) + (
-            f"\nThe search is stuck at {stuck.name}: no action from there could be executed. Its views:"
+            f"\nThe search is stuck at {stuck.name}: no action from there could be executed. "
+            "Its views:"
         )}, {"type": "image_url", "image_url": {"url": _png_data_url(_composite(ctx.views(stuck)))}}]  # fmt: skip
         goal = ctx.goal_views()
         if goal is not None:
@@ -230,7 +237,8 @@ class VLMGuide:
         content.append({"type": "text", "text": "Violation feedback from the failed attempts:\n" + "\n".join(
             f"- {v}" for v in feedback) + "\nThe search tree (JSON):\n" + json.dumps(_tree_summary(ctx)) +
             f"\nNodes you may back up to: {', '.join(sorted(names, key=lambda s: int(s[1:])))}.\n"
-            'Which node should the search resume from? Answer {"node": "<name>", "reason": "<one sentence>"}.'})  # fmt: skip
+            "Which node should the search resume from? "
+            'Answer {"node": "<name>", "reason": "<one sentence>"}.'})  # fmt: skip
 
         def validate(data: dict) -> HybridNode:
             name = data.get("node")
@@ -240,7 +248,7 @@ class VLMGuide:
                 raise ValueError(f"'node' must name one of the listed nodes, got {_short(name)}")
             return names[name]
 
-        messages = [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}]
+        messages: list[dict] = [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}]
         got = self._decide("backtrack", messages, validate, ctx)
         if got is None:
             return self._fallback("backtrack", stuck, self.fallback.choose_backtrack(ctx, stuck, candidates, feedback))

@@ -15,10 +15,12 @@ from enum import Enum
 
 import numpy as np
 
+from kinotamp.config import MotionConfig
 from kinotamp.geometry import Pose
+from kinotamp.model.refinement import STAGES, Refinement, Segment
+from kinotamp.model.violations import Violation, ViolationKind
 from kinotamp.motion.collision import Carry, CollisionChecker, Contact
-from kinotamp.motion.execute import Segment, Watch, check_pick, check_place, run
-from kinotamp.motion.feedback import Violation, ViolationKind
+from kinotamp.motion.execute import Watch, check_pick, check_place, run
 from kinotamp.motion.grasps import Grasp, pre_opening, sample_grasp
 from kinotamp.motion.ik import IKSolver
 from kinotamp.motion.placements import (
@@ -31,7 +33,6 @@ from kinotamp.world.mujoco_world import World
 
 __all__ = ["MotionConfig", "Primitive", "PrimitiveKind", "Refinement", "Refiner", "STAGES"]
 
-STAGES = ("sampling", "ik", "collision", "motion_planning", "timing", "simulation")
 PICK_CLEARANCE = 0.01  # m the transit to a grasp keeps from the object to be grasped
 
 
@@ -56,64 +57,31 @@ class Primitive:
             raise ValueError("a place primitive needs a target")
 
 
-@dataclass(frozen=True, slots=True)
-class MotionConfig:
-    goal_samples: int = 12  # grasp or placement poses tried per refinement
-    rrt_goals: int = 3  # collision-free goal configurations handed to RRT-Connect before giving up
-    ik_restarts: int = 3
-    ik_collision_restarts: int = 3  # fresh IK postures tried when a goal configuration collides
-    rrt_checks: int = 20000  # collision checks per RRT-Connect call
-    retreat: float = 0.06  # pre-grasp / pre-place distance, m
-    spot_samples: int = 128  # placement spots drawn (and checked for room) per refinement
-    speed: float = 0.8  # fraction of the joint limits for free and carrying motion
-    slow: float = 0.3  # fraction for the short approach, descent, lift and retreat
-    close_time: float = 0.3  # s for the fingers to close (or open) with the arm still
-    settle_time: float = 0.15  # s to let the scene settle after a primitive
-    control_dt: float = 0.004  # s between trajectory samples (two physics steps)
-
-    def __post_init__(self) -> None:
-        for f in ("goal_samples", "rrt_goals"):
-            if getattr(self, f) < 1:
-                raise ValueError(f"MotionConfig.{f} must be at least 1, got {getattr(self, f)}")
-        for f in ("speed", "slow"):
-            if not 0 < getattr(self, f) <= 1:
-                raise ValueError(f"MotionConfig.{f} must be in (0, 1], got {getattr(self, f)}")
+def _path_length(path: np.ndarray) -> float:
+    return float(np.abs(np.diff(path, axis=0)).sum()) if len(path) > 1 else 0.0
 
 
 @dataclass(slots=True)
-class Refinement:
-    """One attempt at a primitive: its sampled parameters, its segments, and its outcome."""
+class GoalFailures:
+    """Why goal samples of one refinement were refused: counts by kind and the first of each."""
 
-    primitive: str  # "pick" or "place"
-    obj: str
-    params: dict = field(default_factory=dict)
-    segments: list[Segment] = field(default_factory=list)
-    violation: Violation | None = None
-    times: dict[str, float] = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
-    sim_seconds: float = 0.0
-    motion_cost: float = 0.0  # joint-space length of the planned motion, rad
+    counts: Counter[ViolationKind] = field(default_factory=Counter)
+    examples: dict[ViolationKind, Violation] = field(default_factory=dict)
 
-    @property
-    def ok(self) -> bool:
-        return self.violation is None
+    def add(self, v: Violation) -> None:
+        """Count one refused sample."""
+        self.counts[v.kind] += 1
+        self.examples.setdefault(v.kind, v)
 
-    def to_dict(self, trajectories: bool = True, timings: bool = False) -> dict:
-        """Plain data; wall-clock ``timings`` are left out by default so that the same seed gives
-        the same document."""
-        out = {
-            "primitive": self.primitive, "object": self.obj, "params": self.params,
-            "violation": None if self.violation is None else self.violation.to_dict(),
-            "sim_seconds": round(self.sim_seconds, 4), "motion_cost": round(self.motion_cost, 4),
-        }  # fmt: skip
-        if timings:
-            out["times"] = {k: round(v, 6) for k, v in self.times.items()}
-        if trajectories:
-            out["segments"] = [s.to_dict() for s in self.segments]
-        return out
-
-
-def _path_length(path: np.ndarray) -> float:
-    return float(np.abs(np.diff(path, axis=0)).sum()) if len(path) > 1 else 0.0
+    def summary(self) -> Violation | None:
+        """One violation for them all (a collision if any sample collided, else no IK), or None."""
+        if not self.counts:
+            return None
+        kind = ViolationKind.GOAL_IN_COLLISION if ViolationKind.GOAL_IN_COLLISION in self.counts else ViolationKind.NO_IK
+        v = self.examples[kind]
+        n = sum(self.counts.values())
+        counts = ", ".join(f"{k.label} x{c}" for k, c in self.counts.items())
+        return Violation(kind, f"{v.detail} [{n} samples: {counts}]", v.objects)
 
 
 class Refiner:
@@ -127,7 +95,6 @@ class Refiner:
         self.vel = np.array(world.robot.vel_limits)
         self.acc = np.array(world.robot.acc_limits)
         self.travel = world.robot.finger_travel
-        self._last_goal_failure: Violation | None = None
 
     # -- shared pieces ------------------------------------------------------------------------
 
@@ -135,13 +102,12 @@ class Refiner:
         c = self.config
         return time_parameterise(path, self.vel, self.acc, c.control_dt, c.slow if slow else c.speed)
 
-    def _goal_configs(self, samples, seed_q, rng, ref: Refinement, clock: Stopwatch, carry=None, allow=(), after=None):
+    def _goal_configs(self, samples, seed_q, rng, ref: Refinement, clock: Stopwatch, failures: GoalFailures,
+                      carry=None, allow=(), after=None):  # fmt: skip
         """IK and collision checks of (pose, pre-pose, payload) samples, in order; yields the
-        (q_goal, q_pre, payload) that pass, and records why the others failed. ``after(q_goal,
-        q_pre, payload)`` checks what follows the goal (the lift, the back-off) and returns the
-        offending contact or None."""
-        failures: Counter = Counter()
-        examples: dict[ViolationKind, Violation] = {}
+        (q_goal, q_pre, payload) that pass, and adds why the others failed to ``failures``.
+        ``after(q_goal, q_pre, payload)`` checks what follows the goal (the lift, the back-off) and
+        returns the offending contact or None."""
         for pose, pre, payload in samples:
             clock.lap("sampling")
             r_pre = self.ik.solve(pre, seed_q, rng, self.config.ik_restarts)
@@ -150,9 +116,9 @@ class Refiner:
             if r_goal is None or not r_goal.converged:
                 which = "pre-pose" if r_goal is None else "pose"
                 err = r_pre.pos_error if r_goal is None else r_goal.pos_error
-                failures[ViolationKind.NO_IK] += 1
-                examples.setdefault(ViolationKind.NO_IK, Violation(ViolationKind.NO_IK,
-                    f"no IK solution for the {which} at {np.round((pre if r_goal is None else pose).pos, 3).tolist()} "
+                failures.add(Violation(ViolationKind.NO_IK,
+                    f"no IK solution for the {which} at "
+                    f"{np.round((pre if r_goal is None else pose).pos, 3).tolist()} "
                     f"(closest {err * 100:.1f} cm away)", (ref.obj,)))  # fmt: skip
                 continue
             hit = self._goal_contact(r_goal.q, r_pre.q, payload, carry, allow, after)
@@ -171,21 +137,12 @@ class Refiner:
                 if hit2 is None:
                     r_goal, r_pre, hit = r_goal2, r_pre2, None
             if hit is not None:
-                failures[ViolationKind.GOAL_IN_COLLISION] += 1
-                examples.setdefault(ViolationKind.GOAL_IN_COLLISION, Violation(
+                failures.add(Violation(
                     ViolationKind.GOAL_IN_COLLISION, f"at the {ref.primitive} pose for {ref.obj}: {hit}",
                     tuple(x for x in (ref.obj, hit.a, hit.b) if x)))  # fmt: skip
                 continue
             yield r_goal.q, r_pre.q, payload
-        ref.params.setdefault("goal_failures", {k.value: v for k, v in failures.items()})
-        if failures:
-            kind = ViolationKind.GOAL_IN_COLLISION if ViolationKind.GOAL_IN_COLLISION in failures else ViolationKind.NO_IK
-            v = examples[kind]
-            n = sum(failures.values())
-            counts = ", ".join(f"{k.label} x{c}" for k, c in failures.items())
-            self._last_goal_failure = Violation(kind, f"{v.detail} [{n} samples: {counts}]", v.objects)
-        else:
-            self._last_goal_failure = None
+        ref.params.setdefault("goal_failures", {k.value: v for k, v in failures.counts.items()})
 
     def _goal_contact(self, q_goal, q_pre, payload, carry, allow, after):
         self.checker.set_query(carry, None if carry else payload.get("opening"), allow)
@@ -196,13 +153,14 @@ class Refiner:
             hit = after(q_goal, q_pre, payload)
         return hit
 
-    def _plan(self, start, goals, ref: Refinement, clock: Stopwatch, seed: int, hand,
-              keep_clear: str | None = None):
+    def _plan(self, start, goals, failures: GoalFailures, ref: Refinement, clock: Stopwatch, seed: int, hand,
+              keep_clear: str | None = None):  # fmt: skip
         """RRT-Connect from ``start`` to the first goal configuration it can reach. ``hand(payload)``
         gives the (carried object, finger opening) of the goal's motion exactly as it will be
         executed: the same value the segment is then built with. The path keeps
         ``PICK_CLEARANCE`` from the object ``keep_clear`` (the one about to be grasped: the hand
-        sweeping past it at speed must not brush it)."""
+        sweeping past it at speed must not brush it). Without a path: why, as a violation (the
+        goal ``failures`` when no goal configuration was left to plan to)."""
         last = None
         for k, (q_goal, q_pre, payload) in enumerate(goals):
             if k >= self.config.rrt_goals:
@@ -218,7 +176,7 @@ class Refiner:
         if last is not None:
             return Violation(ViolationKind.NO_MOTION_PLAN, f"to the {ref.primitive} of {ref.obj}: {last.reason}",
                              tuple(x for x in (ref.obj, *(() if last.contact is None else (last.contact.a, last.contact.b))) if x))  # fmt: skip
-        return self._last_goal_failure or Violation(
+        return failures.summary() or Violation(
             ViolationKind.NO_GOAL_SAMPLE, f"no {ref.primitive} pose for {ref.obj} could be sampled", (ref.obj,)
         )
 
@@ -226,7 +184,7 @@ class Refiner:
         """Refine and execute one primitive from the world's current state."""
         if primitive.kind is PrimitiveKind.PICK:
             return self.pick(primitive.obj, rng, primitive.support, primitive.approaches)
-        if primitive.kind is PrimitiveKind.PLACE:
+        if primitive.kind is PrimitiveKind.PLACE and primitive.target is not None:  # __post_init__ ensures it
             return self.place(primitive.obj, primitive.target, rng)
         return Refinement("none", primitive.obj)
 
@@ -273,8 +231,9 @@ class Refiner:
             return None, payload["opening"]
 
         start = w.arm_q
-        got = self._plan(start, self._goal_configs(samples(), start, rng, ref, clock, after=lift), ref, clock,
-                         int(rng.integers(1 << 30)), hand, keep_clear=obj)  # fmt: skip
+        failures = GoalFailures()
+        got = self._plan(start, self._goal_configs(samples(), start, rng, ref, clock, failures, after=lift), failures,
+                         ref, clock, int(rng.integers(1 << 30)), hand, keep_clear=obj)  # fmt: skip
         if isinstance(got, Violation):
             ref.violation = got
             return ref
@@ -356,9 +315,10 @@ class Refiner:
             return hit
 
         start = w.arm_q
-        got = self._plan(start, self._goal_configs(samples(), start, rng, ref, clock, carry=carry,
+        failures = GoalFailures()
+        got = self._plan(start, self._goal_configs(samples(), start, rng, ref, clock, failures, carry=carry,
                                                    allow=((obj, target.support_geom),), after=back_off),
-                         ref, clock, int(rng.integers(1 << 30)), lambda payload: (carry, None))  # fmt: skip
+                         failures, ref, clock, int(rng.integers(1 << 30)), lambda payload: (carry, None))  # fmt: skip
         if isinstance(got, Violation):
             if got.kind is ViolationKind.NO_GOAL_SAMPLE and blocked:
                 names = ", ".join(f"{n} (x{k})" for n, k in blocked.most_common())
@@ -370,6 +330,14 @@ class Refiner:
         path, q_place, q_pre, payload = got
         pl: Placement = payload["placement"]
         ref.params.update(placement=pl.to_dict(), q_preplace=q_pre.round(6).tolist(), q_place=q_place.round(6).tolist())
+        self._execute_place(ref, clock, target, path, q_place, q_pre, opening)
+        return ref
+
+    def _execute_place(self, ref: Refinement, clock: Stopwatch, target: PlaceTarget, path: np.ndarray,
+                       q_place: np.ndarray, q_pre: np.ndarray, opening: float) -> None:  # fmt: skip
+        """Time the transfer, descent, release, retreat and settle, run them in the simulator and
+        record the outcome in ``ref``."""
+        c, obj = self.config, ref.obj
         dt = c.control_dt
         ref.segments = [
             Segment("transfer", self._timed(path), 0.0, obj),
@@ -380,8 +348,7 @@ class Refiner:
         ]
         ref.motion_cost = _path_length(path) + 2 * _path_length(np.stack([q_pre, q_place]))
         clock.lap("timing")
-        log = run(w, ref.segments, Watch(obj, place_support=target.support_geom))
+        log = run(self.world, ref.segments, Watch(obj, place_support=target.support_geom))
         ref.sim_seconds = log.sim_seconds
-        ref.violation = check_place(w, log, obj, target.name)
+        ref.violation = check_place(self.world, log, obj, target.name)
         clock.lap("simulation")
-        return ref
