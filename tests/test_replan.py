@@ -204,3 +204,15 @@ def test_an_action_blocked_by_an_object_waits_until_that_object_or_one_on_it_mov
     assert moves_c and moves_c[0] < plan.index("unstack f e"), plan
     # without the block the cheapest plan may start with f; with it, it never does
     assert plan[0] != "unstack f e"
+
+
+def test_the_report_lists_the_graph_extensions_escaped():
+    from kinotamp.viz.html import _extensions_section
+
+    stats = {"replans": 3, "graph_extensions": [
+        {"node": 7, "source": 4, "reason": "its actions failed <in every retry>", "plan": ["stack a b", "pickup c"],
+         "new_states": 2, "new_edges": 3, "seconds": 0.4}]}  # fmt: skip
+    html = _extensions_section(stats, {})
+    assert "asked 3 times" in html and "<td>h7</td><td>s4</td>" in html
+    assert "&lt;in every retry&gt;" in html and "<in every" not in html
+    assert _extensions_section({"replans": 0}, {}) == ""

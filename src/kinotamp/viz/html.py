@@ -284,6 +284,23 @@ def _violation_rows(why: dict) -> str:
     ) or "<tr><td colspan=3>none</td></tr>"  # fmt: skip
 
 
+def _extensions_section(stats: dict, graph: dict) -> str:
+    """Where the symbolic layer extended the state graph during the search, and why."""
+    ext = stats.get("graph_extensions") or graph.get("extensions") or []
+    if not ext:
+        return ""
+    rows = "".join(
+        f"<tr><td>h{_esc(x.get('node', x.get('source')))}</td><td>s{_esc(x['source'])}</td><td>{_esc(x['reason'])}</td>"
+        f"<td>{len(x.get('plan', []))}</td><td>{_esc(' ; '.join(x.get('plan', [])[:3]))}</td>"
+        f"<td>{_esc(x['new_states'])}</td><td>{_esc(x['new_edges'])}</td><td>{_num(x.get('seconds', 0), '.2f')}</td></tr>"
+        for x in ext
+    )
+    return (f'<h2>Graph extensions</h2><p id="extensions">The symbolic layer was asked {_esc(stats.get("replans", 0))} '
+            f"times for plans from states the tree had reached; {len(ext)} answers extended the graph.</p>"
+            "<table><tr><th>tree node</th><th>graph state</th><th>why</th><th>plan length</th><th>first actions</th>"
+            f"<th>new states</th><th>new edges</th><th>s</th></tr>{rows}</table>")  # fmt: skip
+
+
 def _replay_note(run: Path) -> str:
     rep = run / "replay.json"
     if not rep.is_file():
@@ -336,6 +353,7 @@ def write_report(run: str | Path, out: str | Path | None = None, progress=None) 
         wall=Markup(_num(stats["wall_s"], ".1f")), replay_note=_replay_note(run),
         stage_bar=Markup(_stage_bar(stats["stages_s"])), violation_rows=Markup(_violation_rows(why)),
         why=Markup(_why_section(why) if sol["status"] != "solved" else ""), player=Markup(_player(run, sol)),
+        extensions=Markup(_extensions_section(stats, graph)),
         domain_text=_text(run, "domain.pddl"), problem_text=_text(run, "problem.pddl"),
         final_image=Markup(_jpeg(final)),
         graph=Markup(graph_svg(graph, [by_id[i]["discrete_state"]["graph_node"] for i in path_ids])),
