@@ -14,6 +14,8 @@ report page and a guide can all use the same explanation:
 
 from __future__ import annotations
 
+from typing import Any
+
 from collections import Counter, defaultdict
 
 __all__ = ["explain", "explanation_lines"]
@@ -74,7 +76,7 @@ def explain(tree: dict, graph: dict, stats: dict, scene: dict, status: str) -> d
                     for r in objs:
                         if _is_robot(r):
                             robot_parts[(a, o)][r] += 1
-    failures = []
+    failures: list[dict[str, Any]] = []
     for a, kinds in sorted(by_action.items(), key=lambda kv: -sum(kv[1].values()))[:8]:
         total = sum(kinds.values())
         against = []
@@ -86,7 +88,7 @@ def explain(tree: dict, graph: dict, stats: dict, scene: dict, status: str) -> d
                          "against": against})  # fmt: skip
     reached = {n["discrete_state"]["graph_node"] for n in nodes}
     n_graph = len(graph.get("nodes", [])) or 1
-    explored = {"states_reached": len(reached), "graph_states": n_graph,
+    explored: dict[str, Any] = {"states_reached": len(reached), "graph_states": n_graph,
                 "fraction": round(len(reached) / n_graph, 3),
                 "closest_to_goal": min((n["distance_to_goal"] for n in nodes if n["distance_to_goal"] is not None),
                                        default=None)}  # fmt: skip

@@ -19,8 +19,10 @@ An optional ``checkpoint(tree, stats)`` callback is called with the search so fa
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import time
-from collections import Counter
+from collections import Counter, defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
@@ -52,6 +54,9 @@ from kinotamp.symbolic.pddl import Task, load_task
 from kinotamp.world.abstraction import disagreement
 from kinotamp.world.mujoco_world import World
 from kinotamp.world.scene import Scene
+
+if TYPE_CHECKING:
+    from kinotamp.world.render import Renderer
 
 __all__ = [
     "SolveStatus", "PlanStep", "SearchStats", "Solution", "Progress", "Planner", "solve", "make_guide", "goal_missing",
@@ -267,9 +272,9 @@ class Planner:
             budget = min(config.topk_timeout, left)
             wait = min(config.topk_wait, budget)
             # a satisficing plan where K* has not finished within the wait: with what time is left
-            started, self._topk_job = start_state_graph(task, config.k, budget, wait,
-                                                        satisficing=max(0.0, min(30.0, left - wait)))  # fmt: skip
-            graph = started.graph
+            first, self._topk_job = start_state_graph(task, config.k, budget, wait,
+                                                      satisficing=max(0.0, min(30.0, left - wait)))  # fmt: skip
+            graph = first.graph
         try:
             self.graph = graph
             self.stats.plans = len(graph.plans)
@@ -287,7 +292,7 @@ class Planner:
             self.progress = progress
             self.tree = HybridTree()
             self._asked: set = set()  # (graph node, ReplanQuery) pairs already put to the replanner
-            self._renderer = None
+            self._renderer: Renderer | None = None
             self._views: dict[int, dict] = {}
             self._goal_views: dict | None = None
             self.ctx = GuideContext(
@@ -311,11 +316,12 @@ class Planner:
     def _render(self, snapshot) -> dict:
         from kinotamp.world.render import Renderer
 
-        if self._renderer is None:
+        renderer = self._renderer
+        if renderer is None:
             v = self.config.vlm
-            self._renderer = Renderer(self.world, v.image_width, v.image_height)
+            renderer = self._renderer = Renderer(self.world, v.image_width, v.image_height)
         self.world.restore(snapshot)
-        return self._renderer.views()
+        return renderer.views()
 
     def _node_views(self, node: HybridNode) -> dict:
         if node.id not in self._views:
@@ -367,6 +373,7 @@ class Planner:
         monitors, every object at rest) and the goal holds in the settled state."""
         from kinotamp.motion.execute import SETTLE_S, settle
 
+        assert node.snapshot is not None  # a node of this search, not one read from JSON
         self.world.restore(node.snapshot)
         v, log = settle(self.world, SETTLE_S)
         self.stats.sim_seconds += log.sim_seconds
@@ -410,6 +417,7 @@ class Planner:
         for k, batch in enumerate(batches):
             if k and self.time_left() <= 0:  # the time limit, held inside an expansion too
                 break
+            assert node.snapshot is not None
             jobs = [
                 RefineJob(node.id, e.action, e.target, self.graph.states[e.target], node.snapshot,
                           job_seed(cfg.seed, node.id, e.action, round_), round_)  # fmt: skip
@@ -427,7 +435,7 @@ class Planner:
         outcomes = self.expander.run(jobs, self.deadline)
         wall = self.clock.lap("simulation")  # provisional: split over the motion stages below
         self.stats.stages["simulation"] -= wall
-        cpu = Counter()
+        cpu: defaultdict[str, float] = defaultdict(float)
         for o in outcomes:
             for k, v in o.refinement.times.items():
                 cpu[k] += v
@@ -449,7 +457,7 @@ class Planner:
                 child.refinement = ref
                 att.child = child.id
                 children.append(child)
-            else:
+            elif ref.violation is not None:
                 self.stats.violations[ref.violation.kind.value] += 1
         self.clock.lap("bookkeeping")
         return children
@@ -486,8 +494,9 @@ class Planner:
                 missing = self.goal_missing(best)
                 final = best.id
             steps = []
-            if status is SolveStatus.SOLVED:
+            if status is SolveStatus.SOLVED and final is not None:
                 for i, n in enumerate(self.tree.path_to(final)[1:]):
+                    assert n.action is not None and n.refinement is not None  # every node but the root
                     steps.append(PlanStep(i, n.action, n.id, n.refinement))
             self.clock.lap("bookkeeping")
         finally:
@@ -720,6 +729,7 @@ def solve(
         scene = scene_for_task(domain_for_pddl(task.domain_name), task, config.seed)
     elif not isinstance(scene, Scene):
         scene = load_scene(scene)
+    assert isinstance(scene, Scene)
     planner = Planner(task, scene, config, guide=guide, progress=progress,
                       domain_text=Path(domain_file).read_text(encoding="utf-8"),
                       problem_text=Path(problem_file).read_text(encoding="utf-8"), started=t0,

@@ -124,16 +124,16 @@ class StateGraph:
             for e in edges.values():
                 into[e.target].append(e.source)
         dist: list[int | None] = [None] * len(self.states)
-        queue = deque()
+        queue: deque[tuple[int, int]] = deque()
         for nid in self.goal_nodes:
             dist[nid] = 0
-            queue.append(nid)
+            queue.append((nid, 0))
         while queue:
-            n = queue.popleft()
+            n, d = queue.popleft()
             for m in into[n]:
                 if dist[m] is None:
-                    dist[m] = dist[n] + 1  # type: ignore[operator]
-                    queue.append(m)
+                    dist[m] = d + 1
+                    queue.append((m, d + 1))
         return dist
 
     # -- queries -------------------------------------------------------------------------------
