@@ -24,8 +24,7 @@ import numpy as np
 
 import kinotamp
 from kinotamp.domains import DOMAINS
-from kinotamp.domains.blocksworld import binding as bw
-from kinotamp.domains.kitchen import binding as kb
+from kinotamp.domains.registry import get_binding
 from kinotamp.domains.registry import build_scene_for
 from kinotamp.motion.placements import object_top, region_top, table_area
 from kinotamp.motion.refine import STAGES, Primitive, PrimitiveKind, Refiner
@@ -33,6 +32,10 @@ from kinotamp.world import build_world
 from kinotamp.world.abstraction import rests_on_object
 
 K = 5
+
+
+_BW = get_binding("blocksworld").actions["putdown"]
+_KB = get_binding("kitchen").actions["putdown_table"]
 
 
 def _attempt(refiner: Refiner, make, rng, stats):
@@ -63,7 +66,7 @@ def blocksworld_trial(seed: int, stats) -> bool:
         b = support
     steps = [
         lambda: Primitive(PrimitiveKind.PICK, a, support=support),
-        lambda: Primitive(PrimitiveKind.PLACE, a, target=table_area(world, *bw.TABLE_AREA, reach=bw.TABLE_REACH)),
+        lambda: Primitive(PrimitiveKind.PLACE, a, target=table_area(world, *_BW.area, reach=_BW.reach)),
         lambda: Primitive(PrimitiveKind.PICK, a, support="table"),
         lambda: Primitive(PrimitiveKind.PLACE, a, target=object_top(world, b)),
     ]
@@ -80,7 +83,7 @@ def kitchen_trial(seed: int, stats) -> bool:
     food = world.object_names[seed % len(world.object_names)]
     steps = [
         lambda: Primitive(PrimitiveKind.PICK, food, support="table"),
-        lambda: Primitive(PrimitiveKind.PLACE, food, target=table_area(world, *kb.TABLE_AREA)),
+        lambda: Primitive(PrimitiveKind.PLACE, food, target=table_area(world, *_KB.area)),
         lambda: Primitive(PrimitiveKind.PICK, food, support="table"),
         lambda: Primitive(PrimitiveKind.PLACE, food, target=region_top(world, "mysink")),
         lambda: Primitive(PrimitiveKind.PICK, food, support="mysink"),

@@ -3,7 +3,7 @@
 For each spot of a grid it builds a scene with one tower of ``--height`` blocks there and tries
 the real pick (grasp sampling, IK, collision checks, RRT-Connect, execution in MuJoCo) up to
 ``--tries`` times. Inside the region where put-down places a block's centre
-(``domains/blocksworld/binding.py``: TABLE_AREA within REACH_DISK, chosen from these maps; the
+(``domains/blocksworld/binding.toml``: putdown's area within REACH_DISK, chosen from these maps; the
 generator's stack spots keep to the part of it from x = 0.40, ``scene.REACH``), ``#`` is a
 spot where a pick succeeded and a letter one where none did, saying why the last try failed
 (i: no IK, c: goal in collision, m: no motion plan, e: execution). Outside it, ``o`` is a spot
@@ -21,7 +21,7 @@ import sys
 import numpy as np
 
 from kinotamp.domains import DOMAINS
-from kinotamp.domains.blocksworld import binding as bb
+from kinotamp.domains.registry import get_binding
 from kinotamp.domains.blocksworld import scene as bs
 from kinotamp.domains.registry import build_scene_for
 from kinotamp.motion.refine import Primitive, PrimitiveKind, Refiner
@@ -42,8 +42,9 @@ def tower_scene(base, x: float, y: float, height: int):
 
 def in_put_down_area(x: float, y: float) -> bool:
     """Whether put-down may place a cube's centre at (x, y)."""
-    (cx, cy), (hx, hy) = bb.TABLE_AREA
-    dx, dy, r = bb.TABLE_REACH
+    putdown = get_binding("blocksworld").actions["putdown"]
+    (cx, cy), (hx, hy) = putdown.area
+    dx, dy, r = putdown.reach
     m = bs.CUBE / 2
     eps = 1e-9
     return abs(x - cx) <= hx - m + eps and abs(y - cy) <= hy - m + eps and np.hypot(x - dx, y - dy) <= r + eps

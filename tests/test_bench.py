@@ -182,4 +182,4 @@ def test_generated_kitchen_with_extra_distractors(tmp_path):
     scene = load_scene(inst.scene_file)
     assert len(scene.fixtures) == 20 and inst.name.endswith("-x8")  # 12 of the paper's layout + 8
     p = run("bench", "--extra-distractors", "3", "--out", str(tmp_path / "b"))
-    assert p.returncode == ExitCode.BAD_INPUT and "--set generated --domain kitchen" in p.stderr
+    assert p.returncode == ExitCode.BAD_INPUT and "--extra-distractors goes with --set generated" in p.stderr

@@ -48,5 +48,5 @@ def test_bad_generator_arguments():
         bw_generate(1, 0)
     with pytest.raises(DomainError, match=r"kitchen needs n between 1 and 6 foods to cook, got n=7"):
         kitchen_generate(7, 0)
-    with pytest.raises(DomainError, match=r"unknown domain 'towers'; shipped domains: blocksworld, kitchen"):
+    with pytest.raises(DomainError, match=r"unknown domain 'towers'; available domains: blocksworld, kitchen"):
         get_domain("towers")

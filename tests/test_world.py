@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from kinotamp.domains import DOMAINS
-from kinotamp.domains.blocksworld import binding as bw_binding
-from kinotamp.domains.kitchen import binding as k_binding
+from kinotamp.domains.registry import get_binding
 from kinotamp.domains.registry import build_scene_for
 from kinotamp.errors import SceneError
 from kinotamp.symbolic.pddl import ground, parse_domain, parse_problem
@@ -15,6 +14,7 @@ from kinotamp.world import Box, Scene, build_world, load_scene
 from kinotamp.world.abstraction import consistent, disagreement
 from kinotamp.world.render import VIEWS, Renderer, composite
 
+bw_binding, k_binding = get_binding("blocksworld"), get_binding("kitchen")
 BINDINGS = {"blocksworld": bw_binding, "kitchen": k_binding}
 
 

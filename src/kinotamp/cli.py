@@ -151,8 +151,8 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="example:\n  kinotamp generate kitchen --n 4 --seed 3 --out out/k4\n\n" + EXIT_CODES_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    g.add_argument("domain", choices=sorted(DOMAINS), metavar="DOMAIN", help="blocksworld or kitchen")
-    g.add_argument("--n", type=_positive_int, required=True, help="blocks (blocksworld) or foods to cook (kitchen)")
+    g.add_argument("domain", choices=sorted(DOMAINS), metavar="DOMAIN", help="a domain of 'kinotamp domains'")
+    g.add_argument("--n", type=_positive_int, required=True, help="the instance's size (blocks, foods to cook, boxes)")
     g.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
     g.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     g.set_defaults(func=_cmd_generate)
@@ -183,8 +183,8 @@ def build_parser() -> argparse.ArgumentParser:
         + EXIT_CODES_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    sc.add_argument("domain", nargs="?", choices=sorted(DOMAINS), metavar="DOMAIN", help="blocksworld or kitchen")
-    sc.add_argument("--n", type=_positive_int, help="blocks or foods to cook")
+    sc.add_argument("domain", nargs="?", choices=sorted(DOMAINS), metavar="DOMAIN", help="a domain of 'kinotamp domains'")
+    sc.add_argument("--n", type=_positive_int, help="the instance's size")
     sc.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
     sc.add_argument("--scene", type=Path, metavar="FILE", help="a scene.json to render instead of a generated one")
     sc.add_argument("--problem", type=Path, metavar="FILE", help="the problem the scene belongs to (with --scene)")
@@ -207,10 +207,13 @@ def build_parser() -> argparse.ArgumentParser:
         + EXIT_CODES_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    so.add_argument("domain", nargs="?", choices=sorted(DOMAINS), metavar="DOMAIN", help="blocksworld or kitchen")
-    so.add_argument("--n", type=_positive_int, help="blocks or foods to cook (default 4 blocks, 2 foods)")
+    so.add_argument("domain", nargs="?", choices=sorted(DOMAINS), metavar="DOMAIN", help="a domain of 'kinotamp domains'")
+    so.add_argument("--n", type=_positive_int, help="the instance's size (default: the domain's default_n)")
     so.add_argument("--seed", type=_seed, default=0, help="instance and planner seed (default 0)")
-    so.add_argument("--domain-file", type=Path, metavar="FILE", help="your own domain (with --problem-file)")
+    so.add_argument("--domain-dir", type=Path, metavar="DIR",
+                    help="your own domain folder: domain.pddl and binding.toml (with --problem-file, or alone for "
+                         "its generator's default instance)")  # fmt: skip
+    so.add_argument("--domain-file", type=Path, metavar="FILE", help="your own PDDL domain (with --problem-file)")
     so.add_argument("--problem-file", type=Path, metavar="FILE", help="your own problem")
     so.add_argument("--scene", type=Path, metavar="FILE", help="its scene.json (default: laid out from the problem)")
     so.add_argument("--guide", choices=("heuristic", "bfs", "vlm"), help="successor/backtrack guide (default heuristic)")
@@ -234,6 +237,17 @@ def build_parser() -> argparse.ArgumentParser:
                     help="skip the replay of the plan in a fresh world (by default a solved plan is replayed and "
                          "only counts when the replay passes)")  # fmt: skip
     so.set_defaults(func=_cmd_solve)
+
+    dm = sub.add_parser(
+        "domains",
+        help="list the available domains: NAME  ROBOT  summary",
+        description="One line per domain kinotamp can solve by name: the shipped ones and those installed "
+        "packages add (entry point group kinotamp.domains). A domain of your own is a folder with domain.pddl "
+        "and binding.toml: kinotamp solve --domain-dir DIR.",
+        epilog="example:\n  kinotamp domains\n\n" + EXIT_CODES_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    dm.set_defaults(func=_cmd_domains)
 
     rr_ = sub.add_parser(
         "rerun",
@@ -288,7 +302,9 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     be.add_argument("words", nargs="*", metavar="report CSV", help="'report' and a results.csv to report on")
-    be.add_argument("--domain", choices=("blocksworld", "kitchen", "both"), default="both")
+    be.add_argument("--domain", nargs="+", choices=[*sorted(DOMAINS), "all", "both"], default=["all"], metavar="DOMAIN",
+                    help="domains of 'kinotamp domains' (default all: with --set paper the domains with trials "
+                         "in the instances folder, with --set generated every domain with a generator)")
     be.add_argument("--n", type=_positive_int, nargs="+", default=[3, 4, 5, 6], help="sizes (default 3 4 5 6)")
     be.add_argument("--instances", type=_positive_int, default=10, help="instances per n (default 10)")
     be.add_argument("--set", dest="instance_set", choices=("paper", "generated"), default="paper",
@@ -297,7 +313,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="with --set generated: instance seeds S..S+instances-1 (default 0)")  # fmt: skip
     be.add_argument("--instances-dir", type=Path, metavar="DIR", help="where the paper's converted trials are")
     be.add_argument("--extra-distractors", type=_nonneg_int, default=0, metavar="K",
-                    help="with --set generated --domain kitchen: K more grey distractors on the table")  # fmt: skip
+                    help="with --set generated: K more distractors, for a domain with a clutter hook")  # fmt: skip
     be.add_argument("--methods", default="ours,ours-bfs,sequencing-first",
                     help="comma-separated: ours, ours-bfs, ours-vlm, sequencing-first, llm3")  # fmt: skip
     be.add_argument("--timeout", type=_positive_float, default=600.0, metavar="S", help="per run (default 600)")
@@ -419,6 +435,8 @@ def _cmd_scene(args: argparse.Namespace) -> int:
             raise _BadOutput("--scene needs --problem FILE (the problem the scene belongs to)")
         scene = load_scene(args.scene)
         spec = get_domain(scene.domain) if scene.domain else None
+        if spec is not None and args.domain_file is None:
+            args.domain_file = Path(spec.binding.pddl_file)
         if args.domain_file is None and spec is None:
             raise _BadOutput(f"{args.scene}: the scene names no domain; give --domain-file")
         domain_text = args.domain_file.read_text() if args.domain_file else spec.domain_text()  # type: ignore[union-attr]
@@ -436,7 +454,7 @@ def _cmd_scene(args: argparse.Namespace) -> int:
             raise _BadOutput("give DOMAIN --n N, or --scene FILE --problem FILE")
         spec = get_domain(args.domain)
         inst = spec.generate(args.n, args.seed)
-        scene = build_scene_for(args.domain, inst)
+        scene = build_scene_for(spec, inst)
         domain_text, problem_text = spec.domain_text(), inst.to_pddl()
     world = build_world(scene)
     with Renderer(world, args.width, args.height) as r:
@@ -451,9 +469,6 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     print(f"scene       {scene.domain or 'custom'}: {len(scene.objects)} objects, {len(scene.fixtures)} fixtures, robot {scene.robot}")
     print(f"wrote       {args.out / 'scene.json'}, {args.out / 'views.png'} and {args.out / 'views'}/")
     return ExitCode.OK
-
-
-DEFAULT_N = {"blocksworld": 4, "kitchen": 2}
 
 
 def _solve_config(args: argparse.Namespace):
@@ -554,31 +569,53 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     from kinotamp.search.planner import solve
     from kinotamp.world.render import VIEWS, Renderer, composite, save_png
 
+    from kinotamp.domains.registry import load_domain_dir, register
+
+    folder_spec = None
+    if args.domain_dir is not None:
+        if args.domain or args.domain_file:
+            raise _BadOutput("give one of DOMAIN, --domain-dir DIR or --domain-file FILE")
+        folder_spec = load_domain_dir(args.domain_dir)
+        register(folder_spec)  # found by name from here on (and in forked workers)
+        if args.problem_file is not None:
+            args.domain_file = Path(folder_spec.binding.pddl_file)
     own = args.domain_file is not None or args.problem_file is not None
     if own and args.domain:
         raise _BadOutput("give either DOMAIN [--n N] or --domain-file FILE --problem-file FILE, not both")
     if own and (args.domain_file is None or args.problem_file is None):
-        raise _BadOutput("--domain-file and --problem-file go together")
-    if not own and args.domain is None:
-        raise _BadOutput("give a DOMAIN (blocksworld or kitchen), or --domain-file FILE --problem-file FILE")
+        raise _BadOutput("--domain-file (or --domain-dir) and --problem-file go together")
+    if not own and args.domain is None and folder_spec is None:
+        raise _BadOutput("give a DOMAIN (see 'kinotamp domains'), --domain-dir DIR [--problem-file FILE], "
+                         "or --domain-file FILE --problem-file FILE")  # fmt: skip
     if not own and args.scene is not None:
-        raise _BadOutput("--scene goes with --domain-file and --problem-file")
+        raise _BadOutput("--scene goes with --problem-file")
     config = _solve_config(args)
     with tempfile.TemporaryDirectory(prefix="kinotamp-") as tmp:
         if own:
             out = args.out or Path("out") / f"solve-{args.problem_file.stem}"
         else:
-            spec = get_domain(args.domain)
-            n = args.n or DEFAULT_N[args.domain]
+            spec = folder_spec or get_domain(args.domain)
+            n = args.n or spec.default_n
+            if n is None:
+                raise _BadOutput(f"{spec.binding.file}: domain.default_n: missing; give --n N")
             inst = spec.generate(n, args.seed)
             out = args.out or Path("out") / f"solve-{inst.name}"
         folder = RunFolder(out)  # checked (and its staging folder made) before any work
         with folder, _StopOnSignals() as stop:
             if own:
                 dom, prob, scene = args.domain_file, args.problem_file, args.scene
+                if folder_spec is not None:  # the scene names the folder, so that a replay finds its binding
+                    from kinotamp.domains.registry import scene_for_task
+                    from kinotamp.symbolic.pddl import load_task
+                    from kinotamp.world.scene import load_scene
+
+                    if scene is None:
+                        scene = scene_for_task(folder_spec, load_task(dom, prob), config.seed)
+                    else:
+                        scene = folder_spec.stamp(load_scene(scene))
             else:
                 dom, prob = spec.write(n, args.seed, tmp)
-                scene = build_scene_for(args.domain, inst)
+                scene = build_scene_for(spec, inst)
             info = {"out": str(folder.path), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
             folder.write_text("manifest.json", json.dumps(
                 manifest(getattr(args, "argv", sys.argv), _config_dict(config), config.seed, info), indent=1))
@@ -758,6 +795,38 @@ def _bench_report(csv_path: Path, out: Path, paper_csv: Path | None) -> tuple[Pa
     return out / "table.md", plot(rows, out / "plot.png", paper)
 
 
+def _bench_domains(args: argparse.Namespace) -> list[str]:
+    """The domains a benchmark runs: those named, or for 'all' (and the older 'both') the domains
+    with trials in the instances folder (--set paper) or with a generator (--set generated)."""
+    from kinotamp.bench.runner import default_instances_dir
+    from kinotamp.domains import DOMAINS
+
+    out: list[str] = []
+    for d in args.domain:
+        if d in ("all", "both"):
+            if args.instance_set == "paper":
+                root = args.instances_dir or default_instances_dir()
+                names = sorted(p.parent.name for p in Path(root).glob("*/index.json"))
+            else:
+                names = sorted(n for n, s in DOMAINS.items() if s.binding.hook("generator") is not None)
+            out += [n for n in names if n not in out]
+        elif d not in out:
+            out.append(d)
+    return out
+
+
+def _cmd_domains(args: argparse.Namespace) -> int:
+    from kinotamp.domains import catalogue
+
+    rows = [(n, s.robot, s.summary + ("" if s.origin == "shipped" else f" [{s.origin}]"))
+            for n, s in sorted(catalogue().items())]  # fmt: skip
+    w0 = max(len(r[0]) for r in rows)
+    w1 = max(len(r[1]) for r in rows)
+    for name, robot, summary in rows:
+        print(f"{name:<{w0}}  {robot:<{w1}}  {summary}")
+    return ExitCode.OK
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     import os
 
@@ -792,12 +861,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             methods.remove(m)
     if not methods:
         raise _BadOutput("no method left to run")
-    domains = ["blocksworld", "kitchen"] if args.domain == "both" else [args.domain]
+    domains = _bench_domains(args)
     instances = []
     for d in domains:
         if args.instance_set == "paper":
             if args.extra_distractors:
-                raise _BadOutput("--extra-distractors goes with --set generated --domain kitchen")
+                raise _BadOutput("--extra-distractors goes with --set generated")
             instances += paper_instances(d, args.n, args.instances, args.instances_dir)
         else:
             instances += generated_instances(d, args.n, args.instances, args.out / "instances", args.extra_distractors,

@@ -265,7 +265,7 @@ def replay(
     from kinotamp.search.planner import goal_missing
 
     check_solution(solution, scene, task)
-    binding = get_binding(domain_for_pddl(task.domain_name, scene.domain))
+    binding = get_binding(domain_for_pddl(task.domain_name, scene.domain), task)
     world = World(scene)
     dof = len(world.robot.arm_joints)
     state = task.init

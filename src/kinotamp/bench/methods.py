@@ -145,9 +145,9 @@ class _Refining:
 
         self.t0 = time.perf_counter()
         self.task = load_task(domain_file, problem_file)
-        check_scene_against(scene, self.task)
         self.domain = domain_for_pddl(self.task.domain_name, scene.domain)
-        self.binding = get_binding(self.domain)
+        check_scene_against(scene, self.task, self.domain)
+        self.binding = get_binding(self.domain, self.task)
         self.world = World(scene)
         self.worker = _Worker(self.world, self.binding, cfg.motion)
         self.x0 = self.world.snapshot()

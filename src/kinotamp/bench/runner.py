@@ -95,7 +95,7 @@ def generated_instances(domain: str, ns, count: int, folder: Path, extra_distrac
                         seed_start: int = 0) -> list[Instance]:  # fmt: skip
     """Seeded fresh instances (seeds seed_start..seed_start+count-1), written under ``folder``; for
     the kitchen, ``extra_distractors`` more grey blocks at random free spots."""
-    from kinotamp.domains import get_domain
+    from kinotamp.domains import DOMAINS, get_domain
     from kinotamp.domains.registry import build_scene_for
     from kinotamp.fileio import write_text_atomic
 
@@ -109,13 +109,14 @@ def generated_instances(domain: str, ns, count: int, folder: Path, extra_distrac
             dom, prob = spec.write(n, seed, d)
             scene = d / "scene.json"
             if not scene.exists():
-                x0 = build_scene_for(domain, inst)
+                x0 = build_scene_for(spec, inst)
                 if extra_distractors:
-                    if domain != "kitchen":
-                        raise ConfigError("extra distractors are for the kitchen only")
-                    from kinotamp.domains.kitchen.scene import with_extra_distractors
-
-                    x0 = with_extra_distractors(x0, extra_distractors, seed)
+                    clutter = spec.binding.hook("clutter")
+                    if clutter is None:
+                        have = [d for d, sp in DOMAINS.items() if sp.binding.hook("clutter") is not None]
+                        raise ConfigError(f"extra distractors: domain '{domain}' has no clutter hook; "
+                                          f"domains with one: {', '.join(have) or 'none'}")  # fmt: skip
+                    x0 = clutter(x0, extra_distractors, seed)
                 write_text_atomic(scene, x0.to_json())
             out.append(Instance(domain, n, name, seed, str(dom), str(prob), str(scene)))
     return out

@@ -1,5 +1,6 @@
-"""The shipped domains: Blocksworld (PR2) and Kitchen (KUKA iiwa)."""
+"""The domain catalogue: shipped domain folders (Blocksworld on the PR2, Kitchen on the KUKA iiwa,
+...), installed ones (entry point group ``kinotamp.domains``) and a user's folder."""
 
-from kinotamp.domains.registry import DOMAINS, DomainSpec, Instance, get_domain
+from kinotamp.domains.registry import DOMAINS, DomainSpec, Instance, catalogue, get_domain, load_domain_dir
 
-__all__ = ["DOMAINS", "DomainSpec", "Instance", "get_domain"]
+__all__ = ["DOMAINS", "DomainSpec", "Instance", "catalogue", "get_domain", "load_domain_dir"]

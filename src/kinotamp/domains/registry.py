@@ -1,22 +1,27 @@
-"""The shipped domains by name: their PDDL text and their seeded instance generators."""
+"""The domain catalogue: every domain is a folder (``domain.pddl`` + ``binding.toml``), found among
+the shipped folders, those installed packages add through the ``kinotamp.domains`` entry point
+group, and a user's folder given by path. Nothing here knows any domain by name."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import dataclasses
 from dataclasses import dataclass
-from importlib import resources
+from functools import lru_cache
 from pathlib import Path
 from typing import Protocol
 
-from kinotamp.domains.blocksworld import generator as _bw
-from kinotamp.domains.kitchen import generator as _kitchen
-from kinotamp.errors import DomainError
+from kinotamp.domains.binding import BINDING_FILE, Binding, read_binding
+from kinotamp.errors import DomainError, SceneError
 from kinotamp.fileio import write_text_atomic
 
 __all__ = [
-    "Instance", "DomainSpec", "DOMAINS", "get_domain", "build_scene_for", "check_scene_against", "get_binding",
-    "domain_for_pddl", "scene_for_task", "goal_scene_for_task",
+    "Instance", "DomainSpec", "DOMAINS", "catalogue", "get_domain", "load_domain_dir", "register",
+    "build_scene_for", "check_scene_against", "get_binding", "domain_for_pddl", "scene_for_task",
+    "goal_scene_for_task", "ENTRY_POINT_GROUP",
 ]  # fmt: skip
+
+ENTRY_POINT_GROUP = "kinotamp.domains"
+_SHIPPED = Path(__file__).parent
 
 
 class Instance(Protocol):
@@ -31,16 +36,39 @@ class Instance(Protocol):
 
 @dataclass(frozen=True, slots=True)
 class DomainSpec:
+    """One domain of the catalogue: its folder and its binding."""
+
     name: str
-    package: str
-    generator: Callable[[int, int], Instance]
-    summary: str
+    folder: Path
+    binding: Binding
+    origin: str  # "shipped", "installed (package)" or "folder"
+
+    @property
+    def summary(self) -> str:
+        return self.binding.summary
+
+    @property
+    def robot(self) -> str:
+        return self.binding.robot
+
+    @property
+    def default_n(self) -> int | None:
+        return self.binding.default_n
 
     def domain_text(self) -> str:
-        return resources.files(self.package).joinpath("domain.pddl").read_text(encoding="utf-8")
+        return Path(self.binding.pddl_file).read_text(encoding="utf-8")
+
+    def _hook(self, name: str, what: str):
+        f = self.binding.hook(name)
+        if f is None:
+            raise DomainError(f"{self.binding.file}: domain.{name}: missing; domain '{self.name}' has no {what}")
+        return f
 
     def generate(self, n: int, seed: int) -> Instance:
-        return self.generator(n, seed)
+        lo_hi = self.binding.n_range
+        if lo_hi is not None and not lo_hi[0] <= n <= lo_hi[1]:
+            raise DomainError(f"{self.name} needs n between {lo_hi[0]} and {lo_hi[1]}, got n={n}")
+        return self._hook("generator", "instance generator")(n, seed)
 
     def write(self, n: int, seed: int, out: str | Path) -> tuple[Path, Path]:
         """Write ``out/domain.pddl`` and ``out/problem.pddl``; returns their paths."""
@@ -52,51 +80,147 @@ class DomainSpec:
         write_text_atomic(prob, inst.to_pddl())
         return dom, prob
 
+    def scene_for(self, inst: Instance, seed: int | None = None):
+        """The initial scene x0 of a generated instance; its ``domain`` names this domain."""
+        scene = self._hook("scene_builder", "scene builder")(inst, seed)
+        return self.stamp(scene)
 
-DOMAINS: dict[str, DomainSpec] = {
-    "blocksworld": DomainSpec(
-        "blocksworld",
-        "kinotamp.domains.blocksworld",
-        _bw.generate,
-        "n coloured blocks in 2-3 stacks, restack them into a new order (PR2 left arm)",
-    ),
-    "kitchen": DomainSpec(
-        "kitchen",
-        "kinotamp.domains.kitchen",
-        _kitchen.generate,
-        "clean n foods on the sink, then cook them on the stove (KUKA iiwa)",
-    ),
-}
+    def stamp(self, scene):
+        """``scene`` naming this domain (its catalogue name, or its folder for a user's domain)."""
+        want = self.name if self.origin != "folder" else str(self.folder)
+        return scene if scene.domain == want else dataclasses.replace(scene, domain=want)
+
+
+def _shipped() -> list[Path]:
+    return sorted(p.parent for p in _SHIPPED.glob(f"*/{BINDING_FILE}"))
+
+
+def _installed() -> list[tuple[Path, str]]:
+    """Folders that installed packages add: each entry point names a module (a domain package,
+    whose folder holds the binding) or a function returning a folder (or a list of folders)."""
+    from importlib.metadata import entry_points
+
+    out = []
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            obj = ep.load()
+        except Exception as e:  # a broken plug-in must not break the catalogue
+            raise DomainError(f"entry point '{ep.name}' ({ep.value}) of group {ENTRY_POINT_GROUP}: cannot load: {e}") from None
+        if callable(obj):
+            obj = obj()
+        paths = obj if isinstance(obj, (list, tuple)) else [obj]
+        for p in paths:
+            if hasattr(p, "__file__"):
+                p = Path(p.__file__).parent
+            out.append((Path(p), f"installed ({ep.dist.name if ep.dist else ep.value})"))
+    return out
+
+
+_EXTRA: dict[str, DomainSpec] = {}
+
+
+@lru_cache(maxsize=1)
+def _catalogue() -> dict[str, DomainSpec]:
+    out: dict[str, DomainSpec] = {}
+    for folder in _shipped():
+        b = read_binding(folder)
+        out[b.name] = DomainSpec(b.name, folder, b, "shipped")
+    for folder, origin in _installed():
+        b = read_binding(folder)
+        out.setdefault(b.name, DomainSpec(b.name, folder, b, origin))
+    return out
+
+
+def catalogue() -> dict[str, DomainSpec]:
+    """Every available domain by name: shipped, installed, then folders registered in this process."""
+    return {**_catalogue(), **{k: v for k, v in _EXTRA.items() if k not in _catalogue()}}
+
+
+class _Domains(dict):
+    """``DOMAINS``: the catalogue, read when first asked."""
+
+    def _fill(self) -> None:
+        if not dict.__len__(self):
+            self.update(catalogue())
+
+    def __getitem__(self, k):
+        self._fill()
+        return dict.__getitem__(self, k)
+
+    def __iter__(self):
+        self._fill()
+        return dict.__iter__(self)
+
+    def __len__(self):
+        self._fill()
+        return dict.__len__(self)
+
+    def __contains__(self, k):
+        self._fill()
+        return dict.__contains__(self, k)
+
+    def keys(self):
+        self._fill()
+        return dict.keys(self)
+
+    def items(self):
+        self._fill()
+        return dict.items(self)
+
+    def values(self):
+        self._fill()
+        return dict.values(self)
+
+    def get(self, k, default=None):
+        self._fill()
+        return dict.get(self, k, default)
+
+
+DOMAINS: dict[str, DomainSpec] = _Domains()
+
+
+@lru_cache(maxsize=None)
+def _folder_spec(folder: str) -> DomainSpec:
+    b = read_binding(folder)
+    return DomainSpec(b.name, Path(folder), b, "folder")
+
+
+def load_domain_dir(folder: str | Path) -> DomainSpec:
+    """A user's domain folder (``domain.pddl`` + ``binding.toml``), checked."""
+    return _folder_spec(str(Path(folder).resolve()))
+
+
+def register(spec: DomainSpec) -> None:
+    """Make a folder's domain findable by name in this process (and its forked workers)."""
+    _EXTRA[spec.name] = spec
 
 
 def get_domain(name: str) -> DomainSpec:
-    try:
-        return DOMAINS[name]
-    except KeyError:
-        raise DomainError(f"unknown domain '{name}'; shipped domains: {', '.join(DOMAINS)}") from None
+    """A domain by catalogue name, or by the path of its folder."""
+    cat = catalogue()
+    if name in cat:
+        return cat[name]
+    if "/" in name or Path(name).is_dir():
+        return load_domain_dir(name)
+    raise DomainError(f"unknown domain '{name}'; available domains: {', '.join(sorted(cat))} "
+                      "(or a domain folder: --domain-dir DIR)")  # fmt: skip
 
 
-def build_scene_for(domain: str, instance: Instance, seed: int | None = None):
-    """The initial scene x0 of a generated instance (imports MuJoCo-free scene code only)."""
-    if domain == "blocksworld":
-        from kinotamp.domains.blocksworld.scene import build_scene
-    elif domain == "kitchen":
-        from kinotamp.domains.kitchen.scene import build_scene
-    else:
-        raise DomainError(f"unknown domain '{domain}'; shipped domains: {', '.join(DOMAINS)}")
-    return build_scene(instance, seed)  # type: ignore[arg-type]
+def build_scene_for(domain: str | DomainSpec, instance: Instance, seed: int | None = None):
+    """The initial scene x0 of a generated instance."""
+    spec = domain if isinstance(domain, DomainSpec) else get_domain(domain)
+    return spec.scene_for(instance, seed)
 
 
-def check_scene_against(scene, task) -> None:
-    """The scene's free objects are exactly the task's movable objects."""
-    from kinotamp.errors import SceneError
+def _spec_of(domain) -> DomainSpec:
+    return domain if isinstance(domain, DomainSpec) else get_domain(domain)
 
-    if scene.domain == "kitchen":
-        from kinotamp.domains.kitchen.generator import FOODS
 
-        movable = [o for o in task.objects if o in FOODS]
-    else:
-        movable = [o for o, t in task.objects.items()]
+def check_scene_against(scene, task, domain: str | DomainSpec | None = None) -> None:
+    """The scene's free objects are exactly the task's movable objects (those its binding does not
+    declare tables, regions, containers or fixtures)."""
+    spec = _spec_of(domain) if domain is not None else domain_for_pddl(task.domain_name, scene.domain)
+    movable = spec.binding.movable(task.objects)
     have = {o.name for o in scene.objects}
     missing = sorted(set(movable) - have)
     if missing:
@@ -104,106 +228,54 @@ def check_scene_against(scene, task) -> None:
     extra = sorted(have - set(movable))
     if extra:
         raise SceneError(f"{scene.source or 'scene'}: objects: {', '.join(extra)} is not an object of the problem")
+    regions = {r.name for r in scene.regions}
+    for o, kind in spec.binding.kinds.items():
+        if kind == "regions" and o in task.objects and spec.binding.scene_names[o] not in regions:
+            raise SceneError(f"{scene.source or 'scene'}: regions: the binding's region '{spec.binding.scene_names[o]}' "
+                             f"(PDDL object {o}) is not in the scene; its regions: {', '.join(sorted(regions)) or 'none'}")  # fmt: skip
 
 
-# PDDL domain names -> shipped domain (the paper's Blocksworld domain is "blocksworld-original")
-PDDL_NAMES = {"blocksworld-original": "blocksworld", "blocksworld": "blocksworld", "kitchen": "kitchen"}
+def domain_for_pddl(pddl_name: str, scene_domain: str | None = None) -> DomainSpec:
+    """Which domain's binding drives a task: the scene's (a catalogue name or a folder path), else
+    the first catalogued domain that binds the PDDL domain's name."""
+    if scene_domain:
+        return get_domain(scene_domain)
+    cat = catalogue()
+    for spec in cat.values():
+        if pddl_name.lower() in spec.binding.pddl_names:
+            return spec
+    bound = sorted({n for s in cat.values() for n in s.binding.pddl_names})
+    raise DomainError(
+        f"no motion binding for PDDL domain '{pddl_name}'; kinotamp binds {', '.join(bound)} "
+        "(write a binding for yours: --domain-dir DIR, see the README's 'Your own domain')"
+    )
 
 
-def domain_for_pddl(pddl_name: str, scene_domain: str | None = None) -> str:
-    """Which shipped domain's binding drives a task: the scene's, else the PDDL domain's name."""
-    name = scene_domain or PDDL_NAMES.get(pddl_name.lower())
-    if name not in DOMAINS:
-        raise DomainError(
-            f"no motion binding for PDDL domain '{pddl_name}'; kinotamp binds "
-            f"{', '.join(sorted(PDDL_NAMES))} (or a scene whose 'domain' is one of {', '.join(DOMAINS)})"
-        )
-    return name
+def get_binding(domain: str | DomainSpec, task=None) -> Binding:
+    """A domain's binding (predicates -> geometric tests, actions -> motions), bound to ``task``'s
+    object types when given."""
+    b = _spec_of(domain).binding
+    return b.for_task(task) if task is not None else b
 
 
-def get_binding(domain: str):
-    """The binding module of a shipped domain (predicates -> geometric tests, actions -> motions)."""
-    import importlib
-
-    get_domain(domain)
-    return importlib.import_module(f"kinotamp.domains.{domain}.binding")
-
-
-def scene_for_task(domain: str, task, seed: int = 0):
-    """A scene x0 for a grounded problem of a shipped domain, laid out from its initial state."""
-    from kinotamp.errors import SceneError
-
-    init = task.init
-    if domain == "blocksworld":
-        from kinotamp.domains.blocksworld.generator import BlocksworldInstance
-
-        blocks = tuple(task.objects)
-        above = {}
-        for a in init:
-            parts = a.strip("()").split()
-            if parts[0] == "on" and len(parts) == 3:
-                above[parts[2]] = parts[1]
-        stacks = []
-        for b in blocks:
-            if f"(on-table {b})" in init:
-                stack = [b]
-                while stack[-1] in above:
-                    stack.append(above[stack[-1]])
-                stacks.append(tuple(stack))
-        if sum(len(s) for s in stacks) != len(blocks):
-            raise SceneError(f"{task.problem_file or 'problem'}: the initial state does not stack every block on the table")
-        inst = BlocksworldInstance(len(blocks), seed, blocks, tuple(stacks), ())
-    elif domain == "kitchen":
-        from kinotamp.domains.kitchen.generator import FOODS, KitchenInstance
-
-        foods = tuple(f for f in FOODS if f"(on {f} mytable)" in init)
-        inst = KitchenInstance(len(foods), seed, foods, ())
-    else:
-        raise DomainError(f"unknown domain '{domain}'; shipped domains: {', '.join(DOMAINS)}")
-    return build_scene_for(domain, inst, seed)
+def scene_for_task(domain: str | DomainSpec, task, seed: int = 0):
+    """A scene x0 for a grounded problem, laid out from its initial state by the domain's
+    ``scene_from_problem`` hook."""
+    spec = _spec_of(domain)
+    f = spec.binding.hook("scene_from_problem")
+    if f is None:
+        raise SceneError(f"{task.problem_file or 'problem'}: domain '{spec.name}' cannot lay out a scene from a "
+                         "problem (its binding names no domain.scene_from_problem); give a scene file (--scene)")  # fmt: skip
+    return spec.stamp(f(task, seed))
 
 
-def goal_scene_for_task(domain: str, task, scene):
-    """A picture of the goal for a guide that reads images: the goal's stacks (Blocksworld), or
-    the foods to cook standing on the stove (Kitchen). None when the goal cannot be drawn."""
-    import dataclasses
-
-    from kinotamp.errors import SceneError
-
-    goal = task.goal_pos
+def goal_scene_for_task(domain: str | DomainSpec, task, scene):
+    """A picture of the goal for a guide that reads images (the domain's ``goal_scene`` hook),
+    or None when the domain cannot draw one."""
+    f = _spec_of(domain).binding.hook("goal_scene")
+    if f is None:
+        return None
     try:
-        if domain == "blocksworld":
-            from kinotamp.domains.blocksworld.generator import BlocksworldInstance
-
-            above = {}
-            for a in goal:
-                parts = a.strip("()").split()
-                if parts[0] == "on" and len(parts) == 3:
-                    above[parts[2]] = parts[1]
-            tops = set(above.values())
-            stacks = []
-            for b in task.objects:
-                if b in tops:
-                    continue
-                stack = [b]
-                while stack[-1] in above:
-                    stack.append(above[stack[-1]])
-                stacks.append(tuple(stack))
-            inst = BlocksworldInstance(len(task.objects), 0, tuple(task.objects), tuple(stacks), ())
-            return build_scene_for(domain, inst, 0)
-        if domain == "kitchen":
-            cook = [a.strip("()").split()[1] for a in sorted(goal) if a.startswith("(cooked ")]
-            stove = scene.region("mystove")
-            top = scene.table_top + stove.height
-            spots = [(dx, dy) for dy in (-0.045, 0.045) for dx in (-0.075, 0.0, 0.075)]
-            objects = []
-            for o in scene.objects:
-                if o.name in cook:
-                    dx, dy = spots[cook.index(o.name) % len(spots)]
-                    pos = (stove.center[0] + dx, stove.center[1] + dy, top + o.size[2] / 2)
-                    o = dataclasses.replace(o, pos=pos)
-                objects.append(o)
-            return dataclasses.replace(scene, objects=tuple(objects))
+        return f(task, scene)
     except (SceneError, KeyError):
         return None
-    return None

@@ -156,7 +156,7 @@ def _die_with(parent: int) -> None:
         os._exit(1)
 
 
-def _init_worker(scene_dict: dict, domain: str, config: MotionConfig, parent: int | None = None) -> None:
+def _init_worker(scene_dict: dict, binding, config: MotionConfig, parent: int | None = None) -> None:
     global _WORKER
 
     if parent is not None:
@@ -166,9 +166,7 @@ def _init_worker(scene_dict: dict, domain: str, config: MotionConfig, parent: in
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from kinotamp.domains.registry import get_binding
-
-    _WORKER = _Worker(World(Scene.from_dict(scene_dict)), get_binding(domain), config)
+    _WORKER = _Worker(World(Scene.from_dict(scene_dict)), binding, config)
 
 
 def _run_job(job: RefineJob) -> RefineOutcome:
@@ -191,11 +189,11 @@ class PoolExpander:
     ``if __name__ == "__main__"`` guard); elsewhere they are spawned. The pool is made before the
     planner opens any GL context or thread."""
 
-    def __init__(self, scene: Scene, domain: str, config: MotionConfig, workers: int) -> None:
+    def __init__(self, scene: Scene, binding, config: MotionConfig, workers: int) -> None:
         self.workers = workers
         methods = multiprocessing.get_all_start_methods()
         self._ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-        self._initargs = (scene.to_dict(), domain, config)
+        self._initargs = (scene.to_dict(), binding, config)
         self.crashes = 0  # times a worker died and the pool was rebuilt
         self.abandoned = 0  # jobs still running at their deadline
         self._pool = self._make_pool()
@@ -267,7 +265,9 @@ class PoolExpander:
             self._pool.shutdown(wait=True, cancel_futures=True)
 
 
-def make_expander(world: World, scene: Scene, domain: str, binding, config: MotionConfig, workers: int):
+def make_expander(world: World, scene: Scene, domain, binding, config: MotionConfig, workers: int):
+    """The refinement runner: in this process (``workers`` <= 1) or a pool, each worker with the
+    same (task-bound) ``binding``; ``domain`` is kept for callers that pass it."""
     if workers <= 1:
         return LocalExpander(world, binding, config)
-    return PoolExpander(scene, domain, config, workers)
+    return PoolExpander(scene, binding, config, workers)

@@ -248,8 +248,8 @@ class Planner:
         self.clock = Stopwatch(self.stats.stages, start=self.t0)  # reading the files counts as set-up
         self.task, self.scene, self.config = task, scene, config
         self.domain = domain_for_pddl(task.domain_name, scene.domain)
-        self.binding = get_binding(self.domain)
-        check_scene_against(scene, task)
+        self.binding = get_binding(self.domain, task)
+        check_scene_against(scene, task, self.domain)
         self.clock.lap("setup")
         if graph is None:
             left = self.time_left()

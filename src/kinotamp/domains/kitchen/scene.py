@@ -17,6 +17,8 @@ SLOTS = tuple((x, y) for y in (0.5, -0.5) for x in (-0.15, 0.0, 0.15))
 SINK = Region("mysink", center=(0.55, 0.25), size=(0.24, 0.24), rgba=(0.85, 0.15, 0.15, 1))
 STOVE = Region("mystove", center=(0.55, -0.25), size=(0.24, 0.24), rgba=(0.15, 0.25, 0.85, 1))
 DISTRACTOR = (0.05, 0.05, 0.08)
+# Where putdown_table places a food (binding.toml's actions.putdown_table.area), kept free of clutter.
+TABLE_AREA = ((0.45, 0.0), (0.1, 0.085))
 
 FOOD_RGBA = {
     "radish": (0.9, 0.3, 0.6, 1), "egg": (0.96, 0.94, 0.82, 1), "bacon": (0.6, 0.22, 0.14, 1),
@@ -65,7 +67,6 @@ def with_extra_distractors(scene: Scene, count: int, seed: int) -> Scene:
     """``scene`` with ``count`` more grey distractors at random free spots of the table: clear of
     the robot's base, the food slots, the sink, the stove and the put-down area, and of each other
     (the paper's Kitchen, made harder)."""
-    from kinotamp.domains.kitchen.binding import TABLE_AREA
     from kinotamp.errors import SceneError
 
     rng = np.random.default_rng([seed, count, 0xD15])

@@ -1,0 +1,508 @@
+"""A domain's binding, read from its ``binding.toml``: which PDDL objects are scene objects,
+regions, tables, containers or fixtures; which predicates are geometric and by which test; which
+motion primitive each action schema becomes. The schema is documented in ``docs/domains.md``.
+
+Every error names the file and the field and what would be valid (:class:`DomainError`, exit 3).
+A :class:`Binding` is plain data (it pickles into worker processes); the Python functions it names
+(``"module:function"``) are imported when first used.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import sys
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+from pathlib import Path
+
+from kinotamp.errors import DomainError, PDDLError
+
+__all__ = [
+    "TESTS", "PRIMITIVES", "GRASPS", "PredicateBinding", "ActionBinding", "Binding", "read_binding",
+    "resolve", "BINDING_FILE",
+]  # fmt: skip
+
+BINDING_FILE = "binding.toml"
+
+# Geometric tests: name -> the roles of its arguments, in the predicate's argument order.
+# "object": a scene object; "support": a scene object, region, container or the table;
+# "region"; "container"; "place": any of the above or a fixture (for near).
+TESTS: dict[str, tuple[str, ...]] = {
+    "rests-on": ("object", "support"),  # on an object's top, a region, in a container, or the table
+    "on-object": ("object", "object"),
+    "in-region": ("object", "region"),
+    "inside": ("object", "container"),
+    "on-table": ("object",),
+    "held": ("object",),
+    "hand-empty": (),
+    "clear": ("object",),
+    "upright": ("object",),
+    "near": ("object", "place"),
+}
+TEST_OPTIONS = {"near": {"distance": 0.1}}
+PRIMITIVES = ("pick", "place", "none")
+GRASPS = ("top", "side")
+PACKS = ("spread", "corner", "none")
+KINDS = ("tables", "regions", "containers", "fixtures")
+
+
+def _show(v) -> str:
+    t = repr(v)
+    return t if len(t) <= 60 else t[:57] + "..."
+
+
+@lru_cache(maxsize=None)
+def resolve(ref: str, folder: str = "") -> Callable:
+    """The Python function ``"module:function"`` names; ``folder`` (a domain's own folder) is
+    searched first, so a domain may ship its own module beside its binding."""
+    mod_name, _, fn = ref.partition(":")
+    if folder and folder not in sys.path:
+        sys.path.insert(0, folder)
+    try:
+        mod = importlib.import_module(mod_name)
+    except ImportError as e:
+        raise DomainError(f"cannot import module '{mod_name}' of '{ref}': {e}") from None
+    f = getattr(mod, fn, None)
+    if not callable(f):
+        raise DomainError(f"module '{mod_name}' has no function '{fn}' (named by '{ref}')")
+    return f
+
+
+def _is_ref(v: str) -> bool:
+    mod, sep, fn = v.partition(":")
+    return bool(sep and mod and fn and fn.isidentifier() and all(p.isidentifier() for p in mod.split(".")))
+
+
+@dataclass(frozen=True, slots=True)
+class PredicateBinding:
+    name: str
+    test: str  # a name of TESTS, or "module:function" (world, held, *args) -> bool
+    roles: tuple[str, ...]
+    options: tuple[tuple[str, float], ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class ActionBinding:
+    name: str
+    primitive: str
+    obj: int | None = None  # parameter index of the object moved / acted on
+    support: int | str | None = None  # pick: parameter index or "table"
+    target: int | str | None = None  # place: parameter index or "table"
+    grasp: tuple[str, ...] = ("top",)
+    area: tuple[tuple[float, float], tuple[float, float]] | None = None  # ((cx, cy), (hx, hy))
+    reach: tuple[float, float, float] | None = None
+    clearance: float | None = None
+    pack: str | None = None
+    function: str = ""  # a custom primitive "module:function" (action args, world) -> Primitive
+
+
+@dataclass(frozen=True, slots=True)
+class Binding:
+    """One domain's binding (see the module docstring)."""
+
+    file: str
+    name: str
+    folder: str
+    pddl_file: str
+    pddl_names: tuple[str, ...]
+    robot: str
+    summary: str
+    hooks: Mapping[str, str]  # generator, scene_builder, scene_from_problem, goal_scene, clutter
+    default_n: int | None
+    n_range: tuple[int, int] | None
+    kinds: Mapping[str, str]  # PDDL object -> "tables" | "regions" | "containers" | "fixtures"
+    scene_names: Mapping[str, str]  # PDDL object -> scene name (regions, containers, fixtures)
+    predicates: Mapping[str, PredicateBinding]
+    actions: Mapping[str, ActionBinding]
+    constant_types: Mapping[str, str]
+    pred_types: Mapping[str, tuple[str, ...]]
+    type_parents: Mapping[str, str | None]
+    object_types: Mapping[str, str] = field(default_factory=dict)  # the task's, once bound
+
+    # -- what the planner asks ----------------------------------------------------------------
+
+    @property
+    def GEOMETRIC(self) -> tuple[str, ...]:  # noqa: N802 (the binding protocol's name)
+        return tuple(self.predicates)
+
+    @property
+    def TABLE_AREA(self):  # noqa: N802
+        """The first table area a place action puts objects on (for prompts), or None."""
+        return next((a.area for a in self.actions.values() if a.area is not None), None)
+
+    def for_task(self, task) -> Binding:
+        """This binding with the task's object types (to enumerate only well-typed atoms)."""
+        return replace(self, object_types=dict(task.objects))
+
+    def hook(self, name: str) -> Callable | None:
+        ref = self.hooks.get(name)
+        return resolve(ref, self.folder) if ref else None
+
+    def movable(self, objects) -> list[str]:
+        """The PDDL objects that stand for free scene objects: every one not declared otherwise."""
+        return [o for o in objects if o not in self.kinds]
+
+    def _is_a(self, obj: str, typ: str) -> bool:
+        t: str | None = self.object_types.get(obj) or self.constant_types.get(obj)
+        if t is None:
+            return True  # a problem object whose type is not known here
+        while t is not None:
+            if t == typ:
+                return True
+            t = self.type_parents.get(t)
+        return False
+
+    def _candidates(self, role: str, world) -> list[str]:
+        objs = list(world.object_names)
+        by = {k: [o for o, kk in self.kinds.items() if kk == k] for k in KINDS}
+        if role == "object":
+            return objs
+        if role == "region":
+            return by["regions"]
+        if role == "container":
+            return by["containers"]
+        if role == "support":
+            return objs + by["regions"] + by["containers"] + by["tables"]
+        return objs + by["regions"] + by["containers"] + by["tables"] + by["fixtures"]
+
+    def abstract(self, world) -> frozenset[str]:
+        """The geometric atoms that the world's continuous state makes true."""
+        import itertools
+
+        ctx = _TestContext(world, self)
+        atoms = set()
+        for p in self.predicates.values():
+            types = self.pred_types.get(p.name, ())
+            cands = []
+            for i, role in enumerate(p.roles):
+                typ = types[i] if i < len(types) else "object"
+                cands.append([o for o in self._candidates(role, world) if self._is_a(o, typ)])
+            for args in itertools.product(*cands):
+                if ctx.test(p, args):
+                    atoms.add(f"({' '.join((p.name, *args))})")
+        return frozenset(atoms)
+
+    def primitive(self, action: str, world):
+        """The motion primitive of a ground action."""
+        from kinotamp.motion.placements import object_top, region_top, table_area
+        from kinotamp.motion.refine import Primitive, PrimitiveKind
+
+        schema, *args = action.split()
+        b = self.actions.get(schema)
+        if b is None:
+            raise ValueError(f"{self.name} has no motion for action '{action}'")
+        if b.function:
+            return resolve(b.function, self.folder)(args, world)
+        obj = args[b.obj] if b.obj is not None else ""
+        if b.primitive == "none":
+            return Primitive(PrimitiveKind.NONE, obj)
+        if b.primitive == "pick":
+            support = "table" if b.support in (None, "table") else self._support_name(args[b.support])  # type: ignore[index]
+            return Primitive(PrimitiveKind.PICK, obj, support=support, approaches=b.grasp)
+        on = "table" if b.target == "table" else args[b.target]  # type: ignore[index]
+        kind = "tables" if on == "table" else self.kinds.get(on, "objects")
+        opts = {k: v for k, v in (("clearance", b.clearance), ("pack", b.pack)) if v is not None}
+        if kind == "tables":
+            if b.area is None:
+                t = world.scene.table
+                area = ((t.pos[0], t.pos[1]), (t.size[0] / 2 - 0.05, t.size[1] / 2 - 0.05))
+            else:
+                area = b.area
+            target = table_area(world, *area, reach=b.reach, **opts)
+        elif kind == "regions":
+            target = region_top(world, self.scene_names[on])
+            if opts:
+                target = replace(target, **opts)
+        elif kind == "containers":
+            from kinotamp.motion import placements
+
+            inside = getattr(placements, "container_floor", None)
+            if inside is None:
+                raise ValueError(f"{self.name}: this kinotamp cannot place into containers ('{action}')")
+            target = inside(world, self.scene_names[on], **opts)
+        else:
+            target = object_top(world, on)
+        return Primitive(PrimitiveKind.PLACE, obj, target=target, approaches=b.grasp)
+
+    def _support_name(self, obj: str) -> str:
+        kind = self.kinds.get(obj)
+        if kind == "tables":
+            return "table"
+        if kind is None:
+            return obj
+        return self.scene_names[obj]
+
+
+class _TestContext:
+    """The geometric tests for one world state (the held objects found once)."""
+
+    def __init__(self, world, binding: Binding) -> None:
+        from kinotamp.world import abstraction as geo
+
+        self.world, self.b, self.geo = world, binding, geo
+        self.held = geo.held_objects(world)
+        self._on: dict[tuple[str, str], bool] = {}
+
+    def on_object(self, a: str, b: str) -> bool:
+        key = (a, b)
+        if key not in self._on:
+            self._on[key] = self.geo.rests_on_object(self.world, a, b, self.held)
+        return self._on[key]
+
+    def test(self, p: PredicateBinding, args: tuple[str, ...]) -> bool:
+        geo, w, held, t = self.geo, self.world, self.held, p.test
+        if t == "held":
+            return args[0] in held
+        if t == "hand-empty":
+            return not held
+        if t == "on-table":
+            return geo.rests_on_table(w, args[0], held)
+        if t == "on-object":
+            return self.on_object(args[0], args[1])
+        if t == "clear":
+            return args[0] not in held and not any(self.on_object(x, args[0]) for x in w.object_names)
+        if t == "upright":
+            return w.tilt(args[0]) <= geo.TILT_TOL
+        if t in ("rests-on", "in-region", "inside"):
+            kind = self.b.kinds.get(args[1])
+            if kind == "tables":
+                return geo.rests_on_table(w, args[0], held)
+            if kind == "regions":
+                return geo.rests_in_region(w, args[0], self.b.scene_names[args[1]], held)
+            if kind == "containers":
+                inside = getattr(geo, "rests_in_container", None)
+                return bool(inside and inside(w, args[0], self.b.scene_names[args[1]], held))
+            if kind is None:
+                return self.on_object(args[0], args[1])
+            return False
+        if t == "near":
+            dist = dict(p.options).get("distance", 0.1)
+            return self._xy_distance(args[0], args[1]) <= dist
+        return bool(resolve(t, self.b.folder)(w, held, *args))
+
+    def _xy_distance(self, a: str, b: str) -> float:
+        w = self.world
+        pa = w.object_pose(a)[0]
+        kind = self.b.kinds.get(b)
+        if kind is None:
+            pb = w.object_pose(b)[0][:2]
+        elif kind == "regions":
+            pb = w.scene.region(self.b.scene_names[b]).center
+        elif kind == "tables":
+            pb = w.scene.table.pos[:2]
+        else:
+            name = self.b.scene_names[b]
+            box = next((f for f in w.scene.fixtures if f.name == name), None)
+            if box is None:
+                return math.inf
+            pb = box.pos[:2]
+        return math.dist((float(pa[0]), float(pa[1])), (float(pb[0]), float(pb[1])))
+
+
+# -- reading ----------------------------------------------------------------------------------
+
+
+class _Reader:
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def err(self, where: str, msg: str) -> DomainError:
+        return DomainError(f"{self.path}: {where}: {msg}")
+
+    def table(self, d: Mapping, key: str, where: str) -> Mapping:
+        v = d.get(key, {})
+        if not isinstance(v, Mapping):
+            raise self.err(f"{where}{key}", f"expected a table, got {_show(v)}")
+        return v
+
+    def keys(self, d: Mapping, allowed, where: str) -> None:
+        for k in d:
+            if k not in allowed:
+                raise self.err(f"{where}{k}", f"unknown field; valid: {', '.join(allowed)}")
+
+    def string(self, d: Mapping, key: str, where: str, default: str | None = None) -> str | None:
+        v = d.get(key, default)
+        if v is not None and not isinstance(v, str):
+            raise self.err(f"{where}{key}", f"expected a string, got {_show(v)}")
+        return v
+
+    def ref(self, d: Mapping, key: str, where: str) -> str | None:
+        v = self.string(d, key, where)
+        if v is not None and not _is_ref(v):
+            raise self.err(f"{where}{key}", f"expected a Python function as 'module:function', got {_show(v)}")
+        return v
+
+    def numbers(self, v, n: int, where: str) -> tuple[float, ...]:
+        if (not isinstance(v, list) or len(v) != n
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):  # fmt: skip
+            raise self.err(where, f"expected a list of {n} numbers, got {_show(v)}")
+        return tuple(float(x) for x in v)
+
+
+DOMAIN_KEYS = ("name", "pddl", "pddl_names", "robot", "summary", "default_n", "n_range", "generator",
+               "scene_builder", "scene_from_problem", "goal_scene", "clutter")  # fmt: skip
+HOOKS = ("generator", "scene_builder", "scene_from_problem", "goal_scene", "clutter")
+ACTION_KEYS = ("primitive", "object", "support", "on", "grasp", "area", "reach", "clearance", "pack", "function")
+
+
+def read_binding(folder: str | Path) -> Binding:
+    """Read and check ``folder/binding.toml`` against ``folder``'s PDDL domain."""
+    from kinotamp.symbolic.pddl import parse_domain
+
+    folder = Path(folder)
+    path = folder / BINDING_FILE
+    r = _Reader(path)
+    if not folder.is_dir():
+        raise DomainError(f"{folder}: not a folder (a domain folder holds domain.pddl and {BINDING_FILE})")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise DomainError(f"{path}: missing (a domain folder holds domain.pddl and {BINDING_FILE})") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise DomainError(f"{path}: cannot read it: {e}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise DomainError(f"{path}: not valid TOML: {e}") from None
+    r.keys(data, ("domain", "objects", "predicates", "actions"), "")
+    d = r.table(data, "domain", "")
+    r.keys(d, DOMAIN_KEYS, "domain.")
+    pddl_file = folder / (r.string(d, "pddl", "domain.", "domain.pddl") or "domain.pddl")
+    try:
+        dom = parse_domain(pddl_file)
+    except PDDLError as e:
+        raise DomainError(f"{path}: domain.pddl: {e}") from None
+    except OSError as e:
+        raise DomainError(f"{path}: domain.pddl: cannot read {pddl_file}: {e}") from None
+    name = r.string(d, "name", "domain.", folder.name) or folder.name
+    if not name.replace("-", "").replace("_", "").isalnum():
+        raise r.err("domain.name", f"use letters, digits, '-' and '_', got {_show(name)}")
+    names = d.get("pddl_names", [dom.name])
+    if not isinstance(names, list) or not all(isinstance(x, str) for x in names) or not names:
+        raise r.err("domain.pddl_names", f"expected a list of PDDL domain names, got {_show(names)}")
+    robot = r.string(d, "robot", "domain.")
+    if not robot:
+        raise r.err("domain.robot", "missing: the robot this domain's scenes use (see 'kinotamp robots')")
+    summary = r.string(d, "summary", "domain.", "") or ""
+    hooks = {h: v for h in HOOKS if (v := r.ref(d, h, "domain.")) is not None}
+    default_n = d.get("default_n")
+    if default_n is not None and (not isinstance(default_n, int) or isinstance(default_n, bool) or default_n < 1):
+        raise r.err("domain.default_n", f"expected a positive whole number, got {_show(default_n)}")
+    n_range = None
+    if "n_range" in d:
+        lo, hi = r.numbers(d["n_range"], 2, "domain.n_range")
+        n_range = (int(lo), int(hi))
+
+    objs = r.table(data, "objects", "")
+    r.keys(objs, KINDS, "objects.")
+    kinds: dict[str, str] = {}
+    scene_names: dict[str, str] = {}
+    for kind in KINDS:
+        v = objs.get(kind, [])
+        if isinstance(v, list) and all(isinstance(x, str) for x in v):
+            v = {x: x for x in v}
+        if not isinstance(v, Mapping) or not all(isinstance(x, str) for x in v.values()):
+            raise r.err(f"objects.{kind}", f"expected a list of PDDL objects or a table PDDL object = scene name, "
+                                           f"got {_show(v)}")  # fmt: skip
+        for o, scene_name in v.items():
+            if o in kinds:
+                raise r.err(f"objects.{kind}", f"'{o}' is already one of objects.{kinds[o]}")
+            kinds[o], scene_names[o] = kind, scene_name
+
+    preds: dict[str, PredicateBinding] = {}
+    valid_tests = ", ".join(TESTS) + " or a Python function 'module:function'"
+    for pname, spec in r.table(data, "predicates", "").items():
+        where = f"predicates.{pname}"
+        if pname not in dom.predicates:
+            raise r.err(where, f"the domain has no predicate '{pname}'; its predicates: {', '.join(sorted(dom.predicates))}")
+        opts: dict = {}
+        if isinstance(spec, Mapping):
+            allowed = ("test", *TEST_OPTIONS.get(str(spec.get("test")), {}))
+            r.keys(spec, allowed, where + ".")
+            test = spec.get("test")
+            for k in allowed[1:]:
+                if k in spec:
+                    v = spec[k]
+                    if not isinstance(v, (int, float)) or isinstance(v, bool) or v <= 0:
+                        raise r.err(f"{where}.{k}", f"expected a positive number, got {_show(v)}")
+                    opts[k] = float(v)
+            where += ".test"
+        else:
+            test = spec
+        if not isinstance(test, str) or (test not in TESTS and not _is_ref(test)):
+            raise r.err(where, f"unknown geometric test {_show(test)}; valid: {valid_tests}")
+        arity = len(dom.predicates[pname])
+        if test in TESTS:
+            roles = TESTS[test]
+            if len(roles) != arity:
+                raise r.err(where, f"test '{test}' takes {len(roles)} argument(s) but '{pname}' has {arity}; "
+                                   f"tests with {arity}: {', '.join(t for t, rr in TESTS.items() if len(rr) == arity) or 'none'}")  # fmt: skip
+            full = {**TEST_OPTIONS.get(test, {}), **opts}
+        else:
+            roles, full = ("place",) * arity, opts
+        preds[pname] = PredicateBinding(pname, test, roles, tuple(sorted(full.items())))
+
+    acts: dict[str, ActionBinding] = {}
+    for aname, spec in r.table(data, "actions", "").items():
+        where = f"actions.{aname}"
+        if aname not in dom.actions:
+            raise r.err(where, f"the domain has no action '{aname}'; its actions: {', '.join(sorted(dom.actions))}")
+        if not isinstance(spec, Mapping):
+            raise r.err(where, f"expected a table with 'primitive' ({', '.join(PRIMITIVES)}), got {_show(spec)}")
+        r.keys(spec, ACTION_KEYS, where + ".")
+        params = [v for v, _ in dom.actions[aname].parameters]
+        fn = r.ref(spec, "function", where + ".") or ""
+        prim = spec.get("primitive", "custom" if fn else None)
+        if not fn and prim not in PRIMITIVES:
+            raise r.err(f"{where}.primitive", f"unknown primitive {_show(prim)}; valid: {', '.join(PRIMITIVES)} "
+                                              "(or 'function' = 'module:function')")  # fmt: skip
+
+        def param(key: str, table_ok: bool, *, _spec=spec, _where=where, _params=params) -> int | str | None:
+            v = _spec.get(key)
+            if v is None:
+                return None
+            if table_ok and v == "table":
+                return "table"
+            if isinstance(v, str) and v.lower() in _params:
+                return _params.index(v.lower())
+            valid = ", ".join(_params) + (" or 'table'" if table_ok else "")
+            raise r.err(f"{_where}.{key}", f"{_show(v)} is not a parameter of '{aname}'; valid: {valid or 'none'}")
+
+        obj = param("object", False)
+        support = param("support", True)
+        target = param("on", True)
+        if prim in ("pick", "place") and obj is None:
+            raise r.err(f"{where}.object", f"missing: which parameter is the object moved; valid: {', '.join(params)}")
+        if prim == "place" and target is None:
+            raise r.err(f"{where}.on", f"missing: where the object goes; valid: {', '.join(params)} or 'table'")
+        grasp = spec.get("grasp", ["top"])
+        if isinstance(grasp, str):
+            grasp = [grasp]
+        if not isinstance(grasp, list) or not grasp or any(g not in GRASPS for g in grasp):
+            raise r.err(f"{where}.grasp", f"expected grasp families from {', '.join(GRASPS)}, got {_show(grasp)}")
+        area = None
+        if "area" in spec:
+            a = r.table(spec, "area", where + ".")
+            r.keys(a, ("center", "half"), f"{where}.area.")
+            if "center" not in a or "half" not in a:
+                raise r.err(f"{where}.area", "expected center = [x, y] and half = [hx, hy]")
+            area = (r.numbers(a["center"], 2, f"{where}.area.center"), r.numbers(a["half"], 2, f"{where}.area.half"))
+        reach = r.numbers(spec["reach"], 3, f"{where}.reach") if "reach" in spec else None
+        clearance = spec.get("clearance")
+        if clearance is not None and (not isinstance(clearance, (int, float)) or clearance < 0):
+            raise r.err(f"{where}.clearance", f"expected a distance in m of 0 or more, got {_show(clearance)}")
+        pack = r.string(spec, "pack", where + ".")
+        if pack is not None and pack not in PACKS:
+            raise r.err(f"{where}.pack", f"unknown packing {_show(pack)}; valid: {', '.join(PACKS)}")
+        acts[aname] = ActionBinding(aname, prim, obj, support, target, tuple(grasp), area,  # type: ignore[arg-type]
+                                    reach, None if clearance is None else float(clearance), pack, fn)  # type: ignore[arg-type]
+    unbound = [a for a in dom.actions if a not in acts]
+    if unbound:
+        raise r.err(f"actions.{unbound[0]}", f"missing: every action needs a primitive ({', '.join(PRIMITIVES)}); "
+                                             f"unbound: {', '.join(unbound)}")  # fmt: skip
+    return Binding(
+        str(path), name, str(folder.resolve()), str(pddl_file), tuple(n.lower() for n in names), robot, summary, hooks,
+        default_n, n_range, kinds, scene_names, preds, acts, dict(dom.constants),
+        {k: tuple(v) for k, v in dom.predicates.items()}, dict(dom.types),
+    )  # fmt: skip
