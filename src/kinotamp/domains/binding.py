@@ -279,6 +279,8 @@ class _TestContext:
                 return self.on_object(args[0], args[1])
             return False
         if t == "near":
+            if args[0] == args[1]:
+                return False
             dist = dict(p.options).get("distance", 0.1)
             return self._xy_distance(args[0], args[1]) <= dist
         return bool(resolve(t, self.b.folder)(w, held, *args))

@@ -26,6 +26,19 @@ OVERLAP_TOL = 0.002
 SUPPORT_TOL = 0.005
 
 
+def default_cameras(table: Box) -> tuple[Camera, ...]:
+    """The four views (front, top, left, right) of a scene that names no cameras, framing its table."""
+    tx, ty, top = table.pos[0], table.pos[1], table.pos[2] + table.size[2] / 2
+    d = max(table.size[0], table.size[1]) * 1.2
+    look = (tx, ty, top + 0.05)
+    return (
+        Camera("front", (tx + d, ty, top + 0.75 * d), look),
+        Camera("top", (tx, ty, top + 1.6 * d), (tx, ty, top), 45.0),
+        Camera("left", (tx, ty + d, top + 0.75 * d), look),
+        Camera("right", (tx, ty - d, top + 0.75 * d), look),
+    )
+
+
 def yaw_quat(yaw: float) -> tuple[float, float, float, float]:
     return (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
 
@@ -237,7 +250,8 @@ class Scene:
                 and abs(bottom - (o.pos[2] + o.size[2] / 2)) <= SUPPORT_TOL
                 and _overlap_xy(b, o) > 0
                 for o in boxes
-            )
+            ) or any(abs(bottom - (top + r.height)) <= SUPPORT_TOL and r.contains(b.pos[0], b.pos[1])
+                     for r in self.regions)  # on a region's slab  # fmt: skip
             if not supported:
                 raise SceneError(
                     f"{where}.pos: the object floats (bottom z={bottom:.4f}); it must rest on the table "
@@ -296,6 +310,8 @@ class Scene:
         fixtures = tuple(_box(o, f"{pre}fixtures[{i}]", full=False) for i, o in enumerate(_list(data.get("fixtures", []), f"{pre}fixtures")))
         regions = tuple(_region(r, f"{pre}regions[{i}]") for i, r in enumerate(_list(data.get("regions", []), f"{pre}regions")))
         cameras = tuple(_camera(c, f"{pre}cameras[{i}]") for i, c in enumerate(_list(data.get("cameras", []), f"{pre}cameras")))
+        if "cameras" not in data:  # the four views around the table
+            cameras = default_cameras(table)
         base = _vec(data.get("robot_base", [0, 0, 0]), 3, f"{pre}robot_base")
         return cls(
             robot=data["robot"],
