@@ -13,15 +13,17 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from kinotamp.errors import SceneError
+from kinotamp.errors import RobotModelError, SceneError
 from kinotamp.fileio import write_text_atomic
+from kinotamp.world.robot_registry import find_robot, is_robot_path, robot_names
 
-__all__ = ["Box", "Region", "Camera", "Scene", "ROBOTS", "SCENE_VERSION", "load_scene", "yaw_quat"]
+__all__ = ["Box", "Region", "Camera", "Scene", "SCENE_VERSION", "load_scene", "yaw_quat"]
 
 SCENE_VERSION = 1
-ROBOTS = ("pr2", "iiwa")
 # Objects may touch (a stack) but not interpenetrate by more than this.
 OVERLAP_TOL = 0.002
+# A grasped object must be this much narrower than the hand's full opening (5 mm per pad).
+GRIP_CLEARANCE = 0.01
 # An object's bottom must be within this of a support (table or another object).
 SUPPORT_TOL = 0.005
 
@@ -193,8 +195,18 @@ class Scene:
     source: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
-        if self.robot not in ROBOTS:
-            raise SceneError(f"{self._where('robot')}: unknown robot '{self.robot}'; valid: {', '.join(ROBOTS)}")
+        try:
+            robot = find_robot(self.robot)
+        except RobotModelError as exc:
+            raise SceneError(f"{self._where('robot')}: {exc}") from None
+        widest = robot.open_width - GRIP_CLEARANCE
+        for i, o in enumerate(self.objects):
+            if min(o.size[0], o.size[1]) > widest:
+                raise SceneError(
+                    f"{self._where(f'objects[{i}]')}.size: '{o.name}' is {min(o.size[0], o.size[1]):.3f} m across at "
+                    f"its narrowest, wider than the hand of robot '{robot.name}' grasps ({widest:.3f} m); "
+                    f"make it at most {widest:.3f} m wide in x or y, or use a robot with a wider hand"
+                )
         names: set[str] = set()
         for b in (*self.objects, *self.fixtures, *self.regions):
             if b.name in names:
@@ -300,8 +312,10 @@ class Scene:
             if req not in data:
                 raise SceneError(f"{pre}missing field '{req}'")
         if not isinstance(data["robot"], str):
-            valid = ", ".join(ROBOTS)
-            raise SceneError(f"{pre}robot: expected a string, one of {valid}; got {_show(data['robot'])}")
+            valid = ", ".join(robot_names())
+            raise SceneError(
+                f"{pre}robot: expected a string, one of {valid} or a robot file's path; got {_show(data['robot'])}"
+            )
         if not isinstance(data.get("domain", ""), str):
             got = _show(data["domain"])
             raise SceneError(f"{pre}domain: expected a string (a shipped domain's name or ''), got {got}")
@@ -313,8 +327,11 @@ class Scene:
         if "cameras" not in data:  # the four views around the table
             cameras = default_cameras(table)
         base = _vec(data.get("robot_base", [0, 0, 0]), 3, f"{pre}robot_base")
+        robot = data["robot"]
+        if is_robot_path(robot) and source and not Path(robot).is_absolute():
+            robot = str((Path(source).parent / robot).resolve())  # relative to the scene file
         return cls(
-            robot=data["robot"],
+            robot=robot,
             table=table,
             objects=objects,
             fixtures=fixtures,
