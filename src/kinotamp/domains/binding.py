@@ -217,12 +217,9 @@ class Binding:
             if opts:
                 target = replace(target, **opts)
         elif kind == "containers":
-            from kinotamp.motion import placements
+            from kinotamp.motion.placements import container_target
 
-            inside = getattr(placements, "container_floor", None)
-            if inside is None:
-                raise ValueError(f"{self.name}: this kinotamp cannot place into containers ('{action}')")
-            target = inside(world, self.scene_names[on], **opts)
+            target = container_target(world, self.scene_names[on], **opts)
         else:
             target = object_top(world, on)
         return Primitive(PrimitiveKind.PLACE, obj, target=target, approaches=b.grasp)
@@ -259,7 +256,7 @@ class _TestContext:
         if t == "hand-empty":
             return not held
         if t == "on-table":
-            return geo.rests_on_table(w, args[0], held)
+            return self.on_table(args[0])
         if t == "on-object":
             return self.on_object(args[0], args[1])
         if t == "clear":
@@ -269,12 +266,11 @@ class _TestContext:
         if t in ("rests-on", "in-region", "inside"):
             kind = self.b.kinds.get(args[1])
             if kind == "tables":
-                return geo.rests_on_table(w, args[0], held)
+                return self.on_table(args[0])
             if kind == "regions":
                 return geo.rests_in_region(w, args[0], self.b.scene_names[args[1]], held)
             if kind == "containers":
-                inside = getattr(geo, "rests_in_container", None)
-                return bool(inside and inside(w, args[0], self.b.scene_names[args[1]], held))
+                return self.in_container(args[0], self.b.scene_names[args[1]])
             if kind is None:
                 return self.on_object(args[0], args[1])
             return False
@@ -284,6 +280,28 @@ class _TestContext:
             dist = dict(p.options).get("distance", 0.1)
             return self._xy_distance(args[0], args[1]) <= dist
         return bool(resolve(t, self.b.folder)(w, held, *args))
+
+    def on_table(self, a: str) -> bool:
+        """``a`` stands on the bare table top: not on a region, an object, or in a container."""
+        w = self.world
+        if not self.geo.rests_on_table(w, a, self.held):
+            return False
+        if not w.scene.containers:
+            return True
+        pos, _ = w.object_pose(a)
+        return not any(abs(pos[0] - c.center[0]) <= c.size[0] / 2 and abs(pos[1] - c.center[1]) <= c.size[1] / 2
+                       for c in w.scene.containers)  # fmt: skip
+
+    def in_container(self, a: str, name: str) -> bool:
+        """``a`` stands upright on the container's floor, its centre inside the walls."""
+        geo, w = self.geo, self.world
+        if a in self.held or w.tilt(a) > geo.TILT_TOL:
+            return False
+        c = w.scene.container(name)
+        if abs(geo.bottom_z(w, a) - (w.scene.table_top + c.floor)) > geo.Z_TOL:
+            return False
+        pos, _ = w.object_pose(a)
+        return c.contains(float(pos[0]), float(pos[1]))
 
     def _xy_distance(self, a: str, b: str) -> float:
         w = self.world
