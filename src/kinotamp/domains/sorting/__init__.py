@@ -1,0 +1,1 @@
+"""Sorting: the UR5 sorts boxes and cylinders by colour into three walled bins."""
