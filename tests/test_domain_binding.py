@@ -177,3 +177,38 @@ def test_geometric_tests_on_a_blocksworld_world(tmp_path):
     assert set(TESTS) >= {"rests-on", "in-region", "inside", "on-table", "held", "hand-empty", "clear", "upright",
                           "near"}  # fmt: skip
     assert b.abstract(world) == frozenset(a for a in b.abstract(world))  # deterministic
+
+
+@pytest.mark.slow
+def test_an_installed_guide_and_a_folder_domain_solve(tmp_path, monkeypatch):
+    """A guide from the kinotamp.guides entry point group drives the search of a folder domain."""
+    import importlib.metadata as md
+
+    from kinotamp.config import GUIDE_ENTRY_POINTS, PlannerConfig
+    from kinotamp.guide.bfs import BFSGuide
+    from kinotamp.search.planner import solve
+
+    calls = []
+
+    class Counting(BFSGuide):
+        def choose_successor(self, *a, **k):
+            calls.append(1)
+            return super().choose_successor(*a, **k)
+
+    class EP:
+        name, value, dist = "counting", "x:Counting", None
+
+        def load(self):
+            return Counting
+
+    real = md.entry_points
+    monkeypatch.setattr(md, "entry_points", lambda group=None: [EP()] if group == GUIDE_ENTRY_POINTS else real(group=group))
+    folder = _folder(tmp_path)
+    spec = registry.load_domain_dir(folder)
+    registry.register(spec)
+    from kinotamp.world.scene import load_scene
+
+    scene = spec.stamp(load_scene(tmp_path / "scene.json"))
+    sol = solve(folder / "domain.pddl", tmp_path / "problem.pddl", scene=scene,
+                config=PlannerConfig(guide="counting", workers=1, timeout=120))  # fmt: skip
+    assert sol.solved and len(sol.steps) == 4 and calls

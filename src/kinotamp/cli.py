@@ -132,6 +132,7 @@ def _nonneg_int(text: str) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from kinotamp.config import guide_names
     from kinotamp.domains import DOMAINS
 
     parser = argparse.ArgumentParser(
@@ -216,7 +217,8 @@ def build_parser() -> argparse.ArgumentParser:
     so.add_argument("--domain-file", type=Path, metavar="FILE", help="your own PDDL domain (with --problem-file)")
     so.add_argument("--problem-file", type=Path, metavar="FILE", help="your own problem")
     so.add_argument("--scene", type=Path, metavar="FILE", help="its scene.json (default: laid out from the problem)")
-    so.add_argument("--guide", choices=("heuristic", "bfs", "vlm"), help="successor/backtrack guide (default heuristic)")
+    so.add_argument("--guide", choices=guide_names(),
+                    help="successor/backtrack guide: heuristic (default), bfs, vlm, or an installed one")  # fmt: skip
     so.add_argument("--timeout", type=_positive_float, metavar="S", help="search time limit (default 600)")
     so.add_argument("--workers", type=_nonneg_int, metavar="N", help="refinement processes (default: one per core; 1: none)")
     so.add_argument("-k", type=_positive_int, help="top-k plans (default 30)")
@@ -850,6 +852,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         run_benchmark,
     )
     from kinotamp.config import VLMConfig
+    from kinotamp.domains import DOMAINS
 
     paper_csv = args.paper or (args.instances_dir or default_instances_dir()) / "table1.csv"
     if args.words:
@@ -879,7 +882,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                 raise _BadOutput("--extra-distractors goes with --set generated")
             instances += paper_instances(d, args.n, args.instances, args.instances_dir)
         else:
-            instances += generated_instances(d, args.n, args.instances, args.out / "instances", args.extra_distractors,
+            ns = args.n
+            rng_ = DOMAINS[d].binding.n_range if d in DOMAINS else None
+            if rng_ is not None and any(x in args.domain for x in ("all", "both")):
+                ns = [n for n in ns if rng_[0] <= n <= rng_[1]]  # 'all': each domain at the sizes it has
+            instances += generated_instances(d, ns, args.instances, args.out / "instances", args.extra_distractors,
                                              args.seed_start)  # fmt: skip
     from kinotamp.replay import Perturbation
 

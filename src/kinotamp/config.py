@@ -29,7 +29,8 @@ from kinotamp.errors import ConfigError
 from kinotamp.motion.refine import MotionConfig
 
 __all__ = [
-    "ConfigError", "GUIDES", "EXPANSIONS", "OPENAI_BASE_URL", "PAPER_MODEL", "VLMConfig", "PlannerConfig",
+    "ConfigError", "GUIDES", "GUIDE_ENTRY_POINTS", "guide_names", "EXPANSIONS", "OPENAI_BASE_URL", "PAPER_MODEL",
+    "VLMConfig", "PlannerConfig",
 ]  # fmt: skip
 
 GUIDES = ("heuristic", "bfs", "vlm")
@@ -57,6 +58,17 @@ def _at_least(n: int, text: str | None = None) -> _Range:
 _POSITIVE = _Range(lambda v: math.isfinite(v) and v > 0, "greater than 0 and finite")
 
 
+GUIDE_ENTRY_POINTS = "kinotamp.guides"
+
+
+def guide_names() -> tuple[str, ...]:
+    """The shipped guides, then those installed packages add (entry point group kinotamp.guides)."""
+    from importlib.metadata import entry_points
+
+    extra = sorted({ep.name for ep in entry_points(group=GUIDE_ENTRY_POINTS)} - set(GUIDES))
+    return (*GUIDES, *extra)
+
+
 def _one_of(choices: tuple[str, ...]) -> _Range:
     return _Range(lambda v: v in choices, f"one of {', '.join(choices)}")
 
@@ -71,7 +83,8 @@ _PLANNER_RANGES: dict[str, _Range] = {
     "timeout": _POSITIVE,
     "workers": _at_least(0, "0 (one per core) or more"),
     "seed": _at_least(0),
-    "guide": _one_of(GUIDES),
+    "guide": _Range(lambda v: v in guide_names(), f"one of {', '.join(GUIDES)} or an installed guide "
+                                                  f"(entry point group {GUIDE_ENTRY_POINTS})"),
     "expansion": _one_of(EXPANSIONS),
     "lazy_batch": _at_least(0, "0 (a whole distance level) or more"),
 }

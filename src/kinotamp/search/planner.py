@@ -217,6 +217,13 @@ def make_guide(config: PlannerConfig):
         from kinotamp.guide.bfs import BFSGuide
 
         return BFSGuide()
+    if config.guide != "vlm":  # an installed guide: its entry point names a Guide class
+        from importlib.metadata import entry_points
+
+        from kinotamp.config import GUIDE_ENTRY_POINTS
+
+        (ep,) = [e for e in entry_points(group=GUIDE_ENTRY_POINTS) if e.name == config.guide]
+        return ep.load()()
     from kinotamp.guide.vlm import VLMGuide
 
     return VLMGuide(config.vlm)

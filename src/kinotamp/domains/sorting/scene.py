@@ -17,16 +17,17 @@ TABLE = Box("table", size=(1.1, 1.3, 0.05), pos=(0.3, 0.0, -0.025))
 ITEM = (0.05, 0.05, 0.06)  # a box; a cylinder is 5 cm across, 6 cm tall
 BIN_X, BIN_YS, BIN_SIZE = 0.52, (0.22, 0.0, -0.22), (0.2, 0.2, 0.04)
 RGBA = {"red": (0.85, 0.15, 0.15, 1), "green": (0.15, 0.7, 0.25, 1), "blue": (0.15, 0.3, 0.9, 1)}
-SPOTS_X, SPOTS_Y = (0.22, 0.36), (-0.34, 0.34)
-MIN_GAP = 0.11
+# the stacks' spots: random cells of a 2 x 7 grid in front of the bins, jittered by up to 1.5 cm
+GRID_X, GRID_Y, JITTER = (0.22, 0.35), tuple(-0.36 + 0.12 * k for k in range(7)), 0.015
 
 
 def _spots(rng: np.random.Generator, k: int) -> list[tuple[float, float]]:
-    for _ in range(2000):
-        pts = [(float(rng.uniform(*SPOTS_X)), float(rng.uniform(*SPOTS_Y))) for _ in range(k)]
-        if all(math.dist(p, q) >= MIN_GAP for i, p in enumerate(pts) for q in pts[i + 1 :]):
-            return pts
-    raise SceneError(f"cannot place {k} stacks {MIN_GAP} m apart in x {SPOTS_X}, y {SPOTS_Y}")
+    cells = [(x, y) for x in GRID_X for y in GRID_Y]
+    if k > len(cells):
+        raise SceneError(f"cannot place {k} stacks: the table has {len(cells)} spots for them")
+    pick = rng.choice(len(cells), size=k, replace=False)
+    return [(cells[i][0] + float(rng.uniform(-JITTER, JITTER)), cells[i][1] + float(rng.uniform(-JITTER, JITTER)))
+            for i in pick]  # fmt: skip
 
 
 def build_scene(inst: SortingInstance, seed: int | None = None) -> Scene:
