@@ -88,7 +88,7 @@ def test_bad_toml_and_missing_files(tmp_path):
 
 
 def test_cli_bad_binding_exit_3_one_line(tmp_path):
-    folder = _edit(tmp_path, "at = \"rests-on\"", "at = \"sits-on\"")
+    folder = _edit(tmp_path, 'at = "rests-on"', 'at = "sits-on"')
     p = subprocess.run([sys.executable, "-m", "kinotamp.cli", "solve", "--domain-dir", str(folder), "--problem-file",
                         str(tmp_path / "problem.pddl"), "--scene", str(tmp_path / "scene.json"), "--out",
                         str(tmp_path / "out")], capture_output=True, text=True,
@@ -130,7 +130,9 @@ def test_entry_point_domains_join_the_catalogue(tmp_path, monkeypatch):
 
     import importlib.metadata as md
 
-    monkeypatch.setattr(md, "entry_points", lambda group=None: [EP()] if group == registry.ENTRY_POINT_GROUP else [])
+    monkeypatch.setattr(
+        md, "entry_points", lambda group=None: [EP()] if group == registry.ENTRY_POINT_GROUP else []
+    )
     registry._catalogue.cache_clear()
     try:
         cat = registry.catalogue()
@@ -141,7 +143,9 @@ def test_entry_point_domains_join_the_catalogue(tmp_path, monkeypatch):
 
 
 def test_unknown_pddl_domain_names_what_is_bound():
-    with pytest.raises(DomainError, match=r"no motion binding for PDDL domain 'towers'; kinotamp binds .*blocksworld"):
+    with pytest.raises(
+        DomainError, match=r"no motion binding for PDDL domain 'towers'; kinotamp binds .*blocksworld"
+    ):
         registry.domain_for_pddl("towers")
 
 
@@ -164,16 +168,24 @@ def test_geometric_tests_on_a_blocksworld_world(tmp_path):
     (d / "domain.pddl").write_text(f"(define (domain probe) (:predicates {preds}) (:action noop :parameters (?x) "
                                    ":precondition (up ?x) :effect (free ?x)))")  # fmt: skip
     (d / "tests_mod.py").write_text("def always(world, held, x):\n    return x.startswith('r')\n")
-    (d / "binding.toml").write_text("[domain]\nrobot = \"pr2\"\n" + extra + "[actions.noop]\nprimitive = \"none\"\n")
+    (d / "binding.toml").write_text(
+        '[domain]\nrobot = "pr2"\n' + extra + '[actions.noop]\nprimitive = "none"\n'
+    )
     probe = read_binding(d)
     atoms = probe.abstract(world)
     blocks = world.object_names
-    assert {f"(up {x})" for x in blocks} <= atoms and "(empty)" in atoms and not any("(held " in a for a in atoms)
+    assert (
+        {f"(up {x})" for x in blocks} <= atoms
+        and "(empty)" in atoms
+        and not any("(held " in a for a in atoms)
+    )
     assert f"(tab {stack[0]})" in atoms and f"(onx {stack[1]} {stack[0]})" in atoms
     assert f"(free {stack[-1]})" in atoms and f"(free {stack[0]})" not in atoms
     same_stack = {f"(near {x} {y})" for st in inst.init for x in st for y in st if x != y}
     assert {a for a in atoms if a.startswith("(near ")} == same_stack
-    assert {a for a in atoms if a.startswith("(mine ")} == {f"(mine {x})" for x in blocks if x.startswith("r")}
+    assert {a for a in atoms if a.startswith("(mine ")} == {
+        f"(mine {x})" for x in blocks if x.startswith("r")
+    }
     assert set(TESTS) >= {"rests-on", "in-region", "inside", "on-table", "held", "hand-empty", "clear", "upright",
                           "near"}  # fmt: skip
     assert b.abstract(world) == frozenset(a for a in b.abstract(world))  # deterministic
@@ -202,7 +214,9 @@ def test_an_installed_guide_and_a_folder_domain_solve(tmp_path, monkeypatch):
             return Counting
 
     real = md.entry_points
-    monkeypatch.setattr(md, "entry_points", lambda group=None: [EP()] if group == GUIDE_ENTRY_POINTS else real(group=group))
+    monkeypatch.setattr(
+        md, "entry_points", lambda group=None: [EP()] if group == GUIDE_ENTRY_POINTS else real(group=group)
+    )
     folder = _folder(tmp_path)
     spec = registry.load_domain_dir(folder)
     registry.register(spec)

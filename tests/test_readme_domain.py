@@ -25,7 +25,9 @@ def _section() -> str:
 def walkthrough() -> tuple[dict[str, str], list[list[str]]]:
     """The files (path -> text) and the commands (argument lists) of the README section."""
     sec = _section()
-    files = {m.group(1): m.group(2) for m in re.finditer(r"<!-- file: (\S+) -->\n```\w*\n(.*?)```", sec, re.S)}
+    files = {
+        m.group(1): m.group(2) for m in re.finditer(r"<!-- file: (\S+) -->\n```\w*\n(.*?)```", sec, re.S)
+    }
     m = re.search(r"<!-- commands -->\n```console\n(.*?)```", sec, re.S)
     assert m, "the section has no commands block"
     cmds = [shlex.split(line[2:]) for line in m.group(1).splitlines() if line.startswith("$ ")]

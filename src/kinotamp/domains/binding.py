@@ -255,8 +255,11 @@ def _tight_window(world, target, container: str, obj: str):
             continue
         sx, sy = (float(v) for v in world.object_size(o)[:2])
         yaw = _yaw(world, o)
-        ext = (abs(math.cos(yaw)) * sx + abs(math.sin(yaw)) * sy) / 2 if axis == 0 else \
-            (abs(math.sin(yaw)) * sx + abs(math.cos(yaw)) * sy) / 2
+        ext = (
+            (abs(math.cos(yaw)) * sx + abs(math.sin(yaw)) * sy) / 2
+            if axis == 0
+            else (abs(math.sin(yaw)) * sx + abs(math.cos(yaw)) * sy) / 2
+        )
         spans.append((float(pos[axis]) - ext, float(pos[axis]) + ext))
     size = world.object_size(obj)
     need = float(max(size[0], size[1])) + 2 * target.clearance + 0.003
@@ -396,7 +399,9 @@ class _Reader:
     def ref(self, d: Mapping, key: str, where: str) -> str | None:
         v = self.string(d, key, where)
         if v is not None and not _is_ref(v):
-            raise self.err(f"{where}{key}", f"expected a Python function as 'module:function', got {_show(v)}")
+            raise self.err(
+                f"{where}{key}", f"expected a Python function as 'module:function', got {_show(v)}"
+            )
         return v
 
     def numbers(self, v, n: int, where: str) -> tuple[float, ...]:
@@ -409,7 +414,18 @@ class _Reader:
 DOMAIN_KEYS = ("name", "pddl", "pddl_names", "robot", "summary", "default_n", "n_range", "generator",
                "scene_builder", "scene_from_problem", "goal_scene", "clutter")  # fmt: skip
 HOOKS = ("generator", "scene_builder", "scene_from_problem", "goal_scene", "clutter")
-ACTION_KEYS = ("primitive", "object", "support", "on", "grasp", "area", "reach", "clearance", "pack", "function")
+ACTION_KEYS = (
+    "primitive",
+    "object",
+    "support",
+    "on",
+    "grasp",
+    "area",
+    "reach",
+    "clearance",
+    "pack",
+    "function",
+)
 
 
 def read_binding(folder: str | Path) -> Binding:
@@ -451,7 +467,9 @@ def read_binding(folder: str | Path) -> Binding:
     summary = r.string(d, "summary", "domain.", "") or ""
     hooks = {h: v for h in HOOKS if (v := r.ref(d, h, "domain.")) is not None}
     default_n = d.get("default_n")
-    if default_n is not None and (not isinstance(default_n, int) or isinstance(default_n, bool) or default_n < 1):
+    if default_n is not None and (
+        not isinstance(default_n, int) or isinstance(default_n, bool) or default_n < 1
+    ):
         raise r.err("domain.default_n", f"expected a positive whole number, got {_show(default_n)}")
     n_range = None
     if "n_range" in d:
@@ -479,7 +497,10 @@ def read_binding(folder: str | Path) -> Binding:
     for pname, spec in r.table(data, "predicates", "").items():
         where = f"predicates.{pname}"
         if pname not in dom.predicates:
-            raise r.err(where, f"the domain has no predicate '{pname}'; its predicates: {', '.join(sorted(dom.predicates))}")
+            raise r.err(
+                where,
+                f"the domain has no predicate '{pname}'; its predicates: {', '.join(sorted(dom.predicates))}",
+            )
         opts: dict = {}
         if isinstance(spec, Mapping):
             allowed = ("test", *TEST_OPTIONS.get(str(spec.get("test")), {}))
@@ -511,9 +532,13 @@ def read_binding(folder: str | Path) -> Binding:
     for aname, spec in r.table(data, "actions", "").items():
         where = f"actions.{aname}"
         if aname not in dom.actions:
-            raise r.err(where, f"the domain has no action '{aname}'; its actions: {', '.join(sorted(dom.actions))}")
+            raise r.err(
+                where, f"the domain has no action '{aname}'; its actions: {', '.join(sorted(dom.actions))}"
+            )
         if not isinstance(spec, Mapping):
-            raise r.err(where, f"expected a table with 'primitive' ({', '.join(PRIMITIVES)}), got {_show(spec)}")
+            raise r.err(
+                where, f"expected a table with 'primitive' ({', '.join(PRIMITIVES)}), got {_show(spec)}"
+            )
         r.keys(spec, ACTION_KEYS, where + ".")
         params = [v for v, _ in dom.actions[aname].parameters]
         fn = r.ref(spec, "function", where + ".") or ""
@@ -531,36 +556,60 @@ def read_binding(folder: str | Path) -> Binding:
             if isinstance(v, str) and v.lower() in _params:
                 return _params.index(v.lower())
             valid = ", ".join(_params) + (" or 'table'" if table_ok else "")
-            raise r.err(f"{_where}.{key}", f"{_show(v)} is not a parameter of '{aname}'; valid: {valid or 'none'}")
+            raise r.err(
+                f"{_where}.{key}", f"{_show(v)} is not a parameter of '{aname}'; valid: {valid or 'none'}"
+            )
 
         obj = param("object", False)
         support = param("support", True)
         target = param("on", True)
         if prim in ("pick", "place") and obj is None:
-            raise r.err(f"{where}.object", f"missing: which parameter is the object moved; valid: {', '.join(params)}")
+            raise r.err(
+                f"{where}.object", f"missing: which parameter is the object moved; valid: {', '.join(params)}"
+            )
         if prim == "place" and target is None:
-            raise r.err(f"{where}.on", f"missing: where the object goes; valid: {', '.join(params)} or 'table'")
+            raise r.err(
+                f"{where}.on", f"missing: where the object goes; valid: {', '.join(params)} or 'table'"
+            )
         grasp = spec.get("grasp", ["top"])
         if isinstance(grasp, str):
             grasp = [grasp]
         if not isinstance(grasp, list) or not grasp or any(g not in GRASPS for g in grasp):
-            raise r.err(f"{where}.grasp", f"expected grasp families from {', '.join(GRASPS)}, got {_show(grasp)}")
+            raise r.err(
+                f"{where}.grasp", f"expected grasp families from {', '.join(GRASPS)}, got {_show(grasp)}"
+            )
         area = None
         if "area" in spec:
             a = r.table(spec, "area", where + ".")
             r.keys(a, ("center", "half"), f"{where}.area.")
             if "center" not in a or "half" not in a:
                 raise r.err(f"{where}.area", "expected center = [x, y] and half = [hx, hy]")
-            area = (r.numbers(a["center"], 2, f"{where}.area.center"), r.numbers(a["half"], 2, f"{where}.area.half"))
+            area = (
+                r.numbers(a["center"], 2, f"{where}.area.center"),
+                r.numbers(a["half"], 2, f"{where}.area.half"),
+            )
         reach = r.numbers(spec["reach"], 3, f"{where}.reach") if "reach" in spec else None
         clearance = spec.get("clearance")
         if clearance is not None and (not isinstance(clearance, (int, float)) or clearance < 0):
-            raise r.err(f"{where}.clearance", f"expected a distance in m of 0 or more, got {_show(clearance)}")
+            raise r.err(
+                f"{where}.clearance", f"expected a distance in m of 0 or more, got {_show(clearance)}"
+            )
         pack = r.string(spec, "pack", where + ".")
         if pack is not None and pack not in PACKS:
             raise r.err(f"{where}.pack", f"unknown packing {_show(pack)}; valid: {', '.join(PACKS)}")
-        acts[aname] = ActionBinding(aname, prim, obj, support, target, tuple(grasp), area,  # type: ignore[arg-type]
-                                    reach, None if clearance is None else float(clearance), pack, fn)  # type: ignore[arg-type]
+        acts[aname] = ActionBinding(
+            aname,
+            prim,
+            obj,
+            support,
+            target,
+            tuple(grasp),
+            area,  # type: ignore[arg-type]
+            reach,
+            None if clearance is None else float(clearance),
+            pack,
+            fn,
+        )  # type: ignore[arg-type]
     unbound = [a for a in dom.actions if a not in acts]
     if unbound:
         raise r.err(f"actions.{unbound[0]}", f"missing: every action needs a primitive ({', '.join(PRIMITIVES)}); "

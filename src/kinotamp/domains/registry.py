@@ -61,7 +61,9 @@ class DomainSpec:
     def _hook(self, name: str, what: str):
         f = self.binding.hook(name)
         if f is None:
-            raise DomainError(f"{self.binding.file}: domain.{name}: missing; domain '{self.name}' has no {what}")
+            raise DomainError(
+                f"{self.binding.file}: domain.{name}: missing; domain '{self.name}' has no {what}"
+            )
         return f
 
     def generate(self, n: int, seed: int) -> Instance:
@@ -105,7 +107,9 @@ def _installed() -> list[tuple[Path, str]]:
         try:
             obj = ep.load()
         except Exception as e:  # a broken plug-in must not break the catalogue
-            raise DomainError(f"entry point '{ep.name}' ({ep.value}) of group {ENTRY_POINT_GROUP}: cannot load: {e}") from None
+            raise DomainError(
+                f"entry point '{ep.name}' ({ep.value}) of group {ENTRY_POINT_GROUP}: cannot load: {e}"
+            ) from None
         if callable(obj):
             obj = obj()
         paths = obj if isinstance(obj, (list, tuple)) else [obj]
@@ -224,10 +228,14 @@ def check_scene_against(scene, task, domain: str | DomainSpec | None = None) -> 
     have = {o.name for o in scene.objects}
     missing = sorted(set(movable) - have)
     if missing:
-        raise SceneError(f"{scene.source or 'scene'}: objects: the problem names {', '.join(missing)}, which the scene lacks")
+        raise SceneError(
+            f"{scene.source or 'scene'}: objects: the problem names {', '.join(missing)}, which the scene lacks"
+        )
     extra = sorted(have - set(movable))
     if extra:
-        raise SceneError(f"{scene.source or 'scene'}: objects: {', '.join(extra)} is not an object of the problem")
+        raise SceneError(
+            f"{scene.source or 'scene'}: objects: {', '.join(extra)} is not an object of the problem"
+        )
     regions = {r.name for r in scene.regions}
     for o, kind in spec.binding.kinds.items():
         if kind == "regions" and o in task.objects and spec.binding.scene_names[o] not in regions:

@@ -33,7 +33,9 @@ def scene_from_problem(task, seed: int = 0) -> Scene:
                 stack.append(above[stack[-1]])
             stacks.append(tuple(stack))
     if sum(len(s) for s in stacks) != len(blocks):
-        raise SceneError(f"{task.problem_file or 'problem'}: the initial state does not stack every block on the table")
+        raise SceneError(
+            f"{task.problem_file or 'problem'}: the initial state does not stack every block on the table"
+        )
     return build_scene(BlocksworldInstance(len(blocks), seed, blocks, tuple(stacks), ()), seed)
 
 

@@ -54,7 +54,8 @@ def generate(n: int, seed: int) -> PackingInstance:
         raise DomainError(f"seed must be a non-negative integer, got {seed}")
     rng = np.random.default_rng([seed, n, 0x7E7])
     sizes = tuple(
-        (DEPTH, round(float(rng.uniform(0.075, 0.11)), 3), round(float(rng.uniform(0.06, 0.08)), 3)) for _ in range(n)
+        (DEPTH, round(float(rng.uniform(0.075, 0.11)), 3), round(float(rng.uniform(0.06, 0.08)), 3))
+        for _ in range(n)
     )
     length = sum(s[0] * s[1] for s in sizes) / (FILL * TRAY_WIDTH)
     return PackingInstance(n, seed, tuple(f"box{i}" for i in range(n)), sizes, round(length, 4))

@@ -35,8 +35,14 @@ def build_scene(inst: PackingInstance, seed: int | None = None) -> Scene:
     objects.sort(key=lambda b: b.name)
     tray = Container("tray", (TRAY_X, 0.0), (TRAY_WIDTH + 2 * WALL, inst.tray_length + 2 * WALL, WALL_HEIGHT), WALL,
                      FLOOR, rgba=(0.55, 0.45, 0.35, 1))  # fmt: skip
-    return Scene(robot="panda", table=TABLE, objects=tuple(objects), containers=(tray,),
-                 cameras=default_cameras(TABLE), domain="packing")
+    return Scene(
+        robot="panda",
+        table=TABLE,
+        objects=tuple(objects),
+        containers=(tray,),
+        cameras=default_cameras(TABLE),
+        domain="packing",
+    )
 
 
 def scene_from_problem(task, seed: int = 0) -> Scene:

@@ -41,7 +41,9 @@ def build_scene(inst: SortingInstance, seed: int | None = None) -> Scene:
             z = ITEM[2] / 2 + level * ITEM[2]
             objects.append(Box(name, ITEM, (x, y, z), yaw_quat(yaw), RGBA[inst.colour(name)], mass=0.1,
                                friction=1.0, shape=shape[name]))  # fmt: skip
-    bins = tuple(Container(f"{c}bin", (BIN_X, y), BIN_SIZE, 0.01, 0.01, rgba=RGBA[c]) for c, y in zip(COLOURS, BIN_YS))
+    bins = tuple(
+        Container(f"{c}bin", (BIN_X, y), BIN_SIZE, 0.01, 0.01, rgba=RGBA[c]) for c, y in zip(COLOURS, BIN_YS)
+    )
     return Scene(robot="ur5", table=TABLE, objects=tuple(objects), containers=bins, cameras=default_cameras(TABLE),
                  domain="sorting")  # fmt: skip
 

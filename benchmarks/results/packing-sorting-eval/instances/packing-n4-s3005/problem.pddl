@@ -1,0 +1,17 @@
+(define (problem packing-n4-s3005)
+  (:domain packing)
+  (:objects tray - tray box0 box1 box2 box3 - box)
+  (:init
+    (hand-empty)
+    (on-table box0)
+    (on-table box1)
+    (on-table box2)
+    (on-table box3)
+  )
+  (:goal (and
+    (in box0 tray)
+    (in box1 tray)
+    (in box2 tray)
+    (in box3 tray)
+  ))
+)
