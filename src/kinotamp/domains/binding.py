@@ -336,8 +336,11 @@ class _TestContext:
         if not w.scene.containers:
             return True
         pos, _ = w.object_pose(a)
-        return not any(abs(pos[0] - c.center[0]) <= c.size[0] / 2 and abs(pos[1] - c.center[1]) <= c.size[1] / 2
-                       for c in w.scene.containers)  # fmt: skip
+        x, y = float(pos[0]), float(pos[1])
+        return not any(
+            abs(x - c.center[0]) <= c.size[0] / 2 and abs(y - c.center[1]) <= c.size[1] / 2
+            for c in w.scene.containers
+        )
 
     def in_container(self, a: str, name: str) -> bool:
         """``a`` stands upright on the container's floor, its centre inside the walls."""
@@ -485,8 +488,8 @@ def read_binding(folder: str | Path) -> Binding:
         if isinstance(v, list) and all(isinstance(x, str) for x in v):
             v = {x: x for x in v}
         if not isinstance(v, Mapping) or not all(isinstance(x, str) for x in v.values()):
-            raise r.err(f"objects.{kind}", f"expected a list of PDDL objects or a table PDDL object = scene name, "
-                                           f"got {_show(v)}")  # fmt: skip
+            want = "a list of PDDL objects or a table PDDL object = scene name"
+            raise r.err(f"objects.{kind}", f"expected {want}, got {_show(v)}")
         for o, scene_name in v.items():
             if o in kinds:
                 raise r.err(f"objects.{kind}", f"'{o}' is already one of objects.{kinds[o]}")
@@ -521,8 +524,9 @@ def read_binding(folder: str | Path) -> Binding:
         if test in TESTS:
             roles = TESTS[test]
             if len(roles) != arity:
-                raise r.err(where, f"test '{test}' takes {len(roles)} argument(s) but '{pname}' has {arity}; "
-                                   f"tests with {arity}: {', '.join(t for t, rr in TESTS.items() if len(rr) == arity) or 'none'}")  # fmt: skip
+                same = ", ".join(t for t, rr in TESTS.items() if len(rr) == arity) or "none"
+                msg = f"test '{test}' takes {len(roles)} argument(s) but '{pname}' has {arity}"
+                raise r.err(where, f"{msg}; tests with {arity}: {same}")
             full = {**TEST_OPTIONS.get(test, {}), **opts}
         else:
             roles, full = ("place",) * arity, opts
@@ -544,8 +548,8 @@ def read_binding(folder: str | Path) -> Binding:
         fn = r.ref(spec, "function", where + ".") or ""
         prim = spec.get("primitive", "custom" if fn else None)
         if not fn and prim not in PRIMITIVES:
-            raise r.err(f"{where}.primitive", f"unknown primitive {_show(prim)}; valid: {', '.join(PRIMITIVES)} "
-                                              "(or 'function' = 'module:function')")  # fmt: skip
+            valid = f"{', '.join(PRIMITIVES)} (or 'function' = 'module:function')"
+            raise r.err(f"{where}.primitive", f"unknown primitive {_show(prim)}; valid: {valid}")
 
         def param(key: str, table_ok: bool, *, _spec=spec, _where=where, _params=params) -> int | str | None:
             v = _spec.get(key)
@@ -612,10 +616,10 @@ def read_binding(folder: str | Path) -> Binding:
         )  # type: ignore[arg-type]
     unbound = [a for a in dom.actions if a not in acts]
     if unbound:
-        raise r.err(f"actions.{unbound[0]}", f"missing: every action needs a primitive ({', '.join(PRIMITIVES)}); "
-                                             f"unbound: {', '.join(unbound)}")  # fmt: skip
+        need = f"every action needs a primitive ({', '.join(PRIMITIVES)})"
+        raise r.err(f"actions.{unbound[0]}", f"missing: {need}; unbound: {', '.join(unbound)}")
     return Binding(
-        str(path), name, str(folder.resolve()), str(pddl_file), tuple(n.lower() for n in names), robot, summary, hooks,
-        default_n, n_range, kinds, scene_names, preds, acts, dict(dom.constants),
+        str(path), name, str(folder.resolve()), str(pddl_file), tuple(n.lower() for n in names), robot,
+        summary, hooks, default_n, n_range, kinds, scene_names, preds, acts, dict(dom.constants),
         {k: tuple(v) for k, v in dom.predicates.items()}, dict(dom.types),
     )  # fmt: skip

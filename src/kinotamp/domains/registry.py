@@ -229,7 +229,8 @@ def check_scene_against(scene, task, domain: str | DomainSpec | None = None) -> 
     missing = sorted(set(movable) - have)
     if missing:
         raise SceneError(
-            f"{scene.source or 'scene'}: objects: the problem names {', '.join(missing)}, which the scene lacks"
+            f"{scene.source or 'scene'}: objects: the problem names {', '.join(missing)}, "
+            "which the scene lacks"
         )
     extra = sorted(have - set(movable))
     if extra:
@@ -239,8 +240,11 @@ def check_scene_against(scene, task, domain: str | DomainSpec | None = None) -> 
     regions = {r.name for r in scene.regions}
     for o, kind in spec.binding.kinds.items():
         if kind == "regions" and o in task.objects and spec.binding.scene_names[o] not in regions:
-            raise SceneError(f"{scene.source or 'scene'}: regions: the binding's region '{spec.binding.scene_names[o]}' "
-                             f"(PDDL object {o}) is not in the scene; its regions: {', '.join(sorted(regions)) or 'none'}")  # fmt: skip
+            have = ", ".join(sorted(regions)) or "none"
+            name = spec.binding.scene_names[o]
+            where = f"{scene.source or 'scene'}: regions"
+            raise SceneError(f"{where}: the binding's region '{name}' (PDDL object {o}) is not in the scene; "
+                             f"its regions: {have}")  # fmt: skip
 
 
 def domain_for_pddl(pddl_name: str, scene_domain: str | None = None) -> DomainSpec:
@@ -272,8 +276,10 @@ def scene_for_task(domain: str | DomainSpec, task, seed: int = 0):
     spec = _spec_of(domain)
     f = spec.binding.hook("scene_from_problem")
     if f is None:
-        raise SceneError(f"{task.problem_file or 'problem'}: domain '{spec.name}' cannot lay out a scene from a "
-                         "problem (its binding names no domain.scene_from_problem); give a scene file (--scene)")  # fmt: skip
+        where = task.problem_file or "problem"
+        raise SceneError(f"{where}: domain '{spec.name}' cannot lay out a scene from "
+                         "a problem (its binding names no domain.scene_from_problem); give a scene file "
+                         "(--scene)")  # fmt: skip
     return spec.stamp(f(task, seed))
 
 
