@@ -45,10 +45,29 @@ def test_robot_spec_reads_the_file_without_building_a_model():
 
 # Hashes of the compiled PR2 and iiwa worlds' arrays (bodies, geoms, joints, actuators, equalities),
 # measured on the code before robots became data: the robot files must rebuild them bit for bit.
-_ARRAYS = ("body_pos", "body_quat", "body_mass", "body_inertia", "geom_size", "geom_pos", "geom_quat", "geom_contype",
-           "geom_conaffinity", "geom_friction", "jnt_range", "actuator_gainprm", "actuator_biasprm", "dof_armature",
-           "dof_damping", "geom_type", "body_gravcomp", "actuator_forcerange", "actuator_ctrlrange", "eq_data",
-           "exclude_signature")  # fmt: skip
+_ARRAYS = (
+    "body_pos",
+    "body_quat",
+    "body_mass",
+    "body_inertia",
+    "geom_size",
+    "geom_pos",
+    "geom_quat",
+    "geom_contype",
+    "geom_conaffinity",
+    "geom_friction",
+    "jnt_range",
+    "actuator_gainprm",
+    "actuator_biasprm",
+    "dof_armature",
+    "dof_damping",
+    "geom_type",
+    "body_gravcomp",
+    "actuator_forcerange",
+    "actuator_ctrlrange",
+    "eq_data",
+    "exclude_signature",
+)
 _BEFORE = {
     "blocksworld": "57b8dba6e70b57484119a55138cf49ab6734a12ef6c356d51ac8807b1bd1a1f6",
     "kitchen": "4a2dfc9e993ea4d411b44b9c591418026928dd997c7b72d8408acf260df6c59e",
@@ -113,7 +132,9 @@ def test_new_robots_pick_carry_and_place_a_block_in_physics(name):
     assert world.held_objects() == ["block"]
     assert world.object_pose("block")[0][2] > scene.table_top + 0.035 + 0.03  # lifted by friction alone
     goal = scene.region("goal")
-    target = PlaceTarget("region", "goal", "goal", goal.center, (0.04, 0.04), 0.0, scene.table_top + goal.height)
+    target = PlaceTarget(
+        "region", "goal", "goal", goal.center, (0.04, 0.04), 0.0, scene.table_top + goal.height
+    )
     placed = None
     for _ in range(5):
         snap = world.snapshot()
@@ -180,17 +201,31 @@ def test_an_installed_package_adds_a_robot_through_an_entry_point(tmp_path, monk
 @pytest.mark.parametrize(
     "edit, message",
     [
-        (lambda t: t.replace('"wrist_2_joint", "wrist_3', '"wrist_two", "wrist_3'),
-         r"arm\.joints\[4\]: 'wrist_two' is not a joint of the model; joints: .*wrist_2_joint"),
-        (lambda t: t.replace('attach_body = "tool0"', 'attach_body = "flange"'),
-         r"hand\.attach_body: 'flange' is not a body of the model; bodies: .*tool0"),
-        (lambda t: t.replace('path = "robots/ur_description', 'path = "robots/nope_description'),
-         r"model\.path: 'robots/nope_description/urdf/ur5_robot\.urdf' is not a file of the installed package"),
-        (lambda t: t.replace('package = "example-robot-data"', 'package = "no-such-robot-data"'),
-         r"model\.package: the package 'no-such-robot-data' is not installed"),
-        (lambda t: t.replace("kp = [1500.0, 1500.0, 800.0, 300.0, 200.0, 100.0]", "kp = [1.0]"),
-         r"arm\.kp: expected 6 numbers, got 1"),
-        (lambda t: t.replace('type = "builtin"', 'type = "suction"'), r"hand\.type: expected 'builtin' or 'model'"),
+        (
+            lambda t: t.replace('"wrist_2_joint", "wrist_3', '"wrist_two", "wrist_3'),
+            r"arm\.joints\[4\]: 'wrist_two' is not a joint of the model; joints: .*wrist_2_joint",
+        ),
+        (
+            lambda t: t.replace('attach_body = "tool0"', 'attach_body = "flange"'),
+            r"hand\.attach_body: 'flange' is not a body of the model; bodies: .*tool0",
+        ),
+        (
+            lambda t: t.replace('path = "robots/ur_description', 'path = "robots/nope_description'),
+            r"model\.path: 'robots/nope_description/urdf/ur5_robot\.urdf' "
+            r"is not a file of the installed package",
+        ),
+        (
+            lambda t: t.replace('package = "example-robot-data"', 'package = "no-such-robot-data"'),
+            r"model\.package: the package 'no-such-robot-data' is not installed",
+        ),
+        (
+            lambda t: t.replace("kp = [1500.0, 1500.0, 800.0, 300.0, 200.0, 100.0]", "kp = [1.0]"),
+            r"arm\.kp: expected 6 numbers, got 1",
+        ),
+        (
+            lambda t: t.replace('type = "builtin"', 'type = "suction"'),
+            r"hand\.type: expected 'builtin' or 'model'",
+        ),
         (lambda t: t + "\n[extra]\n", r"extra: unknown field; valid fields: arm, hand, model, name, summary"),
         (lambda t: t.replace("[arm]", "[arm"), r"invalid TOML"),
     ],
@@ -203,16 +238,27 @@ def test_bad_robot_files_name_the_file_and_field(tmp_path, edit, message):
 
 
 def test_a_model_hand_with_a_missing_pad_geom_is_rejected(tmp_path):
-    path = _copy_robot(tmp_path, "panda", lambda t: t.replace('body = "panda_leftfinger", geom = 3', 'body = "panda_leftfinger", geom = 9'))
-    with pytest.raises(RobotModelError, match=r"hand\.pads\[0\]\.geom: body 'panda_leftfinger' has 4 geoms; use 0\.\.3"):
+    path = _copy_robot(
+        tmp_path,
+        "panda",
+        lambda t: t.replace('body = "panda_leftfinger", geom = 3', 'body = "panda_leftfinger", geom = 9'),
+    )
+    with pytest.raises(
+        RobotModelError, match=r"hand\.pads\[0\]\.geom: body 'panda_leftfinger' has 4 geoms; use 0\.\.3"
+    ):
         build_robot(str(path))
 
 
 def test_a_model_file_that_is_not_a_model_is_rejected(tmp_path):
     bad = tmp_path / "arm.urdf"
     bad.write_text("<robot name='x'><link name='a'/><joint name='j' type='revolute'>")
-    path = _copy_robot(tmp_path, "ur5", lambda t: t.replace('package = "example-robot-data"\n', "").replace(
-        'path = "robots/ur_description/urdf/ur5_robot.urdf"', f'path = "{bad.name}"'))
+    path = _copy_robot(
+        tmp_path,
+        "ur5",
+        lambda t: t.replace('package = "example-robot-data"\n', "").replace(
+            'path = "robots/ur_description/urdf/ur5_robot.urdf"', f'path = "{bad.name}"'
+        ),
+    )
     with pytest.raises(RobotModelError, match=r"model\.path: .*arm\.urdf does not load"):
         build_robot(str(path))
 
@@ -222,8 +268,19 @@ def test_a_missing_robot_file_in_a_scene_is_exit_3_with_one_line(tmp_path, capsy
     d["robot"] = "nowhere/arm.toml"
     (tmp_path / "scene.json").write_text(json.dumps(d))
     (tmp_path / "p.pddl").write_text("(define (problem p) (:domain d))")
-    rc = main(["scene", "--scene", str(tmp_path / "scene.json"), "--problem", str(tmp_path / "p.pddl"),
-               "--domain-file", str(tmp_path / "p.pddl"), "--out", str(tmp_path / "out")])  # fmt: skip
+    rc = main(
+        [
+            "scene",
+            "--scene",
+            str(tmp_path / "scene.json"),
+            "--problem",
+            str(tmp_path / "p.pddl"),
+            "--domain-file",
+            str(tmp_path / "p.pddl"),
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
     err = capsys.readouterr().err
     assert rc == 3 and len(err.strip().splitlines()) == 1
     assert "scene.json: robot:" in err and "arm.toml: robot file not found" in err
@@ -236,12 +293,25 @@ def test_a_bad_arm_joint_through_the_cli_is_exit_3_and_writes_nothing(tmp_path, 
     d["robot"] = str(robot)
     (tmp_path / "scene.json").write_text(json.dumps(d))
     dom = tmp_path / "d.pddl"
-    dom.write_text("(define (domain d) (:requirements :strips) (:predicates (p ?x) (q ?x)) (:action a :parameters (?x) "
-                   ":precondition (p ?x) :effect (q ?x)))")  # fmt: skip
+    dom.write_text(
+        "(define (domain d) (:requirements :strips) (:predicates (p ?x) (q ?x)) (:action a :parameters (?x) "
+        ":precondition (p ?x) :effect (q ?x)))"
+    )
     prob = tmp_path / "p.pddl"
     prob.write_text("(define (problem r) (:domain d) (:objects block) (:init (p block)) (:goal (q block)))")
-    rc = main(["scene", "--scene", str(tmp_path / "scene.json"), "--problem", str(prob), "--domain-file", str(dom),
-               "--out", str(tmp_path / "out")])  # fmt: skip
+    rc = main(
+        [
+            "scene",
+            "--scene",
+            str(tmp_path / "scene.json"),
+            "--problem",
+            str(prob),
+            "--domain-file",
+            str(dom),
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
     err = capsys.readouterr().err
     assert rc == 3 and len(err.strip().splitlines()) == 1, err
     assert f"{robot}: arm.joints[6]: 'panda_joint9' is not a joint of the model" in err
@@ -251,7 +321,9 @@ def test_a_bad_arm_joint_through_the_cli_is_exit_3_and_writes_nothing(tmp_path, 
 def test_an_object_wider_than_the_hand_opens_is_rejected():
     scene = _tiny_scene("panda")
     wide = Box("crate", (0.09, 0.12, 0.06), (0.45, 0.0, scene.table_top + 0.03))
-    with pytest.raises(SceneError, match=r"objects\[1\]\.size: 'crate' is 0\.090 m across.*robot 'panda' grasps \(0\.070 m\)"):
+    with pytest.raises(
+        SceneError, match=r"objects\[1\]\.size: 'crate' is 0\.090 m across.*robot 'panda' grasps \(0\.070 m\)"
+    ):
         Scene(robot="panda", table=scene.table, objects=(*scene.objects, wide), robot_base=scene.robot_base)
     # the PR2's built-in hand opens wider: the same crate is fine there
     Scene(robot="pr2", table=scene.table, objects=(*scene.objects, wide), robot_base=scene.robot_base)
@@ -262,3 +334,78 @@ def test_robot_files_parse_without_mujoco():
         rf = load_robot_file(SHIPPED / f"{name}.toml")
         assert rf.name == name and len(rf.arm.home) == len(rf.arm.joints)
     assert "mujoco" in sys.modules  # (imported above by the builder; the parser itself does not need it)
+
+
+def test_the_readme_robot_listing_is_what_kinotamp_robots_prints(capsys):
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    block = readme.split("`kinotamp robots` lists them:\n\n```\n", 1)[1].split("```", 1)[0]
+    assert main(["robots"]) == 0
+    assert capsys.readouterr().out == block
+
+
+def test_a_robot_files_base_orientation_turns_the_whole_arm(tmp_path):
+    turned = _copy_robot(
+        tmp_path,
+        "ur5",
+        lambda t: t.replace('base_body = "base_link"', 'base_body = "base_link"\nbase_quat = [0.0, 0.0, 0.0, 1.0]'),
+    )
+    scene = _tiny_scene("ur5")
+    a = build_world(scene).tcp_pose()[0]
+    b = build_world(Scene(robot=str(turned), table=scene.table, objects=(), robot_base=scene.robot_base)).tcp_pose()[0]
+    # half a turn about z: the tool at home is mirrored through the base's vertical axis
+    assert b[:2] == pytest.approx(-a[:2], abs=1e-6) and b[2] == pytest.approx(a[2], abs=1e-6)
+
+
+_MJCF_ARM = """<mujoco model="three-link">
+  <worldbody>
+    <body name="base" pos="0 0 0">
+      <geom type="cylinder" size="0.05 0.05" pos="0 0 0.05" mass="2"/>
+      <body name="link1" pos="0 0 0.1">
+        <joint name="j1" type="hinge" axis="0 0 1" range="-3 3"/>
+        <geom type="capsule" fromto="0 0 0 0 0 0.3" size="0.04" mass="1"/>
+        <body name="link2" pos="0 0 0.3">
+          <joint name="j2" type="hinge" axis="0 1 0" range="-2 2"/>
+          <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.035" mass="1"/>
+          <body name="flange" pos="0.3 0 0">
+            <joint name="j3" type="hinge" axis="0 1 0" range="-2.5 2.5"/>
+            <geom type="cylinder" size="0.03 0.02" mass="0.3"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+_MJCF_ROBOT = """name = "three-link"
+summary = "a planar-ish three-link arm in MJCF"
+[model]
+path = "arm.xml"
+[arm]
+joints = ["j1", "j2", "j3"]
+home = [0.0, 0.3, 1.2]
+kp = [500.0, 300.0, 100.0]
+kv = [50.0, 30.0, 10.0]
+base_body = "base"
+acceleration = [3.0, 3.0, 3.0]
+VELOCITY
+[hand]
+type = "builtin"
+attach_body = "flange"
+quat = [0.7071067811865476, 0.0, 0.7071067811865475, 0.0]
+"""
+
+
+def test_an_mjcf_arm_builds_from_a_robot_file_and_needs_velocity_limits(tmp_path):
+    (tmp_path / "arm.xml").write_text(_MJCF_ARM)
+    bad = tmp_path / "no_velocity.toml"
+    bad.write_text(_MJCF_ROBOT.replace("VELOCITY", ""))
+    with pytest.raises(RobotModelError, match=r"arm\.velocity: the model gives no velocity limit for j1"):
+        build_robot(str(bad))
+    good = tmp_path / "arm.toml"
+    good.write_text(_MJCF_ROBOT.replace("VELOCITY", "velocity = [2.0, 2.0, 3.0]"))
+    spec, robot = build_robot(str(good))
+    m = spec.compile()
+    assert robot.vel_limits == (2.0, 2.0, 3.0) and robot.moving_root == "link1"
+    assert m.nu == 4 and m.site("tcp").id >= 0 and m.body("hand").id >= 0
+    assert robot_spec(str(good)).arm_joints == ("j1", "j2", "j3")

@@ -23,7 +23,7 @@ from kinotamp.motion.grasps import Grasp, pre_opening, sample_grasp
 from kinotamp.motion.ik import IKSolver
 from kinotamp.motion.placements import (
     Placement, PlaceTarget, hand_heading, hand_pose_kind, heading, packing_order, sample_placement,
-)
+)  # fmt: skip
 from kinotamp.motion.rrt import RRTQuery, plan_path
 from kinotamp.motion.timing import hold, time_parameterise
 from kinotamp.stopwatch import Stopwatch
@@ -247,8 +247,10 @@ class Refiner:
 
         def samples():
             for _ in range(c.goal_samples):
-                g = sample_grasp(obj, obj_pose, size, rng, max_width, str(rng.choice(approaches)), retreat=c.retreat,
-                                 shape=shape)  # fmt: skip
+                approach = str(rng.choice(approaches))
+                g = sample_grasp(
+                    obj, obj_pose, size, rng, max_width, approach, retreat=c.retreat, shape=shape
+                )
                 if g is not None:
                     yield g.tcp, g.pregrasp, {"grasp": g, "opening": pre_opening(g.width, self.travel)}
 

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from kinotamp.world.meshes import mesh_bounds
 from kinotamp.world.robots import (
     OBJECT_GROUP, ROBOT_GROUP, WORLD_GROUP, RobotSpec, add_self_collision_excludes, build_robot, place_base,
 )  # fmt: skip
-from kinotamp.world.meshes import mesh_bounds
 from kinotamp.world.scene import Box, Scene
 
 __all__ = ["CarryRef", "Snapshot", "World", "build_world", "build_spec", "TIMESTEP"]
@@ -110,7 +110,8 @@ def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
         if f.shape == "box":
             world.add_geom(
                 name=f.name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in f.size], pos=list(f.pos),
-                quat=list(f.quat), rgba=list(f.rgba), contype=WORLD_GROUP, conaffinity=OBJECT_GROUP | ROBOT_GROUP,
+                quat=list(f.quat), rgba=list(f.rgba), contype=WORLD_GROUP,
+                conaffinity=OBJECT_GROUP | ROBOT_GROUP,
             )  # fmt: skip
         else:
             g = world.add_geom(name=f.name, pos=list(f.pos), quat=list(f.quat), rgba=list(f.rgba),
