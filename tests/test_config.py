@@ -34,8 +34,10 @@ BAD = {
     "k = 0": r"k must be at least 1, got 0$",
     "k = [30]": r"k must be a whole number \(at least 1\), got \[30\] \(a list\)$",
     "workers = -2": r"workers must be 0 \(one per core\) or more, got -2$",
-    'guide = "oracle"': r"guide must be one of heuristic, bfs, vlm, got 'oracle'$",
-    "guide = 3": r"guide must be a string \(one of heuristic, bfs, vlm\), got 3 \(a whole number\)$",
+    'guide = "oracle"': r"guide must be one of heuristic, bfs, vlm or an installed guide \(entry point group "
+                        r"kinotamp.guides\), got 'oracle'$",
+    "guide = 3": r"guide must be a string \(one of heuristic, bfs, vlm or an installed guide \(entry point group "
+                 r"kinotamp.guides\)\), got 3 \(a whole number\)$",
     'expansion = "greedy"': r"expansion must be one of auto, all, lazy, got 'greedy'$",
     "[seed]\nx = 1": r"seed is a table, expected a whole number \(0 or more\)$",
     "max_revisits = {a = 1}": r"max_revisits is a table, expected a whole number \(0 or more\)$",

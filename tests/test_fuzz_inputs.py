@@ -29,7 +29,13 @@ FUZZ = settings(max_examples=150, deadline=None, derandomize=True,
 
 # -- PDDL ---------------------------------------------------------------------------------------
 
-TEXTS = {d: (DOMAINS[d].domain_text(), DOMAINS[d].generate(2, 0).to_pddl()) for d in sorted(DOMAINS)}
+
+def _small(d: str) -> int:
+    """A small size the domain's generator accepts (2, or its smallest)."""
+    return max(2, (DOMAINS[d].binding.n_range or (2, 2))[0])
+
+
+TEXTS = {d: (DOMAINS[d].domain_text(), DOMAINS[d].generate(_small(d), 0).to_pddl()) for d in sorted(DOMAINS)}
 DOMAIN_OBJECTS = {d: parse_domain(text=TEXTS[d][0]) for d in TEXTS}
 # Tokens that make a parser's corner cases: empty lists, connectives, typing, equality, odd text.
 EXTRA_TOKENS = ["(", ")", "()", "(not ())", "(and)", "(not)", "not", "and", "or", "=", "-", "?x", "?",
@@ -155,7 +161,7 @@ def test_the_crashes_the_fuzzing_found_are_pddl_errors():
 
 # -- scenes -------------------------------------------------------------------------------------
 
-SCENES = {d: build_scene_for(d, DOMAINS[d].generate(2, 0)).to_dict() for d in sorted(DOMAINS)}
+SCENES = {d: build_scene_for(d, DOMAINS[d].generate(_small(d), 0)).to_dict() for d in sorted(DOMAINS)}
 ODD_VALUES = [None, True, False, 0, -1, 1e308, -1e308, math.nan, math.inf, -math.inf, "x", "", [], {},
               [1, 2], [math.nan] * 3, ["a", "b", "c"], {"name": "x"}, 1e-12, 2, "pr2",
               [0.0, 0.0, 0.0, 0.0]]  # fmt: skip

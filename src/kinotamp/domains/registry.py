@@ -223,8 +223,14 @@ def _spec_of(domain) -> DomainSpec:
 def check_scene_against(scene, task, domain: str | DomainSpec | None = None) -> None:
     """The scene's free objects are exactly the task's movable objects (those its binding does not
     declare tables, regions, containers or fixtures)."""
-    spec = _spec_of(domain) if domain is not None else domain_for_pddl(task.domain_name, scene.domain)
-    movable = spec.binding.movable(task.objects)
+    if domain is not None:
+        spec = _spec_of(domain)
+    else:
+        try:
+            spec = domain_for_pddl(task.domain_name, scene.domain)
+        except DomainError:  # no binding (a scene only rendered): every PDDL object is a scene object
+            spec = None
+    movable = spec.binding.movable(task.objects) if spec is not None else list(task.objects)
     have = {o.name for o in scene.objects}
     missing = sorted(set(movable) - have)
     if missing:
@@ -238,7 +244,7 @@ def check_scene_against(scene, task, domain: str | DomainSpec | None = None) -> 
             f"{scene.source or 'scene'}: objects: {', '.join(extra)} is not an object of the problem"
         )
     regions = {r.name for r in scene.regions}
-    for o, kind in spec.binding.kinds.items():
+    for o, kind in spec.binding.kinds.items() if spec is not None else ():
         if kind == "regions" and o in task.objects and spec.binding.scene_names[o] not in regions:
             have = ", ".join(sorted(regions)) or "none"
             name = spec.binding.scene_names[o]
