@@ -230,6 +230,13 @@ def make_guide(config: PlannerConfig):
         from kinotamp.guide.bfs import BFSGuide
 
         return BFSGuide()
+    if config.guide != "vlm":  # an installed guide: its entry point names a Guide class
+        from importlib.metadata import entry_points
+
+        from kinotamp.config import GUIDE_ENTRY_POINTS
+
+        (ep,) = [e for e in entry_points(group=GUIDE_ENTRY_POINTS) if e.name == config.guide]
+        return ep.load()()
     from kinotamp.guide.vlm import VLMGuide
 
     return VLMGuide(config.vlm)
@@ -262,8 +269,8 @@ class Planner:
         self.clock = Stopwatch(self.stats.stages, start=self.t0)  # reading the files counts as set-up
         self.task, self.scene, self.config = task, scene, config
         self.domain = domain_for_pddl(task.domain_name, scene.domain)
-        self.binding = get_binding(self.domain)
-        check_scene_against(scene, task)
+        self.binding = get_binding(self.domain, task)
+        check_scene_against(scene, task, self.domain)
         self.clock.lap("setup")
         if graph is None:
             left = self.time_left()
