@@ -61,20 +61,37 @@ def convert(src: Path, domain: str) -> list[dict]:
         objects = []
         for obj, d in trial["objects"].items():
             x, y, z, w = d["pose"]["quaternion"]
-            objects.append(Box(obj, tuple(d["size"]), tuple(d["pose"]["position"]), (w, x, y, z), _rgba(domain, obj),
-                               mass=mass, friction=1.0))  # fmt: skip
-        scene = dataclasses.replace(template, objects=tuple(objects), source=f"paper trial {name} #{trial['trial']}")
+            objects.append(
+                Box(
+                    obj,
+                    tuple(d["size"]),
+                    tuple(d["pose"]["position"]),
+                    (w, x, y, z),
+                    _rgba(domain, obj),
+                    mass=mass,
+                    friction=1.0,
+                )
+            )
+        scene = dataclasses.replace(
+            template, objects=tuple(objects), source=f"paper trial {name} #{trial['trial']}"
+        )
         scene.validate_layout()
         dom_text = DOMAINS[domain].domain_text()
         (out / "domain.pddl").write_text(dom_text, encoding="utf-8")
         check_scene_against(scene, load_task(out / "domain.pddl", problem))
         scene_file = out / "scenes" / f"{name}_t{trial['trial']}.json"
         write_text_atomic(scene_file, scene.to_json())
-        index.append({
-            "domain": domain, "n": trial["num"], "problem_index": trial["index"], "trial": trial["trial"],
-            "name": f"{name}_t{trial['trial']}", "problem": f"problems/{name}.pddl",
-            "scene": f"scenes/{scene_file.name}",
-        })  # fmt: skip
+        index.append(
+            {
+                "domain": domain,
+                "n": trial["num"],
+                "problem_index": trial["index"],
+                "trial": trial["trial"],
+                "name": f"{name}_t{trial['trial']}",
+                "problem": f"problems/{name}.pddl",
+                "scene": f"scenes/{scene_file.name}",
+            }
+        )
     index.sort(key=lambda e: (e["n"], e["problem_index"], e["trial"]))
     write_text_atomic(out / "index.json", json.dumps(index, indent=1) + "\n")
     return index

@@ -24,8 +24,7 @@ import numpy as np
 
 import kinotamp
 from kinotamp.domains import DOMAINS
-from kinotamp.domains.registry import get_binding
-from kinotamp.domains.registry import build_scene_for
+from kinotamp.domains.registry import build_scene_for, get_binding
 from kinotamp.motion.placements import object_top, region_top, table_area
 from kinotamp.motion.refine import STAGES, Primitive, PrimitiveKind, Refiner
 from kinotamp.world import build_world
@@ -103,8 +102,13 @@ def main(argv=None) -> int:
     ap.add_argument("--domain", choices=["blocksworld", "kitchen", "both"], default="both")
     ap.add_argument("--json", help="also write the numbers here")
     args = ap.parse_args(argv)
-    report = {"machine": {"python": platform.python_version(), "platform": platform.platform(),
-                          "kinotamp": kinotamp.__version__}}  # fmt: skip
+    report = {
+        "machine": {
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+            "kinotamp": kinotamp.__version__,
+        }
+    }
     for domain, trial in (("blocksworld", blocksworld_trial), ("kitchen", kitchen_trial)):
         if args.domain not in (domain, "both"):
             continue
@@ -116,18 +120,29 @@ def main(argv=None) -> int:
             ok += good
             print(f"{domain} seed {seed}: {'ok' if good else 'FAILED'}", file=sys.stderr)
         wall = time.perf_counter() - t0
-        row = {"trials": args.trials, "succeeded": ok, "failed_attempts_by_category": dict(stats["failures"]),
-               "failure_examples": stats["examples"], "wall_s": round(wall, 2)}  # fmt: skip
+        row = {
+            "trials": args.trials,
+            "succeeded": ok,
+            "failed_attempts_by_category": dict(stats["failures"]),
+            "failure_examples": stats["examples"],
+            "wall_s": round(wall, 2),
+        }
         for prim in ("pick", "place"):
             acts = [a for a in stats["actions"] if a[0] == prim]
             row[prim] = {
                 "attempts": len(acts),
                 "median_total_ms": round(1000 * statistics.median(a[1] for a in acts), 1),
-                **{f"median_{s}_ms": round(1000 * statistics.median(a[2][s] for a in acts), 2) for s in STAGES},
+                **{
+                    f"median_{s}_ms": round(1000 * statistics.median(a[2][s] for a in acts), 2)
+                    for s in STAGES
+                },
             }
         report[domain] = row
-        print(f"{domain}: {ok}/{args.trials} round trips; pick {row['pick']['median_total_ms']} ms, "
-              f"place {row['place']['median_total_ms']} ms median per action", file=sys.stderr)  # fmt: skip
+        print(
+            f"{domain}: {ok}/{args.trials} round trips; pick {row['pick']['median_total_ms']} ms, "
+            f"place {row['place']['median_total_ms']} ms median per action",
+            file=sys.stderr,
+        )
     text = json.dumps(report, indent=2)
     print(text)
     if args.json:

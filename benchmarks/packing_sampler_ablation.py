@@ -56,9 +56,17 @@ def main() -> None:
                 ok = False
                 if r.success and r.solution is not None:
                     ok = replay(scene, load_task(dom, prob), r.solution).ok
-                row = {"n": args.n, "seed": seed, "method": m, "success": r.success and ok, "status": r.status,
-                       "planning_time_s": round(r.planning_time, 2), "refinements": r.refinements,
-                       "backtracks": r.backtracks, "replay_ok": ok}  # fmt: skip
+                row = {
+                    "n": args.n,
+                    "seed": seed,
+                    "method": m,
+                    "success": r.success and ok,
+                    "status": r.status,
+                    "planning_time_s": round(r.planning_time, 2),
+                    "refinements": r.refinements,
+                    "backtracks": r.backtracks,
+                    "replay_ok": ok,
+                }
                 rows.append(row)
                 print(row, flush=True)
     with (args.out / "results.csv").open("w", newline="") as f:

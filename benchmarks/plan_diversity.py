@@ -50,8 +50,15 @@ def row(n: int, seed: int, k: int, alternatives: int, timeout: float) -> dict:
                     new += s not in sets
                     sets.add(s)
     kstar_sets = len({frozenset(p) for p in top.plans})
-    return {"n": n, "seed": seed, "kstar_plans": len(top.plans), "kstar_sets": kstar_sets,
-            "kstar_s": round(top.seconds, 2), "alternatives": found, "new_sets": new}  # fmt: skip
+    return {
+        "n": n,
+        "seed": seed,
+        "kstar_plans": len(top.plans),
+        "kstar_sets": kstar_sets,
+        "kstar_s": round(top.seconds, 2),
+        "alternatives": found,
+        "new_sets": new,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -67,8 +74,11 @@ def main(argv: list[str] | None = None) -> int:
     for n in args.n:
         for seed in args.seeds:
             r = row(n, seed, args.k, args.alternatives, args.timeout)
-            print(f"| {r['n']} | {r['seed']} | {r['kstar_plans']} | {r['kstar_sets']} | {r['kstar_s']} | "
-                  f"{r['alternatives']} | {r['new_sets']} |", flush=True)  # fmt: skip
+            print(
+                f"| {r['n']} | {r['seed']} | {r['kstar_plans']} | {r['kstar_sets']} | {r['kstar_s']} | "
+                f"{r['alternatives']} | {r['new_sets']} |",
+                flush=True,
+            )
     return 0
 
 

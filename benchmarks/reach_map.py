@@ -21,9 +21,8 @@ import sys
 import numpy as np
 
 from kinotamp.domains import DOMAINS
-from kinotamp.domains.registry import get_binding
 from kinotamp.domains.blocksworld import scene as bs
-from kinotamp.domains.registry import build_scene_for
+from kinotamp.domains.registry import build_scene_for, get_binding
 from kinotamp.motion.refine import Primitive, PrimitiveKind, Refiner
 from kinotamp.world import build_world
 
@@ -34,7 +33,9 @@ CODE = {"no_ik": "i", "goal_in_collision": "c", "no_motion_plan": "m", "executio
 def tower_scene(base, x: float, y: float, height: int):
     cube = base.objects[0]
     objs = tuple(
-        dataclasses.replace(cube, name=n, pos=(x, y, bs.TABLE_TOP + bs.CUBE / 2 + i * bs.CUBE), quat=(1, 0, 0, 0))
+        dataclasses.replace(
+            cube, name=n, pos=(x, y, bs.TABLE_TOP + bs.CUBE / 2 + i * bs.CUBE), quat=(1, 0, 0, 0)
+        )
         for i, n in enumerate(NAMES[:height])
     )
     return dataclasses.replace(base, objects=objs)
@@ -72,8 +73,12 @@ def main(argv=None) -> int:
     ap.add_argument("--tries", type=int, default=3)
     ap.add_argument("--step", type=float, default=0.03, help="grid step, m")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--x", type=float, nargs=2, default=(0.36, 0.725), metavar=("FROM", "TO"), help="grid x range, m")
-    ap.add_argument("--y", type=float, nargs=2, default=(0.08, 0.625), metavar=("FROM", "TO"), help="grid y range, m")
+    ap.add_argument(
+        "--x", type=float, nargs=2, default=(0.36, 0.725), metavar=("FROM", "TO"), help="grid x range, m"
+    )
+    ap.add_argument(
+        "--y", type=float, nargs=2, default=(0.08, 0.625), metavar=("FROM", "TO"), help="grid y range, m"
+    )
     args = ap.parse_args(argv)
     if not 1 <= args.height <= len(NAMES):
         ap.error(f"--height must be 1..{len(NAMES)}, got {args.height}")
@@ -85,11 +90,15 @@ def main(argv=None) -> int:
         row = ""
         for x in xs:
             ok, why = pick_top(float(x), float(y), args.height, args.tries, args.seed, base)
-            row += ("#" if ok else why or ".") if in_put_down_area(float(x), float(y)) else ("o" if ok else "-")
+            row += (
+                ("#" if ok else why or ".") if in_put_down_area(float(x), float(y)) else ("o" if ok else "-")
+            )
         print(f"y = {y:.2f}  {row}", flush=True)
-    print("#: picked inside the put-down area, i/c/m/e: failed inside it (why), "
-          "o: picked outside, -: failed outside",
-          file=sys.stderr)
+    print(
+        "#: picked inside the put-down area, i/c/m/e: failed inside it (why), "
+        "o: picked outside, -: failed outside",
+        file=sys.stderr,
+    )
     return 0
 
 

@@ -57,8 +57,15 @@ def summarise(by_n: dict[int, list[dict]]) -> list[dict]:
         total = sum(times) or 1.0
         shares = {k: sum(_f(r, c) for r in ok for c in cols) / total for k, cols in STAGES.items()}
         shares["other"] = max(0.0, 1.0 - sum(shares.values()))
-        out.append({"n": n, "runs": len(rows), "solved": len(ok),
-                    "median_s": statistics.median(times) if times else math.nan, "shares": shares})  # fmt: skip
+        out.append(
+            {
+                "n": n,
+                "runs": len(rows),
+                "solved": len(ok),
+                "median_s": statistics.median(times) if times else math.nan,
+                "shares": shares,
+            }
+        )
     return out
 
 
@@ -97,8 +104,14 @@ def plot(summary: list[dict], c: float, p: float, path: Path, title: str) -> Non
         xs = [min(ns) + i * (max(ns) - min(ns)) / 50 for i in range(51)]
         top.plot(xs, [c * x**p for x in xs], "--", label=f"fit  t = {c:.2g} n^{p:.2f}")
     for s in summary:
-        top.annotate(f"{s['solved']}/{s['runs']}", (s["n"], s["median_s"]), textcoords="offset points",
-                     xytext=(0, 6), ha="center", fontsize=8)  # fmt: skip
+        top.annotate(
+            f"{s['solved']}/{s['runs']}",
+            (s["n"], s["median_s"]),
+            textcoords="offset points",
+            xytext=(0, 6),
+            ha="center",
+            fontsize=8,
+        )
     top.set_yscale("log")
     top.set_ylabel("seconds")
     top.set_title(title)

@@ -20,8 +20,13 @@ def paper_instances() -> Path:
 @pytest.fixture(autouse=True)
 def no_model_credentials(monkeypatch):
     """No test reaches a real model endpoint, whatever the machine's environment holds."""
-    for var in ("OPENAI_API_KEY", "OPENAI_BASE_URL", "KINOTAMP_VLM_API_KEY", "KINOTAMP_VLM_BASE_URL",
-                "KINOTAMP_VLM_MODEL"):  # fmt: skip
+    for var in (
+        "OPENAI_API_KEY",
+        "OPENAI_BASE_URL",
+        "KINOTAMP_VLM_API_KEY",
+        "KINOTAMP_VLM_BASE_URL",
+        "KINOTAMP_VLM_MODEL",
+    ):
         monkeypatch.delenv(var, raising=False)
 
 

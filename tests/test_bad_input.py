@@ -20,14 +20,26 @@ BAD = Path(__file__).parent / "bad_pddl"
 DOMAIN_CASES = {
     "unbalanced_open.pddl": ("1:1", r"unbalanced parentheses: '\(' is never closed"),
     "unbalanced_close.pddl": ("3:1", r"unbalanced parentheses: '\)' without a matching '\('"),
-    "unknown_predicate.pddl": ("5:20", r"unknown predicate 'q' in the precondition of 'a'; declared predicates: p"),
+    "unknown_predicate.pddl": (
+        "5:20",
+        r"unknown predicate 'q' in the precondition of 'a'; declared predicates: p",
+    ),
     "unknown_type.pddl": ("4:24", r"unknown type 'blok'; declared types: block, object"),
     "wrong_arity.pddl": ("4:19", r"predicate 'on' takes 2 arguments, found 1 in the precondition of 'a'"),
     "unknown_variable.pddl": ("4:25", r"unknown variable '\?z' in the precondition of 'a'; parameters: \?x"),
-    "undeclared_negative.pddl": ("5:31", r"negative literal in the precondition of 'a' needs ':negative-preconditions'"),
+    "undeclared_negative.pddl": (
+        "5:31",
+        r"negative literal in the precondition of 'a' needs ':negative-preconditions'",
+    ),
     "undeclared_typing.pddl": ("3:22", r"typed list used but ':typing' is not declared"),
-    "unsupported_requirement.pddl": ("2:26", r"requirement ':adl' is not supported; kinotamp supports :strips"),
-    "disjunction.pddl": ("4:20", r"'or' in the precondition of 'a' is not supported \(it needs :disjunctive-preconditions\)"),
+    "unsupported_requirement.pddl": (
+        "2:26",
+        r"requirement ':adl' is not supported; kinotamp supports :strips",
+    ),
+    "disjunction.pddl": (
+        "4:20",
+        r"'or' in the precondition of 'a' is not supported \(it needs :disjunctive-preconditions\)",
+    ),
     "duplicate_action.pddl": ("6:12", r"action 'a' declared twice"),
     "misspelt_field.pddl": ("5:5", r"unknown action field ':effects' in action 'a'; expected ':parameters'"),
     "empty.pddl": ("1:1", r"empty file, expected '\(define \(domain"),
@@ -37,15 +49,39 @@ DOMAIN_CASES = {
 
 PROBLEM_CASES = {
     "goal_missing_object.problem.pddl": ("blocksworld", "5:16", r"unknown object 'c' in :goal"),
-    "init_wrong_arity.problem.pddl": ("blocksworld", "4:22", r"predicate 'on-table' takes 1 argument, found 2 in :init"),
-    "init_unknown_predicate.problem.pddl": ("blocksworld", "4:23", r"unknown predicate 'ontable' in :init; declared predicates: arm-empty, clear"),
-    "wrong_domain_name.problem.pddl": ("blocksworld", "2:12", r"problem is for domain 'blocks', but the domain file declares 'blocksworld-original'"),
+    "init_wrong_arity.problem.pddl": (
+        "blocksworld",
+        "4:22",
+        r"predicate 'on-table' takes 1 argument, found 2 in :init",
+    ),
+    "init_unknown_predicate.problem.pddl": (
+        "blocksworld",
+        "4:23",
+        r"unknown predicate 'ontable' in :init; declared predicates: arm-empty, clear",
+    ),
+    "wrong_domain_name.problem.pddl": (
+        "blocksworld",
+        "2:12",
+        r"problem is for domain 'blocks', but the domain file declares 'blocksworld-original'",
+    ),
     "duplicate_object.problem.pddl": ("blocksworld", "3:17", r"object 'a' declared twice"),
-    "goal_variable.problem.pddl": ("blocksworld", "5:16", r"variable '\?b' in :goal, expected an object name"),
+    "goal_variable.problem.pddl": (
+        "blocksworld",
+        "5:16",
+        r"variable '\?b' in :goal, expected an object name",
+    ),
     "missing_goal.problem.pddl": ("blocksworld", None, r"missing '\(:goal \.\.\.\)' section"),
     "kitchen_unknown_food.problem.pddl": ("kitchen", "5:18", r"unknown object 'tomato' in :goal"),
-    "kitchen_unknown_type.problem.pddl": ("kitchen", "3:19", r"unknown type 'pot' of object 'pan'; declared types: object, phys"),
-    "kitchen_type_mismatch.problem.pddl": ("kitchen", "3:35", r"argument 'egg' of 'on' has type 'object', expected 'phys' in :init"),
+    "kitchen_unknown_type.problem.pddl": (
+        "kitchen",
+        "3:19",
+        r"unknown type 'pot' of object 'pan'; declared types: object, phys",
+    ),
+    "kitchen_type_mismatch.problem.pddl": (
+        "kitchen",
+        "3:35",
+        r"argument 'egg' of 'on' has type 'object', expected 'phys' in :init",
+    ),
 }
 
 
@@ -93,8 +129,11 @@ def test_missing_file_and_directory(tmp_path):
 
 def test_problem_given_as_domain(shipped, tmp_path):
     dom, prob = DOMAINS["blocksworld"].write(3, 0, tmp_path)
-    with pytest.raises(PDDLError, match=r":1:9: expected '\(domain NAME\)', found '\(problem \.\.\.\)' "
-                                        r"\(this looks like a problem file\)"):
+    with pytest.raises(
+        PDDLError,
+        match=r":1:9: expected '\(domain NAME\)', found '\(problem \.\.\.\)' "
+        r"\(this looks like a problem file\)",
+    ):
         parse_domain(prob)
 
 
@@ -103,7 +142,10 @@ def test_cli_prints_one_line_and_exit_code(shipped, capsys):
     err = capsys.readouterr().err
     assert code == ExitCode.BAD_INPUT == 3
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert err.startswith("kinotamp: error: ") and "goal_missing_object.problem.pddl:5:16: unknown object 'c'" in err
+    assert (
+        err.startswith("kinotamp: error: ")
+        and "goal_missing_object.problem.pddl:5:16: unknown object 'c'" in err
+    )
 
 
 def test_cli_bad_domain_in_a_subprocess_has_no_traceback(tmp_path):

@@ -29,8 +29,23 @@ def run(*args: str) -> subprocess.CompletedProcess:
 @pytest.mark.slow
 def test_tiny_protocol_writes_rows_a_table_and_a_plot_and_resumes(tmp_path):
     out = tmp_path / "bench"
-    args = ("bench", "--domain", "blocksworld", "--n", "3", "--instances", "2", "--methods", "ours,sequencing-first",
-            "--timeout", "60", "--jobs", "2", "--out", str(out))  # fmt: skip
+    args = (
+        "bench",
+        "--domain",
+        "blocksworld",
+        "--n",
+        "3",
+        "--instances",
+        "2",
+        "--methods",
+        "ours,sequencing-first",
+        "--timeout",
+        "60",
+        "--jobs",
+        "2",
+        "--out",
+        str(out),
+    )
     p = run(*args)
     assert p.returncode == ExitCode.OK, p.stderr
     assert "ETA" in p.stderr  # progress
@@ -85,8 +100,19 @@ def test_a_results_file_with_other_columns_is_refused_and_left_as_it_is(tmp_path
     old_columns = [c for c in COLUMNS if c not in ("commit", "config_hash", "run_dir")] + ["wall_clock"]
     text = ",".join(old_columns) + "\n" + ",".join("1" for _ in old_columns) + "\n"
     (out / "results.csv").write_text(text)
-    p = run("bench", "--domain", "blocksworld", "--n", "3", "--instances", "1", "--methods", "ours",
-            "--out", str(out))
+    p = run(
+        "bench",
+        "--domain",
+        "blocksworld",
+        "--n",
+        "3",
+        "--instances",
+        "1",
+        "--methods",
+        "ours",
+        "--out",
+        str(out),
+    )
     assert p.returncode == ExitCode.BAD_INPUT
     (line,) = p.stderr.strip().splitlines()
     assert str(out / "results.csv") in line and "missing run_dir, commit, config_hash" in line
@@ -118,11 +144,14 @@ def test_a_trial_past_its_hard_limit_is_killed_with_its_whole_process_tree():
 
 def test_kill_tree_ends_descendants_in_sessions_of_their_own():
     """As the K* planner does: a grandchild in its own session, outside the child's group."""
-    code = ("import subprocess, sys, time; g = subprocess.Popen([sys.executable, '-c', 'import time; "
-            "time.sleep(60)'], start_new_session=True); print(g.pid, flush=True); "
-            "time.sleep(60)")  # fmt: skip
-    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True,
-                             start_new_session=True)  # fmt: skip
+    code = (
+        "import subprocess, sys, time; g = subprocess.Popen([sys.executable, '-c', 'import time; "
+        "time.sleep(60)'], start_new_session=True); print(g.pid, flush=True); "
+        "time.sleep(60)"
+    )
+    child = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, start_new_session=True
+    )
     grandchild = int(child.stdout.readline())
     assert grandchild in descendants(child.pid)
     assert kill_tree(child.pid) == 2
@@ -137,13 +166,32 @@ def test_kill_tree_ends_descendants_in_sessions_of_their_own():
 
 
 def test_the_table_gives_median_iqr_and_failure_causes():
-    rows = [{"method": "ours", "domain": "kitchen", "n": "4", "success": "True", "status": "solved",
-             "planning_time_s": str(t), "viol_collision": "2"}
-            for t in (1.0, 2.0, 3.0, 4.0, 10.0)]  # fmt: skip
-    rows += [{"method": "ours", "domain": "kitchen", "n": "4", "success": "False", "status": s,
-              "planning_time_s": "600", "replay_violation": v, "viol_collision": "5", "viol_slip": "1"}
-             for s, v in (("timeout", ""), ("timeout", ""),
-                          ("replay_failed", "execution_violation:slip"))]  # fmt: skip
+    rows = [
+        {
+            "method": "ours",
+            "domain": "kitchen",
+            "n": "4",
+            "success": "True",
+            "status": "solved",
+            "planning_time_s": str(t),
+            "viol_collision": "2",
+        }
+        for t in (1.0, 2.0, 3.0, 4.0, 10.0)
+    ]
+    rows += [
+        {
+            "method": "ours",
+            "domain": "kitchen",
+            "n": "4",
+            "success": "False",
+            "status": s,
+            "planning_time_s": "600",
+            "replay_violation": v,
+            "viol_collision": "5",
+            "viol_slip": "1",
+        }
+        for s, v in (("timeout", ""), ("timeout", ""), ("replay_failed", "execution_violation:slip"))
+    ]
     s = summarise(rows)[("ours", "kitchen", 4)]
     assert (s.runs, s.successes, s.median, s.iqr) == (8, 5, 3.0, (2.0, 4.0))
     assert s.failures == {"timeout": 2, "replay execution_violation:slip": 1}
@@ -158,7 +206,19 @@ def test_the_table_gives_median_iqr_and_failure_causes():
 def test_methods_that_need_an_endpoint_are_skipped_with_a_message(tmp_path, monkeypatch):
     for var in ("KINOTAMP_VLM_BASE_URL", "OPENAI_BASE_URL", "KINOTAMP_VLM_MODEL"):
         monkeypatch.delenv(var, raising=False)
-    p = run("bench", "--domain", "kitchen", "--n", "3", "--instances", "1", "--methods", "llm3", "--out", str(tmp_path))
+    p = run(
+        "bench",
+        "--domain",
+        "kitchen",
+        "--n",
+        "3",
+        "--instances",
+        "1",
+        "--methods",
+        "llm3",
+        "--out",
+        str(tmp_path),
+    )
     assert p.returncode == ExitCode.BAD_INPUT
     assert "skipping llm3: it needs a model endpoint" in p.stderr and "no method left" in p.stderr
     p = run("bench", "--methods", "oracle", "--out", str(tmp_path))
@@ -189,7 +249,6 @@ def test_generated_kitchen_with_extra_distractors(tmp_path):
     assert len(scene.fixtures) == 20 and inst.name.endswith("-x8")  # 12 of the paper's layout + 8
     p = run("bench", "--extra-distractors", "3", "--out", str(tmp_path / "b"))
     assert p.returncode == ExitCode.BAD_INPUT and "--extra-distractors goes with --set generated" in p.stderr
-
 
 
 def test_llm3_narrows_a_table_put_down_to_the_square_around_its_spot_and_nothing_else():

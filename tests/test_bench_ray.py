@@ -24,9 +24,19 @@ from kinotamp.cli import ExitCode
 pytestmark = pytest.mark.slow  # the whole module: see the README's fast tier
 
 KINOTAMP = [sys.executable, "-m", "kinotamp.cli"]
-SAME = ("success", "status", "nodes", "refinements", "retries", "backtracks", "actions", "replay_ok",
-        "config_hash",
-        "commit", "kinotamp")  # fmt: skip
+SAME = (
+    "success",
+    "status",
+    "nodes",
+    "refinements",
+    "retries",
+    "backtracks",
+    "actions",
+    "replay_ok",
+    "config_hash",
+    "commit",
+    "kinotamp",
+)
 HEAD = """import sys, ray
 ctx = ray.init(address="local", num_cpus=2, _node_ip_address="127.0.0.1", include_dashboard=False,
                logging_level="ERROR", log_to_driver=False, object_store_memory=200 * 1024**2)
@@ -54,9 +64,13 @@ def free_port() -> int:
 @pytest.fixture
 def cluster():
     """A running Ray head on 127.0.0.1 with 2 CPUs, in a process of its own: its GCS address."""
-    head = subprocess.Popen([sys.executable, "-c", HEAD], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                            text=True,
-                            start_new_session=True)  # fmt: skip
+    head = subprocess.Popen(
+        [sys.executable, "-c", HEAD],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         address = head.stdout.readline().strip()
         assert address.startswith("127.0.0.1:"), address
@@ -71,8 +85,21 @@ def cluster():
 
 
 def test_a_sweep_on_a_local_ray_runtime_gives_the_local_executors_rows(tmp_path):
-    common = ("bench", "--domain", "blocksworld", "--n", "3", "--instances", "3", "--methods", "ours",
-              "--timeout", "60", "--jobs", "2")  # fmt: skip
+    common = (
+        "bench",
+        "--domain",
+        "blocksworld",
+        "--n",
+        "3",
+        "--instances",
+        "3",
+        "--methods",
+        "ours",
+        "--timeout",
+        "60",
+        "--jobs",
+        "2",
+    )
     local = run(*common, "--out", str(tmp_path / "local"))
     assert local.returncode == ExitCode.OK, local.stderr
     p = run(*common, "--executor", "ray", "--out", str(tmp_path / "ray"))
@@ -102,10 +129,27 @@ def test_a_sweep_on_an_existing_cluster_by_address_with_a_crashing_trial(tmp_pat
     shutil.copyfile(paper / "domain.pddl", inst / "domain.pddl")
     (inst / "index.json").write_text(json.dumps(index))
     out = tmp_path / "b"
-    args = ("bench", "--domain", "blocksworld", "--n", "3", "--instances", "2", "--methods",
-            "sequencing-first",
-            "--instances-dir", str(tmp_path / "instances"), "--timeout", "60", "--executor", "ray",
-            "--address", cluster, "--out", str(out))  # fmt: skip
+    args = (
+        "bench",
+        "--domain",
+        "blocksworld",
+        "--n",
+        "3",
+        "--instances",
+        "2",
+        "--methods",
+        "sequencing-first",
+        "--instances-dir",
+        str(tmp_path / "instances"),
+        "--timeout",
+        "60",
+        "--executor",
+        "ray",
+        "--address",
+        cluster,
+        "--out",
+        str(out),
+    )
     p = run(*args)
     assert p.returncode == ExitCode.OK, p.stderr
     assert f"on Ray cluster at {cluster}" in p.stderr
@@ -121,8 +165,16 @@ def test_a_sweep_on_an_existing_cluster_by_address_with_a_crashing_trial(tmp_pat
 
 def test_an_unreachable_address_is_a_one_line_error_in_seconds(tmp_path):
     t = time.perf_counter()
-    p = run("bench", "--executor", "ray", "--address", f"127.0.0.1:{free_port()}", "--out", str(tmp_path),
-            timeout=60)
+    p = run(
+        "bench",
+        "--executor",
+        "ray",
+        "--address",
+        f"127.0.0.1:{free_port()}",
+        "--out",
+        str(tmp_path),
+        timeout=60,
+    )
     assert time.perf_counter() - t < 30
     assert p.returncode == ExitCode.BAD_INPUT
     (line,) = p.stderr.strip().splitlines()
@@ -135,16 +187,19 @@ def test_an_address_that_is_not_a_ray_cluster_is_refused_within_the_limit():
         s.bind(("127.0.0.1", 0))
         s.listen()
         t = time.perf_counter()
-        with pytest.raises(BenchError,
-                           match=r"--address 127\.0\.0\.1:\d+: (no Ray cluster answered|cannot connect)"):
+        with pytest.raises(
+            BenchError, match=r"--address 127\.0\.0\.1:\d+: (no Ray cluster answered|cannot connect)"
+        ):
             RayExecutor(f"127.0.0.1:{s.getsockname()[1]}", connect_timeout=5)
         assert time.perf_counter() - t < 15
     assert not ray.is_initialized()
 
 
 def test_ray_not_installed_is_a_one_line_error_with_the_install_command(tmp_path):
-    code = ("import sys; sys.modules['ray'] = None; from kinotamp.cli import main; "
-            f"sys.exit(main(['bench', '--executor', 'ray', '--out', {str(tmp_path)!r}]))")  # fmt: skip
+    code = (
+        "import sys; sys.modules['ray'] = None; from kinotamp.cli import main; "
+        f"sys.exit(main(['bench', '--executor', 'ray', '--out', {str(tmp_path)!r}]))"
+    )
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert p.returncode == ExitCode.BAD_INPUT
     (line,) = p.stderr.strip().splitlines()

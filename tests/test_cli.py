@@ -20,7 +20,17 @@ def test_generate_then_graph(tmp_path):
     out = tmp_path / "bw"
     assert main(["generate", "blocksworld", "--n", "6", "--seed", "0", "--out", str(out)]) == 0
     j, d = tmp_path / "g.json", tmp_path / "g.dot"
-    p = run("graph", str(out / "domain.pddl"), str(out / "problem.pddl"), "-k", "30", "--json", str(j), "--dot", str(d))
+    p = run(
+        "graph",
+        str(out / "domain.pddl"),
+        str(out / "problem.pddl"),
+        "-k",
+        "30",
+        "--json",
+        str(j),
+        "--dot",
+        str(d),
+    )
     assert p.returncode == 0, p.stderr
     for word in ("plans", "nodes", "edges", "goal nodes", "seconds"):
         assert word in p.stdout
@@ -32,7 +42,10 @@ def test_generate_then_graph(tmp_path):
 
 def test_generate_same_seed_byte_identical(tmp_path):
     for sub in ("a", "b"):
-        assert run("generate", "kitchen", "--n", "4", "--seed", "7", "--out", str(tmp_path / sub)).returncode == 0
+        assert (
+            run("generate", "kitchen", "--n", "4", "--seed", "7", "--out", str(tmp_path / sub)).returncode
+            == 0
+        )
     assert (tmp_path / "a/problem.pddl").read_bytes() == (tmp_path / "b/problem.pddl").read_bytes()
 
 
@@ -65,7 +78,9 @@ def test_every_paper_problem_graphs(paper_dir, tmp_path):
     for dom, folder in cases:
         for prob in sorted((paper_dir / "experiments" / folder / "problem").glob("*.pddl")):
             out = tmp_path / f"{prob.stem}.json"
-            code = main(["graph", str(paper_dir / "domains" / dom), str(prob), "-k", "30", "--json", str(out)])
+            code = main(
+                ["graph", str(paper_dir / "domains" / dom), str(prob), "-k", "30", "--json", str(out)]
+            )
             assert code == 0, prob
             g = json.loads(out.read_text())
             assert len(g["plans"]) == 30 and any(n["goal"] for n in g["nodes"])
@@ -134,11 +149,30 @@ def test_solve_writes_solution_tree_stats_and_views(tmp_path):
 @pytest.mark.slow
 def test_solve_exit_codes_for_timeout_and_bad_input(tmp_path):
     # K* gets at most the time left: 1 s leaves it its few tenths, then the search runs out of time
-    p = run("solve", "kitchen", "--n", "3", "--workers", "1", "--timeout", "1", "--quiet", "--out", str(tmp_path / "t"))
+    p = run(
+        "solve",
+        "kitchen",
+        "--n",
+        "3",
+        "--workers",
+        "1",
+        "--timeout",
+        "1",
+        "--quiet",
+        "--out",
+        str(tmp_path / "t"),
+    )
     assert p.returncode == ExitCode.TIMEOUT, p.stderr
     assert "status      timeout" in p.stdout
-    p = run("solve", "--domain-file", str(tmp_path / "missing.pddl"), "--problem-file", str(tmp_path / "p.pddl"),
-            "--out", str(tmp_path / "m"))  # fmt: skip
+    p = run(
+        "solve",
+        "--domain-file",
+        str(tmp_path / "missing.pddl"),
+        "--problem-file",
+        str(tmp_path / "p.pddl"),
+        "--out",
+        str(tmp_path / "m"),
+    )
     assert p.returncode == ExitCode.BAD_INPUT and "missing.pddl" in p.stderr
     assert not (tmp_path / "m").exists()  # nothing half-written
     p = run("solve", "kitchen", "--problem-file", "x.pddl")

@@ -34,9 +34,9 @@ BAD = {
     "k = [30]": r"k must be a whole number \(at least 1\), got \[30\] \(a list\)$",
     "workers = -2": r"workers must be 0 \(one per core\) or more, got -2$",
     'guide = "oracle"': r"guide must be one of heuristic, bfs, vlm or an installed guide \(entry point group "
-                        r"kinotamp.guides\), got 'oracle'$",
+    r"kinotamp.guides\), got 'oracle'$",
     "guide = 3": r"guide must be a string \(one of heuristic, bfs, vlm or an installed guide \(entry point group "
-                 r"kinotamp.guides\)\), got 3 \(a whole number\)$",
+    r"kinotamp.guides\)\), got 3 \(a whole number\)$",
     'expansion = "greedy"': r"expansion must be one of auto, all, lazy, got 'greedy'$",
     "[seed]\nx = 1": r"seed is a table, expected a whole number \(0 or more\)$",
     "max_revisits = {a = 1}": r"max_revisits is a table, expected a whole number \(0 or more\)$",
@@ -79,9 +79,11 @@ def test_bad_files_give_one_line_naming_file_field_value_and_valid(text, tmp_pat
 
 def test_a_good_file_loads_with_ints_for_floats(tmp_path):
     f = tmp_path / "p.toml"
-    f.write_text('seed = 3\ntopk_timeout = 5\nguide = "bfs"\n'
-                 '[vlm]\ntimeout = 2\nmodel = "m"\nreplay_only = true\n'
-                 "[motion]\nik_restarts = 0\nretreat = 0.05\n")  # fmt: skip
+    f.write_text(
+        'seed = 3\ntopk_timeout = 5\nguide = "bfs"\n'
+        '[vlm]\ntimeout = 2\nmodel = "m"\nreplay_only = true\n'
+        "[motion]\nik_restarts = 0\nretreat = 0.05\n"
+    )
     cfg = PlannerConfig.from_toml(f)
     assert cfg.seed == 3 and cfg.topk_timeout == 5 and cfg.guide == "bfs"
     assert cfg.vlm.timeout == 2 and cfg.vlm.model == "m" and cfg.vlm.replay_only is True
@@ -145,8 +147,18 @@ def test_direct_construction_is_checked_too():
 def test_cli_exits_3_with_one_line_and_no_traceback(text, needle, tmp_path):
     f = tmp_path / "bad.toml"
     f.write_text(text)
-    argv = [*KINOTAMP, "solve", "kitchen", "--workers", "1", "--quiet", "--config", str(f),
-            "--out", str(tmp_path / "out")]  # fmt: skip
+    argv = [
+        *KINOTAMP,
+        "solve",
+        "kitchen",
+        "--workers",
+        "1",
+        "--quiet",
+        "--config",
+        str(f),
+        "--out",
+        str(tmp_path / "out"),
+    ]
     p = subprocess.run(argv, capture_output=True, text=True, timeout=120)
     assert p.returncode == 3, p.stderr
     assert "Traceback" not in p.stderr and p.stderr.count("\n") == 1
@@ -156,8 +168,13 @@ def test_cli_exits_3_with_one_line_and_no_traceback(text, needle, tmp_path):
 
 # -- the model endpoint: the project's variables, then OpenAI's, then the official default ------
 
-_VARS = ("KINOTAMP_VLM_BASE_URL", "KINOTAMP_VLM_MODEL", "KINOTAMP_VLM_API_KEY", "OPENAI_BASE_URL",
-         "OPENAI_API_KEY")
+_VARS = (
+    "KINOTAMP_VLM_BASE_URL",
+    "KINOTAMP_VLM_MODEL",
+    "KINOTAMP_VLM_API_KEY",
+    "OPENAI_BASE_URL",
+    "OPENAI_API_KEY",
+)
 
 
 @pytest.fixture

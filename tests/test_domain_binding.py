@@ -9,11 +9,11 @@ import sys
 from pathlib import Path
 
 import pytest
+from tests.test_readme_domain import walkthrough
 
 from kinotamp.domains import registry
 from kinotamp.domains.binding import TESTS, read_binding
 from kinotamp.errors import DomainError
-from tests.test_readme_domain import walkthrough
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 
@@ -46,26 +46,45 @@ def test_the_walkthrough_binding_reads(tmp_path):
 @pytest.mark.parametrize(
     ("old", "new", "message"),
     [
-        ("at = \"rests-on\"", "atx = \"rests-on\"",
-         r"binding.toml: predicates.atx: the domain has no predicate 'atx'; its predicates: at, carry, free"),
-        ("at = \"rests-on\"", "at = \"sits-on\"",
-         r"binding.toml: predicates.at: unknown geometric test 'sits-on'; valid: rests-on, on-object"),
-        ("carry = \"held\"", "carry = \"on-object\"",
-         r"predicates.carry: test 'on-object' takes 2 argument\(s\) but 'carry' has 1; tests with 1: on-table, held"),
-        ("[actions.drop]", "[actions.jump]",
-         r"binding.toml: actions.jump: the domain has no action 'jump'; its actions: drop, pick"),
-        ("primitive = \"pick\"", "primitive = \"grab\"",
-         r"actions.pick.primitive: unknown primitive 'grab'; valid: pick, place, none"),
-        ("on = \"?r\"", "on = \"?room\"",
-         r"actions.drop.on: '\?room' is not a parameter of 'drop'; valid: \?b, \?r or 'table'"),
-        ("robot = \"iiwa\"\n", "",
-         r"binding.toml: domain.robot: missing"),
-        ("[objects]", "[object]",
-         r"binding.toml: object: unknown field; valid: domain, objects, predicates, actions"),
-        ("summary =", "sumary =",
-         r"domain.sumary: unknown field; valid: name, pddl"),
+        (
+            'at = "rests-on"',
+            'atx = "rests-on"',
+            r"binding.toml: predicates.atx: the domain has no predicate 'atx'; its predicates: at, carry, free",
+        ),
+        (
+            'at = "rests-on"',
+            'at = "sits-on"',
+            r"binding.toml: predicates.at: unknown geometric test 'sits-on'; valid: rests-on, on-object",
+        ),
+        (
+            'carry = "held"',
+            'carry = "on-object"',
+            r"predicates.carry: test 'on-object' takes 2 argument\(s\) but 'carry' has 1; tests with 1: on-table, held",
+        ),
+        (
+            "[actions.drop]",
+            "[actions.jump]",
+            r"binding.toml: actions.jump: the domain has no action 'jump'; its actions: drop, pick",
+        ),
+        (
+            'primitive = "pick"',
+            'primitive = "grab"',
+            r"actions.pick.primitive: unknown primitive 'grab'; valid: pick, place, none",
+        ),
+        (
+            'on = "?r"',
+            'on = "?room"',
+            r"actions.drop.on: '\?room' is not a parameter of 'drop'; valid: \?b, \?r or 'table'",
+        ),
+        ('robot = "iiwa"\n', "", r"binding.toml: domain.robot: missing"),
+        (
+            "[objects]",
+            "[object]",
+            r"binding.toml: object: unknown field; valid: domain, objects, predicates, actions",
+        ),
+        ("summary =", "sumary =", r"domain.sumary: unknown field; valid: name, pddl"),
     ],
-)  # fmt: skip
+)
 def test_bad_bindings_name_file_field_and_valid_values(tmp_path, old, new, message):
     folder = _edit(tmp_path, old, new)
     with pytest.raises(DomainError, match=message):
@@ -89,10 +108,25 @@ def test_bad_toml_and_missing_files(tmp_path):
 
 def test_cli_bad_binding_exit_3_one_line(tmp_path):
     folder = _edit(tmp_path, 'at = "rests-on"', 'at = "sits-on"')
-    p = subprocess.run([sys.executable, "-m", "kinotamp.cli", "solve", "--domain-dir", str(folder), "--problem-file",
-                        str(tmp_path / "problem.pddl"), "--scene", str(tmp_path / "scene.json"), "--out",
-                        str(tmp_path / "out")], capture_output=True, text=True,
-                       env={**os.environ, "PYTHONPATH": SRC})  # fmt: skip
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "kinotamp.cli",
+            "solve",
+            "--domain-dir",
+            str(folder),
+            "--problem-file",
+            str(tmp_path / "problem.pddl"),
+            "--scene",
+            str(tmp_path / "scene.json"),
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": SRC},
+    )
     assert p.returncode == 3
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and "binding.toml: predicates.at: unknown geometric test 'sits-on'" in lines[0]
@@ -100,8 +134,12 @@ def test_cli_bad_binding_exit_3_one_line(tmp_path):
 
 
 def test_kinotamp_domains_lists_name_robot_summary():
-    p = subprocess.run([sys.executable, "-m", "kinotamp.cli", "domains"], capture_output=True, text=True,
-                       env={**os.environ, "PYTHONPATH": SRC})  # fmt: skip
+    p = subprocess.run(
+        [sys.executable, "-m", "kinotamp.cli", "domains"],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": SRC},
+    )
     assert p.returncode == 0
     rows = {line.split()[0]: line.split()[1] for line in p.stdout.splitlines()}
     assert rows["blocksworld"] == "pr2" and rows["kitchen"] == "iiwa"
@@ -112,8 +150,16 @@ def test_no_code_outside_a_domain_folder_names_a_domain():
     root = Path(SRC) / "kinotamp"
     names = [p.parent.name for p in (root / "domains").glob("*/binding.toml")]
     offenders = []
-    for f in ("domains/registry.py", "domains/binding.py", "world/scene.py", "search/planner.py", "search/expand.py",
-              "replay.py", "bench/runner.py", "bench/methods.py"):  # fmt: skip
+    for f in (
+        "domains/registry.py",
+        "domains/binding.py",
+        "world/scene.py",
+        "search/planner.py",
+        "search/expand.py",
+        "replay.py",
+        "bench/runner.py",
+        "bench/methods.py",
+    ):
         text = (root / f).read_text()
         offenders += [f"{f}: {n}" for n in names if f'"{n}"' in text or f"'{n}'" in text]
     assert not offenders
@@ -159,14 +205,16 @@ def test_geometric_tests_on_a_blocksworld_world(tmp_path):
     stack = max(inst.init, key=len)
     b = read_binding(spec.folder)
     extra = (
-        "\n[predicates]\nup = \"upright\"\nnear = { test = \"near\", distance = 0.01 }\nfree = \"clear\"\n"
-        "held = \"held\"\nempty = \"hand-empty\"\ntab = \"on-table\"\nonx = \"rests-on\"\nmine = \"tests_mod:always\"\n"
-    )  # fmt: skip
+        '\n[predicates]\nup = "upright"\nnear = { test = "near", distance = 0.01 }\nfree = "clear"\n'
+        'held = "held"\nempty = "hand-empty"\ntab = "on-table"\nonx = "rests-on"\nmine = "tests_mod:always"\n'
+    )
     d = tmp_path / "probe"
     d.mkdir()
     preds = "(up ?x) (near ?x ?y) (free ?x) (held ?x) (empty) (tab ?x) (onx ?x ?y) (mine ?x)"
-    (d / "domain.pddl").write_text(f"(define (domain probe) (:predicates {preds}) (:action noop :parameters (?x) "
-                                   ":precondition (up ?x) :effect (free ?x)))")  # fmt: skip
+    (d / "domain.pddl").write_text(
+        f"(define (domain probe) (:predicates {preds}) (:action noop :parameters (?x) "
+        ":precondition (up ?x) :effect (free ?x)))"
+    )
     (d / "tests_mod.py").write_text("def always(world, held, x):\n    return x.startswith('r')\n")
     (d / "binding.toml").write_text(
         '[domain]\nrobot = "pr2"\n' + extra + '[actions.noop]\nprimitive = "none"\n'
@@ -186,8 +234,17 @@ def test_geometric_tests_on_a_blocksworld_world(tmp_path):
     assert {a for a in atoms if a.startswith("(mine ")} == {
         f"(mine {x})" for x in blocks if x.startswith("r")
     }
-    assert set(TESTS) >= {"rests-on", "in-region", "inside", "on-table", "held", "hand-empty", "clear", "upright",
-                          "near"}  # fmt: skip
+    assert set(TESTS) >= {
+        "rests-on",
+        "in-region",
+        "inside",
+        "on-table",
+        "held",
+        "hand-empty",
+        "clear",
+        "upright",
+        "near",
+    }
     assert b.abstract(world) == frozenset(a for a in b.abstract(world))  # deterministic
 
 
@@ -223,6 +280,10 @@ def test_an_installed_guide_and_a_folder_domain_solve(tmp_path, monkeypatch):
     from kinotamp.world.scene import load_scene
 
     scene = spec.stamp(load_scene(tmp_path / "scene.json"))
-    sol = solve(folder / "domain.pddl", tmp_path / "problem.pddl", scene=scene,
-                config=PlannerConfig(guide="counting", workers=1, timeout=120))  # fmt: skip
+    sol = solve(
+        folder / "domain.pddl",
+        tmp_path / "problem.pddl",
+        scene=scene,
+        config=PlannerConfig(guide="counting", workers=1, timeout=120),
+    )
     assert sol.solved and len(sol.steps) == 4 and calls

@@ -66,8 +66,13 @@ def _below(pid: int) -> set[int]:
 def _planner(tmp_path, n=3, seed=0, **cfg) -> Planner:
     dom, prob = DOMAINS["blocksworld"].write(n, seed, tmp_path / f"bw{n}")
     scene = build_scene_for("blocksworld", DOMAINS["blocksworld"].generate(n, seed))
-    return Planner(load_task(dom, prob), scene, PlannerConfig(seed=seed, **cfg), domain_text=dom.read_text(),
-                   problem_text=prob.read_text())  # fmt: skip
+    return Planner(
+        load_task(dom, prob),
+        scene,
+        PlannerConfig(seed=seed, **cfg),
+        domain_text=dom.read_text(),
+        problem_text=prob.read_text(),
+    )
 
 
 # -- run folders -------------------------------------------------------------------------------
@@ -80,7 +85,9 @@ def test_an_unusable_output_folder_is_refused_at_once_with_one_line(tmp_path, ca
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["kinotamp: error: /dev/null/run: cannot be made: /dev/null is not a folder"]
     p = run("solve", "blocksworld", "--n", "6", "--out", "/dev/null/run")
-    assert p.returncode == ExitCode.BAD_INPUT and "Traceback" not in p.stderr and len(p.stderr.splitlines()) == 1
+    assert (
+        p.returncode == ExitCode.BAD_INPUT and "Traceback" not in p.stderr and len(p.stderr.splitlines()) == 1
+    )
     f = tmp_path / "file"
     f.write_text("x")
     with pytest.raises(RunFolderError, match="exists and is not a folder"):
@@ -103,8 +110,18 @@ def test_a_rerun_replaces_the_earlier_run_whole_and_records_a_manifest(tmp_path)
     p = run("solve", "blocksworld", "--n", "3", "--workers", "1", "--no-replay", "--quiet", "--out", str(out))
     assert p.returncode == ExitCode.OK, p.stderr
     names = sorted(q.name for q in out.iterdir())
-    assert names == ["domain.pddl", "final", "final.png", "graph.json", "manifest.json", "problem.pddl",
-                     "scene.json", "solution.json", "stats.json", "tree.json"]  # fmt: skip
+    assert names == [
+        "domain.pddl",
+        "final",
+        "final.png",
+        "graph.json",
+        "manifest.json",
+        "problem.pddl",
+        "scene.json",
+        "solution.json",
+        "stats.json",
+        "tree.json",
+    ]
     assert [q.name for q in tmp_path.iterdir()] == ["run"]  # no staging or set-aside folder left
     m = json.loads((out / "manifest.json").read_text())
     assert m["command"][1:4] == ["solve", "blocksworld", "--n"] and m["seed"] == 0
@@ -120,8 +137,24 @@ def test_a_rerun_replaces_the_earlier_run_whole_and_records_a_manifest(tmp_path)
 @pytest.mark.parametrize(("sig", "code", "workers"), [(signal.SIGTERM, 143, "2"), (signal.SIGINT, 130, "1")])
 def test_a_signal_mid_search_keeps_the_search_so_far_and_leaves_no_process(tmp_path, sig, code, workers):
     out = tmp_path / "run"
-    proc = subprocess.Popen([*KINOTAMP, "solve", "blocksworld", "--n", "8", "--workers", workers, "--timeout", "60",
-                             "--out", str(out)], stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)  # fmt: skip
+    proc = subprocess.Popen(
+        [
+            *KINOTAMP,
+            "solve",
+            "blocksworld",
+            "--n",
+            "8",
+            "--workers",
+            workers,
+            "--timeout",
+            "60",
+            "--out",
+            str(out),
+        ],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         t = time.monotonic()
         for line in proc.stderr:  # progress lines: wait until the search has grown a few nodes
@@ -151,8 +184,12 @@ def test_a_signal_mid_search_keeps_the_search_so_far_and_leaves_no_process(tmp_p
 
 def test_workers_die_with_a_solve_killed_by_sigkill(tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.Popen([*KINOTAMP, "solve", "blocksworld", "--n", "8", "--workers", "2", "--out", str(out)],
-                            stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)  # fmt: skip
+    proc = subprocess.Popen(
+        [*KINOTAMP, "solve", "blocksworld", "--n", "8", "--workers", "2", "--out", str(out)],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+    )
     try:
         for line in proc.stderr:
             if re.search(r"nodes\s+3\b", line):
@@ -218,8 +255,12 @@ def test_a_worker_killed_mid_job_is_counted_as_a_crash_and_the_search_goes_on(tm
     assert killed == [True]
     assert sol.status is SolveStatus.SOLVED
     assert sol.stats.violations["worker_crashed"] >= 1 and planner.expander.crashes == 1
-    crashed = [a.violation for n in sol.tree.nodes for a in n.attempts
-               if a.violation is not None and a.violation.kind is ViolationKind.WORKER_CRASHED]  # fmt: skip
+    crashed = [
+        a.violation
+        for n in sol.tree.nodes
+        for a in n.attempts
+        if a.violation is not None and a.violation.kind is ViolationKind.WORKER_CRASHED
+    ]
     assert crashed and "crashed or was killed" in crashed[0].detail
     assert "worker process crashed" in str(crashed[0])
     assert not set(planner.expander.pids()) & set(_procs())  # the rebuilt pool is closed too
@@ -305,6 +346,9 @@ def test_a_benchmark_run_killed_at_its_limit_takes_its_planner_with_it(tmp_path)
     assert kstar, "K* did not start"
     th.join(60)
     assert rows and rows[0]["status"] == "killed"
-    left = [(p, cmd) for p, (pp, cmd) in _procs().items()
-            if p not in before and ("kinotamp-trial-" in cmd or "kinotamp.bench.worker" in cmd or p in kstar)]  # fmt: skip
+    left = [
+        (p, cmd)
+        for p, (pp, cmd) in _procs().items()
+        if p not in before and ("kinotamp-trial-" in cmd or "kinotamp.bench.worker" in cmd or p in kstar)
+    ]
     assert not left, left

@@ -24,8 +24,9 @@ from kinotamp.errors import ConfigError, PDDLError, SceneError
 from kinotamp.symbolic.pddl import ground, parse_domain, parse_problem
 from kinotamp.world.scene import Scene, load_scene
 
-FUZZ = settings(max_examples=150, deadline=None, derandomize=True,
-                suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
+FUZZ = settings(
+    max_examples=150, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 
 # -- PDDL ---------------------------------------------------------------------------------------
 
@@ -38,10 +39,41 @@ def _small(d: str) -> int:
 TEXTS = {d: (DOMAINS[d].domain_text(), DOMAINS[d].generate(_small(d), 0).to_pddl()) for d in sorted(DOMAINS)}
 DOMAIN_OBJECTS = {d: parse_domain(text=TEXTS[d][0]) for d in TEXTS}
 # Tokens that make a parser's corner cases: empty lists, connectives, typing, equality, odd text.
-EXTRA_TOKENS = ["(", ")", "()", "(not ())", "(and)", "(not)", "not", "and", "or", "=", "-", "?x", "?",
-                ":init", ":goal", ":action", ":parameters", ":effect", ":types", "either", "object", "define",
-                "0", "-1",
-                "é", "\u00a0", ";", '"', "(:init ())", "(= ?x ?x)", "(- a)", "((", "))"]  # fmt: skip
+EXTRA_TOKENS = [
+    "(",
+    ")",
+    "()",
+    "(not ())",
+    "(and)",
+    "(not)",
+    "not",
+    "and",
+    "or",
+    "=",
+    "-",
+    "?x",
+    "?",
+    ":init",
+    ":goal",
+    ":action",
+    ":parameters",
+    ":effect",
+    ":types",
+    "either",
+    "object",
+    "define",
+    "0",
+    "-1",
+    "é",
+    "\u00a0",
+    ";",
+    '"',
+    "(:init ())",
+    "(= ?x ?x)",
+    "(- a)",
+    "((",
+    "))",
+]
 
 
 def _tokens(text: str) -> list[str]:
@@ -162,9 +194,30 @@ def test_the_crashes_the_fuzzing_found_are_pddl_errors():
 # -- scenes -------------------------------------------------------------------------------------
 
 SCENES = {d: build_scene_for(d, DOMAINS[d].generate(_small(d), 0)).to_dict() for d in sorted(DOMAINS)}
-ODD_VALUES = [None, True, False, 0, -1, 1e308, -1e308, math.nan, math.inf, -math.inf, "x", "", [], {},
-              [1, 2], [math.nan] * 3, ["a", "b", "c"], {"name": "x"}, 1e-12, 2, "pr2",
-              [0.0, 0.0, 0.0, 0.0]]  # fmt: skip
+ODD_VALUES = [
+    None,
+    True,
+    False,
+    0,
+    -1,
+    1e308,
+    -1e308,
+    math.nan,
+    math.inf,
+    -math.inf,
+    "x",
+    "",
+    [],
+    {},
+    [1, 2],
+    [math.nan] * 3,
+    ["a", "b", "c"],
+    {"name": "x"},
+    1e-12,
+    2,
+    "pr2",
+    [0.0, 0.0, 0.0, 0.0],
+]
 
 
 def _paths(node, prefix=()):
@@ -178,8 +231,11 @@ def _paths(node, prefix=()):
             yield from _paths(v, (*prefix, i))
 
 
-scene_edit = st.tuples(st.sampled_from(["delete", "set", "set", "nan", "scale", "negate"]),
-                       st.integers(0, 10_000), st.integers(0, 10_000))  # fmt: skip
+scene_edit = st.tuples(
+    st.sampled_from(["delete", "set", "set", "nan", "scale", "negate"]),
+    st.integers(0, 10_000),
+    st.integers(0, 10_000),
+)
 
 
 def _edit_scene(doc: dict, edits) -> dict:
@@ -283,9 +339,26 @@ def test_the_scene_crashes_the_fuzzing_found_are_scene_errors(tmp_path):
 
 # -- configuration ------------------------------------------------------------------------------
 
-KEYS = ["k", "topk_timeout", "retries", "timeout", "workers", "seed", "guide", "expansion", "lazy_batch",
-        "motion", "vlm", "timeout", "model", "image_width", "speed", "goal_samples", "ik_restarts",
-        "nope"]  # fmt: skip
+KEYS = [
+    "k",
+    "topk_timeout",
+    "retries",
+    "timeout",
+    "workers",
+    "seed",
+    "guide",
+    "expansion",
+    "lazy_batch",
+    "motion",
+    "vlm",
+    "timeout",
+    "model",
+    "image_width",
+    "speed",
+    "goal_samples",
+    "ik_restarts",
+    "nope",
+]
 toml_values = st.recursive(
     st.booleans() | st.integers(-3, 10**6) | st.floats() | st.sampled_from(["", "bfs", "lazy", "x"]),
     lambda kids: st.lists(kids, max_size=3) | st.dictionaries(st.sampled_from(KEYS), kids, max_size=4),
@@ -321,4 +394,3 @@ def test_edited_toml_files_give_only_config_errors(tmp_path_factory, edits):
         PlannerConfig.from_toml(f)
     except ConfigError as exc:
         assert str(exc).startswith(str(f)), str(exc)
-

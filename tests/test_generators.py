@@ -47,11 +47,15 @@ def test_bad_generator_arguments():
     with pytest.raises(DomainError, match=r"blocksworld needs n between 2 and 24 blocks, got n=1"):
         bw_generate(1, 0)
     # the limit says why
-    with pytest.raises(DomainError, match=r"got n=25 \(at most 24: the colours .* 6 towers of 4 .* reaches holds\)"):
+    with pytest.raises(
+        DomainError, match=r"got n=25 \(at most 24: the colours .* 6 towers of 4 .* reaches holds\)"
+    ):
         bw_generate(25, 0)
     with pytest.raises(DomainError, match=r"kitchen needs n between 1 and 6 foods to cook, got n=7"):
         kitchen_generate(7, 0)
-    with pytest.raises(DomainError, match=r"unknown domain 'towers'; available domains: blocksworld, kitchen"):
+    with pytest.raises(
+        DomainError, match=r"unknown domain 'towers'; available domains: blocksworld, kitchen"
+    ):
         get_domain("towers")
 
 

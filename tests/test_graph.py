@@ -60,7 +60,9 @@ def test_duplicate_plans_merge_once(tiny):
 
 
 def test_inapplicable_action_is_an_error(tiny):
-    with pytest.raises(PlanError, match=r"plan 1 step 3: 'stack b a' is not applicable: \(holding b\) is false"):
+    with pytest.raises(
+        PlanError, match=r"plan 1 step 3: 'stack b a' is not applicable: \(holding b\) is false"
+    ):
         build_state_graph(tiny, [["unstack b a", "putdown b", "stack b a"]])
 
 

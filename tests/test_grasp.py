@@ -123,7 +123,9 @@ def grasp_lift_release(domain, n, seed, pick, close_axis):
 
 
 def _top_block(world):
-    tops = [n for n in world.object_names if not any(rests_on_object(world, o, n) for o in world.object_names)]
+    tops = [
+        n for n in world.object_names if not any(rests_on_object(world, o, n) for o in world.object_names)
+    ]
     return max(tops, key=lambda n: world.object_pose(n)[0][2])
 
 

@@ -79,7 +79,9 @@ def test_every_state_of_an_rrt_path_is_collision_free(world, seed):
         goal = rng.uniform(world.arm_limits[:, 0], world.arm_limits[:, 1])
         if not cc.valid(goal):
             continue
-        res = plan_path(RRTQuery(np.array(world.robot.home), goal, world.arm_limits, seed, time_limit=2.0), cc)
+        res = plan_path(
+            RRTQuery(np.array(world.robot.home), goal, world.arm_limits, seed, time_limit=2.0), cc
+        )
         if res.path is not None:
             break
         assert res.reason  # a failure says why
@@ -94,7 +96,11 @@ def test_rrt_is_repeatable_for_a_seed(world):
     cc = CollisionChecker(world)
     cc.set_query()
     rng = np.random.default_rng(7)
-    goals = [g for g in (rng.uniform(world.arm_limits[:, 0], world.arm_limits[:, 1]) for _ in range(50)) if cc.valid(g)]
+    goals = [
+        g
+        for g in (rng.uniform(world.arm_limits[:, 0], world.arm_limits[:, 1]) for _ in range(50))
+        if cc.valid(g)
+    ]
     compared = 0
     for goal in goals[:5]:
         q = RRTQuery(np.array(world.robot.home), goal, world.arm_limits, 3)
@@ -139,13 +145,18 @@ def test_a_block_boxed_in_by_fixtures_gives_a_violation_not_an_exception():
     name = base.objects[0].name
     obj = dataclasses.replace(base.objects[0], pos=(0.55, 0.3, base.table_top + 0.04), quat=(1, 0, 0, 0))
     walls = tuple(
-        Box(f"wall{i}", (0.02, 0.08, 0.2) if i < 2 else (0.08, 0.02, 0.2),
-            (0.55 + dx, 0.3 + dy, base.table_top + 0.1))
+        Box(
+            f"wall{i}",
+            (0.02, 0.08, 0.2) if i < 2 else (0.08, 0.02, 0.2),
+            (0.55 + dx, 0.3 + dy, base.table_top + 0.1),
+        )
         for i, (dx, dy) in enumerate([(0.052, 0), (-0.052, 0), (0, 0.052), (0, -0.052)])
-    )  # fmt: skip
+    )
     scene = dataclasses.replace(base, objects=(obj,), fixtures=walls)
     world = build_world(scene)
-    ref = Refiner(world).refine(Primitive(PrimitiveKind.PICK, name, support="table"), np.random.default_rng(0))
+    ref = Refiner(world).refine(
+        Primitive(PrimitiveKind.PICK, name, support="table"), np.random.default_rng(0)
+    )
     assert not ref.ok
     assert ref.violation.kind in (ViolationKind.GOAL_IN_COLLISION, ViolationKind.NO_IK)
     assert name in ref.violation.objects and "wall" in ref.violation.detail
@@ -260,12 +271,18 @@ def test_spread_packing_prefers_room_then_spots_far_from_the_arm():
 
     other = (0.40, 0.15)
     for target in (t, flat):
-        near, far, crowded = spot(0.40, 0.50, target), spot(0.60, 0.45, target), spot(0.45, 0.15 + ROOM_ENOUGH / 2, target)
+        near, far, crowded = (
+            spot(0.40, 0.50, target),
+            spot(0.60, 0.45, target),
+            spot(0.45, 0.15 + ROOM_ENOUGH / 2, target),
+        )
         order = packing_order([crowded, near, far], [other])
         if target.reach is not None:  # both have room enough: the one farther from the arm first
             assert order == [far, near, crowded]
         else:  # no reach disk: simply the most room first
-            assert order[-1] is crowded and order[0] is max((near, far), key=lambda p: np.hypot(*(p.obj_pose.pos[:2] - other)))
+            assert order[-1] is crowded and order[0] is max(
+                (near, far), key=lambda p: np.hypot(*(p.obj_pose.pos[:2] - other))
+            )
 
 
 def test_reach_map_picks_a_tall_tower_inside_the_put_down_area_and_not_beyond_the_arm():

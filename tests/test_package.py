@@ -13,7 +13,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.mark.parametrize(
     "module",
-    ["kinotamp", "kinotamp.symbolic", "kinotamp.domains", "kinotamp.world", "kinotamp.motion", "kinotamp.search", "kinotamp.guide"],
+    [
+        "kinotamp",
+        "kinotamp.symbolic",
+        "kinotamp.domains",
+        "kinotamp.world",
+        "kinotamp.motion",
+        "kinotamp.search",
+        "kinotamp.guide",
+    ],
 )
 def test_all_resolves(module):
     mod = importlib.import_module(module)
@@ -29,7 +37,12 @@ def test_readme_example_commands_run(tmp_path):
     cmds = re.findall(r"^\$ \.venv/bin/(kinotamp .+)$", text, flags=re.M)
     assert len(cmds) >= 2
     for cmd in cmds:
-        p = subprocess.run([sys.executable, "-m", "kinotamp.cli", *cmd.split()[1:]], cwd=tmp_path, capture_output=True, text=True)
+        p = subprocess.run(
+            [sys.executable, "-m", "kinotamp.cli", *cmd.split()[1:]],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+        )
         assert p.returncode == 0, (cmd, p.stderr)
     assert (tmp_path / "out/bw6/graph.json").is_file()
 

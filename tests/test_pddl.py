@@ -52,8 +52,14 @@ def test_static_facts_stay_in_states():
         (:action go :parameters (?a ?b) :precondition (and (at ?a) (link ?a ?b))
          :effect (and (at ?b) (not (at ?a)))))"""
     )
-    task = ground(dom, parse_problem(dom, text="""(define (problem q) (:domain s) (:objects x y z)
-        (:init (at x) (link x y) (link y z)) (:goal (at z)))"""))
+    task = ground(
+        dom,
+        parse_problem(
+            dom,
+            text="""(define (problem q) (:domain s) (:objects x y z)
+        (:init (at x) (link x y) (link y z)) (:goal (at z)))""",
+        ),
+    )
     assert task.static == {"(link x y)", "(link y z)"}
     assert {a.name for a in task.actions} == {"go x y", "go y z"}  # only linked pairs are grounded
     s = task.action("go y z").apply(task.action("go x y").apply(task.init))
@@ -100,5 +106,7 @@ def test_paper_blocksworld_problems_run_on_our_domain(paper_dir, tmp_path):
 
 
 def test_unsupported_requirement_is_refused_by_name():
-    with pytest.raises(PDDLError, match=r"<domain>:1:35: requirement ':conditional-effects' is not supported"):
+    with pytest.raises(
+        PDDLError, match=r"<domain>:1:35: requirement ':conditional-effects' is not supported"
+    ):
         parse_domain(text="(define (domain d) (:requirements :conditional-effects) (:predicates (p)))")

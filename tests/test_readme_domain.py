@@ -49,8 +49,14 @@ def test_readme_walkthrough_solves_and_replays(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")}
     outs = []
     for cmd in cmds:
-        p = subprocess.run([sys.executable, "-m", "kinotamp.cli", *cmd[1:]], cwd=tmp_path, env=env,
-                           capture_output=True, text=True, timeout=600)  # fmt: skip
+        p = subprocess.run(
+            [sys.executable, "-m", "kinotamp.cli", *cmd[1:]],
+            cwd=tmp_path,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         assert p.returncode == 0, f"{' '.join(cmd)}: exit {p.returncode}\n{p.stdout}\n{p.stderr}"
         outs.append(p.stdout)
     assert re.search(r"^status\s+solved", outs[0], re.M)

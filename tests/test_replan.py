@@ -87,7 +87,9 @@ def test_the_grounded_encoding_is_propositional_pddl(six):
 def test_graph_extensions_record_where_and_why(six):
     g = build_state_graph(six, [replan(six, ReplanQuery(six.init), 20).plans[0]])
     mid = g.id_of(_run(six, g.plans[0][:2]))
-    other = replan(six, ReplanQuery(g.states[mid], not_first=frozenset(e.action for e in g.out_edges(mid))), 20)
+    other = replan(
+        six, ReplanQuery(g.states[mid], not_first=frozenset(e.action for e in g.out_edges(mid))), 20
+    )
     edges_before = len(g.edges)
     ext = g.extend(mid, other.plans[0], "a test")
     assert ext.new_edges == len(g.edges) - edges_before > 0
@@ -140,8 +142,12 @@ def _far_block_scene(tmp_path):
     def box(name, x, y, rgba):
         return Box(name, cube, (x, y, z), (1, 0, 0, 0), rgba, mass=0.2, friction=1.0)
 
-    objs = (box("a", 0.48, 0.32, (0.85, 0.1, 0.1, 1)), box("b", 0.48, 0.52, (0.1, 0.7, 0.2, 1)),
-            box("c", 1.00, -0.25, (0.1, 0.25, 0.9, 1)), box("d", 0.60, 0.18, (0.95, 0.85, 0.1, 1)))  # fmt: skip
+    objs = (
+        box("a", 0.48, 0.32, (0.85, 0.1, 0.1, 1)),
+        box("b", 0.48, 0.52, (0.1, 0.7, 0.2, 1)),
+        box("c", 1.00, -0.25, (0.1, 0.25, 0.9, 1)),
+        box("d", 0.60, 0.18, (0.95, 0.85, 0.1, 1)),
+    )
     scene = Scene(robot="pr2", table=bs.TABLE, objects=objs, cameras=bs.CAMERAS, domain="blocksworld")
     problem = tmp_path / "p.pddl"
     problem.write_text(
@@ -162,7 +168,9 @@ def test_the_search_replans_past_an_action_that_geometry_refuses(tmp_path, repla
     # the only plan the graph knows goes by c, which the arm cannot reach
     plan = ["pickup a", "stack a c", "pickup b", "stack b d", "unstack a c", "stack a b"]
     graph = build_state_graph(task, [plan])
-    assert [e.action for e in graph.out_edges(graph.id_of(task.action("pickup a").apply(task.init)))] == ["stack a c"]
+    assert [e.action for e in graph.out_edges(graph.id_of(task.action("pickup a").apply(task.init)))] == [
+        "stack a c"
+    ]
     cfg = PlannerConfig(workers=1, timeout=120, retries=1, max_backtracks=1, replans=replans)
     sol = Planner(task, scene, cfg, graph=graph).run()
     if replans == 0:
@@ -209,9 +217,20 @@ def test_an_action_blocked_by_an_object_waits_until_that_object_or_one_on_it_mov
 def test_the_report_lists_the_graph_extensions_escaped():
     from kinotamp.viz.html import _extensions_section
 
-    stats = {"replans": 3, "graph_extensions": [
-        {"node": 7, "source": 4, "reason": "its actions failed <in every retry>", "plan": ["stack a b", "pickup c"],
-         "new_states": 2, "new_edges": 3, "seconds": 0.4}]}  # fmt: skip
+    stats = {
+        "replans": 3,
+        "graph_extensions": [
+            {
+                "node": 7,
+                "source": 4,
+                "reason": "its actions failed <in every retry>",
+                "plan": ["stack a b", "pickup c"],
+                "new_states": 2,
+                "new_edges": 3,
+                "seconds": 0.4,
+            }
+        ],
+    }
     html = _extensions_section(stats, {})
     assert "asked 3 times" in html and "<td>h7</td><td>s4</td>" in html
     assert "&lt;in every retry&gt;" in html and "<in every" not in html

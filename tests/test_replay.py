@@ -21,8 +21,24 @@ KINOTAMP = [sys.executable, "-m", "kinotamp.cli"]
 @pytest.fixture(scope="module")
 def bw_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("replay") / "bw"
-    p = subprocess.run([*KINOTAMP, "solve", "blocksworld", "--n", "4", "--seed", "0", "--workers", "1", "--quiet",
-                        "--out", str(out)], capture_output=True, text=True)  # fmt: skip
+    p = subprocess.run(
+        [
+            *KINOTAMP,
+            "solve",
+            "blocksworld",
+            "--n",
+            "4",
+            "--seed",
+            "0",
+            "--workers",
+            "1",
+            "--quiet",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 0, p.stderr
     assert "replay      ok" in p.stdout
     return out
@@ -74,11 +90,15 @@ def test_every_robot_geom_collides_and_only_pairs_touching_by_construction_are_e
         ia, ib = m.body(a).id, m.body(b).id
         near = ib in _chain(m, ia)[: CHAIN_EXCLUDE + 1] or ia in _chain(m, ib)[: CHAIN_EXCLUDE + 1]
         assert near or tuple(sorted((a, b))) in touching, (a, b)
-    assert ("finger_left_link", "finger_right_link") in {tuple(sorted(p)) for p in excluded}  # closed on nothing
+    assert ("finger_left_link", "finger_right_link") in {
+        tuple(sorted(p)) for p in excluded
+    }  # closed on nothing
     # at home nothing of the robot touches anything
     mujoco.mj_forward(m, world.data)
-    assert not any((m.geom_contype[c.geom1] | m.geom_contype[c.geom2]) & ROBOT_GROUP
-                   for c in world.data.contact[: world.data.ncon])  # fmt: skip
+    assert not any(
+        (m.geom_contype[c.geom1] | m.geom_contype[c.geom2]) & ROBOT_GROUP
+        for c in world.data.contact[: world.data.ncon]
+    )
     # self-collision is live: random configurations where the simulation sees the robot touch itself
     # exist, and the planner's checker calls every one of them a collision
     checker = CollisionChecker(world)
@@ -91,7 +111,9 @@ def test_every_robot_geom_collides_and_only_pairs_touching_by_construction_are_e
         d.qpos[:] = world.data.qpos
         d.qpos[world.arm_qpos] = qa
         mujoco.mj_forward(m, d)
-        robot_robot = [c for c in d.contact[: d.ncon] if m.geom_contype[c.geom1] & m.geom_contype[c.geom2] & ROBOT_GROUP]
+        robot_robot = [
+            c for c in d.contact[: d.ncon] if m.geom_contype[c.geom1] & m.geom_contype[c.geom2] & ROBOT_GROUP
+        ]
         if robot_robot:
             selfhits += 1
             assert not checker.valid(qa)
@@ -139,8 +161,11 @@ def test_every_executed_segment_is_free_at_its_own_finger_opening(paper_dir, tmp
 
 @pytest.mark.slow
 def test_replay_of_a_solved_plan_passes_and_prints_a_line_per_action(bw_run):
-    p = subprocess.run([*KINOTAMP, "replay", str(bw_run), "--json", str(bw_run / "verdict.json")],
-                       capture_output=True, text=True)  # fmt: skip
+    p = subprocess.run(
+        [*KINOTAMP, "replay", str(bw_run), "--json", str(bw_run / "verdict.json")],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 0, p.stdout + p.stderr
     sol = json.loads((bw_run / "solution.json").read_text())
     lines = [ln for ln in p.stdout.splitlines() if ln[:3].strip().isdigit()]
@@ -162,11 +187,25 @@ def test_replay_under_perturbation_reports_a_fraction(bw_run):
     again = robustness(files.scene, files.task, files.solution, Perturbation(), trials=3, seed=0)
     assert again.to_dict() == rob.to_dict()
     # a friction so low that nothing can be held: the plans fail, and say why
-    slippery = robustness(files.scene, files.task, files.solution, Perturbation(friction=0.0, mass=0.0, pose=0.0),
-                          trials=1)  # fmt: skip
+    slippery = robustness(
+        files.scene, files.task, files.solution, Perturbation(friction=0.0, mass=0.0, pose=0.0), trials=1
+    )
     assert slippery.goal_reached == 1  # no perturbation at all: the nominal plan
-    p = subprocess.run([*KINOTAMP, "replay", str(bw_run), "--perturb", "friction=0.2,mass=0.3,pose=0.002",
-                        "--trials", "2", "--seed", "4"], capture_output=True, text=True)  # fmt: skip
+    p = subprocess.run(
+        [
+            *KINOTAMP,
+            "replay",
+            str(bw_run),
+            "--perturb",
+            "friction=0.2,mass=0.3,pose=0.002",
+            "--trials",
+            "2",
+            "--seed",
+            "4",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 0 and "robustness  " in p.stdout and "/2 reach the goal" in p.stdout
 
 
@@ -194,7 +233,11 @@ def _retime(seg, offset):
 def test_hand_opening_during_a_lift_is_a_slip(bw_run):
     files = _files(bw_run)
     sol = copy.deepcopy(files.solution)
-    i = _action(sol, "unstack") if any(a["action"].startswith("unstack") for a in sol["actions"]) else _action(sol, "pickup")
+    i = (
+        _action(sol, "unstack")
+        if any(a["action"].startswith("unstack") for a in sol["actions"])
+        else _action(sol, "pickup")
+    )
     _segment(sol["actions"][i], "lift")["gripper"] = 0.05
     res = _replay(files, sol)
     assert not res.ok and res.actions[-1].index == i
@@ -215,7 +258,9 @@ def _detour(files, action: int, label: str, via, carry=None):
     seg = _segment(sol["actions"][action], label)
     old = segments_from_dict({"segments": [seg]}, 7, "x")[0].trajectory
     path = np.stack([old.q[0], *via, old.q[-1]])
-    seg["trajectory"] = time_parameterise(path, world.robot.vel_limits, world.robot.acc_limits, old.dt, 0.5).to_dict()
+    seg["trajectory"] = time_parameterise(
+        path, world.robot.vel_limits, world.robot.acc_limits, old.dt, 0.5
+    ).to_dict()
     checker = CollisionChecker(world)
     return sol, world, checker, path
 
@@ -234,8 +279,9 @@ def _ik(world, pos, quat, seed):
     from kinotamp.geometry import Pose
     from kinotamp.motion.ik import IKSolver
 
-    r = IKSolver(world).solve(Pose.from_pos_quat(np.asarray(pos, float), np.asarray(quat, float)), seed,
-                              np.random.default_rng(0), 8)  # fmt: skip
+    r = IKSolver(world).solve(
+        Pose.from_pos_quat(np.asarray(pos, float), np.asarray(quat, float)), seed, np.random.default_rng(0), 8
+    )
     return r.q if r.converged else None
 
 
@@ -273,8 +319,10 @@ def test_a_neighbour_knocked_by_a_transfer_is_caught(bw_run):
     i = _action(sol, "putdown")
     carried = sol["actions"][i]["action"].split()[1]
     pl = sol["actions"][i]["params"]["placement"]
-    tcp, obj = Pose.from_pos_quat(pl["tcp"]["pos"], pl["tcp"]["quat"]), Pose.from_pos_quat(pl["object_pose"]["pos"],
-                                                                                       pl["object_pose"]["quat"])  # fmt: skip
+    tcp, obj = (
+        Pose.from_pos_quat(pl["tcp"]["pos"], pl["tcp"]["quat"]),
+        Pose.from_pos_quat(pl["object_pose"]["pos"], pl["object_pose"]["quat"]),
+    )
     offset = tcp.pos - obj.pos  # the hand above the carried block's centre
     state = files.task.init
     for a in sol["actions"][:i]:
@@ -337,8 +385,12 @@ def test_a_final_block_let_go_off_its_support_fails_the_replay(bw_run):
     res = _replay(files, sol)
     v = res.violation
     assert not res.ok, res.to_dict()
-    assert v.cause in (ExecutionCause.RELEASE_FAILED, ExecutionCause.INCONSISTENT, ExecutionCause.GOAL_NOT_MET,
-                       ExecutionCause.UNPLANNED_CONTACT), v  # fmt: skip
+    assert v.cause in (
+        ExecutionCause.RELEASE_FAILED,
+        ExecutionCause.INCONSISTENT,
+        ExecutionCause.GOAL_NOT_MET,
+        ExecutionCause.UNPLANNED_CONTACT,
+    ), v
 
 
 # -- bad input -----------------------------------------------------------------------------------------

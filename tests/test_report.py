@@ -21,8 +21,25 @@ KINOTAMP = [sys.executable, "-m", "kinotamp.cli"]
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("report") / "k2"
-    p = subprocess.run([*KINOTAMP, "solve", "kitchen", "--n", "2", "--seed", "0", "--workers", "1", "--quiet",
-                        "--report", "--out", str(out)], capture_output=True, text=True)  # fmt: skip
+    p = subprocess.run(
+        [
+            *KINOTAMP,
+            "solve",
+            "kitchen",
+            "--n",
+            "2",
+            "--seed",
+            "0",
+            "--workers",
+            "1",
+            "--quiet",
+            "--report",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 0, p.stderr
     return out
 
@@ -46,7 +63,12 @@ def test_report_loads_cleanly_shows_every_node_and_details_on_click(run_dir):
         problems: list[str] = []
         page.on("console", lambda m: problems.append(m.text) if m.type in ("error", "warning") else None)
         page.on("pageerror", lambda e: problems.append(str(e)))
-        page.on("request", lambda r: problems.append(f"network: {r.url}") if not r.url.startswith(("file:", "data:")) else None)
+        page.on(
+            "request",
+            lambda r: (
+                problems.append(f"network: {r.url}") if not r.url.startswith(("file:", "data:")) else None
+            ),
+        )
         page.goto((run_dir / "report.html").as_uri())
         assert page.locator(".tnode").count() == len(tree)
         target = next(n for n in tree if n["action"] and n["action"].startswith("putdown"))
@@ -91,15 +113,22 @@ def test_plan_video_has_one_frame_per_interval_and_matches_the_first_and_last_vi
     holder["r"].close()
     for k, img in wanted.items():
         assert np.abs(frames[k].astype(float) - img).mean() < 6, k
-    assert np.abs(frames[0].astype(float) - frames[len(frames) // 2].astype(float)).mean() > 0.5  # the arm moved
+    assert (
+        np.abs(frames[0].astype(float) - frames[len(frames) // 2].astype(float)).mean() > 0.5
+    )  # the arm moved
 
 
 def test_render_plan_other_camera_and_a_bad_one(run_dir, tmp_path):
     shutil.copytree(run_dir, tmp_path / "r")
-    p = subprocess.run([*KINOTAMP, "render-plan", str(tmp_path / "r"), "--camera", "top", "--fps", "10"],
-                       capture_output=True, text=True)  # fmt: skip
+    p = subprocess.run(
+        [*KINOTAMP, "render-plan", str(tmp_path / "r"), "--camera", "top", "--fps", "10"],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 0, p.stderr
-    p = subprocess.run([*KINOTAMP, "render-plan", str(tmp_path / "r"), "--camera", "ceiling"], capture_output=True, text=True)
+    p = subprocess.run(
+        [*KINOTAMP, "render-plan", str(tmp_path / "r"), "--camera", "ceiling"], capture_output=True, text=True
+    )
     assert p.returncode == 3 and "no camera 'ceiling'" in p.stderr and "front" in p.stderr
     p = subprocess.run([*KINOTAMP, "report", str(tmp_path / "nothing")], capture_output=True, text=True)
     assert p.returncode == 3 and "tree.json: missing" in p.stderr
@@ -164,7 +193,9 @@ def test_the_plan_player_follows_the_action_list(run_dir):
 
     sol = json.loads((run_dir / "solution.json").read_text())
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=_chromium(), args=["--no-sandbox", "--autoplay-policy=no-user-gesture-required"])
+        browser = p.chromium.launch(
+            executable_path=_chromium(), args=["--no-sandbox", "--autoplay-policy=no-user-gesture-required"]
+        )
         page = browser.new_page()
         page.goto((run_dir / "report.html").as_uri())
         assert page.locator("#stagebar div").count() >= 3
@@ -172,7 +203,9 @@ def test_the_plan_player_follows_the_action_list(run_dir):
         assert items.count() == len(sol["actions"])
         page.wait_for_function("document.getElementById('player').readyState >= 1")
         starts = [float(items.nth(i).get_attribute("data-start")) for i in range(items.count())]
-        k = next(i for i in range(1, len(starts) - 1) if starts[i + 1] > starts[i] + 0.5)  # an action that moves
+        k = next(
+            i for i in range(1, len(starts) - 1) if starts[i + 1] > starts[i] + 0.5
+        )  # an action that moves
         third = items.nth(k)
         third.click()
         page.evaluate("document.getElementById('player').pause()")
@@ -187,11 +220,32 @@ def test_a_failed_run_says_why_in_the_cli_stats_and_page(tmp_path):
     from playwright.sync_api import sync_playwright
 
     cfg = tmp_path / "hard.toml"  # a motion budget too small for most motions: the search runs dry
-    cfg.write_text("retries = 0\nmax_backtracks = 1\n[motion]\nrrt_checks = 30\ngoal_samples = 1\nspot_samples = 1\n"
-                   "ik_restarts = 0\nik_collision_restarts = 0\n")  # fmt: skip
+    cfg.write_text(
+        "retries = 0\nmax_backtracks = 1\n[motion]\nrrt_checks = 30\ngoal_samples = 1\nspot_samples = 1\n"
+        "ik_restarts = 0\nik_collision_restarts = 0\n"
+    )
     out = tmp_path / "failed"
-    p = subprocess.run([*KINOTAMP, "solve", "blocksworld", "--n", "5", "--seed", "1", "--workers", "1", "--quiet",
-                        "--config", str(cfg), "--report", "--out", str(out)], capture_output=True, text=True)  # fmt: skip
+    p = subprocess.run(
+        [
+            *KINOTAMP,
+            "solve",
+            "blocksworld",
+            "--n",
+            "5",
+            "--seed",
+            "1",
+            "--workers",
+            "1",
+            "--quiet",
+            "--config",
+            str(cfg),
+            "--report",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 7, p.stdout + p.stderr
     assert "why         exhausted:" in p.stdout and "failed" in p.stdout and "try: " in p.stdout
     why = json.loads((out / "stats.json").read_text())["why"]

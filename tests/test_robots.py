@@ -347,11 +347,15 @@ def test_a_robot_files_base_orientation_turns_the_whole_arm(tmp_path):
     turned = _copy_robot(
         tmp_path,
         "ur5",
-        lambda t: t.replace('base_body = "base_link"', 'base_body = "base_link"\nbase_quat = [0.0, 0.0, 0.0, 1.0]'),
+        lambda t: t.replace(
+            'base_body = "base_link"', 'base_body = "base_link"\nbase_quat = [0.0, 0.0, 0.0, 1.0]'
+        ),
     )
     scene = _tiny_scene("ur5")
     a = build_world(scene).tcp_pose()[0]
-    b = build_world(Scene(robot=str(turned), table=scene.table, objects=(), robot_base=scene.robot_base)).tcp_pose()[0]
+    b = build_world(
+        Scene(robot=str(turned), table=scene.table, objects=(), robot_base=scene.robot_base)
+    ).tcp_pose()[0]
     # half a turn about z: the tool at home is mirrored through the base's vertical axis
     assert b[:2] == pytest.approx(-a[:2], abs=1e-6) and b[2] == pytest.approx(a[2], abs=1e-6)
 

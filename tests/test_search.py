@@ -68,7 +68,9 @@ def test_same_seed_gives_an_identical_solution_in_one_or_two_processes(tmp_path)
 @pytest.mark.parametrize("batch", [1, 0])
 def test_lazy_expansion_refines_the_nearest_candidates_first_and_still_solves(tmp_path, batch):
     dom, prob, scene = _instance(tmp_path, "blocksworld", 4, 2)
-    lazy = solve(dom, prob, scene=scene, config=PlannerConfig(seed=2, workers=1, expansion="lazy", lazy_batch=batch))
+    lazy = solve(
+        dom, prob, scene=scene, config=PlannerConfig(seed=2, workers=1, expansion="lazy", lazy_batch=batch)
+    )
     full = solve(dom, prob, scene=scene, config=PlannerConfig(seed=2, workers=1, expansion="all"))
     assert lazy.solved and full.solved and lazy.goal_missing == []
     assert lazy.stats.refinements < full.stats.refinements
@@ -86,7 +88,9 @@ def test_lazy_expansion_refines_the_nearest_candidates_first_and_still_solves(tm
             earlier = atts[:-1] if batch == 1 else [a for a in atts if dist[a.target_state] < levels[-1]]
             assert not any(a.feasible for a in earlier)
     root = full.tree[0]
-    assert {a.action for a in root.attempts if a.round == 0} == {e.action for e in full.graph.out_edges(root.state)}
+    assert {a.action for a in root.attempts if a.round == 0} == {
+        e.action for e in full.graph.out_edges(root.state)
+    }
 
 
 def test_expansion_options_are_validated():
@@ -94,7 +98,11 @@ def test_expansion_options_are_validated():
         PlannerConfig(expansion="greedy")
     with pytest.raises(ConfigError, match="lazy_batch must be 0"):
         PlannerConfig(lazy_batch=-1)
-    assert PlannerConfig().lazy and not PlannerConfig(guide="bfs").lazy and PlannerConfig(guide="bfs", expansion="lazy").lazy
+    assert (
+        PlannerConfig().lazy
+        and not PlannerConfig(guide="bfs").lazy
+        and PlannerConfig(guide="bfs", expansion="lazy").lazy
+    )
 
 
 def test_tree_json_round_trips(tmp_path):
@@ -126,7 +134,10 @@ def test_a_timeout_ends_the_search_unsolved(tmp_path):
 def test_a_scene_that_disagrees_with_the_problem_is_refused(tmp_path):
     dom, prob, scene = _instance(tmp_path, "blocksworld", 3, 0)
     # every block on the table in a row, while the problem stacks some of them
-    row = tuple(dataclasses.replace(o, pos=(0.6, 0.12 + 0.15 * i, scene.table_top + 0.04)) for i, o in enumerate(scene.objects))
+    row = tuple(
+        dataclasses.replace(o, pos=(0.6, 0.12 + 0.15 * i, scene.table_top + 0.04))
+        for i, o in enumerate(scene.objects)
+    )
     moved = dataclasses.replace(scene, objects=row)
     task = load_task(dom, prob)
     with pytest.raises(SceneError, match="disagrees with the problem's :init"):
@@ -160,15 +171,21 @@ def test_vlm_guide_survives_bad_answers_and_the_planner_finishes(tmp_path):
     dom, prob, scene = _instance(tmp_path, "kitchen", 2, 0)
     script = ["malformed", "out_of_range", "timeout", "500"]
     with ScriptedVLM(script, delay=1.5) as srv:
-        vlm = VLMConfig(base_url=srv.url, model="test-vlm", timeout=0.5, retries=1, cache_dir=str(tmp_path / "cache"))
-        sol = solve(dom, prob, scene=scene, config=PlannerConfig(guide="vlm", workers=1, vlm=vlm, timeout=120))
+        vlm = VLMConfig(
+            base_url=srv.url, model="test-vlm", timeout=0.5, retries=1, cache_dir=str(tmp_path / "cache")
+        )
+        sol = solve(
+            dom, prob, scene=scene, config=PlannerConfig(guide="vlm", workers=1, vlm=vlm, timeout=120)
+        )
     assert sol.solved
     g = sol.stats.guide
     assert g["name"] == "vlm" and g["model_requests"] >= 4
     assert g["fallbacks"] >= 2  # (malformed, out of range) and (timeout, 500) each used up a decision
     assert any("not valid JSON" in e or "no JSON object" in e for e in g["errors"])
     assert any("from 0 to" in e for e in g["errors"])
-    assert any("Timeout" in e for e in g["errors"]) and any("500" in e or "InternalServer" in e for e in g["errors"])
+    assert any("Timeout" in e for e in g["errors"]) and any(
+        "500" in e or "InternalServer" in e for e in g["errors"]
+    )
     first = srv.requests[0]["body"]
     assert srv.requests[0]["path"].endswith("/chat/completions") and first["model"] == "test-vlm"
     parts = first["messages"][1]["content"]
@@ -197,7 +214,9 @@ def test_vlm_answers_are_cached_and_replayed(tmp_path):
 def test_vlm_backtrack_prompt_names_a_candidate(tmp_path):
     dom, prob, scene = _instance(tmp_path, "kitchen", 2, 0)
     task = load_task(dom, prob)
-    planner = Planner(task, scene, PlannerConfig(workers=1), domain_text=dom.read_text(), problem_text=prob.read_text())
+    planner = Planner(
+        task, scene, PlannerConfig(workers=1), domain_text=dom.read_text(), problem_text=prob.read_text()
+    )
     planner.run()
     tree = planner.tree
     stuck, candidates = tree[len(tree) - 1], [tree[0], tree[1], tree[2]]
@@ -217,15 +236,31 @@ def test_heuristic_backtrack_undoes_the_move_of_the_blockers_root_not_a_stack_on
     from kinotamp.motion.refine import Refinement
 
     tree = HybridTree()
-    steps = [(None, None, "none"), ("putdown blue", "blue", "place"), ("pickup teal", "teal", "pick"),
-             ("stack teal blue", "teal", "place"), ("pickup black", "black", "pick")]  # fmt: skip
+    steps = [
+        (None, None, "none"),
+        ("putdown blue", "blue", "place"),
+        ("pickup teal", "teal", "pick"),
+        ("stack teal blue", "teal", "place"),
+        ("pickup black", "black", "pick"),
+    ]
     for i, (action, obj, prim) in enumerate(steps):
-        node = HybridNode(i, i, frozenset({"(on teal blue)", "(on-table blue)"}), {}, [], 0.0,
-                          parent=None if i == 0 else i - 1, action=action, depth=i)  # fmt: skip
+        node = HybridNode(
+            i,
+            i,
+            frozenset({"(on teal blue)", "(on-table blue)"}),
+            {},
+            [],
+            0.0,
+            parent=None if i == 0 else i - 1,
+            action=action,
+            depth=i,
+        )
         node.refinement = None if action is None else Refinement(prim, obj)
         tree.add(node)
     ctx = GuideContext(tree, None, "", "", lambda n: {}, lambda: None, frozenset({"blue", "teal", "black"}))
-    hit = Violation(ViolationKind.GOAL_IN_COLLISION, "teal touches l_forearm_link", ("black", "teal", "l_forearm_link"))
+    hit = Violation(
+        ViolationKind.GOAL_IN_COLLISION, "teal touches l_forearm_link", ("black", "teal", "l_forearm_link")
+    )
     choice = HeuristicGuide().choose_backtrack(ctx, tree[4], list(tree.nodes[:4]), [hit])
     # teal's stack stands where blue was put down: resample that put-down (resume at h0), rather
     # than undoing 'stack teal blue', which does not move blue
@@ -242,22 +277,29 @@ def test_heuristic_backtrack_defers_the_action_that_built_up_an_unmoved_stack():
     # grey stands where the scene put it; navy went onto it, and the tall stack is in the way
     atoms = frozenset({"(on-table grey)", "(on navy grey)", "(holding blue)"})
     tree = HybridTree()
-    steps = [(None, None, "none"), ("pickup navy", "navy", "pick"), ("stack navy grey", "navy", "place"),
-             ("pickup blue", "blue", "pick")]  # fmt: skip
+    steps = [
+        (None, None, "none"),
+        ("pickup navy", "navy", "pick"),
+        ("stack navy grey", "navy", "place"),
+        ("pickup blue", "blue", "pick"),
+    ]
     for i, (action, obj, prim) in enumerate(steps):
         node = HybridNode(i, i, atoms, {}, [], 0.0, parent=None if i == 0 else i - 1, action=action, depth=i)
         node.refinement = None if action is None else Refinement(prim, obj)
         tree.add(node)
     ctx = GuideContext(tree, None, "", "", lambda n: {}, lambda: None, frozenset({"grey", "navy", "blue"}))
-    hit = Violation(ViolationKind.GOAL_IN_COLLISION, "navy touches l_forearm_link", ("blue", "navy", "l_forearm_link"))
+    hit = Violation(
+        ViolationKind.GOAL_IN_COLLISION, "navy touches l_forearm_link", ("blue", "navy", "l_forearm_link")
+    )
     choice = HeuristicGuide().choose_backtrack(ctx, tree[3], list(tree.nodes[:3]), [hit])
     assert choice.node == 1 and choice.avoid == ("stack navy grey",)
     # resumed there, the deferred action is the last successor the guide takes
     tree[1].deferred.append("stack navy grey")
     kids = []
     for j, action in enumerate(("stack navy grey", "putdown navy")):
-        kid = HybridNode(4 + j, 10 + j, atoms, {}, [], 0.0, parent=1, action=action, depth=2,
-                         distance=3 if j == 0 else 5)  # fmt: skip
+        kid = HybridNode(
+            4 + j, 10 + j, atoms, {}, [], 0.0, parent=1, action=action, depth=2, distance=3 if j == 0 else 5
+        )
         kids.append(tree.add(kid))
     assert HeuristicGuide().choose_successor(ctx, tree[1], kids).node == kids[1].id
     assert HybridTree.from_json(tree.to_json())[1].deferred == ["stack navy grey"]

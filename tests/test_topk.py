@@ -172,8 +172,9 @@ def test_exit_0_without_plans_is_a_planner_failure_not_a_proof(monkeypatch, bw):
         plan_topk(*bw, k=3, timeout=10).raise_for_status()
 
 
-GOOD_PLANS = {"plans": [{"cost": 2, "actions": ["pickup a", "stack a b"]},
-                       {"cost": 4, "actions": ["(pickup b)"] * 4}]}  # fmt: skip
+GOOD_PLANS = {
+    "plans": [{"cost": 2, "actions": ["pickup a", "stack a b"]}, {"cost": 4, "actions": ["(pickup b)"] * 4}]
+}
 
 
 @pytest.mark.parametrize("cut", [1, 10, 30, -2])
@@ -258,8 +259,23 @@ def test_a_satisficing_plan_when_optimal_top_k_runs_out_of_time(tmp_path):
     from kinotamp.symbolic.pddl import load_task
 
     out = tmp_path / "bw14"
-    p = subprocess.run([sys.executable, "-m", "kinotamp.cli", "generate", "blocksworld", "--n", "14", "--seed", "3100",
-                        "--out", str(out)], capture_output=True, text=True)  # fmt: skip
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "kinotamp.cli",
+            "generate",
+            "blocksworld",
+            "--n",
+            "14",
+            "--seed",
+            "3100",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 0, p.stderr
     task = load_task(out / "domain.pddl", out / "problem.pddl")
     res = plan_state_graph(task, k=30, timeout=3.0, satisficing=20.0)

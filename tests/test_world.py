@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from kinotamp.domains import DOMAINS
-from kinotamp.domains.registry import get_binding
-from kinotamp.domains.registry import build_scene_for
+from kinotamp.domains.registry import build_scene_for, get_binding
 from kinotamp.errors import SceneError
 from kinotamp.symbolic.pddl import ground, parse_domain, parse_problem
 from kinotamp.world import build_world, load_scene
@@ -102,13 +101,24 @@ def _scene_dict():
 @pytest.mark.parametrize(
     "edit,message",
     [
-        (lambda d: d["objects"][0].update(colour=1), r"objects\[0\]: unknown field 'colour'; valid fields: friction"),
+        (
+            lambda d: d["objects"][0].update(colour=1),
+            r"objects\[0\]: unknown field 'colour'; valid fields: friction",
+        ),
         (lambda d: d.update(robots="pr2"), r"scene: unknown field 'robots'"),
         (lambda d: d.update(robot="ur3"), r"robot: unknown robot 'ur3'; valid: iiwa, panda, pr2, ur5"),
         (lambda d: d["objects"][0]["pos"].__setitem__(2, 1.5), r"the object floats"),
-        (lambda d: d["objects"][-1].update(pos=[*d["objects"][-1]["pos"][:2], d["objects"][-1]["pos"][2] - 0.03]), r"'[a-z]+' and '[a-z]+' overlap"),
+        (
+            lambda d: d["objects"][-1].update(
+                pos=[*d["objects"][-1]["pos"][:2], d["objects"][-1]["pos"][2] - 0.03]
+            ),
+            r"'[a-z]+' and '[a-z]+' overlap",
+        ),
         (lambda d: d["objects"][0]["pos"].__setitem__(0, 3.0), r"is outside the table"),
-        (lambda d: d["objects"][0].update(size=[0.08, 0.08]), r"objects\[0\].size: expected a list of 3 numbers"),
+        (
+            lambda d: d["objects"][0].update(size=[0.08, 0.08]),
+            r"objects\[0\].size: expected a list of 3 numbers",
+        ),
         (lambda d: d["objects"][0].update(mass=-1), r"mass must be positive"),
         (lambda d: d.pop("table"), r"missing field 'table'"),
     ],
@@ -137,11 +147,37 @@ def test_cli_scene_and_rerender(tmp_path):
     for f in ("scene.json", "problem.pddl", "domain.pddl", "views.png", *(f"views/{v}.png" for v in VIEWS)):
         assert (out / f).is_file(), f
     again = tmp_path / "k2"
-    assert main(["scene", "--scene", str(out / "scene.json"), "--problem", str(out / "problem.pddl"), "--out", str(again)]) == 0
+    assert (
+        main(
+            [
+                "scene",
+                "--scene",
+                str(out / "scene.json"),
+                "--problem",
+                str(out / "problem.pddl"),
+                "--out",
+                str(again),
+            ]
+        )
+        == 0
+    )
     assert (again / "scene.json").read_text() == (out / "scene.json").read_text()
     # a scene that lacks an object of the problem
     d = json.loads((out / "scene.json").read_text())
     d["objects"] = d["objects"][1:]
     (tmp_path / "less.json").write_text(json.dumps(d))
-    assert main(["scene", "--scene", str(tmp_path / "less.json"), "--problem", str(out / "problem.pddl"), "--out", str(tmp_path / "x")]) == 3
+    assert (
+        main(
+            [
+                "scene",
+                "--scene",
+                str(tmp_path / "less.json"),
+                "--problem",
+                str(out / "problem.pddl"),
+                "--out",
+                str(tmp_path / "x"),
+            ]
+        )
+        == 3
+    )
     assert not (tmp_path / "x").exists()

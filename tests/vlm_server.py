@@ -43,11 +43,19 @@ class ScriptedVLM:
                 else:
                     content = json.dumps(step)
                 reply = {
-                    "id": "chatcmpl-test", "object": "chat.completion", "created": 0, "model": body["model"],
-                    "choices": [{"index": 0, "finish_reason": "stop",
-                                 "message": {"role": "assistant", "content": content}}],
+                    "id": "chatcmpl-test",
+                    "object": "chat.completion",
+                    "created": 0,
+                    "model": body["model"],
+                    "choices": [
+                        {
+                            "index": 0,
+                            "finish_reason": "stop",
+                            "message": {"role": "assistant", "content": content},
+                        }
+                    ],
                     "usage": {"prompt_tokens": 100, "completion_tokens": 10, "total_tokens": 110},
-                }  # fmt: skip
+                }
                 data = json.dumps(reply).encode()
                 try:
                     self.send_response(200)

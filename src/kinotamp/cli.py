@@ -39,13 +39,13 @@ from kinotamp.errors import (
     ConfigError,
     DomainError,
     GuideError,
-    SceneError,
-    RobotModelError,
     KinoTampError,
     PDDLError,
     PlanError,
     PlannerCrashError,
     PlannerTimeoutError,
+    RobotModelError,
+    SceneError,
     UnsolvableError,
 )
 from kinotamp.fileio import write_text_atomic
@@ -153,7 +153,9 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     g.add_argument("domain", choices=sorted(DOMAINS), metavar="DOMAIN", help="a domain of 'kinotamp domains'")
-    g.add_argument("--n", type=_positive_int, required=True, help="the instance's size (blocks, foods to cook, boxes)")
+    g.add_argument(
+        "--n", type=_positive_int, required=True, help="the instance's size (blocks, foods to cook, boxes)"
+    )
     g.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
     g.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     g.set_defaults(func=_cmd_generate)
@@ -169,7 +171,13 @@ def build_parser() -> argparse.ArgumentParser:
     gr.add_argument("domain_file", type=Path, metavar="DOMAIN_FILE")
     gr.add_argument("problem_file", type=Path, metavar="PROBLEM_FILE")
     gr.add_argument("-k", type=_positive_int, default=30, help="number of plans (default 30)")
-    gr.add_argument("--timeout", type=_positive_float, default=60.0, metavar="S", help="planner time limit in seconds (default 60)")
+    gr.add_argument(
+        "--timeout",
+        type=_positive_float,
+        default=60.0,
+        metavar="S",
+        help="planner time limit in seconds (default 60)",
+    )
     gr.add_argument("--json", type=Path, metavar="FILE", help="write the graph as JSON")
     gr.add_argument("--dot", type=Path, metavar="FILE", help="write the graph as Graphviz DOT")
     gr.set_defaults(func=_cmd_graph)
@@ -184,12 +192,23 @@ def build_parser() -> argparse.ArgumentParser:
         + EXIT_CODES_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    sc.add_argument("domain", nargs="?", choices=sorted(DOMAINS), metavar="DOMAIN", help="a domain of 'kinotamp domains'")
+    sc.add_argument(
+        "domain", nargs="?", choices=sorted(DOMAINS), metavar="DOMAIN", help="a domain of 'kinotamp domains'"
+    )
     sc.add_argument("--n", type=_positive_int, help="the instance's size")
     sc.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
-    sc.add_argument("--scene", type=Path, metavar="FILE", help="a scene.json to render instead of a generated one")
-    sc.add_argument("--problem", type=Path, metavar="FILE", help="the problem the scene belongs to (with --scene)")
-    sc.add_argument("--domain-file", type=Path, metavar="FILE", help="its domain (default: the shipped one named by the scene)")
+    sc.add_argument(
+        "--scene", type=Path, metavar="FILE", help="a scene.json to render instead of a generated one"
+    )
+    sc.add_argument(
+        "--problem", type=Path, metavar="FILE", help="the problem the scene belongs to (with --scene)"
+    )
+    sc.add_argument(
+        "--domain-file",
+        type=Path,
+        metavar="FILE",
+        help="its domain (default: the shipped one named by the scene)",
+    )
     sc.add_argument("--width", type=_positive_int, default=320)
     sc.add_argument("--height", type=_positive_int, default=240)
     sc.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
@@ -208,36 +227,70 @@ def build_parser() -> argparse.ArgumentParser:
         + EXIT_CODES_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    so.add_argument("domain", nargs="?", choices=sorted(DOMAINS), metavar="DOMAIN", help="a domain of 'kinotamp domains'")
+    so.add_argument(
+        "domain", nargs="?", choices=sorted(DOMAINS), metavar="DOMAIN", help="a domain of 'kinotamp domains'"
+    )
     so.add_argument("--n", type=_positive_int, help="the instance's size (default: the domain's default_n)")
     so.add_argument("--seed", type=_seed, default=0, help="instance and planner seed (default 0)")
-    so.add_argument("--domain-dir", type=Path, metavar="DIR",
-                    help="your own domain folder: domain.pddl and binding.toml (with --problem-file, or alone for "
-                         "its generator's default instance)")  # fmt: skip
-    so.add_argument("--domain-file", type=Path, metavar="FILE", help="your own PDDL domain (with --problem-file)")
+    so.add_argument(
+        "--domain-dir",
+        type=Path,
+        metavar="DIR",
+        help="your own domain folder: domain.pddl and binding.toml (with --problem-file, or alone for "
+        "its generator's default instance)",
+    )
+    so.add_argument(
+        "--domain-file", type=Path, metavar="FILE", help="your own PDDL domain (with --problem-file)"
+    )
     so.add_argument("--problem-file", type=Path, metavar="FILE", help="your own problem")
-    so.add_argument("--scene", type=Path, metavar="FILE", help="its scene.json (default: laid out from the problem)")
-    so.add_argument("--guide", choices=guide_names(),
-                    help="successor/backtrack guide: heuristic (default), bfs, vlm, or an installed one")  # fmt: skip
+    so.add_argument(
+        "--scene", type=Path, metavar="FILE", help="its scene.json (default: laid out from the problem)"
+    )
+    so.add_argument(
+        "--guide",
+        choices=guide_names(),
+        help="successor/backtrack guide: heuristic (default), bfs, vlm, or an installed one",
+    )
     so.add_argument("--timeout", type=_positive_float, metavar="S", help="search time limit (default 600)")
-    so.add_argument("--workers", type=_nonneg_int, metavar="N", help="refinement processes (default: one per core; 1: none)")
+    so.add_argument(
+        "--workers",
+        type=_nonneg_int,
+        metavar="N",
+        help="refinement processes (default: one per core; 1: none)",
+    )
     so.add_argument("-k", type=_positive_int, help="top-k plans (default 30)")
-    so.add_argument("--retries", type=_nonneg_int, metavar="K", help="retries at a node before backtracking (default 5)")
-    so.add_argument("--expansion", choices=("auto", "all", "lazy"),
-                    help="refine every candidate action of a node (all, as the paper) or the nearest-to-goal "
-                         "ones first (lazy); default auto: lazy with the heuristic guide, all otherwise")  # fmt: skip
-    so.add_argument("--config", type=Path, metavar="FILE", help="a TOML planner configuration (options override it)")
-    so.add_argument("--vlm-base-url", metavar="URL", help="OpenAI-compatible endpoint (or $KINOTAMP_VLM_BASE_URL)")
+    so.add_argument(
+        "--retries", type=_nonneg_int, metavar="K", help="retries at a node before backtracking (default 5)"
+    )
+    so.add_argument(
+        "--expansion",
+        choices=("auto", "all", "lazy"),
+        help="refine every candidate action of a node (all, as the paper) or the nearest-to-goal "
+        "ones first (lazy); default auto: lazy with the heuristic guide, all otherwise",
+    )
+    so.add_argument(
+        "--config", type=Path, metavar="FILE", help="a TOML planner configuration (options override it)"
+    )
+    so.add_argument(
+        "--vlm-base-url", metavar="URL", help="OpenAI-compatible endpoint (or $KINOTAMP_VLM_BASE_URL)"
+    )
     so.add_argument("--vlm-model", metavar="NAME", help="model name (or $KINOTAMP_VLM_MODEL)")
     so.add_argument("--vlm-cache", type=Path, metavar="DIR", help="cache model requests and answers here")
     so.add_argument("--vlm-replay", action="store_true", help="answer only from the cache")
     so.add_argument("--out", type=Path, metavar="DIR", help="output folder (default out/solve-DOMAIN-nN-sS)")
     so.add_argument("--quiet", action="store_true", help="no progress lines")
     so.add_argument("--report", action="store_true", help="also write DIR/report.html and DIR/plan.mp4")
-    so.add_argument("--rerun", action="store_true", help="also write DIR/run.rrd, a Rerun recording (open with 'rerun DIR/run.rrd')")
-    so.add_argument("--no-replay", action="store_true",
-                    help="skip the replay of the plan in a fresh world (by default a solved plan is replayed and "
-                         "only counts when the replay passes)")  # fmt: skip
+    so.add_argument(
+        "--rerun",
+        action="store_true",
+        help="also write DIR/run.rrd, a Rerun recording (open with 'rerun DIR/run.rrd')",
+    )
+    so.add_argument(
+        "--no-replay",
+        action="store_true",
+        help="skip the replay of the plan in a fresh world (by default a solved plan is replayed and "
+        "only counts when the replay passes)",
+    )
     so.set_defaults(func=_cmd_solve)
 
     dm = sub.add_parser(
@@ -262,7 +315,9 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     rr_.add_argument("run", type=Path, metavar="DIR", help="the --out folder of kinotamp solve")
-    rr_.add_argument("--no-views", action="store_true", help="leave out the nodes' camera views (a smaller file)")
+    rr_.add_argument(
+        "--no-views", action="store_true", help="leave out the nodes' camera views (a smaller file)"
+    )
     rr_.set_defaults(func=_cmd_rerun)
 
     rl = sub.add_parser(
@@ -280,9 +335,14 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     rl.add_argument("run", type=Path, metavar="DIR", help="the --out folder of kinotamp solve")
-    rl.add_argument("--perturb", metavar="SPEC", nargs="?", const="friction=0.2,mass=0.3,pose=0.002",
-                    help="relative friction and mass spreads and the start-position shift in metres "
-                         "(default when given alone: friction=0.2,mass=0.3,pose=0.002)")  # fmt: skip
+    rl.add_argument(
+        "--perturb",
+        metavar="SPEC",
+        nargs="?",
+        const="friction=0.2,mass=0.3,pose=0.002",
+        help="relative friction and mass spreads and the start-position shift in metres "
+        "(default when given alone: friction=0.2,mass=0.3,pose=0.002)",
+    )
     rl.add_argument("--trials", type=_positive_int, default=20, help="perturbed replays (default 20)")
     rl.add_argument("--seed", type=_seed, default=0, help="seed of the perturbations (default 0)")
     rl.add_argument("--json", type=Path, metavar="FILE", help="write the verdict as JSON")
@@ -304,39 +364,89 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     be.add_argument("words", nargs="*", metavar="report CSV", help="'report' and a results.csv to report on")
-    be.add_argument("--domain", nargs="+", choices=[*sorted(DOMAINS), "all", "both"], default=["all"], metavar="DOMAIN",
-                    help="domains of 'kinotamp domains' (default all: with --set paper the domains with trials "
-                         "in the instances folder, with --set generated every domain with a generator)")
-    be.add_argument("--n", type=_positive_int, nargs="+", default=[3, 4, 5, 6], help="sizes (default 3 4 5 6)")
+    be.add_argument(
+        "--domain",
+        nargs="+",
+        choices=[*sorted(DOMAINS), "all", "both"],
+        default=["all"],
+        metavar="DOMAIN",
+        help="domains of 'kinotamp domains' (default all: with --set paper the domains with trials "
+        "in the instances folder, with --set generated every domain with a generator)",
+    )
+    be.add_argument(
+        "--n", type=_positive_int, nargs="+", default=[3, 4, 5, 6], help="sizes (default 3 4 5 6)"
+    )
     be.add_argument("--instances", type=_positive_int, default=10, help="instances per n (default 10)")
-    be.add_argument("--set", dest="instance_set", choices=("paper", "generated"), default="paper",
-                    help="the paper's own trials (default) or seeded fresh instances")  # fmt: skip
-    be.add_argument("--seed-start", type=_seed, default=0, metavar="S",
-                    help="with --set generated: instance seeds S..S+instances-1 (default 0)")  # fmt: skip
-    be.add_argument("--instances-dir", type=Path, metavar="DIR", help="where the paper's converted trials are")
-    be.add_argument("--extra-distractors", type=_nonneg_int, default=0, metavar="K",
-                    help="with --set generated: K more distractors, for a domain with a clutter hook")  # fmt: skip
-    be.add_argument("--methods", default="ours,ours-bfs,sequencing-first",
-                    help="comma-separated: ours, ours-bfs, ours-vlm, sequencing-first, llm3")  # fmt: skip
-    be.add_argument("--timeout", type=_positive_float, default=600.0, metavar="S", help="per run (default 600)")
-    be.add_argument("--jobs", type=_positive_int,
-                    help="runs in parallel (default: one per core; with --executor ray --address: the "
-                         "cluster's CPUs)")
-    be.add_argument("--executor", choices=("local", "ray"), default="local",
-                    help="local: processes on this machine (default); ray: Ray tasks, one worker process "
-                         "each, on a local Ray runtime or the cluster at --address "
-                         "(needs pip install -e '.[ray]')")
-    be.add_argument("--address", metavar="ADDR",
-                    help="with --executor ray: a running cluster's head, HOST:PORT (of 'ray start --head'), "
-                         "ray://HOST:PORT or auto (default: start a local Ray runtime for the sweep)")
-    be.add_argument("--robustness", type=_nonneg_int, default=0, metavar="N",
-                    help="replay every solved plan N more times under random perturbations and record the "
-                         "fraction that reach the goal (default 0: none)")  # fmt: skip
-    be.add_argument("--perturb", default="friction=0.2,mass=0.3,pose=0.002", metavar="SPEC",
-                    help="the perturbations of --robustness (default friction=0.2,mass=0.3,pose=0.002)")
+    be.add_argument(
+        "--set",
+        dest="instance_set",
+        choices=("paper", "generated"),
+        default="paper",
+        help="the paper's own trials (default) or seeded fresh instances",
+    )
+    be.add_argument(
+        "--seed-start",
+        type=_seed,
+        default=0,
+        metavar="S",
+        help="with --set generated: instance seeds S..S+instances-1 (default 0)",
+    )
+    be.add_argument(
+        "--instances-dir", type=Path, metavar="DIR", help="where the paper's converted trials are"
+    )
+    be.add_argument(
+        "--extra-distractors",
+        type=_nonneg_int,
+        default=0,
+        metavar="K",
+        help="with --set generated: K more distractors, for a domain with a clutter hook",
+    )
+    be.add_argument(
+        "--methods",
+        default="ours,ours-bfs,sequencing-first",
+        help="comma-separated: ours, ours-bfs, ours-vlm, sequencing-first, llm3",
+    )
+    be.add_argument(
+        "--timeout", type=_positive_float, default=600.0, metavar="S", help="per run (default 600)"
+    )
+    be.add_argument(
+        "--jobs",
+        type=_positive_int,
+        help="runs in parallel (default: one per core; with --executor ray --address: the cluster's CPUs)",
+    )
+    be.add_argument(
+        "--executor",
+        choices=("local", "ray"),
+        default="local",
+        help="local: processes on this machine (default); ray: Ray tasks, one worker process "
+        "each, on a local Ray runtime or the cluster at --address "
+        "(needs pip install -e '.[ray]')",
+    )
+    be.add_argument(
+        "--address",
+        metavar="ADDR",
+        help="with --executor ray: a running cluster's head, HOST:PORT (of 'ray start --head'), "
+        "ray://HOST:PORT or auto (default: start a local Ray runtime for the sweep)",
+    )
+    be.add_argument(
+        "--robustness",
+        type=_nonneg_int,
+        default=0,
+        metavar="N",
+        help="replay every solved plan N more times under random perturbations and record the "
+        "fraction that reach the goal (default 0: none)",
+    )
+    be.add_argument(
+        "--perturb",
+        default="friction=0.2,mass=0.3,pose=0.002",
+        metavar="SPEC",
+        help="the perturbations of --robustness (default friction=0.2,mass=0.3,pose=0.002)",
+    )
     be.add_argument("--vlm-base-url", metavar="URL")
     be.add_argument("--vlm-model", metavar="NAME")
-    be.add_argument("--paper", type=Path, metavar="CSV", help="the paper's table1.csv (default: beside the instances)")
+    be.add_argument(
+        "--paper", type=Path, metavar="CSV", help="the paper's table1.csv (default: beside the instances)"
+    )
     be.add_argument("--out", type=Path, default=Path("out/bench"), metavar="DIR")
     be.set_defaults(func=_cmd_bench)
 
@@ -372,7 +482,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rv.add_argument("run", type=Path, metavar="DIR", help="the --out folder of kinotamp solve")
     rv.add_argument("--camera", default="front", help="front, top, left or right (default front)")
-    rv.add_argument("--fps", type=_positive_float, default=25.0, help="frames per second of robot time (default 25)")
+    rv.add_argument(
+        "--fps", type=_positive_float, default=25.0, help="frames per second of robot time (default 25)"
+    )
     rv.set_defaults(func=_cmd_render_plan)
     return parser
 
@@ -419,7 +531,9 @@ def _cmd_graph(args: argparse.Namespace) -> int:
     shortest = min(len(p) for p in graph.plans)
     note = " (time limit reached, partial)" if result.topk.status.value == "timeout" else ""
     print(f"problem     {task.name} ({len(task.actions)} ground actions)")
-    print(f"plans       {len(graph.plans)} of k={args.k}{note}, lengths {shortest}..{max(len(p) for p in graph.plans)}")
+    print(
+        f"plans       {len(graph.plans)} of k={args.k}{note}, lengths {shortest}..{max(len(p) for p in graph.plans)}"
+    )
     print(f"nodes       {len(graph)}")
     print(f"edges       {len(graph.edges)}")
     print(f"goal nodes  {len(graph.goal_nodes)}")
@@ -478,7 +592,9 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     _write_text(args.out / "domain.pddl", domain_text)
     _write_text(args.out / "problem.pddl", problem_text)
     _write_text(args.out / "scene.json", scene.to_json())
-    print(f"scene       {scene.domain or 'custom'}: {len(scene.objects)} objects, {len(scene.fixtures)} fixtures, robot {scene.robot}")
+    print(
+        f"scene       {scene.domain or 'custom'}: {len(scene.objects)} objects, {len(scene.fixtures)} fixtures, robot {scene.robot}"
+    )
     print(f"wrote       {args.out / 'scene.json'}, {args.out / 'views.png'} and {args.out / 'views'}/")
     return ExitCode.OK
 
@@ -490,8 +606,14 @@ def _solve_config(args: argparse.Namespace):
 
     cfg = PlannerConfig.from_toml(args.config) if args.config else PlannerConfig()
     over = {"seed": args.seed}
-    for opt, field in (("guide", "guide"), ("timeout", "timeout"), ("workers", "workers"), ("k", "k"), ("retries", "retries"),
-                       ("expansion", "expansion")):
+    for opt, field in (
+        ("guide", "guide"),
+        ("timeout", "timeout"),
+        ("workers", "workers"),
+        ("k", "k"),
+        ("retries", "retries"),
+        ("expansion", "expansion"),
+    ):
         if getattr(args, opt) is not None:
             over[field] = getattr(args, opt)
     vlm = {}
@@ -535,7 +657,9 @@ class _StopOnSignals:
 
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
-                if signal.getsignal(sig) is not signal.SIG_IGN:  # e.g. SIGINT of a background job stays ignored
+                if (
+                    signal.getsignal(sig) is not signal.SIG_IGN
+                ):  # e.g. SIGINT of a background job stays ignored
                     self._old[sig] = signal.signal(sig, self._handler)
         return self
 
@@ -576,12 +700,10 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     import json
 
     from kinotamp.domains import get_domain
-    from kinotamp.domains.registry import build_scene_for
+    from kinotamp.domains.registry import build_scene_for, load_domain_dir, register
     from kinotamp.runfolder import RunFolder, manifest
     from kinotamp.search.planner import solve
     from kinotamp.world.render import VIEWS, Renderer, composite, save_png
-
-    from kinotamp.domains.registry import load_domain_dir, register
 
     folder_spec = None
     if args.domain_dir is not None:
@@ -597,8 +719,10 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     if own and (args.domain_file is None or args.problem_file is None):
         raise _BadOutput("--domain-file (or --domain-dir) and --problem-file go together")
     if not own and args.domain is None and folder_spec is None:
-        raise _BadOutput("give a DOMAIN (see 'kinotamp domains'), --domain-dir DIR [--problem-file FILE], "
-                         "or --domain-file FILE --problem-file FILE")  # fmt: skip
+        raise _BadOutput(
+            "give a DOMAIN (see 'kinotamp domains'), --domain-dir DIR [--problem-file FILE], "
+            "or --domain-file FILE --problem-file FILE"
+        )
     if not own and args.scene is not None:
         raise _BadOutput("--scene goes with --problem-file")
     config = _solve_config(args)
@@ -629,16 +753,24 @@ def _cmd_solve(args: argparse.Namespace) -> int:
                 dom, prob = spec.write(n, args.seed, tmp)
                 scene = build_scene_for(spec, inst)
             info = {"out": str(folder.path), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-            folder.write_text("manifest.json", json.dumps(
-                manifest(getattr(args, "argv", sys.argv), _config_dict(config), config.seed, info), indent=1))
+            folder.write_text(
+                "manifest.json",
+                json.dumps(
+                    manifest(getattr(args, "argv", sys.argv), _config_dict(config), config.seed, info),
+                    indent=1,
+                ),
+            )
             start = time.perf_counter()
 
             def progress(p) -> None:
                 if not args.quiet:
                     dist = "?" if p.distance is None else p.distance
-                    print(f"[{p.elapsed:6.1f} s] nodes {p.nodes:4d}  depth {p.depth:3d}  to goal {dist:>3}  "
-                          f"backtracks {p.backtracks:3d}  {p.message}", file=sys.stderr,
-                          flush=True)  # fmt: skip
+                    print(
+                        f"[{p.elapsed:6.1f} s] nodes {p.nodes:4d}  depth {p.depth:3d}  to goal {dist:>3}  "
+                        f"backtracks {p.backtracks:3d}  {p.message}",
+                        file=sys.stderr,
+                        flush=True,
+                    )
 
             def checkpoint(tree, stats) -> None:
                 doc = {"status": "running", **stats.to_dict()}
@@ -648,8 +780,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
                 sol = solve(dom, prob, scene=scene, config=config, progress=progress, checkpoint=checkpoint)
             except KeyboardInterrupt:
                 folder.discard()  # stopped before the search began: the folder keeps what it held
-                print(f"kinotamp: stopped by {stop.name} before the search began; nothing written to "
-                      f"{folder.path}", file=sys.stderr)  # fmt: skip
+                print(
+                    f"kinotamp: stopped by {stop.name} before the search began; nothing written to "
+                    f"{folder.path}",
+                    file=sys.stderr,
+                )
                 return stop.exit_code
             seconds = time.perf_counter() - start
             interrupted = sol.status.value == "interrupted"
@@ -669,8 +804,13 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             if not sol.solved:
                 from kinotamp.search.explain import explain
 
-                why = explain(sol.tree.to_dict(), json.loads(sol.graph.to_json()), stats_doc, sol.scene.to_dict(),
-                              sol.status.value)  # fmt: skip
+                why = explain(
+                    sol.tree.to_dict(),
+                    json.loads(sol.graph.to_json()),
+                    stats_doc,
+                    sol.scene.to_dict(),
+                    sol.status.value,
+                )
                 stats_doc["why"] = why
             folder.write_text("stats.json", json.dumps(stats_doc, indent=1))
             folder.write_text("domain.pddl", Path(dom).read_text(encoding="utf-8"))
@@ -685,15 +825,21 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             print(f"status      {sol.status.value}" + missing)
             robot_s = sum(s.refinement.sim_seconds for s in sol.steps)
             print(f"plan        {len(sol.steps)} actions, {robot_s:.1f} s of robot motion")
-            print(f"search      {st.nodes} nodes, {st.refinements} refinements ({st.feasible_refinements} "
-                  f"feasible), {st.retries} retries, {st.backtracks} backtracks")  # fmt: skip
+            print(
+                f"search      {st.nodes} nodes, {st.refinements} refinements ({st.feasible_refinements} "
+                f"feasible), {st.retries} retries, {st.backtracks} backtracks"
+            )
             if st.replans or st.graph_extensions:
-                print(f"symbolic    {st.plans} plans from the start, {st.replans} replanning calls, "
-                      f"{len(st.graph_extensions)} graph extensions ({st.graph_nodes} states)")  # fmt: skip
+                print(
+                    f"symbolic    {st.plans} plans from the start, {st.replans} replanning calls, "
+                    f"{len(st.graph_extensions)} graph extensions ({st.graph_nodes} states)"
+                )
             bad = ", ".join(f"{k} {v}" for k, v in st.violations.items() if v) or "none"
             print(f"violations  {bad}")
-            print(f"seconds     {seconds:.1f} (simulation {st.stages['simulation']:.1f}, motion planning "
-                  f"{st.stages['motion_planning']:.1f}, symbolic {st.stages['symbolic']:.1f})")  # fmt: skip
+            print(
+                f"seconds     {seconds:.1f} (simulation {st.stages['simulation']:.1f}, motion planning "
+                f"{st.stages['motion_planning']:.1f}, symbolic {st.stages['symbolic']:.1f})"
+            )
             if why is not None:
                 from kinotamp.search.explain import explanation_lines
 
@@ -704,8 +850,10 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             if interrupted:
                 folder.commit()
                 print(wrote)
-                print(f"kinotamp: stopped by {stop.name}; the search so far is in {folder.path}",
-                      file=sys.stderr)  # fmt: skip
+                print(
+                    f"kinotamp: stopped by {stop.name}; the search so far is in {folder.path}",
+                    file=sys.stderr,
+                )
                 return stop.exit_code
             replayed = None
             frames = poses = None
@@ -730,19 +878,25 @@ def _cmd_solve(args: argparse.Namespace) -> int:
                     for o in observers:
                         o(world, t)
 
-                replayed = replay(files.scene, files.task, files.solution, on_step=on_step if observers else None)
+                replayed = replay(
+                    files.scene, files.task, files.solution, on_step=on_step if observers else None
+                )
                 if not replayed.ok:  # the video and the recording go on past a violation: their own replay
                     frames = poses = None
                 folder.write_text("replay.json", json.dumps(replayed.to_dict(), indent=1))
                 v = replayed.violation
-                print(f"replay      {'ok' if replayed.ok else 'FAILED'}: {len(replayed.actions)} actions, "
-                      f"{replayed.sim_seconds:.1f} s of robot time in a fresh world"
-                      + ("" if v is None else f"; {v}"))  # fmt: skip
+                print(
+                    f"replay      {'ok' if replayed.ok else 'FAILED'}: {len(replayed.actions)} actions, "
+                    f"{replayed.sim_seconds:.1f} s of robot time in a fresh world"
+                    + ("" if v is None else f"; {v}")
+                )
             made = _make_report(folder.staging, args.quiet, frames) if args.report else []
             if args.rerun:
                 from kinotamp.viz.recording import write_recording
 
-                made.append(write_recording(folder.staging, recorder=poses, result=replayed if poses else None))
+                made.append(
+                    write_recording(folder.staging, recorder=poses, result=replayed if poses else None)
+                )
             folder.commit()
         print(wrote + ", final.png" + (", replay.json" if replayed is not None else ""))
         if made:
@@ -774,22 +928,34 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     res = replay(files.scene, files.task, files.solution)
     for a in res.actions:
         mark = "ok" if a.ok else "FAILED"
-        print(f"{a.index + 1:3d}  {a.action:<32s} {mark:6s} {a.sim_seconds:5.2f} s" + ("" if a.ok else f"  {a.violation}"))
+        print(
+            f"{a.index + 1:3d}  {a.action:<32s} {mark:6s} {a.sim_seconds:5.2f} s"
+            + ("" if a.ok else f"  {a.violation}")
+        )
     if res.completed:
         print(f"settle      {'ok' if res.settle is None else res.settle}")
         print(f"goal        {'holds' if not res.goal_missing else 'missing ' + ' '.join(res.goal_missing)}")
     verdict = "PASSED" if res.ok else "FAILED"
-    print(f"verdict     {verdict}: {len(res.actions)} of {len(files.solution['actions'])} actions, "
-          f"{res.sim_seconds:.1f} s of robot time")  # fmt: skip
+    print(
+        f"verdict     {verdict}: {len(res.actions)} of {len(files.solution['actions'])} actions, "
+        f"{res.sim_seconds:.1f} s of robot time"
+    )
     doc = {"replay": res.to_dict()}
     if perturb is not None:
+
         def progress(k: int, r) -> None:
-            print(f"perturbed   {k}/{args.trials} {'goal' if r.goal_reached else 'missed'}", file=sys.stderr, flush=True)
+            print(
+                f"perturbed   {k}/{args.trials} {'goal' if r.goal_reached else 'missed'}",
+                file=sys.stderr,
+                flush=True,
+            )
 
         rob = robustness(files.scene, files.task, files.solution, perturb, args.trials, args.seed, progress)
         causes = ", ".join(f"{k} {v}" for k, v in sorted(rob.failures.items())) or "none"
-        print(f"robustness  {rob.goal_reached}/{rob.trials} reach the goal ({rob.fraction:.0%}) under {perturb}, "
-              f"seed {args.seed}; {rob.clean} with no violation; first violations: {causes}")  # fmt: skip
+        print(
+            f"robustness  {rob.goal_reached}/{rob.trials} reach the goal ({rob.fraction:.0%}) under {perturb}, "
+            f"seed {args.seed}; {rob.clean} with no violation; first violations: {causes}"
+        )
         doc["robustness"] = rob.to_dict()
     if args.json:
         _write_text(args.json, json.dumps(doc, indent=1))
@@ -833,8 +999,10 @@ def _bench_domains(args: argparse.Namespace) -> list[str]:
 def _cmd_domains(args: argparse.Namespace) -> int:
     from kinotamp.domains import catalogue
 
-    rows = [(n, s.robot, s.summary + ("" if s.origin == "shipped" else f" [{s.origin}]"))
-            for n, s in sorted(catalogue().items())]  # fmt: skip
+    rows = [
+        (n, s.robot, s.summary + ("" if s.origin == "shipped" else f" [{s.origin}]"))
+        for n, s in sorted(catalogue().items())
+    ]
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows)
     for name, robot, summary in rows:
@@ -889,8 +1057,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             rng_ = DOMAINS[d].binding.n_range if d in DOMAINS else None
             if rng_ is not None and any(x in args.domain for x in ("all", "both")):
                 ns = [n for n in ns if rng_[0] <= n <= rng_[1]]  # 'all': each domain at the sizes it has
-            instances += generated_instances(d, ns, args.instances, args.out / "instances", args.extra_distractors,
-                                             args.seed_start)  # fmt: skip
+            instances += generated_instances(
+                d, ns, args.instances, args.out / "instances", args.extra_distractors, args.seed_start
+            )
     from kinotamp.replay import Perturbation
 
     Perturbation.parse(args.perturb)  # refused here, before any run, if malformed
@@ -910,14 +1079,20 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
         executor = LocalExecutor(args.jobs or os.cpu_count() or 1)
         where = "local processes"
-    print(f"benchmark   {len(specs)} runs ({len(instances)} instances x {len(methods)} methods), "
-          f"{executor.slots} at a time on {where}, timeout {args.timeout:g} s -> {csv_path}",
-          file=sys.stderr)  # fmt: skip
+    print(
+        f"benchmark   {len(specs)} runs ({len(instances)} instances x {len(methods)} methods), "
+        f"{executor.slots} at a time on {where}, timeout {args.timeout:g} s -> {csv_path}",
+        file=sys.stderr,
+    )
 
     def progress(done: int, total: int, eta: float, spec, row) -> None:
         bar = "#" * int(30 * done / total) + "." * (30 - int(30 * done / total))
-        print(f"[{bar}] {done}/{total} ETA {eta / 60:5.1f} min  {spec.instance.name} {spec.method}: "
-              f"{row.get('status')} {float(row.get('planning_time_s', 0)):.1f} s", file=sys.stderr, flush=True)  # fmt: skip
+        print(
+            f"[{bar}] {done}/{total} ETA {eta / 60:5.1f} min  {spec.instance.name} {spec.method}: "
+            f"{row.get('status')} {float(row.get('planning_time_s', 0)):.1f} s",
+            file=sys.stderr,
+            flush=True,
+        )
 
     t1 = time.perf_counter()
     try:
@@ -930,8 +1105,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     table, png = _bench_report(csv_path, args.out, paper_csv)
     print(table.read_text(), end="")
     print(f"runs        {ran} run now, {skipped} already in {csv_path}")
-    print(f"wall        {wall:.1f} s on {where}: {t2 - t1:.1f} s running trials, "
-          f"{wall - (t2 - t1):.1f} s starting and stopping the executor")  # fmt: skip
+    print(
+        f"wall        {wall:.1f} s on {where}: {t2 - t1:.1f} s running trials, "
+        f"{wall - (t2 - t1):.1f} s starting and stopping the executor"
+    )
     print(f"wrote       {csv_path}, {table}, {png} and {args.out / 'runs'}/")
     return ExitCode.OK
 
@@ -985,8 +1162,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     args.argv = ["kinotamp", *argv] if argv is not None else list(sys.argv)
     try:
         return int(args.func(args))
-    except (PDDLError, DomainError, PlanError, SceneError, RobotModelError, ConfigError, GuideError, _BadOutput,
-            ReplayError) as exc:  # fmt: skip
+    except (
+        PDDLError,
+        DomainError,
+        PlanError,
+        SceneError,
+        RobotModelError,
+        ConfigError,
+        GuideError,
+        _BadOutput,
+        ReplayError,
+    ) as exc:
         print(f"kinotamp: error: {exc}", file=sys.stderr)
         return ExitCode.BAD_INPUT
     except UnsolvableError as exc:

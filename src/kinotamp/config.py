@@ -28,9 +28,17 @@ from pathlib import Path
 from kinotamp.errors import ConfigError
 
 __all__ = [
-    "ConfigError", "GUIDES", "GUIDE_ENTRY_POINTS", "guide_names", "EXPANSIONS", "OPENAI_BASE_URL", "PAPER_MODEL",
-    "MotionConfig", "VLMConfig", "PlannerConfig",
-]  # fmt: skip
+    "ConfigError",
+    "GUIDES",
+    "GUIDE_ENTRY_POINTS",
+    "guide_names",
+    "EXPANSIONS",
+    "OPENAI_BASE_URL",
+    "PAPER_MODEL",
+    "MotionConfig",
+    "VLMConfig",
+    "PlannerConfig",
+]
 
 GUIDES = ("heuristic", "bfs", "vlm")
 EXPANSIONS = ("auto", "all", "lazy")
@@ -83,8 +91,10 @@ _PLANNER_RANGES: dict[str, _Range] = {
     "timeout": _POSITIVE,
     "workers": _at_least(0, "0 (one per core) or more"),
     "seed": _at_least(0),
-    "guide": _Range(lambda v: v in guide_names(), f"one of {', '.join(GUIDES)} or an installed guide "
-                                                  f"(entry point group {GUIDE_ENTRY_POINTS})"),
+    "guide": _Range(
+        lambda v: v in guide_names(),
+        f"one of {', '.join(GUIDES)} or an installed guide (entry point group {GUIDE_ENTRY_POINTS})",
+    ),
     "expansion": _one_of(EXPANSIONS),
     "lazy_batch": _at_least(0, "0 (a whole distance level) or more"),
     "replans": _at_least(0, "0 (never replan) or more"),

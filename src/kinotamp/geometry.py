@@ -94,4 +94,7 @@ class Pose:
         return Pose(self.pos + np.asarray(offset, float), self.rot)
 
     def to_dict(self) -> dict:
-        return {"pos": [round(float(v), 6) for v in self.pos], "quat": [round(float(v), 6) for v in self.quat]}
+        return {
+            "pos": [round(float(v), 6) for v in self.pos],
+            "quat": [round(float(v), 6) for v in self.quat],
+        }

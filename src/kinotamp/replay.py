@@ -36,10 +36,19 @@ from kinotamp.world.mujoco_world import World
 from kinotamp.world.scene import Scene
 
 __all__ = [
-    "ReplayError", "ActionVerdict", "ReplayResult", "Perturbation", "RobustnessResult", "RunFiles", "load_run",
-    "replay", "robustness", "segments_from_dict", "trajectory_from_dict", "SETTLE_S",
-]  # fmt: skip
-
+    "ReplayError",
+    "ActionVerdict",
+    "ReplayResult",
+    "Perturbation",
+    "RobustnessResult",
+    "RunFiles",
+    "load_run",
+    "replay",
+    "robustness",
+    "segments_from_dict",
+    "trajectory_from_dict",
+    "SETTLE_S",
+]
 
 
 class ReplayError(KinoTampError):
@@ -58,8 +67,13 @@ class ActionVerdict:
         return self.violation is None
 
     def to_dict(self) -> dict:
-        return {"index": self.index, "action": self.action, "ok": self.ok, "sim_seconds": round(self.sim_seconds, 4),
-                "violation": None if self.violation is None else self.violation.to_dict()}  # fmt: skip
+        return {
+            "index": self.index,
+            "action": self.action,
+            "ok": self.ok,
+            "sim_seconds": round(self.sim_seconds, 4),
+            "violation": None if self.violation is None else self.violation.to_dict(),
+        }
 
 
 @dataclass(frozen=True, slots=True)
@@ -81,8 +95,12 @@ class ReplayResult:
         if self.settle is not None:
             return self.settle
         if self.goal_missing:
-            return Violation(ViolationKind.EXECUTION_VIOLATION, "the settled final scene lacks the goal atoms "
-                             + " ".join(self.goal_missing), (), ExecutionCause.GOAL_NOT_MET)  # fmt: skip
+            return Violation(
+                ViolationKind.EXECUTION_VIOLATION,
+                "the settled final scene lacks the goal atoms " + " ".join(self.goal_missing),
+                (),
+                ExecutionCause.GOAL_NOT_MET,
+            )
         return None
 
     @property
@@ -95,10 +113,15 @@ class ReplayResult:
 
     def to_dict(self) -> dict:
         v = self.violation
-        return {"ok": self.ok, "goal_reached": self.goal_reached, "completed": self.completed,
-                "sim_seconds": round(self.sim_seconds, 3), "goal_missing": list(self.goal_missing),
-                "violation": None if v is None else v.to_dict(),
-                "actions": [a.to_dict() for a in self.actions]}  # fmt: skip
+        return {
+            "ok": self.ok,
+            "goal_reached": self.goal_reached,
+            "completed": self.completed,
+            "sim_seconds": round(self.sim_seconds, 3),
+            "goal_missing": list(self.goal_missing),
+            "violation": None if v is None else v.to_dict(),
+            "actions": [a.to_dict() for a in self.actions],
+        }
 
 
 # -- reading a solution ---------------------------------------------------------------------------
@@ -109,7 +132,9 @@ def _field(d, key: str, where: str, kind=None):
         raise ReplayError(f"{where}: missing field '{key}'")
     v = d[key]
     if kind is not None and not isinstance(v, kind):
-        raise ReplayError(f"{where}.{key}: expected {getattr(kind, '__name__', kind)}, got {type(v).__name__}")
+        raise ReplayError(
+            f"{where}.{key}: expected {getattr(kind, '__name__', kind)}, got {type(v).__name__}"
+        )
     return v
 
 
@@ -118,7 +143,11 @@ def _array(v, where: str, cols: int | None = None) -> np.ndarray:
         a = np.asarray(v, float)
     except (TypeError, ValueError):
         raise ReplayError(f"{where}: expected a list of numbers") from None
-    if a.ndim != (1 if cols is None else 2) or (cols is not None and a.shape[1] != cols) or not np.isfinite(a).all():
+    if (
+        a.ndim != (1 if cols is None else 2)
+        or (cols is not None and a.shape[1] != cols)
+        or not np.isfinite(a).all()
+    ):
         shape = "a list of numbers" if cols is None else f"rows of {cols} numbers"
         raise ReplayError(f"{where}: expected {shape}, got shape {a.shape}")
     return a
@@ -132,7 +161,9 @@ def trajectory_from_dict(d: dict, dof: int, where: str = "trajectory") -> Trajec
     dt = float(_field(d, "dt", where, (int, float)))
     duration = float(_field(d, "duration", where, (int, float)))
     if not (dt > 0 and duration >= 0 and math.isfinite(duration)):
-        raise ReplayError(f"{where}: dt must be positive and duration non-negative, got dt={dt}, duration={duration}")
+        raise ReplayError(
+            f"{where}: dt must be positive and duration non-negative, got dt={dt}, duration={duration}"
+        )
     t = _array(_field(d, "t", where), f"{where}.t")
     q = _array(_field(d, "q", where), f"{where}.q", dof)
     qd = _array(_field(d, "qd", where), f"{where}.qd", dof)
@@ -147,8 +178,15 @@ def trajectory_from_dict(d: dict, dof: int, where: str = "trajectory") -> Trajec
     s = ((ts - t[k])[:, None] / h).clip(0.0, 1.0)
     s2, s3 = s * s, s * s * s
     q0, q1, v0, v1 = q[k], q[k + 1], qd[k], qd[k + 1]
-    qs = (2 * s3 - 3 * s2 + 1) * q0 + (s3 - 2 * s2 + s) * h * v0 + (-2 * s3 + 3 * s2) * q1 + (s3 - s2) * h * v1
-    vs = ((6 * s2 - 6 * s) * q0 + (3 * s2 - 4 * s + 1) * h * v0 + (-6 * s2 + 6 * s) * q1 + (3 * s2 - 2 * s) * h * v1) / h
+    qs = (
+        (2 * s3 - 3 * s2 + 1) * q0 + (s3 - 2 * s2 + s) * h * v0 + (-2 * s3 + 3 * s2) * q1 + (s3 - s2) * h * v1
+    )
+    vs = (
+        (6 * s2 - 6 * s) * q0
+        + (3 * s2 - 4 * s + 1) * h * v0
+        + (-6 * s2 + 6 * s) * q1
+        + (3 * s2 - 2 * s) * h * v1
+    ) / h
     wp = d.get("waypoints")
     waypoints = _array(wp, f"{where}.waypoints", dof) if wp else qs[[0, -1]]
     return Trajectory(dt, qs, vs, waypoints)
@@ -164,8 +202,14 @@ def segments_from_dict(action: dict, dof: int, where: str) -> list[Segment]:
         carrying = s.get("carrying")
         if carrying is not None and not isinstance(carrying, str):
             raise ReplayError(f"{w}.carrying: expected an object name or null")
-        out.append(Segment(label, trajectory_from_dict(_field(s, "trajectory", w, dict), dof, f"{w}.trajectory"),
-                           gripper, carrying))  # fmt: skip
+        out.append(
+            Segment(
+                label,
+                trajectory_from_dict(_field(s, "trajectory", w, dict), dof, f"{w}.trajectory"),
+                gripper,
+                carrying,
+            )
+        )
     return out
 
 
@@ -213,8 +257,10 @@ def check_solution(sol: dict, scene: Scene, task: Task, where: str = "solution.j
         raise ReplayError(f"{where}: field 'format' is '{fmt}', expected kinotamp-solution/1")
     robot = _field(sol, "robot", where, str)
     if robot != scene.robot:
-        raise ReplayError(f"{where}: field 'robot' is '{robot}' but the scene's robot is '{scene.robot}': "
-                          "the solution belongs to another scene")  # fmt: skip
+        raise ReplayError(
+            f"{where}: field 'robot' is '{robot}' but the scene's robot is '{scene.robot}': "
+            "the solution belongs to another scene"
+        )
     problem = sol.get("problem")
     if problem is not None and problem != task.name:
         raise ReplayError(f"{where}: field 'problem' is '{problem}' but problem.pddl is '{task.name}'")
@@ -228,8 +274,10 @@ def check_solution(sol: dict, scene: Scene, task: Task, where: str = "solution.j
         for s in a.get("segments") or []:
             c = s.get("carrying") if isinstance(s, dict) else None
             if c is not None and c not in names:
-                raise ReplayError(f"{w}.segments: carries '{c}', which is not an object of the scene "
-                                  f"({', '.join(sorted(names))}): the solution belongs to another scene")  # fmt: skip
+                raise ReplayError(
+                    f"{w}.segments: carries '{c}', which is not an object of the scene "
+                    f"({', '.join(sorted(names))}): the solution belongs to another scene"
+                )
 
 
 # -- replaying ------------------------------------------------------------------------------------
@@ -244,8 +292,10 @@ def _watch_and_check(binding, action: str, world: World):
         return Watch(prim.obj, pick_support=prim.support), lambda log: check_pick(world, log, prim.obj)
     if prim.kind is PrimitiveKind.PLACE:
         t = prim.target
-        return (Watch(prim.obj, place_support=t.support_geom),
-                lambda log: check_place(world, log, prim.obj, t.name))  # fmt: skip
+        return (
+            Watch(prim.obj, place_support=t.support_geom),
+            lambda log: check_place(world, log, prim.obj, t.name),
+        )
     return Watch(), lambda log: log.violation
 
 
@@ -285,10 +335,14 @@ def replay(
         if v is None:
             off = consistent(world, nxt, binding)
             if off:
-                v = Violation(ViolationKind.EXECUTION_VIOLATION,
-                              f"after '{name}' the simulated state disagrees with its symbolic effect: "
-                              f"{', '.join(off)}",
-                              (), ExecutionCause.INCONSISTENT, {"segment": segs[-1].label if segs else ""})  # fmt: skip
+                v = Violation(
+                    ViolationKind.EXECUTION_VIOLATION,
+                    f"after '{name}' the simulated state disagrees with its symbolic effect: "
+                    f"{', '.join(off)}",
+                    (),
+                    ExecutionCause.INCONSISTENT,
+                    {"segment": segs[-1].label if segs else ""},
+                )
         verdicts.append(ActionVerdict(i, name, v, log.sim_seconds))
         t_robot += log.sim_seconds
         state = nxt
@@ -298,7 +352,9 @@ def replay(
     settled = None
     missing: tuple[str, ...] = ()
     if completed:
-        settled, log = settle(world, SETTLE_S, on_period=clock.tick if on_step else None, stop=stop_at_violation)
+        settled, log = settle(
+            world, SETTLE_S, on_period=clock.tick if on_step else None, stop=stop_at_violation
+        )
         t_robot += log.sim_seconds
         missing = tuple(goal_missing(task, binding, world, world.snapshot(), state))
     return ReplayResult(tuple(verdicts), settled, missing, completed, t_robot)
@@ -342,7 +398,9 @@ class Perturbation:
             key, eq, value = part.partition("=")
             key = key.strip()
             if not eq or key not in names:
-                raise ReplayError(f"--perturb: '{part}' is not KEY=VALUE with KEY one of {', '.join(sorted(names))}")
+                raise ReplayError(
+                    f"--perturb: '{part}' is not KEY=VALUE with KEY one of {', '.join(sorted(names))}"
+                )
             try:
                 kw[key] = float(value)
             except ValueError:
@@ -357,21 +415,37 @@ class Perturbation:
         shift that would make two objects overlap is drawn again, up to 20 times, then halved)."""
         from kinotamp.errors import SceneError
 
-        scale = [(float(rng.uniform(1 - self.friction, 1 + self.friction)), float(rng.uniform(1 - self.mass, 1 + self.mass)))
-                 for _ in scene.objects]  # fmt: skip
+        scale = [
+            (
+                float(rng.uniform(1 - self.friction, 1 + self.friction)),
+                float(rng.uniform(1 - self.mass, 1 + self.mass)),
+            )
+            for _ in scene.objects
+        ]
         pose = self.pose
         for attempt in range(40):
             shifts = rng.uniform(-pose, pose, (len(scene.objects), 2))
-            objs = tuple(dataclasses.replace(o, friction=o.friction * f, mass=o.mass * m,
-                                             pos=(o.pos[0] + float(dx), o.pos[1] + float(dy), o.pos[2]))
-                         for o, (f, m), (dx, dy) in zip(scene.objects, scale, shifts))  # fmt: skip
+            objs = tuple(
+                dataclasses.replace(
+                    o,
+                    friction=o.friction * f,
+                    mass=o.mass * m,
+                    pos=(o.pos[0] + float(dx), o.pos[1] + float(dy), o.pos[2]),
+                )
+                for o, (f, m), (dx, dy) in zip(scene.objects, scale, shifts)
+            )
             try:
                 return dataclasses.replace(scene, objects=objs)
             except SceneError:
                 if attempt == 19:
                     pose /= 2
-        return dataclasses.replace(scene, objects=tuple(dataclasses.replace(o, friction=o.friction * f, mass=o.mass * m)
-                                                         for o, (f, m) in zip(scene.objects, scale)))  # fmt: skip
+        return dataclasses.replace(
+            scene,
+            objects=tuple(
+                dataclasses.replace(o, friction=o.friction * f, mass=o.mass * m)
+                for o, (f, m) in zip(scene.objects, scale)
+            ),
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -388,13 +462,26 @@ class RobustnessResult:
         return self.goal_reached / self.trials if self.trials else 0.0
 
     def to_dict(self) -> dict:
-        return {"perturbation": str(self.perturbation), "trials": self.trials, "seed": self.seed,
-                "goal_reached": self.goal_reached, "fraction": round(self.fraction, 4), "clean": self.clean,
-                "failures": dict(self.failures)}  # fmt: skip
+        return {
+            "perturbation": str(self.perturbation),
+            "trials": self.trials,
+            "seed": self.seed,
+            "goal_reached": self.goal_reached,
+            "fraction": round(self.fraction, 4),
+            "clean": self.clean,
+            "failures": dict(self.failures),
+        }
 
 
-def robustness(scene: Scene, task: Task, solution: dict, perturbation: Perturbation, trials: int, seed: int = 0,
-               progress: Callable[[int, ReplayResult], None] | None = None) -> RobustnessResult:  # fmt: skip
+def robustness(
+    scene: Scene,
+    task: Task,
+    solution: dict,
+    perturbation: Perturbation,
+    trials: int,
+    seed: int = 0,
+    progress: Callable[[int, ReplayResult], None] | None = None,
+) -> RobustnessResult:
     """Replay ``solution`` ``trials`` times, each in a scene perturbed with its own seed (the
     replay goes on past violations, so the goal decides); the fraction that reach the goal."""
     reached = clean = 0

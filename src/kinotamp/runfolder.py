@@ -31,11 +31,26 @@ __all__ = ["RunFolder", "RunFolderError", "RUN_FILES", "manifest", "source_commi
 
 # What ``kinotamp solve`` (and its --report) writes, and what the other commands that write a run
 # folder's inputs write: a folder holding only these names is taken for an earlier run.
-RUN_FILES = frozenset({
-    "solution.json", "tree.json", "stats.json", "graph.json", "manifest.json", "replay.json", "scene.json",
-    "domain.pddl", "problem.pddl", "final.png", "final", "views.png", "views", "report.html", "plan.mp4",
-    "plan.gif",
-})  # fmt: skip
+RUN_FILES = frozenset(
+    {
+        "solution.json",
+        "tree.json",
+        "stats.json",
+        "graph.json",
+        "manifest.json",
+        "replay.json",
+        "scene.json",
+        "domain.pddl",
+        "problem.pddl",
+        "final.png",
+        "final",
+        "views.png",
+        "views",
+        "report.html",
+        "plan.mp4",
+        "plan.gif",
+    }
+)
 # Any one of these marks a folder as a run of kinotamp solve: all of its files are that run's.
 RUN_MARKERS = ("manifest.json", "stats.json", "tree.json", "solution.json")
 
@@ -210,12 +225,17 @@ def source_commit(where: str | Path | None = None, timeout: float = 2.0) -> dict
     where = Path(where) if where is not None else Path(__file__).resolve().parent
     unknown = {"commit": "unknown", "dirty": None}
     try:
-        head = subprocess.run(["git", "-C", str(where), "rev-parse", "HEAD"], capture_output=True, text=True,
-                              timeout=timeout)  # fmt: skip
+        head = subprocess.run(
+            ["git", "-C", str(where), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=timeout
+        )
         if head.returncode != 0:
             return unknown
-        status = subprocess.run(["git", "-C", str(where), "status", "--porcelain", "--untracked-files=no"],
-                                capture_output=True, text=True, timeout=timeout)  # fmt: skip
+        status = subprocess.run(
+            ["git", "-C", str(where), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
     except (OSError, subprocess.SubprocessError):
         return unknown
     commit = head.stdout.strip()
@@ -241,9 +261,12 @@ def manifest(argv: list[str], config: dict, seed: int, extra: dict | None = None
         "config": config,
         "seed": seed,
         "versions": {
-            "kinotamp": __version__, "kinotamp_dist": _version("kinotamp"), "mujoco": _version("mujoco"),
-            "ompl": _version("ompl"), "python": platform.python_version(),
-        },  # fmt: skip
+            "kinotamp": __version__,
+            "kinotamp_dist": _version("kinotamp"),
+            "mujoco": _version("mujoco"),
+            "ompl": _version("ompl"),
+            "python": platform.python_version(),
+        },
         "source": source_commit(),
         "python_executable": sys.executable,
         **(extra or {}),

@@ -15,7 +15,22 @@ from kinotamp.bench.runner import (
 from kinotamp.bench.trial import TrialJob, TrialResult, run_trial
 
 __all__ = [
-    "METHODS", "MethodResult", "run_method", "markdown_table", "plot", "summarise", "COLUMNS", "Instance", "RunSpec",
-    "generated_instances", "paper_instances", "run_benchmark", "BenchError", "LocalExecutor", "RayExecutor",
-    "TrialJob", "TrialResult", "run_trial",
-]  # fmt: skip
+    "METHODS",
+    "MethodResult",
+    "run_method",
+    "markdown_table",
+    "plot",
+    "summarise",
+    "COLUMNS",
+    "Instance",
+    "RunSpec",
+    "generated_instances",
+    "paper_instances",
+    "run_benchmark",
+    "BenchError",
+    "LocalExecutor",
+    "RayExecutor",
+    "TrialJob",
+    "TrialResult",
+    "run_trial",
+]

@@ -41,9 +41,14 @@ class Executor(Protocol):
 
 
 def _failed(job: TrialJob, status: str, detail: str, wall: float = 0.0) -> TrialResult:
-    row = {"success": False, "status": status, "planning_time_s": wall, "detail": detail[:300],
-           **provenance(),
-           "config_hash": job.config_hash}  # fmt: skip
+    row = {
+        "success": False,
+        "status": status,
+        "planning_time_s": wall,
+        "detail": detail[:300],
+        **provenance(),
+        "config_hash": job.config_hash,
+    }
     return TrialResult(row, {}, wall)
 
 
@@ -97,11 +102,17 @@ def _probe(address: str, timeout: float) -> None:
             why = e.strerror or e
             where = f"{hp[0]}:{hp[1]}"
             raise BenchError(f"--address {address}: cannot reach {where} ({why}); {ADDRESS_HELP}") from None
-    code = ("import ray, sys; ray.init(address=sys.argv[1], include_dashboard=False, logging_level='ERROR', "
-            "log_to_driver=False); print(int(ray.cluster_resources().get('CPU', 0)))")  # fmt: skip
-    proc = subprocess.Popen([sys.executable, "-c", code, address], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)  # fmt: skip
+    code = (
+        "import ray, sys; ray.init(address=sys.argv[1], include_dashboard=False, logging_level='ERROR', "
+        "log_to_driver=False); print(int(ray.cluster_resources().get('CPU', 0)))"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, address],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         out, err = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
@@ -127,8 +138,9 @@ class RayExecutor:
 
     name = "ray"
 
-    def __init__(self, address: str | None = None, jobs: int | None = None,
-                 connect_timeout: float = CONNECT_TIMEOUT) -> None:  # fmt: skip
+    def __init__(
+        self, address: str | None = None, jobs: int | None = None, connect_timeout: float = CONNECT_TIMEOUT
+    ) -> None:
         hp = _split_address(address) if address else None
         if hp is not None and hp[0] in ("127.0.0.1", "localhost"):
             # Ray turns a loopback address into this machine's network address before it connects
@@ -139,16 +151,22 @@ class RayExecutor:
         try:
             import ray
         except ImportError:
-            raise BenchError(f"--executor ray: Ray is not installed for {sys.executable}; {RAY_INSTALL}") \
-                from None
+            raise BenchError(
+                f"--executor ray: Ray is not installed for {sys.executable}; {RAY_INSTALL}"
+            ) from None
         self._ray = ray
         self._own = False
         opts = {"include_dashboard": False, "logging_level": "ERROR", "log_to_driver": False}
         if not ray.is_initialized():
             if address is None:
                 cpus = jobs or os.cpu_count() or 1
-                ray.init(address="local", num_cpus=cpus, _node_ip_address="127.0.0.1",
-                         object_store_memory=200 * 1024**2, **opts)  # fmt: skip
+                ray.init(
+                    address="local",
+                    num_cpus=cpus,
+                    _node_ip_address="127.0.0.1",
+                    object_store_memory=200 * 1024**2,
+                    **opts,
+                )
             else:
                 _probe(address, connect_timeout)
                 ray.init(address=address, **opts)
@@ -173,16 +191,27 @@ class RayExecutor:
                         yield i, ray.get(ref)
                     except Exception as e:  # the task died: its worker crashed, its node was lost, ...
                         first = (str(e).strip().splitlines() or [""])[0]
-                        yield i, _failed(jobs[i], "error", f"ray: {type(e).__name__}: {first}",
-                                         time.monotonic() - t)
+                        yield (
+                            i,
+                            _failed(
+                                jobs[i], "error", f"ray: {type(e).__name__}: {first}", time.monotonic() - t
+                            ),
+                        )
                 now = time.monotonic()
                 for ref, (i, t) in list(pending.items()):
                     if now - t > jobs[i].limit + RAY_SLACK:  # never hang on a task that does not come back
                         ray.cancel(ref, force=True)
                         del pending[ref]
-                        yield i, _failed(jobs[i], "killed",
-                                         f"ray: no result within {jobs[i].limit + RAY_SLACK:.0f} s "
-                                         "of submitting the task; cancelled", now - t)  # fmt: skip
+                        yield (
+                            i,
+                            _failed(
+                                jobs[i],
+                                "killed",
+                                f"ray: no result within {jobs[i].limit + RAY_SLACK:.0f} s "
+                                "of submitting the task; cancelled",
+                                now - t,
+                            ),
+                        )
         finally:
             for ref in pending:
                 ray.cancel(ref, force=True)

@@ -36,8 +36,15 @@ if TYPE_CHECKING:
     from kinotamp.motion.refine import Primitive
     from kinotamp.world.scene import Scene
 
-__all__ = ["METHODS", "MethodResult", "run_method", "needs_endpoint", "endpoint_missing", "method_config",
-           "method_config_hash"]
+__all__ = [
+    "METHODS",
+    "MethodResult",
+    "run_method",
+    "needs_endpoint",
+    "endpoint_missing",
+    "method_config",
+    "method_config_hash",
+]
 
 METHODS = ("ours", "ours-bfs", "ours-vlm", "sequencing-first", "llm3")
 GUIDE = {"ours": "heuristic", "ours-bfs": "bfs", "ours-vlm": "vlm"}
@@ -112,8 +119,15 @@ class MethodResult:
     documents: dict[str, str] = field(default_factory=dict)  # run-folder file name -> text (tree.json, ...)
 
 
-def run_method(method: str, domain_file: str | Path, problem_file: str | Path, scene: Scene, seed: int, timeout: float,
-               vlm: VLMConfig) -> MethodResult:  # fmt: skip
+def run_method(
+    method: str,
+    domain_file: str | Path,
+    problem_file: str | Path,
+    scene: Scene,
+    seed: int,
+    timeout: float,
+    vlm: VLMConfig,
+) -> MethodResult:
     if method in GUIDE:
         return _ours(method, domain_file, problem_file, scene, seed, timeout, vlm)
     cfg = method_config(method, seed, timeout, vlm)
@@ -132,14 +146,28 @@ def _ours(method, domain_file, problem_file, scene, seed, timeout, vlm) -> Metho
     st = sol.stats
     doc = sol.to_dict()
     stats = {"status": sol.status.value, **st.to_dict()}
-    documents = {"solution.json": json.dumps(doc, indent=1), "tree.json": sol.tree.to_json(),
-                 "graph.json": sol.graph.to_json(), "stats.json": json.dumps(stats, indent=1)}  # fmt: skip
+    documents = {
+        "solution.json": json.dumps(doc, indent=1),
+        "tree.json": sol.tree.to_json(),
+        "graph.json": sol.graph.to_json(),
+        "stats.json": json.dumps(stats, indent=1),
+    }
     return MethodResult(
-        sol.solved, sol.status.value, st.wall, st.nodes, st.retries, st.backtracks, len(sol.steps),
-        dict(st.violations), dict(st.stages), int(st.guide.get("calls", 0)),
-        "" if sol.solved else "missing " + " ".join(sol.goal_missing), doc if sol.solved else None,
-        st.refinements, documents,
-    )  # fmt: skip
+        sol.solved,
+        sol.status.value,
+        st.wall,
+        st.nodes,
+        st.retries,
+        st.backtracks,
+        len(sol.steps),
+        dict(st.violations),
+        dict(st.stages),
+        int(st.guide.get("calls", 0)),
+        "" if sol.solved else "missing " + " ".join(sol.goal_missing),
+        doc if sol.solved else None,
+        st.refinements,
+        documents,
+    )
 
 
 class _Refining:
@@ -169,8 +197,15 @@ class _Refining:
         self.scene = scene
         self.stages["setup"] = time.perf_counter() - self.t0
 
-    def refine(self, snapshot, state, action: str, attempt: int, key: int,
-               adjust: Callable[[Primitive], Primitive] | None = None):  # fmt: skip
+    def refine(
+        self,
+        snapshot,
+        state,
+        action: str,
+        attempt: int,
+        key: int,
+        adjust: Callable[[Primitive], Primitive] | None = None,
+    ):
         """Refine ``action`` from (state, snapshot): (next state, next snapshot) or the violation;
         ``adjust`` may change the primitive before it is refined."""
         from kinotamp.search.expand import RefineJob, job_seed
@@ -195,8 +230,15 @@ class _Refining:
         planner's format, so that a baseline's plan is replayed like the planner's."""
         from kinotamp.search.planner import solution_document
 
-        return solution_document(self.task, self.scene, PlannerConfig(seed=self.seed), "solved",
-                                 [(a, ref) for a, ref in steps], None, [])  # fmt: skip
+        return solution_document(
+            self.task,
+            self.scene,
+            PlannerConfig(seed=self.seed),
+            "solved",
+            [(a, ref) for a, ref in steps],
+            None,
+            [],
+        )
 
     def goal_reached(self, state, snapshot) -> bool:
         from kinotamp.search.planner import goal_missing
@@ -206,17 +248,46 @@ class _Refining:
     def elapsed(self) -> float:
         return time.perf_counter() - self.t0
 
-    def result(self, success: bool, status: str, retries: int, backtracks: int, actions: int,
-               guide_calls: int, detail: str = "", steps: list | None = None) -> MethodResult:  # fmt: skip
+    def result(
+        self,
+        success: bool,
+        status: str,
+        retries: int,
+        backtracks: int,
+        actions: int,
+        guide_calls: int,
+        detail: str = "",
+        steps: list | None = None,
+    ) -> MethodResult:
         """The counts of :class:`MethodResult`, with a stats.json (and solution.json if solved)."""
         sol = self.solution(steps) if success and steps is not None else None
-        res = MethodResult(success, status, self.elapsed(), 1 + self.feasible, retries, backtracks,
-                           actions, self.violations, self.stages, guide_calls, detail, sol,
-                           self.refinements)  # fmt: skip
-        stats = {"status": status, "wall_s": round(res.planning_time, 4), "nodes": res.nodes,
-                 "refinements": res.refinements, "feasible_refinements": self.feasible, "retries": retries,
-                 "backtracks": backtracks, "violations": dict(self.violations),
-                 "stages_s": {k: round(v, 4) for k, v in self.stages.items()}, "detail": detail}  # fmt: skip
+        res = MethodResult(
+            success,
+            status,
+            self.elapsed(),
+            1 + self.feasible,
+            retries,
+            backtracks,
+            actions,
+            self.violations,
+            self.stages,
+            guide_calls,
+            detail,
+            sol,
+            self.refinements,
+        )
+        stats = {
+            "status": status,
+            "wall_s": round(res.planning_time, 4),
+            "nodes": res.nodes,
+            "refinements": res.refinements,
+            "feasible_refinements": self.feasible,
+            "retries": retries,
+            "backtracks": backtracks,
+            "violations": dict(self.violations),
+            "stages_s": {k: round(v, 4) for k, v in self.stages.items()},
+            "detail": detail,
+        }
         res.documents["stats.json"] = json.dumps(stats, indent=1)
         if sol is not None:
             res.documents["solution.json"] = json.dumps(sol, indent=1)
@@ -260,8 +331,16 @@ def _sequencing_first(
             if not ok:
                 break
         if ok and r.task.is_goal(state) and r.goal_reached(state, snap):
-            return r.result(True, "solved", retries_done, tried - 1, len(top.plans[si]), 0,
-                            f"skeleton {tried} of {len(top.plans)}", steps)  # fmt: skip
+            return r.result(
+                True,
+                "solved",
+                retries_done,
+                tried - 1,
+                len(top.plans[si]),
+                0,
+                f"skeleton {tried} of {len(top.plans)}",
+                steps,
+            )
     status = "timeout" if r.elapsed() > timeout else "exhausted"
     detail = f"{tried} of {len(top.plans)} skeletons tried"
     return r.result(False, status, retries_done, max(0, tried - 1), 0, 0, detail)
@@ -280,8 +359,9 @@ from the current state to the goal; give "xy" for every put-down on the table (w
 centre should go).{feedback}"""
 
 
-def _llm3(domain_file, problem_file, scene, pcfg: PlannerConfig, vlm: VLMConfig,
-          replans: int = 10) -> MethodResult:
+def _llm3(
+    domain_file, problem_file, scene, pcfg: PlannerConfig, vlm: VLMConfig, replans: int = 10
+) -> MethodResult:
     """The model proposes action sequences with placement positions, and re-plans on failures."""
     from pathlib import Path
 
@@ -293,7 +373,9 @@ def _llm3(domain_file, problem_file, scene, pcfg: PlannerConfig, vlm: VLMConfig,
         raise GuideError(f"llm3: {missing or 'no model'}")
     from openai import OpenAI
 
-    client = OpenAI(base_url=cfg.base_url, api_key=cfg.api_key or "not-needed", timeout=cfg.timeout, max_retries=0)
+    client = OpenAI(
+        base_url=cfg.base_url, api_key=cfg.api_key or "not-needed", timeout=cfg.timeout, max_retries=0
+    )
     timeout = pcfg.timeout
     r = _Refining(domain_file, problem_file, scene, pcfg)
     dom_text, prob_text = Path(domain_file).read_text(), Path(problem_file).read_text()
@@ -308,13 +390,20 @@ def _llm3(domain_file, problem_file, scene, pcfg: PlannerConfig, vlm: VLMConfig,
             break
         r.world.restore(snap)
         poses = {n: np.round(r.world.object_pose(n)[0], 3).tolist() for n in r.world.object_names}
-        prompt = LLM3_PROMPT.format(domain=dom_text, problem=prob_text, state=" ".join(sorted(state)),
-                                    poses=json.dumps(poses), area=area, feedback=feedback)  # fmt: skip
+        prompt = LLM3_PROMPT.format(
+            domain=dom_text,
+            problem=prob_text,
+            state=" ".join(sorted(state)),
+            poses=json.dumps(poses),
+            area=area,
+            feedback=feedback,
+        )
         t = time.perf_counter()
         calls += 1
         try:
-            resp = client.chat.completions.create(model=cfg.model, temperature=cfg.temperature,
-                                                  messages=[{"role": "user", "content": prompt}])  # fmt: skip
+            resp = client.chat.completions.create(
+                model=cfg.model, temperature=cfg.temperature, messages=[{"role": "user", "content": prompt}]
+            )
             plan = parse_answer(resp.choices[0].message.content or "").get("plan", [])
         except Exception as e:  # a failed or malformed answer counts as a failed round
             r.stages["guide"] += time.perf_counter() - t
@@ -336,8 +425,10 @@ def _llm3(domain_file, problem_file, scene, pcfg: PlannerConfig, vlm: VLMConfig,
             steps.append((action, r.last))
         if failed is None and r.task.is_goal(state) and r.goal_reached(state, snap):
             return r.result(True, "solved", 0, calls - 1, len(done), calls, steps=steps)
-        feedback = (f"\nThe last plan failed ({failed or 'it did not reach the goal'}). "
-                    "Plan again from the current state.")
+        feedback = (
+            f"\nThe last plan failed ({failed or 'it did not reach the goal'}). "
+            "Plan again from the current state."
+        )
     status = "timeout" if r.elapsed() > timeout else "exhausted"
     return r.result(False, status, 0, max(0, calls - 1), 0, calls, feedback.strip()[:200])
 
@@ -362,4 +453,6 @@ def _near(xy: tuple[float, float]) -> Callable[[Primitive], Primitive]:
 def _llm3_refine(r: _Refining, snap, state, action: str, xy, key: int):
     """Refine one proposed action; a table put-down goes to a small square around the proposed spot."""
     ok_xy = isinstance(xy, (list, tuple)) and len(xy) == 2 and all(isinstance(v, (int, float)) for v in xy)
-    return r.refine(snap, state, action, 0, key, adjust=_near((float(xy[0]), float(xy[1]))) if ok_xy else None)
+    return r.refine(
+        snap, state, action, 0, key, adjust=_near((float(xy[0]), float(xy[1]))) if ok_xy else None
+    )

@@ -20,9 +20,18 @@ from pathlib import Path
 
 __all__ = ["PROVENANCE_COLUMNS", "provenance", "code_version", "config_hash"]
 
-PROVENANCE_COLUMNS = ("commit", "dirty", "kinotamp", "config_hash", "host", "machine", "cpus", "python",
-                      "mujoco",
-                      "ompl")  # fmt: skip
+PROVENANCE_COLUMNS = (
+    "commit",
+    "dirty",
+    "kinotamp",
+    "config_hash",
+    "host",
+    "machine",
+    "cpus",
+    "python",
+    "mujoco",
+    "ompl",
+)
 
 
 def _dist_version(dist: str) -> str:
@@ -70,9 +79,15 @@ def code_version() -> dict:
 def _machine() -> dict:
     import kinotamp
 
-    return {"kinotamp": kinotamp.__version__, "host": socket.gethostname(), "machine": _cpu_model(),
-            "cpus": os.cpu_count(), "python": platform.python_version(), "mujoco": _dist_version("mujoco"),
-            "ompl": _dist_version("ompl")}  # fmt: skip
+    return {
+        "kinotamp": kinotamp.__version__,
+        "host": socket.gethostname(),
+        "machine": _cpu_model(),
+        "cpus": os.cpu_count(),
+        "python": platform.python_version(),
+        "mujoco": _dist_version("mujoco"),
+        "ompl": _dist_version("ompl"),
+    }
 
 
 def provenance() -> dict:
@@ -83,6 +98,10 @@ def provenance() -> dict:
 def config_hash(config) -> str:
     """The first 16 hex digits of the SHA-256 of a frozen configuration (a dataclass, nested ones
     included) as sorted JSON; equal configurations give equal hashes on every machine."""
-    data = dataclasses.asdict(config) if dataclasses.is_dataclass(config) and not isinstance(config, type) else config
+    data = (
+        dataclasses.asdict(config)
+        if dataclasses.is_dataclass(config) and not isinstance(config, type)
+        else config
+    )
     text = json.dumps(data, sort_keys=True, default=str, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]

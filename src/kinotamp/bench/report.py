@@ -19,8 +19,12 @@ import numpy as np
 __all__ = ["Cell", "summarise", "markdown_table", "plot", "read_rows", "read_paper", "failure_cause"]
 
 ORDER = ("ours", "ours-vlm", "ours-bfs", "sequencing-first", "llm3")
-PAPER_NAMES = {"ours": "Ours (paper, GPT-4o)", "ours-bfs": "Ours w/o VLM backtrack (paper)",
-               "pddlstream": "PDDLStream (paper)", "llm3": "LLM^3 (paper)"}  # fmt: skip
+PAPER_NAMES = {
+    "ours": "Ours (paper, GPT-4o)",
+    "ours-bfs": "Ours w/o VLM backtrack (paper)",
+    "pddlstream": "PDDLStream (paper)",
+    "llm3": "LLM^3 (paper)",
+}
 
 
 def read_rows(path: str | Path) -> list[dict]:
@@ -33,7 +37,10 @@ def read_paper(path: str | Path) -> dict:
     out = {}
     for r in read_rows(path):
         t = r["mean_planning_time_s"]
-        out[(r["method"], r["domain"], int(r["n"]))] = (float(r["success_rate_percent"]), float(t) if t else None)
+        out[(r["method"], r["domain"], int(r["n"]))] = (
+            float(r["success_rate_percent"]),
+            float(t) if t else None,
+        )
     return out
 
 
@@ -131,17 +138,26 @@ def markdown_table(rows: list[dict], paper: dict | None = None) -> str:
     cols = sorted({(d, n) for (_, d, n) in s}, key=lambda x: (x[0], x[1]))
     domains = sorted({d for d, _ in cols})
     methods = _methods(s)
-    header = ["| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |",
-              "|" + "---|" * (len(cols) + 1)]
-    lines = ["Successes/runs, median planning time of the successful runs [interquartile range, s], and "
-             "the failure causes (the run's status; \"replay X\": the plan failed its replay with a "
-             "violation X).", ""]
+    header = [
+        "| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |",
+        "|" + "---|" * (len(cols) + 1),
+    ]
+    lines = [
+        "Successes/runs, median planning time of the successful runs [interquartile range, s], and "
+        'the failure causes (the run\'s status; "replay X": the plan failed its replay with a '
+        "violation X).",
+        "",
+    ]
     lines += header
     for m in methods:
         cells = ["" if (m, d, n) not in s else _spread_cell(s[(m, d, n)]) for d, n in cols]
         lines.append(f"| kinotamp {m} | " + " | ".join(cells) + " |")
-    lines += ["", "Success rate and mean planning time over successful runs (\"Timeout\": none succeeded), "
-              "beside the paper's Table I, which gives means only.", ""]  # fmt: skip
+    lines += [
+        "",
+        'Success rate and mean planning time over successful runs ("Timeout": none succeeded), '
+        "beside the paper's Table I, which gives means only.",
+        "",
+    ]
     lines += header
     for m in methods:
         cells = []
@@ -158,8 +174,10 @@ def markdown_table(rows: list[dict], paper: dict | None = None) -> str:
             if any(cells):
                 lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines.append("")
-    lines.append(f"Domains: {', '.join(domains)}. kinotamp cells give (successes/runs). A run counts as a success "
-                 "only when its plan also passed the replay in a fresh simulated world.")  # fmt: skip
+    lines.append(
+        f"Domains: {', '.join(domains)}. kinotamp cells give (successes/runs). A run counts as a success "
+        "only when its plan also passed the replay in a fresh simulated world."
+    )
     lines += _violations_table(s, cols, methods)
     lines += _robustness_table(rows, cols, methods)
     return "\n".join(lines) + "\n"
@@ -169,9 +187,14 @@ def _violations_table(s: dict, cols, methods) -> list[str]:
     """Refinement failures met in the search, by category, summed over a cell's runs (top three)."""
     if not any(c.violations for c in s.values()):
         return []
-    lines = ["", "Refinement failures met in the search, by category, over all runs of a cell (the three "
-             "most frequent).", "", "| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |",
-             "|" + "---|" * (len(cols) + 1)]  # fmt: skip
+    lines = [
+        "",
+        "Refinement failures met in the search, by category, over all runs of a cell (the three "
+        "most frequent).",
+        "",
+        "| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |",
+        "|" + "---|" * (len(cols) + 1),
+    ]
     for m in methods:
         cells = []
         for d, n in cols:
@@ -190,9 +213,14 @@ def _robustness_table(rows: list[dict], cols, methods) -> list[str]:
             vals[(r["method"], r["domain"], int(r["n"]))].append(float(r["robustness"]))
     if not vals:
         return []
-    lines = ["", "Robustness: mean fraction of perturbed open-loop replays of each solved plan that still reach "
-             "the goal (kinotamp bench --robustness N; relative friction and mass spreads, start-pose shifts).", "",
-             "| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |", "|" + "---|" * (len(cols) + 1)]  # fmt: skip
+    lines = [
+        "",
+        "Robustness: mean fraction of perturbed open-loop replays of each solved plan that still reach "
+        "the goal (kinotamp bench --robustness N; relative friction and mass spreads, start-pose shifts).",
+        "",
+        "| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |",
+        "|" + "---|" * (len(cols) + 1),
+    ]
     for m in methods:
         cells = []
         for d, n in cols:
@@ -230,13 +258,22 @@ def plot(rows: list[dict], path: str | Path, paper: dict | None = None) -> Path:
                 iqr = [s[(m, d, n)].iqr or (0.0, 0.0) for n in timed]
                 lo = [md - q[0] for md, q in zip(med, iqr)]
                 hi = [q[1] - md for md, q in zip(med, iqr)]
-                axes[1][j].errorbar([n + off for n in timed], med, yerr=[lo, hi], fmt="o-", capsize=3,
-                                    color=line.get_color(), label=f"kinotamp {m} (median, IQR)")  # fmt: skip
+                axes[1][j].errorbar(
+                    [n + off for n in timed],
+                    med,
+                    yerr=[lo, hi],
+                    fmt="o-",
+                    capsize=3,
+                    color=line.get_color(),
+                    label=f"kinotamp {m} (median, IQR)",
+                )
         if paper:
             for pm in ("ours", "pddlstream"):
                 ns = sorted(n for (mm, dd, n) in paper if mm == pm and dd == d)
                 if ns:
-                    axes[0][j].plot(ns, [paper[(pm, d, n)][0] for n in ns], "x--", alpha=0.6, label=f"paper {pm}")
+                    axes[0][j].plot(
+                        ns, [paper[(pm, d, n)][0] for n in ns], "x--", alpha=0.6, label=f"paper {pm}"
+                    )
                     pts = [(n, paper[(pm, d, n)][1]) for n in ns if paper[(pm, d, n)][1] is not None]
                     if pts:
                         axes[1][j].plot(*zip(*pts), "x--", alpha=0.6, label=f"paper {pm} (mean)")

@@ -30,16 +30,58 @@ from kinotamp.model.violations import ViolationKind
 if TYPE_CHECKING:
     from kinotamp.bench.executors import Executor
 
-__all__ = ["Instance", "RunSpec", "COLUMNS", "paper_instances", "generated_instances", "run_benchmark",
-           "machine", "check_results_file", "run_folder", "trial_job", "GRACE", "REPLAY_GRACE"]  # fmt: skip
+__all__ = [
+    "Instance",
+    "RunSpec",
+    "COLUMNS",
+    "paper_instances",
+    "generated_instances",
+    "run_benchmark",
+    "machine",
+    "check_results_file",
+    "run_folder",
+    "trial_job",
+    "GRACE",
+    "REPLAY_GRACE",
+]
 
-STAGE_COLUMNS = ("symbolic", "sampling", "ik", "collision", "motion_planning", "timing", "simulation", "guide")
+STAGE_COLUMNS = (
+    "symbolic",
+    "sampling",
+    "ik",
+    "collision",
+    "motion_planning",
+    "timing",
+    "simulation",
+    "guide",
+)
 COLUMNS = (
-    "domain", "n", "instance", "seed", "method", "success", "status", "planning_time_s", "nodes",
-    "refinements", "retries", "backtracks", "actions", *(f"viol_{k.value}" for k in ViolationKind),
-    *(f"t_{s}_s" for s in STAGE_COLUMNS), "guide_calls", "timeout_s", "replay_ok", "replay_violation",
-    "replay_s", "robustness", "detail", "run_dir", "executor", *PROVENANCE_COLUMNS,
-)  # fmt: skip
+    "domain",
+    "n",
+    "instance",
+    "seed",
+    "method",
+    "success",
+    "status",
+    "planning_time_s",
+    "nodes",
+    "refinements",
+    "retries",
+    "backtracks",
+    "actions",
+    *(f"viol_{k.value}" for k in ViolationKind),
+    *(f"t_{s}_s" for s in STAGE_COLUMNS),
+    "guide_calls",
+    "timeout_s",
+    "replay_ok",
+    "replay_violation",
+    "replay_s",
+    "robustness",
+    "detail",
+    "run_dir",
+    "executor",
+    *PROVENANCE_COLUMNS,
+)
 
 
 def default_instances_dir() -> Path:
@@ -68,7 +110,13 @@ class RunSpec:
 
     @property
     def key(self) -> tuple:
-        return (self.instance.domain, str(self.instance.n), self.instance.name, str(self.instance.seed), self.method)
+        return (
+            self.instance.domain,
+            str(self.instance.n),
+            self.instance.name,
+            str(self.instance.seed),
+            self.method,
+        )
 
 
 def paper_instances(domain: str, ns, count: int, root: Path | None = None) -> list[Instance]:
@@ -76,8 +124,10 @@ def paper_instances(domain: str, ns, count: int, root: Path | None = None) -> li
     root = Path(root or default_instances_dir()) / domain
     index_file = root / "index.json"
     if not index_file.is_file():
-        raise ConfigError(f"{index_file}: no paper instances here "
-                          "(run benchmarks/convert_paper_instances.py, or give --instances-dir)")
+        raise ConfigError(
+            f"{index_file}: no paper instances here "
+            "(run benchmarks/convert_paper_instances.py, or give --instances-dir)"
+        )
     index = json.loads(index_file.read_text())
     dom = root / "domain.pddl"
     if not dom.is_file():
@@ -86,14 +136,19 @@ def paper_instances(domain: str, ns, count: int, root: Path | None = None) -> li
     for n in ns:
         rows = [e for e in index if e["n"] == n][:count]
         if not rows:
-            raise ConfigError(f"{index_file}: no trials with n={n}; the paper has n = {sorted({e['n'] for e in index})}")
+            raise ConfigError(
+                f"{index_file}: no trials with n={n}; the paper has n = {sorted({e['n'] for e in index})}"
+            )
         for i, e in enumerate(rows):
-            out.append(Instance(domain, n, e["name"], i, str(dom), str(root / e["problem"]), str(root / e["scene"])))
+            out.append(
+                Instance(domain, n, e["name"], i, str(dom), str(root / e["problem"]), str(root / e["scene"]))
+            )
     return out
 
 
-def generated_instances(domain: str, ns, count: int, folder: Path, extra_distractors: int = 0,
-                        seed_start: int = 0) -> list[Instance]:  # fmt: skip
+def generated_instances(
+    domain: str, ns, count: int, folder: Path, extra_distractors: int = 0, seed_start: int = 0
+) -> list[Instance]:
     """Seeded fresh instances (seeds seed_start..seed_start+count-1), written under ``folder``; for
     the kitchen, ``extra_distractors`` more grey blocks at random free spots."""
     from kinotamp.domains import DOMAINS, get_domain
@@ -115,8 +170,10 @@ def generated_instances(domain: str, ns, count: int, folder: Path, extra_distrac
                     clutter = spec.binding.hook("clutter")
                     if clutter is None:
                         have = [d for d, sp in DOMAINS.items() if sp.binding.hook("clutter") is not None]
-                        raise ConfigError(f"extra distractors: domain '{domain}' has no clutter hook; "
-                                          f"domains with one: {', '.join(have) or 'none'}")  # fmt: skip
+                        raise ConfigError(
+                            f"extra distractors: domain '{domain}' has no clutter hook; "
+                            f"domains with one: {', '.join(have) or 'none'}"
+                        )
                     x0 = clutter(x0, extra_distractors, seed)
                 write_text_atomic(scene, x0.to_json())
             out.append(Instance(domain, n, name, seed, str(dom), str(prob), str(scene)))
@@ -145,8 +202,10 @@ def check_results_file(csv_path: Path) -> None:
     extra = [c for c in header if c not in COLUMNS]
     parts = [f"{word} {', '.join(cols)}" for word, cols in (("missing", missing), ("extra", extra)) if cols]
     what = "; ".join(parts) or "columns in another order"
-    raise BenchError(f"{csv_path}: written by another version of kinotamp bench ({what}); its rows are left "
-                     "as they are: give a new --out DIR (or 'kinotamp bench report' it)")  # fmt: skip
+    raise BenchError(
+        f"{csv_path}: written by another version of kinotamp bench ({what}); its rows are left "
+        "as they are: give a new --out DIR (or 'kinotamp bench report' it)"
+    )
 
 
 def _done_keys(csv_path: Path) -> set[tuple]:
@@ -174,9 +233,18 @@ def trial_job(spec: RunSpec, vlm: dict | None = None) -> TrialJob:
         except OSError as e:
             raise BenchError(f"{path}: cannot read the instance of {inst.name}: {e.strerror or e}") from None
 
-    return TrialJob(spec.method, inst.seed, spec.timeout, text(inst.domain_file), text(inst.problem_file),
-                    text(inst.scene_file), spec.robustness, spec.perturb, dict(vlm or {}),
-                    method_config_hash(spec.method, spec.timeout, VLMConfig(**(vlm or {}))))  # fmt: skip
+    return TrialJob(
+        spec.method,
+        inst.seed,
+        spec.timeout,
+        text(inst.domain_file),
+        text(inst.problem_file),
+        text(inst.scene_file),
+        spec.robustness,
+        spec.perturb,
+        dict(vlm or {}),
+        method_config_hash(spec.method, spec.timeout, VLMConfig(**(vlm or {}))),
+    )
 
 
 def _keep_run(folder: Path, files: dict[str, bytes]) -> None:
@@ -229,8 +297,15 @@ def run_benchmark(
             spec = todo[i]
             inst = spec.instance
             folder = run_folder(out, spec)
-            row = {"domain": inst.domain, "n": inst.n, "instance": inst.name, "seed": inst.seed,
-                   "method": spec.method, "timeout_s": spec.timeout, "executor": executor.name}  # fmt: skip
+            row = {
+                "domain": inst.domain,
+                "n": inst.n,
+                "instance": inst.name,
+                "seed": inst.seed,
+                "method": spec.method,
+                "timeout_s": spec.timeout,
+                "executor": executor.name,
+            }
             row.update({k: v for k, v in res.row.items() if k in COLUMNS and k not in row})
             row["planning_time_s"] = round(float(row.get("planning_time_s", 0.0)), 3)  # type: ignore[arg-type]
             try:

@@ -48,8 +48,9 @@ class TrialJob:
         if not self.timeout > 0:
             raise ValueError(f"TrialJob.timeout: expected a positive number of seconds, got {self.timeout}")
         if self.hard_limit is not None and not self.hard_limit > 0:
-            raise ValueError(f"TrialJob.hard_limit: expected a positive number of seconds or None, "
-                             f"got {self.hard_limit}")
+            raise ValueError(
+                f"TrialJob.hard_limit: expected a positive number of seconds or None, got {self.hard_limit}"
+            )
 
     @property
     def limit(self) -> float:
@@ -100,20 +101,43 @@ def run_trial(job: TrialJob) -> TrialResult:
         (inp / "domain.pddl").write_text(job.domain_pddl, encoding="utf-8")
         (inp / "problem.pddl").write_text(job.problem_pddl, encoding="utf-8")
         (inp / "scene.json").write_text(job.scene_json, encoding="utf-8")
-        worker_job = {"method": job.method, "domain_file": str(inp / "domain.pddl"),
-                      "problem_file": str(inp / "problem.pddl"), "scene_file": str(inp / "scene.json"),
-                      "seed": job.seed, "timeout": job.timeout, "vlm": job.vlm, "robustness": job.robustness,
-                      "perturb": job.perturb, "run_dir": str(run)}  # fmt: skip
+        worker_job = {
+            "method": job.method,
+            "domain_file": str(inp / "domain.pddl"),
+            "problem_file": str(inp / "problem.pddl"),
+            "scene_file": str(inp / "scene.json"),
+            "seed": job.seed,
+            "timeout": job.timeout,
+            "vlm": job.vlm,
+            "robustness": job.robustness,
+            "perturb": job.perturb,
+            "run_dir": str(run),
+        }
         env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
         t0 = time.perf_counter()
         with _LIVE_LOCK:
             if _STOPPING.is_set():
-                return TrialResult({"success": False, "status": "error", "planning_time_s": 0.0,
-                                    "detail": "the benchmark was stopped", **provenance(),
-                                    "config_hash": job.config_hash}, {}, 0.0)  # fmt: skip
-            proc = subprocess.Popen([sys.executable, "-m", "kinotamp.bench.worker"], stdin=subprocess.PIPE,
-                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                                    start_new_session=True)  # fmt: skip
+                return TrialResult(
+                    {
+                        "success": False,
+                        "status": "error",
+                        "planning_time_s": 0.0,
+                        "detail": "the benchmark was stopped",
+                        **provenance(),
+                        "config_hash": job.config_hash,
+                    },
+                    {},
+                    0.0,
+                )
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "kinotamp.bench.worker"],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                text=True,
+                env=env,
+                start_new_session=True,
+            )
             _LIVE[proc.pid] = proc
         try:
             out, err = proc.communicate(json.dumps(worker_job), timeout=job.limit)
@@ -132,17 +156,28 @@ def run_trial(job: TrialJob) -> TrialResult:
         wall = time.perf_counter() - t0
         lines = [ln for ln in out.splitlines() if ln.startswith("{")]
         if killed:
-            row = {"success": False, "status": "killed", "planning_time_s": wall,
-                   "detail": f"killed after {job.limit:.0f} s (the process group and every process below it)"}
+            row = {
+                "success": False,
+                "status": "killed",
+                "planning_time_s": wall,
+                "detail": f"killed after {job.limit:.0f} s (the process group and every process below it)",
+            }
         elif proc.returncode != 0 or not lines:
             last = (err.strip().splitlines() or ["no output"])[-1]
             code = f"{proc.returncode}{_signal_name(proc.returncode)}"
-            row = {"success": False, "status": "error", "planning_time_s": wall,
-                   "detail": f"worker exited with code {code}: {last}"[:300]}
+            row = {
+                "success": False,
+                "status": "error",
+                "planning_time_s": wall,
+                "detail": f"worker exited with code {code}: {last}"[:300],
+            }
         else:
             row = json.loads(lines[-1])
-        files = {str(p.relative_to(run)): p.read_bytes() for p in sorted(run.rglob("*")) if p.is_file()} \
-            if run.is_dir() else {}  # fmt: skip
+        files = (
+            {str(p.relative_to(run)): p.read_bytes() for p in sorted(run.rglob("*")) if p.is_file()}
+            if run.is_dir()
+            else {}
+        )
     row.update(provenance())
     row["config_hash"] = job.config_hash
     return TrialResult(row, files, wall)

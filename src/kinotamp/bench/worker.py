@@ -57,23 +57,41 @@ def main() -> int:
     run = Path(job["run_dir"]) if job.get("run_dir") else None
     if run is not None:
         run.mkdir(parents=True, exist_ok=True)
-        inputs = (("domain_file", "domain.pddl"), ("problem_file", "problem.pddl"),
-                  ("scene_file", "scene.json"))
+        inputs = (
+            ("domain_file", "domain.pddl"),
+            ("problem_file", "problem.pddl"),
+            ("scene_file", "scene.json"),
+        )
         for src, name in inputs:
             shutil.copyfile(job[src], run / name)
     scene = load_scene(job["scene_file"])
-    res = run_method(job["method"], job["domain_file"], job["problem_file"], scene,
-                     int(job["seed"]), float(job["timeout"]), VLMConfig(**job.get("vlm", {})))  # fmt: skip
+    res = run_method(
+        job["method"],
+        job["domain_file"],
+        job["problem_file"],
+        scene,
+        int(job["seed"]),
+        float(job["timeout"]),
+        VLMConfig(**job.get("vlm", {})),
+    )
     for name, text in res.documents.items():
         _write(run, name, text)
     judged = judge(res, scene, job, run)
     row = {
-        "success": res.success, "status": res.status, "planning_time_s": res.planning_time, "nodes": res.nodes,
-        "refinements": res.refinements, "retries": res.retries, "backtracks": res.backtracks,
-        "actions": res.actions, "guide_calls": res.guide_calls, "detail": res.detail, **judged,
+        "success": res.success,
+        "status": res.status,
+        "planning_time_s": res.planning_time,
+        "nodes": res.nodes,
+        "refinements": res.refinements,
+        "retries": res.retries,
+        "backtracks": res.backtracks,
+        "actions": res.actions,
+        "guide_calls": res.guide_calls,
+        "detail": res.detail,
+        **judged,
         **{f"viol_{k}": v for k, v in res.violations.items()},
         **{f"t_{k}_s": round(v, 4) for k, v in res.stages.items()},
-    }  # fmt: skip
+    }
     if res.success and not judged["replay_ok"]:
         row["success"] = False
         row["status"] = "replay_failed"
@@ -105,8 +123,14 @@ def judge(res, scene, job: dict, run: Path | None = None) -> dict:
         out["replay_detail"] = f"replay: {v}"[:300]
     trials = int(job.get("robustness", 0))
     if trials:
-        rob = robustness(scene, task, res.solution, Perturbation.parse(job.get("perturb", "")), trials,
-                         int(job.get("seed", 0)))  # fmt: skip
+        rob = robustness(
+            scene,
+            task,
+            res.solution,
+            Perturbation.parse(job.get("perturb", "")),
+            trials,
+            int(job.get("seed", 0)),
+        )
         out["robustness"] = round(rob.fraction, 4)
         _write(run, "robustness.json", json.dumps(rob.to_dict(), indent=1))
     return out

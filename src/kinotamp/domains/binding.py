@@ -15,15 +15,22 @@ import sys
 import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 from kinotamp.errors import DomainError, PDDLError
 
 __all__ = [
-    "TESTS", "PRIMITIVES", "GRASPS", "PredicateBinding", "ActionBinding", "Binding", "read_binding",
-    "resolve", "BINDING_FILE",
-]  # fmt: skip
+    "TESTS",
+    "PRIMITIVES",
+    "GRASPS",
+    "PredicateBinding",
+    "ActionBinding",
+    "Binding",
+    "read_binding",
+    "resolve",
+    "BINDING_FILE",
+]
 
 BINDING_FILE = "binding.toml"
 
@@ -54,7 +61,7 @@ def _show(v) -> str:
     return t if len(t) <= 60 else t[:57] + "..."
 
 
-@lru_cache(maxsize=None)
+@cache
 def resolve(ref: str, folder: str = "") -> Callable:
     """The Python function ``"module:function"`` names; ``folder`` (a domain's own folder) is
     searched first, so a domain may ship its own module beside its binding."""
@@ -408,14 +415,29 @@ class _Reader:
         return v
 
     def numbers(self, v, n: int, where: str) -> tuple[float, ...]:
-        if (not isinstance(v, list) or len(v) != n
-                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):  # fmt: skip
+        if (
+            not isinstance(v, list)
+            or len(v) != n
+            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+        ):
             raise self.err(where, f"expected a list of {n} numbers, got {_show(v)}")
         return tuple(float(x) for x in v)
 
 
-DOMAIN_KEYS = ("name", "pddl", "pddl_names", "robot", "summary", "default_n", "n_range", "generator",
-               "scene_builder", "scene_from_problem", "goal_scene", "clutter")  # fmt: skip
+DOMAIN_KEYS = (
+    "name",
+    "pddl",
+    "pddl_names",
+    "robot",
+    "summary",
+    "default_n",
+    "n_range",
+    "generator",
+    "scene_builder",
+    "scene_from_problem",
+    "goal_scene",
+    "clutter",
+)
 HOOKS = ("generator", "scene_builder", "scene_from_problem", "goal_scene", "clutter")
 ACTION_KEYS = (
     "primitive",
@@ -619,7 +641,21 @@ def read_binding(folder: str | Path) -> Binding:
         need = f"every action needs a primitive ({', '.join(PRIMITIVES)})"
         raise r.err(f"actions.{unbound[0]}", f"missing: {need}; unbound: {', '.join(unbound)}")
     return Binding(
-        str(path), name, str(folder.resolve()), str(pddl_file), tuple(n.lower() for n in names), robot,
-        summary, hooks, default_n, n_range, kinds, scene_names, preds, acts, dict(dom.constants),
-        {k: tuple(v) for k, v in dom.predicates.items()}, dict(dom.types),
-    )  # fmt: skip
+        str(path),
+        name,
+        str(folder.resolve()),
+        str(pddl_file),
+        tuple(n.lower() for n in names),
+        robot,
+        summary,
+        hooks,
+        default_n,
+        n_range,
+        kinds,
+        scene_names,
+        preds,
+        acts,
+        dict(dom.constants),
+        {k: tuple(v) for k, v in dom.predicates.items()},
+        dict(dom.types),
+    )

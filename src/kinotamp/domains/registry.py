@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
 from typing import Protocol
 
@@ -15,10 +15,21 @@ from kinotamp.errors import DomainError, SceneError
 from kinotamp.fileio import write_text_atomic
 
 __all__ = [
-    "Instance", "DomainSpec", "DOMAINS", "catalogue", "get_domain", "load_domain_dir", "register",
-    "build_scene_for", "check_scene_against", "get_binding", "domain_for_pddl", "scene_for_task",
-    "goal_scene_for_task", "ENTRY_POINT_GROUP",
-]  # fmt: skip
+    "Instance",
+    "DomainSpec",
+    "DOMAINS",
+    "catalogue",
+    "get_domain",
+    "load_domain_dir",
+    "register",
+    "build_scene_for",
+    "check_scene_against",
+    "get_binding",
+    "domain_for_pddl",
+    "scene_for_task",
+    "goal_scene_for_task",
+    "ENTRY_POINT_GROUP",
+]
 
 ENTRY_POINT_GROUP = "kinotamp.domains"
 _SHIPPED = Path(__file__).parent
@@ -183,7 +194,7 @@ class _Domains(dict):
 DOMAINS: dict[str, DomainSpec] = _Domains()
 
 
-@lru_cache(maxsize=None)
+@cache
 def _folder_spec(folder: str) -> DomainSpec:
     b = read_binding(folder)
     return DomainSpec(b.name, Path(folder), b, "folder")
@@ -206,8 +217,10 @@ def get_domain(name: str) -> DomainSpec:
         return cat[name]
     if "/" in name or Path(name).is_dir():
         return load_domain_dir(name)
-    raise DomainError(f"unknown domain '{name}'; available domains: {', '.join(sorted(cat))} "
-                      "(or a domain folder: --domain-dir DIR)")  # fmt: skip
+    raise DomainError(
+        f"unknown domain '{name}'; available domains: {', '.join(sorted(cat))} "
+        "(or a domain folder: --domain-dir DIR)"
+    )
 
 
 def build_scene_for(domain: str | DomainSpec, instance: Instance, seed: int | None = None):
@@ -249,8 +262,10 @@ def check_scene_against(scene, task, domain: str | DomainSpec | None = None) -> 
             have = ", ".join(sorted(regions)) or "none"
             name = spec.binding.scene_names[o]
             where = f"{scene.source or 'scene'}: regions"
-            raise SceneError(f"{where}: the binding's region '{name}' (PDDL object {o}) is not in the scene; "
-                             f"its regions: {have}")  # fmt: skip
+            raise SceneError(
+                f"{where}: the binding's region '{name}' (PDDL object {o}) is not in the scene; "
+                f"its regions: {have}"
+            )
 
 
 def domain_for_pddl(pddl_name: str, scene_domain: str | None = None) -> DomainSpec:
@@ -283,9 +298,11 @@ def scene_for_task(domain: str | DomainSpec, task, seed: int = 0):
     f = spec.binding.hook("scene_from_problem")
     if f is None:
         where = task.problem_file or "problem"
-        raise SceneError(f"{where}: domain '{spec.name}' cannot lay out a scene from "
-                         "a problem (its binding names no domain.scene_from_problem); give a scene file "
-                         "(--scene)")  # fmt: skip
+        raise SceneError(
+            f"{where}: domain '{spec.name}' cannot lay out a scene from "
+            "a problem (its binding names no domain.scene_from_problem); give a scene file "
+            "(--scene)"
+        )
     return spec.stamp(f(task, seed))
 
 

@@ -66,7 +66,10 @@ class HeuristicGuide:
     def choose_successor(self, ctx: GuideContext, node: HybridNode, children: list[HybridNode]) -> Choice:
         self.stats.calls += 1
         best = min(children, key=lambda c: (c.action in node.deferred, _dist(c), _cost(node, c), c.id))
-        return Choice(best.id, f"{best.name}: {_dist(best)} actions from a goal, motion cost {_cost(node, best):.2f} rad")
+        return Choice(
+            best.id,
+            f"{best.name}: {_dist(best)} actions from a goal, motion cost {_cost(node, best):.2f} rad",
+        )
 
     def choose_backtrack(
         self, ctx: GuideContext, stuck: HybridNode, candidates: list[HybridNode], feedback: list[Violation]
@@ -89,23 +92,31 @@ class HeuristicGuide:
             n = latest_move(roots)
             if n is not None and n.parent is not None:
                 p = ctx.tree[n.parent]
-                return Choice(p.id, f"{p.name}: undo '{n.action}', the latest move of {moved_object(n)}, "
-                                    f"under {', '.join(sorted(conflict))} (in conflict)")  # fmt: skip
+                return Choice(
+                    p.id,
+                    f"{p.name}: undo '{n.action}', the latest move of {moved_object(n)}, "
+                    f"under {', '.join(sorted(conflict))} (in conflict)",
+                )
             if conflict is block:
                 stacked = set().union(*(stack_below(stuck.atoms, o, ctx.movable) for o in block))
                 n = latest_move(stacked)
                 if n is not None and n.parent is not None and n.action is not None:
                     p = ctx.tree[n.parent]
-                    return Choice(p.id, f"{p.name}: undo '{n.action}' and try it last: it built up the stack of "
-                                        f"{', '.join(sorted(block))} (in conflict), whose bottom has not moved",
-                                  avoid=(n.action,))  # fmt: skip
+                    return Choice(
+                        p.id,
+                        f"{p.name}: undo '{n.action}' and try it last: it built up the stack of "
+                        f"{', '.join(sorted(block))} (in conflict), whose bottom has not moved",
+                        avoid=(n.action,),
+                    )
 
         def can_move_blocker(n: HybridNode) -> bool:
             return bool(block) and any(
                 set(e.action.split()[1:]) & block for e in ctx.graph.out_edges(n.state)
             )
 
-        best = min(candidates, key=lambda n: (not can_move_blocker(n), -n.depth, _dist(n), n.backtracked_to, n.id))
+        best = min(
+            candidates, key=lambda n: (not can_move_blocker(n), -n.depth, _dist(n), n.backtracked_to, n.id)
+        )
         why = f"{best.name} (depth {best.depth})"
         if can_move_blocker(best):
             why += f": from here {', '.join(sorted(block))} can be moved first"

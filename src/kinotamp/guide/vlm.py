@@ -91,11 +91,18 @@ def _tree_summary(ctx: GuideContext) -> list[dict]:
     out = []
     for n in ctx.tree.nodes:
         fails = [f"{a.action}: {a.violation}" for a in n.attempts if a.violation is not None][-4:]
-        out.append({
-            "name": n.name, "parent": None if n.parent is None else f"h{n.parent}", "action": n.action,
-            "depth": n.depth, "actions_to_goal": n.distance, "children": [f"h{c}" for c in n.children],
-            "exhausted": n.exhausted, "recent_failures": fails,
-        })  # fmt: skip
+        out.append(
+            {
+                "name": n.name,
+                "parent": None if n.parent is None else f"h{n.parent}",
+                "action": n.action,
+                "depth": n.depth,
+                "actions_to_goal": n.distance,
+                "children": [f"h{c}" for c in n.children],
+                "exhausted": n.exhausted,
+                "recent_failures": fails,
+            }
+        )
     return out
 
 
@@ -126,8 +133,9 @@ class VLMGuide:
             from openai import OpenAI
 
             c = self.config
-            self._client = OpenAI(base_url=c.base_url, api_key=c.api_key or "not-needed", timeout=c.timeout,
-                                  max_retries=0)  # fmt: skip
+            self._client = OpenAI(
+                base_url=c.base_url, api_key=c.api_key or "not-needed", timeout=c.timeout, max_retries=0
+            )
         return self._client
 
     def _cache_path(self, request: dict) -> Path | None:
@@ -149,7 +157,9 @@ class VLMGuide:
         t0 = time.perf_counter()
         self.stats.model_requests += 1
         resp = self._openai().chat.completions.create(
-            model=self.model, messages=messages, temperature=self.config.temperature,
+            model=self.model,
+            messages=messages,
+            temperature=self.config.temperature,
             timeout=self.config.timeout if timeout is None else timeout,
         )
         self.stats.latency += time.perf_counter() - t0
@@ -159,18 +169,22 @@ class VLMGuide:
             self.stats.completion_tokens += int(getattr(usage, "completion_tokens", 0) or 0)
         answer = resp.choices[0].message.content or ""
         if path is not None:
-            write_text_atomic(path, json.dumps({"request_sha256": path.stem, "model": self.model, "answer": answer}))
+            write_text_atomic(
+                path, json.dumps({"request_sha256": path.stem, "model": self.model, "answer": answer})
+            )
         return answer
 
-    def _decide(self, kind: str, messages: list[dict], validate: Callable[[dict], T],
-                ctx: GuideContext | None = None) -> tuple[T, str] | None:  # fmt: skip
+    def _decide(
+        self, kind: str, messages: list[dict], validate: Callable[[dict], T], ctx: GuideContext | None = None
+    ) -> tuple[T, str] | None:
         """Ask, validate, retry with the error, all within ``ctx``'s deadline; None when every try
         failed or the time ran out."""
         for _attempt in range(self.config.retries + 1):
             left = None if ctx is None else ctx.time_left()
             if left is not None and left < MIN_REQUEST_S:
-                self.stats.errors.append(f"{kind}: the search's time is up ({max(left, 0.0):.1f} s left), "
-                                         "no further model request")  # fmt: skip
+                self.stats.errors.append(
+                    f"{kind}: the search's time is up ({max(left, 0.0):.1f} s left), no further model request"
+                )
                 break
             try:
                 text = self._complete(messages, None if left is None else min(self.config.timeout, left))
@@ -182,9 +196,15 @@ class VLMGuide:
                 return validate(data), str(data.get("reason", ""))[:500]
             except ValueError as e:
                 self.stats.errors.append(f"{kind}: {e}")
-                messages = [*messages, {"role": "assistant", "content": text},
-                            {"role": "user", "content": f"That answer cannot be used: {e}. "
-                                                               "Answer again with the JSON object only."}]  # fmt: skip
+                messages = [
+                    *messages,
+                    {"role": "assistant", "content": text},
+                    {
+                        "role": "user",
+                        "content": f"That answer cannot be used: {e}. "
+                        "Answer again with the JSON object only.",
+                    },
+                ]
         return None
 
     # -- the two decisions ----------------------------------------------------------------------
@@ -195,22 +215,48 @@ class VLMGuide:
     def choose_successor(self, ctx: GuideContext, node: HybridNode, children: list[HybridNode]) -> Choice:
         self.stats.calls += 1
         if len(children) == 1:
-            self.transcript.append({"kind": "successor", "node": node.name, "answer": children[0].name, "reason": "the only successor"})
+            self.transcript.append(
+                {
+                    "kind": "successor",
+                    "node": node.name,
+                    "answer": children[0].name,
+                    "reason": "the only successor",
+                }
+            )
             return Choice(children[0].id, "the only successor")
-        content: list[dict] = [{"type": "text", "text": self._header(ctx) + (
-            f"\nThe robot is at node {node.name}; its four views (front, top / left, right) follow."
-        )}, {"type": "image_url", "image_url": {"url": _png_data_url(_composite(ctx.views(node)))}}]  # fmt: skip
+        content: list[dict] = [
+            {
+                "type": "text",
+                "text": self._header(ctx)
+                + (f"\nThe robot is at node {node.name}; its four views (front, top / left, right) follow."),
+            },
+            {"type": "image_url", "image_url": {"url": _png_data_url(_composite(ctx.views(node)))}},
+        ]
         for i, c in enumerate(children):
-            content.append({"type": "text", "text": f"Candidate {i}: action '{c.action}' leads to {c.name}, "
-                            f"{c.distance} symbolic actions from the goal. Its views:"})  # fmt: skip
-            content.append({"type": "image_url", "image_url": {"url": _png_data_url(_composite(ctx.views(c)))}})
-        content.append({"type": "text", "text": "Which candidate should the robot take? Answer "
-                        f'{{"choice": <0..{len(children) - 1}>, "reason": "<one sentence>"}}.'})
+            content.append(
+                {
+                    "type": "text",
+                    "text": f"Candidate {i}: action '{c.action}' leads to {c.name}, "
+                    f"{c.distance} symbolic actions from the goal. Its views:",
+                }
+            )
+            content.append(
+                {"type": "image_url", "image_url": {"url": _png_data_url(_composite(ctx.views(c)))}}
+            )
+        content.append(
+            {
+                "type": "text",
+                "text": "Which candidate should the robot take? Answer "
+                f'{{"choice": <0..{len(children) - 1}>, "reason": "<one sentence>"}}.',
+            }
+        )
 
         def validate(data: dict) -> int:
             i = data.get("choice")
             if not isinstance(i, int) or isinstance(i, bool) or not 0 <= i < len(children):
-                raise ValueError(f"'choice' must be an integer from 0 to {len(children) - 1}, got {_short(i)}")
+                raise ValueError(
+                    f"'choice' must be an integer from 0 to {len(children) - 1}, got {_short(i)}"
+                )
             return i
 
         messages: list[dict] = [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}]
@@ -218,7 +264,9 @@ class VLMGuide:
         if got is None:
             return self._fallback("successor", node, self.fallback.choose_successor(ctx, node, children))
         i, reason = got
-        self.transcript.append({"kind": "successor", "node": node.name, "answer": children[i].name, "reason": reason})
+        self.transcript.append(
+            {"kind": "successor", "node": node.name, "answer": children[i].name, "reason": reason}
+        )
         return Choice(children[i].id, reason or f"model chose candidate {i}")
 
     def choose_backtrack(
@@ -226,19 +274,35 @@ class VLMGuide:
     ) -> Choice:
         self.stats.calls += 1
         names = {c.name: c for c in candidates}
-        content: list[dict] = [{"type": "text", "text": self._header(ctx) + (
-            f"\nThe search is stuck at {stuck.name}: no action from there could be executed. "
-            "Its views:"
-        )}, {"type": "image_url", "image_url": {"url": _png_data_url(_composite(ctx.views(stuck)))}}]  # fmt: skip
+        content: list[dict] = [
+            {
+                "type": "text",
+                "text": self._header(ctx)
+                + (
+                    f"\nThe search is stuck at {stuck.name}: no action from there could be executed. "
+                    "Its views:"
+                ),
+            },
+            {"type": "image_url", "image_url": {"url": _png_data_url(_composite(ctx.views(stuck)))}},
+        ]
         goal = ctx.goal_views()
         if goal is not None:
-            content += [{"type": "text", "text": "A picture of the goal:"},
-                        {"type": "image_url", "image_url": {"url": _png_data_url(_composite(goal))}}]  # fmt: skip
-        content.append({"type": "text", "text": "Violation feedback from the failed attempts:\n" + "\n".join(
-            f"- {v}" for v in feedback) + "\nThe search tree (JSON):\n" + json.dumps(_tree_summary(ctx)) +
-            f"\nNodes you may back up to: {', '.join(sorted(names, key=lambda s: int(s[1:])))}.\n"
-            "Which node should the search resume from? "
-            'Answer {"node": "<name>", "reason": "<one sentence>"}.'})  # fmt: skip
+            content += [
+                {"type": "text", "text": "A picture of the goal:"},
+                {"type": "image_url", "image_url": {"url": _png_data_url(_composite(goal))}},
+            ]
+        content.append(
+            {
+                "type": "text",
+                "text": "Violation feedback from the failed attempts:\n"
+                + "\n".join(f"- {v}" for v in feedback)
+                + "\nThe search tree (JSON):\n"
+                + json.dumps(_tree_summary(ctx))
+                + f"\nNodes you may back up to: {', '.join(sorted(names, key=lambda s: int(s[1:])))}.\n"
+                "Which node should the search resume from? "
+                'Answer {"node": "<name>", "reason": "<one sentence>"}.',
+            }
+        )
 
         def validate(data: dict) -> HybridNode:
             name = data.get("node")
@@ -251,13 +315,22 @@ class VLMGuide:
         messages: list[dict] = [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}]
         got = self._decide("backtrack", messages, validate, ctx)
         if got is None:
-            return self._fallback("backtrack", stuck, self.fallback.choose_backtrack(ctx, stuck, candidates, feedback))
+            return self._fallback(
+                "backtrack", stuck, self.fallback.choose_backtrack(ctx, stuck, candidates, feedback)
+            )
         n, reason = got
         self.transcript.append({"kind": "backtrack", "node": stuck.name, "answer": n.name, "reason": reason})
         return Choice(n.id, reason or f"model chose {n.name}")
 
     def _fallback(self, kind: str, node: HybridNode, choice: Choice) -> Choice:
         self.stats.fallbacks += 1
-        self.transcript.append({"kind": kind, "node": node.name, "answer": f"h{choice.node}",
-                                "reason": f"heuristic fallback: {choice.reason}", "fallback": True})  # fmt: skip
+        self.transcript.append(
+            {
+                "kind": kind,
+                "node": node.name,
+                "answer": f"h{choice.node}",
+                "reason": f"heuristic fallback: {choice.reason}",
+                "fallback": True,
+            }
+        )
         return Choice(choice.node, f"heuristic fallback: {choice.reason}", True)

@@ -15,7 +15,28 @@ from kinotamp.motion.rrt import RRTQuery, RRTResult, plan_path
 from kinotamp.motion.timing import Trajectory, time_parameterise
 
 __all__ = [
-    "Carry", "CollisionChecker", "Contact", "Segment", "Violation", "ViolationKind", "Grasp", "sample_grasp",
-    "IKResult", "IKSolver", "Placement", "PlaceTarget", "sample_placement", "STAGES", "MotionConfig", "Primitive",
-    "PrimitiveKind", "Refinement", "Refiner", "RRTQuery", "RRTResult", "plan_path", "Trajectory", "time_parameterise",
-]  # fmt: skip
+    "Carry",
+    "CollisionChecker",
+    "Contact",
+    "Segment",
+    "Violation",
+    "ViolationKind",
+    "Grasp",
+    "sample_grasp",
+    "IKResult",
+    "IKSolver",
+    "Placement",
+    "PlaceTarget",
+    "sample_placement",
+    "STAGES",
+    "MotionConfig",
+    "Primitive",
+    "PrimitiveKind",
+    "Refinement",
+    "Refiner",
+    "RRTQuery",
+    "RRTResult",
+    "plan_path",
+    "Trajectory",
+    "time_parameterise",
+]

@@ -128,7 +128,10 @@ class CollisionChecker:
     # -- queries ------------------------------------------------------------------------------
 
     def set_query(
-        self, carry: Carry | None = None, opening: float | None = None, allow: tuple[tuple[str, str], ...] = (),
+        self,
+        carry: Carry | None = None,
+        opening: float | None = None,
+        allow: tuple[tuple[str, str], ...] = (),
         clear: tuple[str, float] | None = None,
     ) -> None:
         """Fix what the next :meth:`contact` calls assume: the carried object, the finger opening,
@@ -155,9 +158,10 @@ class CollisionChecker:
             inertial = t @ Pose(m.body_ipos[b].copy(), quat_to_mat(m.body_iquat[b]))
             geom = t @ Pose(m.geom_pos[g].copy(), quat_to_mat(m.geom_quat[g]))
             self._carried_frames = (
-                (d.xpos, d.xmat, b, t.pos, t.rot), (d.xipos, d.ximat, b, inertial.pos, inertial.rot),
+                (d.xpos, d.xmat, b, t.pos, t.rot),
+                (d.xipos, d.ximat, b, inertial.pos, inertial.rot),
                 (d.geom_xpos, d.geom_xmat, g, geom.pos, geom.rot),
-            )  # fmt: skip
+            )
         if opening is None:
             opening = float(m.actuator_ctrlrange[self.world.grip_act][1])
         self.data.qpos[self.world.finger_qpos] = opening
@@ -200,8 +204,9 @@ class CollisionChecker:
                 return hit
         return None
 
-    def object_contact(self, name: str, pose: Pose, clearance: float = 0.0,
-                       allow: tuple[str, ...] = ()) -> Contact | None:
+    def object_contact(
+        self, name: str, pose: Pose, clearance: float = 0.0, allow: tuple[str, ...] = ()
+    ) -> Contact | None:
         """Would the free object ``name`` at ``pose`` touch another object or a fixture (within
         ``clearance``)? The robot is left where it is and ignored; ``allow`` names geoms it may touch."""
         m, d, w = self.model, self.data, self.world

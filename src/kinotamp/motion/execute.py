@@ -52,9 +52,25 @@ from kinotamp.world.mujoco_world import World
 from kinotamp.world.robots import ROBOT_GROUP
 
 __all__ = [
-    "Segment", "SETTLE_S", "Watch", "ExecutionLog", "run", "settle", "check_pick", "check_place", "SLIP_TOL", "SLIP_ROT_TOL",
-    "MOVE_TOL", "DISTURB_TOL", "CONTACT_TOL", "TRACKING_TOL", "SPEED_TOL", "REST_SPEED", "REST_SPIN", "PAD_SEGMENTS",
-]  # fmt: skip
+    "Segment",
+    "SETTLE_S",
+    "Watch",
+    "ExecutionLog",
+    "run",
+    "settle",
+    "check_pick",
+    "check_place",
+    "SLIP_TOL",
+    "SLIP_ROT_TOL",
+    "MOVE_TOL",
+    "DISTURB_TOL",
+    "CONTACT_TOL",
+    "TRACKING_TOL",
+    "SPEED_TOL",
+    "REST_SPEED",
+    "REST_SPIN",
+    "PAD_SEGMENTS",
+]
 
 SLIP_TOL = 0.01  # m, carried object relative to the hand, from the grasp to the release
 SLIP_ROT_TOL = 0.35  # rad, the same for its orientation
@@ -89,8 +105,11 @@ class ExecutionLog:
     violation: Violation | None = None  # the first monitor that fired; execution stopped there
     held_after: dict[str, list[str]] = field(default_factory=dict)
     # the largest values the monitors saw (m, rad, or a fraction of the speed limit)
-    peaks: dict[str, float] = field(default_factory=lambda: dict.fromkeys(
-        ("contact_depth", "disturbance", "slip", "slip_rot", "tracking", "speed"), 0.0))  # fmt: skip
+    peaks: dict[str, float] = field(
+        default_factory=lambda: dict.fromkeys(
+            ("contact_depth", "disturbance", "slip", "slip_rot", "tracking", "speed"), 0.0
+        )
+    )
     # (disturbance: the largest displacement of an unhandled object along one axis, m)
 
 
@@ -115,12 +134,16 @@ class _Monitor:
         self.other_flat = world.data.qpos[self.other_idx].copy()
         self.other_start = self.other_flat.reshape(-1, 3)
         a = world.arm_qpos  # a slice (a view, no copy) where the arm's joints are contiguous, as usual
-        self.arm_qpos = slice(int(a[0]), int(a[-1]) + 1) if np.array_equal(a, np.arange(a[0], a[-1] + 1)) else a
+        self.arm_qpos = (
+            slice(int(a[0]), int(a[-1]) + 1) if np.array_equal(a, np.arange(a[0], a[-1] + 1)) else a
+        )
         self.placed_idx = np.array([], int)  # the placed object's position, watched from its release on
         self.placed_at = np.zeros(3)
         self.peak_tracking = 0.0
         b = world.arm_dof
-        self.arm_dof = slice(int(b[0]), int(b[-1]) + 1) if np.array_equal(b, np.arange(b[0], b[-1] + 1)) else b
+        self.arm_dof = (
+            slice(int(b[0]), int(b[-1]) + 1) if np.array_equal(b, np.arange(b[0], b[-1] + 1)) else b
+        )
         self.inv_vel = 1.0 / np.array(world.robot.vel_limits, float)
         self.t0 = float(world.data.time)
         self.lut = np.zeros((6, 6), bool)
@@ -143,18 +166,31 @@ class _Monitor:
             if seg.label == "descend":
                 lut[_HANDLED, _PLACE_SUPPORT] = lut[_PLACE_SUPPORT, _HANDLED] = False
         self.lut = lut
-        if (seg is not None and seg.label == "release" and self.watch.place_support is not None
-                and self.watch.obj is not None and not len(self.placed_idx)):  # fmt: skip
+        if (
+            seg is not None
+            and seg.label == "release"
+            and self.watch.place_support is not None
+            and self.watch.obj is not None
+            and not len(self.placed_idx)
+        ):
             a = self.world.object_qpos[self.watch.obj]
             self.placed_idx = np.arange(a, a + 3)
             self.placed_at = self.world.data.qpos[self.placed_idx].copy()
 
     def _fail(self, cause: ExecutionCause, detail: str, objects, seg: Segment | None, **where) -> Violation:
         w = self.world
-        info = {"segment": "settle" if seg is None else seg.label, "time": round(float(w.data.time) - self.t0, 4)}
+        info = {
+            "segment": "settle" if seg is None else seg.label,
+            "time": round(float(w.data.time) - self.t0, 4),
+        }
         info.update({k: (round(v, 6) if isinstance(v, float) else v) for k, v in where.items()})
-        return Violation(ViolationKind.EXECUTION_VIOLATION, f"{detail} in the {info['segment']} at t={info['time']:.3f} s",
-                         tuple(objects), cause, info)  # fmt: skip
+        return Violation(
+            ViolationKind.EXECUTION_VIOLATION,
+            f"{detail} in the {info['segment']} at t={info['time']:.3f} s",
+            tuple(objects),
+            cause,
+            info,
+        )
 
     def contacts(self, seg: Segment | None) -> Violation | None:
         """Every physics step: the deepest unplanned contact, if one is deeper than ``CONTACT_TOL``."""
@@ -174,8 +210,15 @@ class _Monitor:
         self.log.peaks["contact_depth"] = max(self.log.peaks["contact_depth"], float(depth[i]))
         a, b = self.world.geom_label(int(g[i, 0])), self.world.geom_label(int(g[i, 1]))
         pos = [round(float(x), 4) for x in con.pos[i]]
-        return self._fail(ExecutionCause.UNPLANNED_CONTACT, f"{a} touched {b} ({depth[i] * 1000:.2f} mm deep)",
-                          (a, b), seg, geoms=[a, b], depth=float(depth[i]), pos=pos)  # fmt: skip
+        return self._fail(
+            ExecutionCause.UNPLANNED_CONTACT,
+            f"{a} touched {b} ({depth[i] * 1000:.2f} mm deep)",
+            (a, b),
+            seg,
+            geoms=[a, b],
+            depth=float(depth[i]),
+            pos=pos,
+        )
 
     def tracking(self, seg: Segment | None, q_ref: np.ndarray) -> Violation | None:
         """Every physics step: the arm within ``TRACKING_TOL`` of the commanded sample."""
@@ -188,8 +231,14 @@ class _Monitor:
             return None
         j = int(np.argmax(err))
         name = w.robot.arm_joints[j]
-        return self._fail(ExecutionCause.TRACKING, f"{name} was {err[j]:.3f} rad off its trajectory "
-                          f"(limit {TRACKING_TOL} rad)", (name,), seg, value=worst, limit=TRACKING_TOL)  # fmt: skip
+        return self._fail(
+            ExecutionCause.TRACKING,
+            f"{name} was {err[j]:.3f} rad off its trajectory (limit {TRACKING_TOL} rad)",
+            (name,),
+            seg,
+            value=worst,
+            limit=TRACKING_TOL,
+        )
 
     def state(self, seg: Segment | None) -> Violation | None:
         """Every control period (two physics steps): objects not handled stay put, the carried
@@ -205,17 +254,27 @@ class _Monitor:
                 dist = float(moved[k])
                 if dist > DISTURB_TOL:
                     n = self.other_names[k]
-                    return self._fail(ExecutionCause.OBJECT_DISTURBED,
-                                      f"{n} moved {dist * 1000:.1f} mm (limit {DISTURB_TOL * 1000:.0f} mm)",
-                                      (n,) + ((self.watch.obj,) if self.watch.obj else ()), seg,
-                                      value=dist, limit=DISTURB_TOL)  # fmt: skip
+                    return self._fail(
+                        ExecutionCause.OBJECT_DISTURBED,
+                        f"{n} moved {dist * 1000:.1f} mm (limit {DISTURB_TOL * 1000:.0f} mm)",
+                        (n,) + ((self.watch.obj,) if self.watch.obj else ()),
+                        seg,
+                        value=dist,
+                        limit=DISTURB_TOL,
+                    )
         if len(self.placed_idx):
             moved = float(np.linalg.norm(d.qpos[self.placed_idx] - self.placed_at))
             if moved > MOVE_TOL:
                 obj, support = self.watch.obj, self.watch.place_support
-                return self._fail(ExecutionCause.RELEASE_FAILED, f"{obj} moved {moved * 100:.1f} cm after its release "
-                                  f"on {support} (limit {MOVE_TOL * 100:.0f} cm): the support did not hold it",
-                                  (obj, support), seg, value=moved, limit=MOVE_TOL)  # fmt: skip
+                return self._fail(
+                    ExecutionCause.RELEASE_FAILED,
+                    f"{obj} moved {moved * 100:.1f} cm after its release "
+                    f"on {support} (limit {MOVE_TOL * 100:.0f} cm): the support did not hold it",
+                    (obj, support),
+                    seg,
+                    value=moved,
+                    limit=MOVE_TOL,
+                )
         ref = w.carry
         if ref is not None:
             pos, rot = w.in_hand(ref.name)
@@ -224,20 +283,38 @@ class _Monitor:
             turn = math.acos(min(1.0, max(-1.0, cosang)))
             peaks["slip"], peaks["slip_rot"] = max(peaks["slip"], slip), max(peaks["slip_rot"], turn)
             if slip > SLIP_TOL:
-                return self._fail(ExecutionCause.SLIP, f"{ref.name} slipped {slip * 100:.1f} cm in the hand "
-                                  f"(limit {SLIP_TOL * 100:.0f} cm)", (ref.name,), seg, value=slip, limit=SLIP_TOL)  # fmt: skip
+                return self._fail(
+                    ExecutionCause.SLIP,
+                    f"{ref.name} slipped {slip * 100:.1f} cm in the hand (limit {SLIP_TOL * 100:.0f} cm)",
+                    (ref.name,),
+                    seg,
+                    value=slip,
+                    limit=SLIP_TOL,
+                )
             if turn > SLIP_ROT_TOL:
-                return self._fail(ExecutionCause.SLIP, f"{ref.name} turned {math.degrees(turn):.0f} degrees in the hand "
-                                  f"(limit {math.degrees(SLIP_ROT_TOL):.0f})", (ref.name,), seg, value=turn,
-                                  limit=SLIP_ROT_TOL)  # fmt: skip
+                return self._fail(
+                    ExecutionCause.SLIP,
+                    f"{ref.name} turned {math.degrees(turn):.0f} degrees in the hand "
+                    f"(limit {math.degrees(SLIP_ROT_TOL):.0f})",
+                    (ref.name,),
+                    seg,
+                    value=turn,
+                    limit=SLIP_ROT_TOL,
+                )
         ratio = np.abs(d.qvel[self.arm_dof]) * self.inv_vel
         worst = float(ratio.max())
         if worst > peaks["speed"]:
             peaks["speed"] = worst
         if worst > SPEED_TOL:
             name = w.robot.arm_joints[int(np.argmax(ratio))]
-            return self._fail(ExecutionCause.TRACKING, f"{name} moved at {worst:.2f} times its speed limit "
-                              f"(limit {SPEED_TOL})", (name,), seg, value=worst, limit=SPEED_TOL)  # fmt: skip
+            return self._fail(
+                ExecutionCause.TRACKING,
+                f"{name} moved at {worst:.2f} times its speed limit (limit {SPEED_TOL})",
+                (name,),
+                seg,
+                value=worst,
+                limit=SPEED_TOL,
+            )
         return None
 
 
@@ -246,8 +323,13 @@ def _carry_ref(world: World, name: str) -> CarryRef:
     return CarryRef(name, pos, rot)
 
 
-def run(world: World, segments: list[Segment], watch: Watch = Watch(),
-        on_period: Callable[[], None] | None = None, stop: bool = True) -> ExecutionLog:  # fmt: skip
+def run(
+    world: World,
+    segments: list[Segment],
+    watch: Watch = Watch(),
+    on_period: Callable[[], None] | None = None,
+    stop: bool = True,
+) -> ExecutionLog:
     """Execute ``segments`` from the world's current state (the state is changed in place). The
     first violation is ``log.violation``; with ``stop`` (the planner's way) execution ends there,
     otherwise it goes on to the end with the monitors off (a replay under perturbation).
@@ -294,8 +376,9 @@ def run(world: World, segments: list[Segment], watch: Watch = Watch(),
     return log
 
 
-def settle(world: World, seconds: float = 1.0, on_period: Callable[[], None] | None = None,
-           stop: bool = True) -> tuple[Violation | None, ExecutionLog]:  # fmt: skip
+def settle(
+    world: World, seconds: float = 1.0, on_period: Callable[[], None] | None = None, stop: bool = True
+) -> tuple[Violation | None, ExecutionLog]:
     """Hold the arm and the fingers where they are for ``seconds`` under the monitors (nothing may
     be touched or move more than ``DISTURB_TOL``), then require every object to be at rest."""
     m, d = world.model, world.data
@@ -321,10 +404,15 @@ def settle(world: World, seconds: float = 1.0, on_period: Callable[[], None] | N
         for n in world.object_names:
             lin, ang = world.object_velocity(n)
             if lin > REST_SPEED or ang > REST_SPIN:
-                log.violation = mon._fail(ExecutionCause.UNSETTLED,
-                                          f"{n} was still moving after {seconds:g} s ({lin * 100:.1f} cm/s, "
-                                          f"{ang:.2f} rad/s; at rest below {REST_SPEED * 100:.0f} cm/s and {REST_SPIN} rad/s)",
-                                          (n,), None, value=lin, limit=REST_SPEED)  # fmt: skip
+                log.violation = mon._fail(
+                    ExecutionCause.UNSETTLED,
+                    f"{n} was still moving after {seconds:g} s ({lin * 100:.1f} cm/s, "
+                    f"{ang:.2f} rad/s; at rest below {REST_SPEED * 100:.0f} cm/s and {REST_SPIN} rad/s)",
+                    (n,),
+                    None,
+                    value=lin,
+                    limit=REST_SPEED,
+                )
                 break
     return log.violation, log
 
@@ -338,8 +426,12 @@ def check_pick(world: World, log: ExecutionLog, obj: str) -> Violation | None:
     if log.violation is not None:
         return log.violation
     if obj not in log.held_after.get("grasp", []):
-        return _exec(ExecutionCause.GRASP_FAILED, f"grasp failed: the fingers closed but {obj} is not between both pads",
-                     (obj,), "grasp")  # fmt: skip
+        return _exec(
+            ExecutionCause.GRASP_FAILED,
+            f"grasp failed: the fingers closed but {obj} is not between both pads",
+            (obj,),
+            "grasp",
+        )
     if obj not in world.held_objects():
         return _exec(ExecutionCause.SLIP, f"{obj} slipped out of the hand while lifting", (obj,), "lift")
     return None
@@ -351,11 +443,16 @@ def check_place(world: World, log: ExecutionLog, obj: str, support: str) -> Viol
     if log.violation is not None:
         return log.violation
     if obj in world.held_objects():
-        return _exec(ExecutionCause.RELEASE_FAILED, f"{obj} stayed in the hand after it opened", (obj,), "release")
+        return _exec(
+            ExecutionCause.RELEASE_FAILED, f"{obj} stayed in the hand after it opened", (obj,), "release"
+        )
     if world.tilt(obj) > TILT_TOL:
-        return _exec(ExecutionCause.RELEASE_FAILED,
-                     f"{obj} tilted {np.degrees(world.tilt(obj)):.0f} degrees after release on {support}",
-                     (obj, support), "release")  # fmt: skip
+        return _exec(
+            ExecutionCause.RELEASE_FAILED,
+            f"{obj} tilted {np.degrees(world.tilt(obj)):.0f} degrees after release on {support}",
+            (obj, support),
+            "release",
+        )
     return None
 
 

@@ -43,9 +43,12 @@ class Grasp:
 
     def to_dict(self) -> dict:
         return {
-            "object": self.obj, "approach": self.approach, "tcp": self.tcp.to_dict(),
-            "pregrasp": self.pregrasp.to_dict(), "width": round(self.width, 6),
-        }  # fmt: skip
+            "object": self.obj,
+            "approach": self.approach,
+            "tcp": self.tcp.to_dict(),
+            "pregrasp": self.pregrasp.to_dict(),
+            "width": round(self.width, 6),
+        }
 
 
 def pre_opening(width: float, travel: float) -> float:
@@ -122,8 +125,17 @@ def sample_grasp(
     return Grasp(obj, approach, tcp, pre, obj_T_tcp, width)
 
 
-def _cylinder_grasp(obj, obj_pose: Pose, size: np.ndarray, rng: np.random.Generator, max_width: float,
-                    approach: str, depth: float, retreat: float, jitter: float) -> Grasp | None:  # fmt: skip
+def _cylinder_grasp(
+    obj,
+    obj_pose: Pose,
+    size: np.ndarray,
+    rng: np.random.Generator,
+    max_width: float,
+    approach: str,
+    depth: float,
+    retreat: float,
+    jitter: float,
+) -> Grasp | None:
     """A grasp of an upright cylinder (diameter ``size[0]``, height ``size[2]``): any roll (top)
     or any horizontal direction (side) closes across the diameter."""
     width = float(size[0])

@@ -48,10 +48,14 @@ class IKSolver:
         m = self.model
         self.arm_qpos = np.array([m.jnt_qposadr[m.joint(j).id] for j in robot.arm_joints])
         self.limits = np.array([m.jnt_range[m.joint(j).id] for j in robot.arm_joints])
-        other = [i for i in range(m.nv) if i not in {int(m.jnt_dofadr[m.joint(j).id]) for j in robot.arm_joints}]
+        other = [
+            i for i in range(m.nv) if i not in {int(m.jnt_dofadr[m.joint(j).id]) for j in robot.arm_joints}
+        ]
         self.home = np.array(robot.home)
         self.conf = mink.Configuration(m)
-        self.task = mink.FrameTask(robot.tcp_site, "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-2)
+        self.task = mink.FrameTask(
+            robot.tcp_site, "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-2
+        )
         self.ik_limits = [mink.ConfigurationLimit(m)]
         self.constraints = [mink.DofFreezingTask(m, dof_indices=other)] if other else []
         self.tcp = m.site(robot.tcp_site).id
@@ -68,10 +72,18 @@ class IKSolver:
         q = self.conf.q.copy()
         q[self.arm_qpos] = np.clip(q0, self.limits[:, 0], self.limits[:, 1])
         self.conf.update(q)
-        self.task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(target.rot), target.pos))
+        self.task.set_target(
+            mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(target.rot), target.pos)
+        )
         for it in range(1, self.max_iters + 1):
             v = mink.solve_ik(
-                self.conf, [self.task], 1.0, "daqp", damping=1e-3, limits=self.ik_limits, constraints=self.constraints
+                self.conf,
+                [self.task],
+                1.0,
+                "daqp",
+                damping=1e-3,
+                limits=self.ik_limits,
+                constraints=self.constraints,
             )
             self.conf.integrate_inplace(v, 1.0)
             pose = self.fk(self.conf.q[self.arm_qpos])

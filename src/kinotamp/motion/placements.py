@@ -25,8 +25,17 @@ import numpy as np
 from kinotamp.geometry import Pose, rot_z
 
 __all__ = [
-    "PlaceTarget", "Placement", "sample_placement", "lowest_corner", "packing_order", "heading",
-    "hand_pose_kind", "hand_heading", "support_area_target", "container_target", "shelf_target",
+    "PlaceTarget",
+    "Placement",
+    "sample_placement",
+    "lowest_corner",
+    "packing_order",
+    "heading",
+    "hand_pose_kind",
+    "hand_heading",
+    "support_area_target",
+    "container_target",
+    "shelf_target",
 ]
 
 
@@ -43,7 +52,9 @@ class PlaceTarget:
     yaw: float
     top: float
     clearance: float = 0.01  # m of free room kept around the placed object
-    pack: str = "none"  # order of the sampled spots: "corner" first (a crowded stove), "spread" out, or "none"
+    pack: str = (
+        "none"  # order of the sampled spots: "corner" first (a crowded stove), "spread" out, or "none"
+    )
     # (x, y, r): the placed object's centre also stays within r of (x, y), the part of the
     # rectangle an arm reaches; None: the whole rectangle
     reach: tuple[float, float, float] | None = None
@@ -64,9 +75,12 @@ class Placement:
 
     def to_dict(self) -> dict:
         return {
-            "object": self.obj, "on": self.target.name, "object_pose": self.obj_pose.to_dict(),
-            "tcp": self.tcp.to_dict(), "preplace": self.preplace.to_dict(),
-        }  # fmt: skip
+            "object": self.obj,
+            "on": self.target.name,
+            "object_pose": self.obj_pose.to_dict(),
+            "tcp": self.tcp.to_dict(),
+            "preplace": self.preplace.to_dict(),
+        }
 
 
 def _wrap(a: float) -> float:
@@ -156,9 +170,10 @@ def sample_placement(
     # the object's heading for a hand heading of 0, then the hand headings that square it up
     offset = heading((Pose(np.zeros(3), down) @ tcp_T_obj).rot)
     options = [
-        a for a in (target.yaw + k * math.pi / 2 - offset for k in range(-4, 5))
+        a
+        for a in (target.yaw + k * math.pi / 2 - offset for k in range(-4, 5))
         if abs(_wrap(a - hand_yaw)) <= math.pi / 2 + 1e-9
-    ]  # fmt: skip
+    ]
     yaw = float(options[int(rng.integers(len(options)))]) + rng.uniform(-yaw_jitter, yaw_jitter)
     obj_yaw = yaw + offset - target.yaw
     c_, s_ = abs(math.cos(obj_yaw)), abs(math.sin(obj_yaw))
@@ -191,32 +206,65 @@ def object_top(world, name: str) -> PlaceTarget:
 
     pos, _ = world.object_pose(name)
     size = world.object_size(name)
-    return PlaceTarget("object", name, name, (float(pos[0]), float(pos[1])), (float(size[0] / 2), float(size[1] / 2)),
-                       world_yaw(world, name), top_z(world, name))  # fmt: skip
+    return PlaceTarget(
+        "object",
+        name,
+        name,
+        (float(pos[0]), float(pos[1])),
+        (float(size[0] / 2), float(size[1] / 2)),
+        world_yaw(world, name),
+        top_z(world, name),
+    )
 
 
 def region_top(world, name: str) -> PlaceTarget:
     """A region (sink, stove) of the world's scene."""
     r = world.scene.region(name)
-    return PlaceTarget("region", name, name, tuple(r.center), (r.size[0] / 2, r.size[1] / 2), 0.0,
-                       world.scene.table_top + r.height, clearance=0.01, pack="corner")  # fmt: skip
+    return PlaceTarget(
+        "region",
+        name,
+        name,
+        tuple(r.center),
+        (r.size[0] / 2, r.size[1] / 2),
+        0.0,
+        world.scene.table_top + r.height,
+        clearance=0.01,
+        pack="corner",
+    )
 
 
 def table_area(world, center, half, clearance: float = 0.04, pack: str = "spread", reach=None) -> PlaceTarget:
     """A rectangle of the bare table top (within ``reach``, (x, y, r), of a point when given);
     objects put there keep ``clearance`` from the others and by default go as far from them as
     the samples allow, so the arm can reach down between."""
-    return PlaceTarget("area", "table", "table", tuple(center), tuple(half), 0.0, world.scene.table_top,
-                       clearance=clearance, pack=pack, reach=None if reach is None else tuple(reach))  # fmt: skip
+    return PlaceTarget(
+        "area",
+        "table",
+        "table",
+        tuple(center),
+        tuple(half),
+        0.0,
+        world.scene.table_top,
+        clearance=clearance,
+        pack=pack,
+        reach=None if reach is None else tuple(reach),
+    )
 
 
 def support_area_target(area, clearance: float = 0.01, pack: str = "corner", name: str = "") -> PlaceTarget:
     """A :class:`~kinotamp.world.scene.SupportArea` (inside a container, on a shelf board) as a place
     target: objects put there stand on ``area.support`` and stay inside the free floor."""
     return PlaceTarget(
-        "region", name or area.support, area.support, tuple(area.center), tuple(area.half), 0.0, area.top,
-        clearance=clearance, pack=pack,
-    )  # fmt: skip
+        "region",
+        name or area.support,
+        area.support,
+        tuple(area.center),
+        tuple(area.half),
+        0.0,
+        area.top,
+        clearance=clearance,
+        pack=pack,
+    )
 
 
 def container_target(world, name: str, clearance: float = 0.01, pack: str = "corner") -> PlaceTarget:

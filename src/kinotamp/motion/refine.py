@@ -24,8 +24,14 @@ from kinotamp.motion.execute import Watch, check_pick, check_place, run
 from kinotamp.motion.grasps import Grasp, pre_opening, sample_grasp
 from kinotamp.motion.ik import IKSolver
 from kinotamp.motion.placements import (
-    Placement, PlaceTarget, hand_heading, hand_pose_kind, heading, packing_order, sample_placement,
-)  # fmt: skip
+    Placement,
+    PlaceTarget,
+    hand_heading,
+    hand_pose_kind,
+    heading,
+    packing_order,
+    sample_placement,
+)
 from kinotamp.motion.rrt import RRTQuery, plan_path
 from kinotamp.motion.timing import hold, time_parameterise
 from kinotamp.stopwatch import Stopwatch
@@ -77,7 +83,11 @@ class GoalFailures:
         """One violation for them all (a collision if any sample collided, else no IK), or None."""
         if not self.counts:
             return None
-        kind = ViolationKind.GOAL_IN_COLLISION if ViolationKind.GOAL_IN_COLLISION in self.counts else ViolationKind.NO_IK
+        kind = (
+            ViolationKind.GOAL_IN_COLLISION
+            if ViolationKind.GOAL_IN_COLLISION in self.counts
+            else ViolationKind.NO_IK
+        )
         v = self.examples[kind]
         n = sum(self.counts.values())
         counts = ", ".join(f"{k.label} x{c}" for k, c in self.counts.items())
@@ -102,8 +112,18 @@ class Refiner:
         c = self.config
         return time_parameterise(path, self.vel, self.acc, c.control_dt, c.slow if slow else c.speed)
 
-    def _goal_configs(self, samples, seed_q, rng, ref: Refinement, clock: Stopwatch, failures: GoalFailures,
-                      carry=None, allow=(), after=None):  # fmt: skip
+    def _goal_configs(
+        self,
+        samples,
+        seed_q,
+        rng,
+        ref: Refinement,
+        clock: Stopwatch,
+        failures: GoalFailures,
+        carry=None,
+        allow=(),
+        after=None,
+    ):
         """IK and collision checks of (pose, pre-pose, payload) samples, in order; yields the
         (q_goal, q_pre, payload) that pass, and adds why the others failed to ``failures``.
         ``after(q_goal, q_pre, payload)`` checks what follows the goal (the lift, the back-off) and
@@ -116,10 +136,15 @@ class Refiner:
             if r_goal is None or not r_goal.converged:
                 which = "pre-pose" if r_goal is None else "pose"
                 err = r_pre.pos_error if r_goal is None else r_goal.pos_error
-                failures.add(Violation(ViolationKind.NO_IK,
-                    f"no IK solution for the {which} at "
-                    f"{np.round((pre if r_goal is None else pose).pos, 3).tolist()} "
-                    f"(closest {err * 100:.1f} cm away)", (ref.obj,)))  # fmt: skip
+                failures.add(
+                    Violation(
+                        ViolationKind.NO_IK,
+                        f"no IK solution for the {which} at "
+                        f"{np.round((pre if r_goal is None else pose).pos, 3).tolist()} "
+                        f"(closest {err * 100:.1f} cm away)",
+                        (ref.obj,),
+                    )
+                )
                 continue
             hit = self._goal_contact(r_goal.q, r_pre.q, payload, carry, allow, after)
             clock.lap("collision")
@@ -137,9 +162,13 @@ class Refiner:
                 if hit2 is None:
                     r_goal, r_pre, hit = r_goal2, r_pre2, None
             if hit is not None:
-                failures.add(Violation(
-                    ViolationKind.GOAL_IN_COLLISION, f"at the {ref.primitive} pose for {ref.obj}: {hit}",
-                    tuple(x for x in (ref.obj, hit.a, hit.b) if x)))  # fmt: skip
+                failures.add(
+                    Violation(
+                        ViolationKind.GOAL_IN_COLLISION,
+                        f"at the {ref.primitive} pose for {ref.obj}: {hit}",
+                        tuple(x for x in (ref.obj, hit.a, hit.b) if x),
+                    )
+                )
                 continue
             yield r_goal.q, r_pre.q, payload
         ref.params.setdefault("goal_failures", {k.value: v for k, v in failures.counts.items()})
@@ -153,8 +182,17 @@ class Refiner:
             hit = after(q_goal, q_pre, payload)
         return hit
 
-    def _plan(self, start, goals, failures: GoalFailures, ref: Refinement, clock: Stopwatch, seed: int, hand,
-              keep_clear: str | None = None):  # fmt: skip
+    def _plan(
+        self,
+        start,
+        goals,
+        failures: GoalFailures,
+        ref: Refinement,
+        clock: Stopwatch,
+        seed: int,
+        hand,
+        keep_clear: str | None = None,
+    ):
         """RRT-Connect from ``start`` to the first goal configuration it can reach. ``hand(payload)``
         gives the (carried object, finger opening) of the goal's motion exactly as it will be
         executed: the same value the segment is then built with. The path keeps
@@ -168,16 +206,28 @@ class Refiner:
             carry, opening = hand(payload)
             self.checker.sync()
             self.checker.set_query(carry, opening, clear=(keep_clear, PICK_CLEARANCE) if keep_clear else None)
-            res = plan_path(RRTQuery(start, q_pre, self.world.arm_limits, seed + k, max_checks=self.config.rrt_checks), self.checker)
+            res = plan_path(
+                RRTQuery(start, q_pre, self.world.arm_limits, seed + k, max_checks=self.config.rrt_checks),
+                self.checker,
+            )
             clock.lap("motion_planning")
             if res.path is not None:
                 return res.path, q_goal, q_pre, payload
             last = res
         if last is not None:
-            return Violation(ViolationKind.NO_MOTION_PLAN, f"to the {ref.primitive} of {ref.obj}: {last.reason}",
-                             tuple(x for x in (ref.obj, *(() if last.contact is None else (last.contact.a, last.contact.b))) if x))  # fmt: skip
+            return Violation(
+                ViolationKind.NO_MOTION_PLAN,
+                f"to the {ref.primitive} of {ref.obj}: {last.reason}",
+                tuple(
+                    x
+                    for x in (ref.obj, *(() if last.contact is None else (last.contact.a, last.contact.b)))
+                    if x
+                ),
+            )
         return failures.summary() or Violation(
-            ViolationKind.NO_GOAL_SAMPLE, f"no {ref.primitive} pose for {ref.obj} could be sampled", (ref.obj,)
+            ViolationKind.NO_GOAL_SAMPLE,
+            f"no {ref.primitive} pose for {ref.obj} could be sampled",
+            (ref.obj,),
         )
 
     def refine(self, primitive: Primitive, rng: np.random.Generator) -> Refinement:
@@ -190,8 +240,13 @@ class Refiner:
 
     # -- pick -----------------------------------------------------------------------------------
 
-    def pick(self, obj: str, rng: np.random.Generator, support: str | None = None,
-             approaches: tuple[str, ...] = ("top",)) -> Refinement:  # fmt: skip
+    def pick(
+        self,
+        obj: str,
+        rng: np.random.Generator,
+        support: str | None = None,
+        approaches: tuple[str, ...] = ("top",),
+    ) -> Refinement:
         """Grasp ``obj`` (standing on the geom ``support``) and lift it by the retreat distance."""
         w, c = self.world, self.config
         ref = Refinement("pick", obj)
@@ -232,15 +287,25 @@ class Refiner:
 
         start = w.arm_q
         failures = GoalFailures()
-        got = self._plan(start, self._goal_configs(samples(), start, rng, ref, clock, failures, after=lift), failures,
-                         ref, clock, int(rng.integers(1 << 30)), hand, keep_clear=obj)  # fmt: skip
+        got = self._plan(
+            start,
+            self._goal_configs(samples(), start, rng, ref, clock, failures, after=lift),
+            failures,
+            ref,
+            clock,
+            int(rng.integers(1 << 30)),
+            hand,
+            keep_clear=obj,
+        )
         if isinstance(got, Violation):
             ref.violation = got
             return ref
         path, q_grasp, q_pre, payload = got
         grasp: Grasp = payload["grasp"]
         _, opening = hand(payload)
-        ref.params.update(grasp=grasp.to_dict(), q_pregrasp=q_pre.round(6).tolist(), q_grasp=q_grasp.round(6).tolist())
+        ref.params.update(
+            grasp=grasp.to_dict(), q_pregrasp=q_pre.round(6).tolist(), q_grasp=q_grasp.round(6).tolist()
+        )
         dt = c.control_dt
         q_lift = payload["q_lift"]
         ref.segments = [
@@ -267,7 +332,9 @@ class Refiner:
         tcp_T_obj = Pose(p, r).inverse() @ Pose.from_pos_quat(pos, quat)
         return Carry(obj, tcp_T_obj, self.world.finger_opening)
 
-    def place(self, obj: str, target: PlaceTarget, rng: np.random.Generator, jitter: float = 0.004) -> Refinement:
+    def place(
+        self, obj: str, target: PlaceTarget, rng: np.random.Generator, jitter: float = 0.004
+    ) -> Refinement:
         """Put the carried ``obj`` down on ``target``, open the hand and back off."""
         w, c = self.world, self.config
         ref = Refinement("place", obj)
@@ -285,11 +352,22 @@ class Refiner:
         def samples():
             free = []
             for _ in range(c.spot_samples):
-                pl = sample_placement(obj, size, carry.tcp_T_obj, hand_yaw, target, rng,
-                                      retreat=c.retreat, jitter=jitter, hand=held)  # fmt: skip
+                pl = sample_placement(
+                    obj,
+                    size,
+                    carry.tcp_T_obj,
+                    hand_yaw,
+                    target,
+                    rng,
+                    retreat=c.retreat,
+                    jitter=jitter,
+                    hand=held,
+                )
                 if pl is None:
                     continue
-                hit = self.checker.object_contact(obj, pl.obj_pose, target.clearance, allow=(target.support_geom,))
+                hit = self.checker.object_contact(
+                    obj, pl.obj_pose, target.clearance, allow=(target.support_geom,)
+                )
                 if hit is not None:
                     blocked[hit.b] += 1
                     continue
@@ -316,25 +394,53 @@ class Refiner:
 
         start = w.arm_q
         failures = GoalFailures()
-        got = self._plan(start, self._goal_configs(samples(), start, rng, ref, clock, failures, carry=carry,
-                                                   allow=((obj, target.support_geom),), after=back_off),
-                         failures, ref, clock, int(rng.integers(1 << 30)), lambda payload: (carry, None))  # fmt: skip
+        got = self._plan(
+            start,
+            self._goal_configs(
+                samples(),
+                start,
+                rng,
+                ref,
+                clock,
+                failures,
+                carry=carry,
+                allow=((obj, target.support_geom),),
+                after=back_off,
+            ),
+            failures,
+            ref,
+            clock,
+            int(rng.integers(1 << 30)),
+            lambda payload: (carry, None),
+        )
         if isinstance(got, Violation):
             if got.kind is ViolationKind.NO_GOAL_SAMPLE and blocked:
                 names = ", ".join(f"{n} (x{k})" for n, k in blocked.most_common())
-                got = Violation(ViolationKind.NO_GOAL_SAMPLE,
-                                f"no free spot for {obj} on {target.name}: blocked by {names}",
-                                (obj, target.name, *blocked))  # fmt: skip
+                got = Violation(
+                    ViolationKind.NO_GOAL_SAMPLE,
+                    f"no free spot for {obj} on {target.name}: blocked by {names}",
+                    (obj, target.name, *blocked),
+                )
             ref.violation = got
             return ref
         path, q_place, q_pre, payload = got
         pl: Placement = payload["placement"]
-        ref.params.update(placement=pl.to_dict(), q_preplace=q_pre.round(6).tolist(), q_place=q_place.round(6).tolist())
+        ref.params.update(
+            placement=pl.to_dict(), q_preplace=q_pre.round(6).tolist(), q_place=q_place.round(6).tolist()
+        )
         self._execute_place(ref, clock, target, path, q_place, q_pre, opening)
         return ref
 
-    def _execute_place(self, ref: Refinement, clock: Stopwatch, target: PlaceTarget, path: np.ndarray,
-                       q_place: np.ndarray, q_pre: np.ndarray, opening: float) -> None:  # fmt: skip
+    def _execute_place(
+        self,
+        ref: Refinement,
+        clock: Stopwatch,
+        target: PlaceTarget,
+        path: np.ndarray,
+        q_place: np.ndarray,
+        q_pre: np.ndarray,
+        opening: float,
+    ) -> None:
         """Time the transfer, descent, release, retreat and settle, run them in the simulator and
         record the outcome in ``ref``."""
         c, obj = self.config, ref.obj

@@ -71,12 +71,16 @@ def _plan_once(query: RRTQuery, checker: CollisionChecker) -> RRTResult:
     start, goal = np.asarray(query.start, float), np.asarray(query.goal, float)
     hit = checker.contact(goal)
     if hit is not None:
-        return RRTResult(None, time.perf_counter() - t0, f"the goal configuration is in collision: {hit}", hit)
+        return RRTResult(
+            None, time.perf_counter() - t0, f"the goal configuration is in collision: {hit}", hit
+        )
     hit = checker.contact(start)
     escape = 0.0
     if hit is not None:
         if hit.depth >= 0:  # a real contact: the arm is stuck
-            return RRTResult(None, time.perf_counter() - t0, f"the start configuration is in collision: {hit}", hit)
+            return RRTResult(
+                None, time.perf_counter() - t0, f"the start configuration is in collision: {hit}", hit
+            )
         # The executed arm ended a little off its plan, inside the safety margin but touching nothing:
         # let the path leave through the margin (states within ESCAPE rad of the start that touch nothing).
         escape = ESCAPE
@@ -106,13 +110,18 @@ def _plan_once(query: RRTQuery, checker: CollisionChecker) -> RRTResult:
 
     def budget(n: int):
         c0 = checker.checks
-        return ob.PlannerTerminationCondition(lambda: checker.checks - c0 >= n or time.perf_counter() > deadline)
+        return ob.PlannerTerminationCondition(
+            lambda: checker.checks - c0 >= n or time.perf_counter() > deadline
+        )
 
     try:
         solved = setup.solve(budget(query.max_checks))
         if not (solved and setup.haveExactSolutionPath()):
-            return RRTResult(None, time.perf_counter() - t0,
-                             f"RRT-Connect found no path within {query.max_checks} collision checks")  # fmt: skip
+            return RRTResult(
+                None,
+                time.perf_counter() - t0,
+                f"RRT-Connect found no path within {query.max_checks} collision checks",
+            )
         setup.simplifySolution(budget(query.simplify_checks))
         p = setup.getSolutionPath()
         path = np.array([[p.getState(k)[i] for i in range(dof)] for k in range(p.getStateCount())])
@@ -123,7 +132,9 @@ def _plan_once(query: RRTQuery, checker: CollisionChecker) -> RRTResult:
     for a, b in zip(path[:-1], path[1:]):
         if not _segment_ok(valid, a, b, query.edge_step):
             hit = checker.path_contact(np.stack([a, b]), query.edge_step)
-            return RRTResult(None, time.perf_counter() - t0, f"the smoothed path touches an obstacle: {hit}", hit)
+            return RRTResult(
+                None, time.perf_counter() - t0, f"the smoothed path touches an obstacle: {hit}", hit
+            )
     return RRTResult(path, time.perf_counter() - t0)
 
 

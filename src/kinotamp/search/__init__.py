@@ -8,6 +8,16 @@ from kinotamp.search.expand import ActionRefiner, LocalExpander, PoolExpander, R
 from kinotamp.search.planner import Planner, PlanStep, Progress, SearchStats, Solution, SolveStatus, solve
 
 __all__ = [
-    "ActionRefiner", "LocalExpander", "PoolExpander", "RefineJob", "RefineOutcome", "Planner", "PlanStep", "Progress",
-    "SearchStats", "Solution", "SolveStatus", "solve",
-]  # fmt: skip
+    "ActionRefiner",
+    "LocalExpander",
+    "PoolExpander",
+    "RefineJob",
+    "RefineOutcome",
+    "Planner",
+    "PlanStep",
+    "Progress",
+    "SearchStats",
+    "Solution",
+    "SolveStatus",
+    "solve",
+]

@@ -44,9 +44,16 @@ from kinotamp.world.mujoco_world import World
 from kinotamp.world.scene import Scene
 
 __all__ = [
-    "ActionRefiner", "DomainBinding", "RefineJob", "RefineOutcome", "LocalExpander", "PoolExpander", "job_seed", "make_expander",
+    "ActionRefiner",
+    "DomainBinding",
+    "RefineJob",
+    "RefineOutcome",
+    "LocalExpander",
+    "PoolExpander",
+    "job_seed",
+    "make_expander",
     "crashed_outcome",
-]  # fmt: skip
+]
 
 
 def job_seed(run_seed: int, node: int, action: str, round_: int) -> int:
@@ -182,9 +189,11 @@ def _run_job(job: RefineJob) -> RefineOutcome:
 
 def crashed_outcome(job: RefineJob, why: str) -> RefineOutcome:
     """A job whose worker process died under it: a failed refinement that says so."""
-    v = Violation(ViolationKind.WORKER_CRASHED,
-                  f"the worker process refining '{job.action}' crashed or was killed ({why}); "
-                  "the pool was rebuilt and the search went on")  # fmt: skip
+    v = Violation(
+        ViolationKind.WORKER_CRASHED,
+        f"the worker process refining '{job.action}' crashed or was killed ({why}); "
+        "the pool was rebuilt and the search went on",
+    )
     return RefineOutcome(job, Refinement("unknown", "", violation=v), None, 0.0)
 
 
@@ -205,8 +214,12 @@ class PoolExpander:
         self._pool = self._make_pool()
 
     def _make_pool(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(self.workers, mp_context=self._ctx, initializer=_init_worker,
-                                   initargs=(*self._initargs, os.getpid()))  # fmt: skip
+        return ProcessPoolExecutor(
+            self.workers,
+            mp_context=self._ctx,
+            initializer=_init_worker,
+            initargs=(*self._initargs, os.getpid()),
+        )
 
     def pids(self) -> list[int]:
         """The worker processes' ids (made when the first jobs are submitted)."""

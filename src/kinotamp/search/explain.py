@@ -14,9 +14,8 @@ report page and a guide can all use the same explanation:
 
 from __future__ import annotations
 
-from typing import Any
-
 from collections import Counter, defaultdict
+from typing import Any
 
 __all__ = ["explain", "explanation_lines"]
 
@@ -83,19 +82,35 @@ def explain(tree: dict, graph: dict, stats: dict, scene: dict, status: str) -> d
         for o, c in blockers[a].most_common(3):
             part = robot_parts[(a, o)].most_common(1)
             x, y = where[(a, o)]
-            against.append({"object": o, "times": c, "at": [x, y], "robot_part": part[0][0] if part else None})
-        failures.append({"action": a, "failed": total, "kinds": dict(kinds.most_common()), "example": examples[a],
-                         "against": against})  # fmt: skip
+            against.append(
+                {"object": o, "times": c, "at": [x, y], "robot_part": part[0][0] if part else None}
+            )
+        failures.append(
+            {
+                "action": a,
+                "failed": total,
+                "kinds": dict(kinds.most_common()),
+                "example": examples[a],
+                "against": against,
+            }
+        )
     reached = {n["discrete_state"]["graph_node"] for n in nodes}
     n_graph = len(graph.get("nodes", [])) or 1
-    explored: dict[str, Any] = {"states_reached": len(reached), "graph_states": n_graph,
-                "fraction": round(len(reached) / n_graph, 3),
-                "closest_to_goal": min((n["distance_to_goal"] for n in nodes if n["distance_to_goal"] is not None),
-                                       default=None)}  # fmt: skip
+    explored: dict[str, Any] = {
+        "states_reached": len(reached),
+        "graph_states": n_graph,
+        "fraction": round(len(reached) / n_graph, 3),
+        "closest_to_goal": min(
+            (n["distance_to_goal"] for n in nodes if n["distance_to_goal"] is not None), default=None
+        ),
+    }
     stages = stats.get("stages_s", {})
     wall = stats.get("wall_s") or sum(stages.values()) or 1.0
-    time = [{"stage": k, "seconds": round(v, 2), "share": round(v / wall, 3)}
-            for k, v in sorted(stages.items(), key=lambda kv: -kv[1])[:4] if v > 0]  # fmt: skip
+    time = [
+        {"stage": k, "seconds": round(v, 2), "share": round(v / wall, 3)}
+        for k, v in sorted(stages.items(), key=lambda kv: -kv[1])[:4]
+        if v > 0
+    ]
     kinds_total: Counter = Counter()
     for k in by_action.values():
         kinds_total.update(k)
@@ -103,44 +118,72 @@ def explain(tree: dict, graph: dict, stats: dict, scene: dict, status: str) -> d
     if status == "timeout":
         suggestions.append("more time (--timeout): the search was still going when the limit came")
     top = failures[0] if failures else None
-    if top and any(k.startswith(("goal configuration in collision", "no valid goal sample")) for k in top["kinds"]):
+    if top and any(
+        k.startswith(("goal configuration in collision", "no valid goal sample")) for k in top["kinds"]
+    ):
         verb = top["action"].split()[0]
         if verb.startswith(("put", "stack")):
-            suggestions.append(f"more room where '{verb}' puts things (a larger put-down area in the domain's binding, "
-                               "or fewer objects there)")  # fmt: skip
+            suggestions.append(
+                f"more room where '{verb}' puts things (a larger put-down area in the domain's binding, "
+                "or fewer objects there)"
+            )
         else:
-            suggestions.append("the blocking objects named above are in the way: a plan that moves them first "
-                               "(more plans: -k, or a longer --timeout)")  # fmt: skip
+            suggestions.append(
+                "the blocking objects named above are in the way: a plan that moves them first "
+                "(more plans: -k, or a longer --timeout)"
+            )
     if any(k.startswith("no IK solution") for k in kinds_total):
         suggestions.append("some targets are out of the arm's reach (see benchmarks/reach_map.py)")
     if status == "exhausted" and explored["fraction"] > 0.5:
-        suggestions.append("every reachable discrete state was tried: more plans (-k 100) give the graph other ways")
+        suggestions.append(
+            "every reachable discrete state was tried: more plans (-k 100) give the graph other ways"
+        )
     if status in ("exhausted", "timeout"):
         suggestions.append("another guide (--guide bfs, or --guide vlm with a model endpoint)")
     if not suggestions:
         suggestions.append("nothing failed often enough to blame; try another seed (--seed)")
     if top is not None:
         ag = top["against"][0] if top["against"] else None
-        blame = "" if ag is None else f", most often against {ag['object']} at ({ag['at'][0]:.2f}, {ag['at'][1]:.2f})"
-        summary = (f"{status}: '{top['action']}' failed {top['failed']} times "
-                   f"({', '.join(f'{k} x{c}' for k, c in list(top['kinds'].items())[:2])}){blame}; the tree reached "
-                   f"{explored['states_reached']} of {n_graph} discrete states")  # fmt: skip
+        blame = (
+            ""
+            if ag is None
+            else f", most often against {ag['object']} at ({ag['at'][0]:.2f}, {ag['at'][1]:.2f})"
+        )
+        summary = (
+            f"{status}: '{top['action']}' failed {top['failed']} times "
+            f"({', '.join(f'{k} x{c}' for k, c in list(top['kinds'].items())[:2])}){blame}; the tree reached "
+            f"{explored['states_reached']} of {n_graph} discrete states"
+        )
     else:
         summary = f"{status}: no refinement failed; the tree reached {explored['states_reached']} of {n_graph} states"
     if status == "timeout":  # the symbolic stage running out ends before the search (exit 5 too)
-        summary = "out of time in refinement" + summary[len("timeout"):]
+        summary = "out of time in refinement" + summary[len("timeout") :]
     worst_states = [{"state": f"s{s}", "action": a, "failed": c} for (s, a), c in by_state.most_common(5)]
-    symbolic = {"plans": stats.get("plans", len(graph.get("plans", []))), "replans": stats.get("replans", 0),
-                "extensions": len(stats.get("graph_extensions", graph.get("extensions", [])))}  # fmt: skip
-    return {"status": status, "summary": summary, "time": time, "failures": failures, "worst_states": worst_states,
-            "explored": explored, "symbolic": symbolic, "suggestions": suggestions}  # fmt: skip
+    symbolic = {
+        "plans": stats.get("plans", len(graph.get("plans", []))),
+        "replans": stats.get("replans", 0),
+        "extensions": len(stats.get("graph_extensions", graph.get("extensions", []))),
+    }
+    return {
+        "status": status,
+        "summary": summary,
+        "time": time,
+        "failures": failures,
+        "worst_states": worst_states,
+        "explored": explored,
+        "symbolic": symbolic,
+        "suggestions": suggestions,
+    }
 
 
 def explanation_lines(why: dict) -> list[str]:
     """The explanation as short lines for a terminal."""
     out = [why["summary"]]
     if why["time"]:
-        out.append("time went to " + ", ".join(f"{t['stage']} {t['seconds']:.1f} s ({t['share']:.0%})" for t in why["time"]))
+        out.append(
+            "time went to "
+            + ", ".join(f"{t['stage']} {t['seconds']:.1f} s ({t['share']:.0%})" for t in why["time"])
+        )
     for f in why["failures"][:5]:
         kinds = ", ".join(f"{k} x{c}" for k, c in f["kinds"].items())
         line = f"'{f['action']}' failed {f['failed']} times: {kinds}"
@@ -150,11 +193,15 @@ def explanation_lines(why: dict) -> list[str]:
             line += f"; {part}{ag['object']} at ({ag['at'][0]:.2f}, {ag['at'][1]:.2f}) x{ag['times']}"
         out.append(line)
     ex = why["explored"]
-    out.append(f"explored {ex['states_reached']} of {ex['graph_states']} discrete states "
-               f"(closest: {ex['closest_to_goal']} actions from a goal)")  # fmt: skip
+    out.append(
+        f"explored {ex['states_reached']} of {ex['graph_states']} discrete states "
+        f"(closest: {ex['closest_to_goal']} actions from a goal)"
+    )
     sym = why.get("symbolic")
     if sym:
-        out.append(f"symbolic layer: {sym['plans']} plans from the start, {sym['replans']} replanning calls, "
-                   f"{sym['extensions']} graph extensions")  # fmt: skip
+        out.append(
+            f"symbolic layer: {sym['plans']} plans from the start, {sym['replans']} replanning calls, "
+            f"{sym['extensions']} graph extensions"
+        )
     out += [f"try: {s}" for s in why["suggestions"]]
     return out

@@ -19,14 +19,13 @@ An optional ``checkpoint(tree, stats)`` callback is called with the search so fa
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import time
 from collections import Counter, defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from kinotamp.config import PlannerConfig
 from kinotamp.domains.registry import (
@@ -59,9 +58,18 @@ if TYPE_CHECKING:
     from kinotamp.world.render import Renderer
 
 __all__ = [
-    "SolveStatus", "PlanStep", "SearchStats", "Solution", "Progress", "Planner", "solve", "make_guide", "goal_missing",
-    "solution_document", "Interrupted",
-]  # fmt: skip
+    "SolveStatus",
+    "PlanStep",
+    "SearchStats",
+    "Solution",
+    "Progress",
+    "Planner",
+    "solve",
+    "make_guide",
+    "goal_missing",
+    "solution_document",
+    "Interrupted",
+]
 
 MAIN_STAGES = ("setup", "symbolic", *STAGES, "guide", "render", "bookkeeping")
 
@@ -91,7 +99,12 @@ class PlanStep:
 
     def to_dict(self) -> dict:
         r = self.refinement
-        return {"index": self.index, "action": self.action, "node": f"h{self.node}", **r.to_dict(trajectories=True)}
+        return {
+            "index": self.index,
+            "action": self.action,
+            "node": f"h{self.node}",
+            **r.to_dict(trajectories=True),
+        }
 
 
 @dataclass(slots=True)
@@ -125,13 +138,22 @@ class SearchStats:
             "stages_s": {k: round(v, 4) for k, v in self.stages.items()},
             "accounted_fraction": round(self.accounted, 4),
             "refinement_cpu_s": {k: round(v, 4) for k, v in self.refinement_cpu.items()},
-            "nodes": self.nodes, "expansions": self.expansions, "refinements": self.refinements,
-            "feasible_refinements": self.feasible_refinements, "retries": self.retries,
-            "backtracks": self.backtracks, "replans": self.replans, "graph_extensions": list(self.graph_extensions),
+            "nodes": self.nodes,
+            "expansions": self.expansions,
+            "refinements": self.refinements,
+            "feasible_refinements": self.feasible_refinements,
+            "retries": self.retries,
+            "backtracks": self.backtracks,
+            "replans": self.replans,
+            "graph_extensions": list(self.graph_extensions),
             "violations": dict(self.violations),
-            "simulated_s": round(self.sim_seconds, 3), "plans": self.plans, "graph_nodes": self.graph_nodes,
-            "graph_edges": self.graph_edges, "workers": self.workers, "guide": self.guide,
-        }  # fmt: skip
+            "simulated_s": round(self.sim_seconds, 3),
+            "plans": self.plans,
+            "graph_nodes": self.graph_nodes,
+            "graph_edges": self.graph_edges,
+            "workers": self.workers,
+            "guide": self.guide,
+        }
 
 
 @dataclass(slots=True)
@@ -160,12 +182,19 @@ class Solution:
         trajectories and gripper commands, ready for a robot executor."""
         final = None if self.final_node is None else self.tree[self.final_node]
         return solution_document(
-            self.task, self.scene, self.config, self.status.value, [(s.action, s.refinement, s.node) for s in self.steps],
-            None if final is None else final.to_dict()["continuous_state"], self.goal_missing,
-        )  # fmt: skip
+            self.task,
+            self.scene,
+            self.config,
+            self.status.value,
+            [(s.action, s.refinement, s.node) for s in self.steps],
+            None if final is None else final.to_dict()["continuous_state"],
+            self.goal_missing,
+        )
 
 
-def solution_document(task: Task, scene: Scene, config: PlannerConfig, status: str, steps, final_state, missing) -> dict:
+def solution_document(
+    task: Task, scene: Scene, config: PlannerConfig, status: str, steps, final_state, missing
+) -> dict:
     """The ``solution.json`` document: ``steps`` are (action, Refinement[, tree node]) tuples."""
     robot = scene.robot
     actions = []
@@ -279,8 +308,9 @@ class Planner:
             budget = min(config.topk_timeout, left)
             wait = min(config.topk_wait, budget)
             # a satisficing plan where K* has not finished within the wait: with what time is left
-            first, self._topk_job = start_state_graph(task, config.k, budget, wait,
-                                                      satisficing=max(0.0, min(30.0, left - wait)))  # fmt: skip
+            first, self._topk_job = start_state_graph(
+                task, config.k, budget, wait, satisficing=max(0.0, min(30.0, left - wait))
+            )
             graph = first.graph
         try:
             self.graph = graph
@@ -303,11 +333,18 @@ class Planner:
             self._views: dict[int, dict] = {}
             self._goal_views: dict | None = None
             self.ctx = GuideContext(
-                self.tree, graph, domain_text, problem_text, self._node_views, self._goal_scene_views,
-                frozenset(self.world.object_names), self.deadline,
-            )  # fmt: skip
-            self.expander = make_expander(self.world, scene, self.domain, self.binding, config.motion,
-                                          config.worker_count)  # fmt: skip
+                self.tree,
+                graph,
+                domain_text,
+                problem_text,
+                self._node_views,
+                self._goal_scene_views,
+                frozenset(self.world.object_names),
+                self.deadline,
+            )
+            self.expander = make_expander(
+                self.world, scene, self.domain, self.binding, config.motion, config.worker_count
+            )
             self.stats.workers = config.worker_count if config.worker_count > 1 else 1
             self.clock.lap("setup")
         except BaseException:
@@ -360,17 +397,33 @@ class Planner:
         w = self.world
         w.restore(snapshot)
         node = HybridNode(
-            id=len(self.tree), state=state, atoms=self.graph.states[state],
-            objects={n: w.object_poses()[n].tolist() for n in w.object_names}, robot=w.arm_q.tolist(),
-            gripper=w.finger_opening, parent=None if parent is None else parent.id, action=action, params=params,
-            depth=0 if parent is None else parent.depth + 1, distance=self.graph.distance[state], snapshot=snapshot,
-        )  # fmt: skip
+            id=len(self.tree),
+            state=state,
+            atoms=self.graph.states[state],
+            objects={n: w.object_poses()[n].tolist() for n in w.object_names},
+            robot=w.arm_q.tolist(),
+            gripper=w.finger_opening,
+            parent=None if parent is None else parent.id,
+            action=action,
+            params=params,
+            depth=0 if parent is None else parent.depth + 1,
+            distance=self.graph.distance[state],
+            snapshot=snapshot,
+        )
         return self.tree.add(node)
 
     def _notify(self, node: HybridNode, message: str) -> None:
         if self.progress is not None:
-            self.progress(Progress(time.perf_counter() - self.t0, len(self.tree), node.depth, node.distance,
-                                   self.stats.backtracks, message))  # fmt: skip
+            self.progress(
+                Progress(
+                    time.perf_counter() - self.t0,
+                    len(self.tree),
+                    node.depth,
+                    node.distance,
+                    self.stats.backtracks,
+                    message,
+                )
+            )
 
     def goal_missing(self, node: HybridNode) -> list[str]:
         return goal_missing(self.task, self.binding, self.world, node.snapshot, node.atoms)
@@ -426,8 +479,15 @@ class Planner:
                 break
             assert node.snapshot is not None
             jobs = [
-                RefineJob(node.id, e.action, e.target, self.graph.states[e.target], node.snapshot,
-                          job_seed(cfg.seed, node.id, e.action, round_), round_)  # fmt: skip
+                RefineJob(
+                    node.id,
+                    e.action,
+                    e.target,
+                    self.graph.states[e.target],
+                    node.snapshot,
+                    job_seed(cfg.seed, node.id, e.action, round_),
+                    round_,
+                )
                 for e in batch
             ]
             children += self._refine(node, jobs)
@@ -455,8 +515,15 @@ class Planner:
             ref = o.refinement
             self.stats.refinements += 1
             self.stats.sim_seconds += ref.sim_seconds
-            att = Attempt(o.job.action, o.job.target_state, o.job.round, ref.params, ref.violation,
-                          motion_cost=ref.motion_cost, sim_seconds=ref.sim_seconds)  # fmt: skip
+            att = Attempt(
+                o.job.action,
+                o.job.target_state,
+                o.job.round,
+                ref.params,
+                ref.violation,
+                motion_cost=ref.motion_cost,
+                sim_seconds=ref.sim_seconds,
+            )
             node.attempts.append(att)
             if ref.ok:
                 self.stats.feasible_refinements += 1
@@ -497,7 +564,9 @@ class Planner:
                     raise
                 status, final, missing = SolveStatus.INTERRUPTED, None, []
             if final is None and status is not SolveStatus.SOLVED:
-                best = min(self.tree.nodes, key=lambda n: (n.distance if n.distance is not None else 10**6, -n.depth))
+                best = min(
+                    self.tree.nodes, key=lambda n: (n.distance if n.distance is not None else 10**6, -n.depth)
+                )
                 missing = self.goal_missing(best)
                 final = best.id
             steps = []
@@ -514,7 +583,9 @@ class Planner:
                 self._renderer.close()
             self.clock.lap("bookkeeping")
         self._stats_now()
-        return Solution(status, steps, self.tree, self.stats, final, missing, self.task, self.scene, self.graph, cfg)
+        return Solution(
+            status, steps, self.tree, self.stats, final, missing, self.task, self.scene, self.graph, cfg
+        )
 
     def _search(self) -> tuple[SolveStatus, int | None, list[str]]:
         """The search loop; returns (status, final node or None, goal atoms missing)."""
@@ -549,12 +620,16 @@ class Planner:
                     status = SolveStatus.TIMEOUT
                     break
                 if children:
-                    choice = self._ask(lambda: self.guide.choose_successor(self.ctx, node, children),
-                                       lambda: min(children, key=lambda c: (c.distance or 0, c.id)).id)  # fmt: skip
+                    choice = self._ask(
+                        lambda: self.guide.choose_successor(self.ctx, node, children),
+                        lambda: min(children, key=lambda c: (c.distance or 0, c.id)).id,
+                    )
                     current = self.tree[choice.node]
                     fb = " (fallback)" if choice.fallback else ""
-                    current.notes.append(f"successor chosen by {self.guide.name}{fb} among "
-                                         f"{', '.join(c.name for c in children)}: {choice.reason}")  # fmt: skip
+                    current.notes.append(
+                        f"successor chosen by {self.guide.name}{fb} among "
+                        f"{', '.join(c.name for c in children)}: {choice.reason}"
+                    )
                     self._notify(current, f"{current.action}  -> {current.name}")
                     continue
                 if batches and node.rounds <= cfg.retries:
@@ -564,8 +639,13 @@ class Planner:
                 if self._replan_from(node, "its actions failed in every retry"):
                     continue
                 node.exhausted = True
-            candidates = [n for n in self.tree.nodes if n.id != node.id and n.backtracked_to < cfg.max_backtracks
-                          and not (self.graph.is_goal(n.state) and n.exhausted)]  # fmt: skip
+            candidates = [
+                n
+                for n in self.tree.nodes
+                if n.id != node.id
+                and n.backtracked_to < cfg.max_backtracks
+                and not (self.graph.is_goal(n.state) and n.exhausted)
+            ]
             if not candidates:
                 again = self._replan_anywhere()
                 if again is not None:
@@ -574,9 +654,15 @@ class Planner:
                 status = SolveStatus.EXHAUSTED
                 final = None
                 break
-            feedback = [a.violation for a in node.attempts if a.violation is not None and a.round == node.total_rounds - 1]
-            choice = self._ask(lambda: self.guide.choose_backtrack(self.ctx, node, candidates, feedback),
-                               lambda: max(candidates, key=lambda n: (n.depth, -n.id)).id)  # fmt: skip
+            feedback = [
+                a.violation
+                for a in node.attempts
+                if a.violation is not None and a.round == node.total_rounds - 1
+            ]
+            choice = self._ask(
+                lambda: self.guide.choose_backtrack(self.ctx, node, candidates, feedback),
+                lambda: max(candidates, key=lambda n: (n.depth, -n.id)).id,
+            )
             back = self.tree[choice.node]
             fb = " (fallback)" if choice.fallback else ""
             back.notes.append(f"backtracked to from {node.name} by {self.guide.name}{fb}: {choice.reason}")
@@ -615,7 +701,10 @@ class Planner:
             blockers = self._blockers(node, refused)
             if blockers:
                 queries.append(ReplanQuery(here, not_first=tried, blocked_by=blockers))
-            queries += [ReplanQuery(here, not_first=tried, blocked=refused), ReplanQuery(here, not_first=tried)]
+            queries += [
+                ReplanQuery(here, not_first=tried, blocked=refused),
+                ReplanQuery(here, not_first=tried),
+            ]
         node.replans.append({"why": why})  # counts towards the limit even where nothing is asked
         result = None
         for q in queries:
@@ -631,13 +720,22 @@ class Planner:
         if result is None:
             return False
         record = node.replans[-1]
-        record.update({"forbidden_first": sorted(q.not_first), "forbidden": sorted(q.never), "blocked": sorted(q.blocked),
-                       "blocked_by": {a: sorted(o) for a, o in q.blocked_by},
-                       "status": result.status.value, "seconds": round(result.seconds, 3),
-                       "plan_length": len(result.plans[0]) if result.plans else 0})  # fmt: skip
+        record.update(
+            {
+                "forbidden_first": sorted(q.not_first),
+                "forbidden": sorted(q.never),
+                "blocked": sorted(q.blocked),
+                "blocked_by": {a: sorted(o) for a, o in q.blocked_by},
+                "status": result.status.value,
+                "seconds": round(result.seconds, 3),
+                "plan_length": len(result.plans[0]) if result.plans else 0,
+            }
+        )
         if not result.plans or not result.plans[0]:
-            node.notes.append(f"replanning from here found no plan avoiding {len(tried)} tried actions "
-                              f"({result.status.value}: {result.detail})")  # fmt: skip
+            node.notes.append(
+                f"replanning from here found no plan avoiding {len(tried)} tried actions "
+                f"({result.status.value}: {result.detail})"
+            )
             return False
         before = len(self.graph.out_edges(node.state))
         ext = self.graph.extend(node.state, result.plans[0], f"{why} at {node.name}", result.seconds)
@@ -646,12 +744,15 @@ class Planner:
         self._graph_grew()
         if len(self.graph.out_edges(node.state)) == before:
             return False
-        node.notes.append(f"graph extended here ({why}): a {len(result.plans[0])}-action plan starting "
-                          f"'{result.plans[0][0]}', {ext.new_states} new states, {ext.new_edges} new edges")  # fmt: skip
+        node.notes.append(
+            f"graph extended here ({why}): a {len(result.plans[0])}-action plan starting "
+            f"'{result.plans[0][0]}', {ext.new_states} new states, {ext.new_edges} new edges"
+        )
         node.exhausted, node.rounds = False, 0
         node.backtracked_to = min(node.backtracked_to, cfg.max_backtracks - 1)
-        self._notify(node, f"replanned from {node.name}: {len(result.plans[0])} actions, first "
-                           f"'{result.plans[0][0]}'")  # fmt: skip
+        self._notify(
+            node, f"replanned from {node.name}: {len(result.plans[0])} actions, first '{result.plans[0][0]}'"
+        )
         return True
 
     def _blockers(self, node: HybridNode, refused: frozenset[str]) -> tuple[tuple[str, frozenset[str]], ...]:
@@ -661,8 +762,13 @@ class Planner:
         out = []
         for a in sorted(refused):
             handled = set(a.split()[1:2])
-            hit = {o for t in node.attempts if t.action == a and t.violation is not None
-                   for o in t.violation.objects if o in names and o not in handled}  # fmt: skip
+            hit = {
+                o
+                for t in node.attempts
+                if t.action == a and t.violation is not None
+                for o in t.violation.objects
+                if o in names and o not in handled
+            }
             if hit:
                 out.append((a, frozenset(hit)))
         return tuple(out)
@@ -693,9 +799,14 @@ class Planner:
     def _replan_anywhere(self) -> HybridNode | None:
         """With the whole tree exhausted: replan from the reached nodes nearest the goal (deepest
         first among equals) until one gains an edge; that node, or None."""
-        order = sorted((n for n in self.tree.nodes if len(n.replans) < self.config.replans
-                        and not self.graph.is_goal(n.state)),
-                       key=lambda n: (10**6 if n.distance is None else n.distance, -n.depth, n.id))  # fmt: skip
+        order = sorted(
+            (
+                n
+                for n in self.tree.nodes
+                if len(n.replans) < self.config.replans and not self.graph.is_goal(n.state)
+            ),
+            key=lambda n: (10**6 if n.distance is None else n.distance, -n.depth, n.id),
+        )
         for n in order:
             if self.time_left() < 1.0:
                 return None
@@ -737,8 +848,16 @@ def solve(
     elif not isinstance(scene, Scene):
         scene = load_scene(scene)
     assert isinstance(scene, Scene)
-    planner = Planner(task, scene, config, guide=guide, progress=progress,
-                      domain_text=Path(domain_file).read_text(encoding="utf-8"),
-                      problem_text=Path(problem_file).read_text(encoding="utf-8"), started=t0,
-                      checkpoint=checkpoint, checkpoint_every=checkpoint_every)  # fmt: skip
+    planner = Planner(
+        task,
+        scene,
+        config,
+        guide=guide,
+        progress=progress,
+        domain_text=Path(domain_file).read_text(encoding="utf-8"),
+        problem_text=Path(problem_file).read_text(encoding="utf-8"),
+        started=t0,
+        checkpoint=checkpoint,
+        checkpoint_every=checkpoint_every,
+    )
     return planner.run()

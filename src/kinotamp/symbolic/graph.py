@@ -17,8 +17,16 @@ from kinotamp.errors import PlanError
 from kinotamp.symbolic.pddl import Task, normalise_action
 from kinotamp.symbolic.topk import TopKJob, TopKResult, plan_topk
 
-__all__ = ["GraphEdge", "GraphExtension", "GraphResult", "StateGraph", "build_state_graph", "plan_state_graph", "start_state_graph",
-           "merge_plans"]
+__all__ = [
+    "GraphEdge",
+    "GraphExtension",
+    "GraphResult",
+    "StateGraph",
+    "build_state_graph",
+    "plan_state_graph",
+    "start_state_graph",
+    "merge_plans",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -40,8 +48,14 @@ class GraphExtension:
     seconds: float = 0.0
 
     def to_dict(self) -> dict:
-        return {"source": self.source, "reason": self.reason, "plan": list(self.plan),
-                "new_edges": self.new_edges, "new_states": self.new_states, "seconds": round(self.seconds, 3)}  # fmt: skip
+        return {
+            "source": self.source,
+            "reason": self.reason,
+            "plan": list(self.plan),
+            "new_edges": self.new_edges,
+            "new_states": self.new_states,
+            "seconds": round(self.seconds, 3),
+        }
 
 
 class StateGraph:
@@ -95,7 +109,9 @@ class StateGraph:
             here = there
         self._distance = None
         if not self.task.is_goal(state):
-            unmet = sorted(self.task.goal_pos - state) + [f"(not {a})" for a in sorted(self.task.goal_neg & state)]
+            unmet = sorted(self.task.goal_pos - state) + [
+                f"(not {a})" for a in sorted(self.task.goal_neg & state)
+            ]
             raise PlanError(f"{label} ends in a state that misses the goal: {', '.join(unmet)}")
         if start is None:
             self.plans.append(steps)
@@ -105,8 +121,14 @@ class StateGraph:
         """Merge a plan found from node ``start`` (by replanning) and record where and why."""
         new_states = len(self.states)
         new_edges = self.add_plan(plan, label=f"replanned plan from node {start}", start=start)
-        ext = GraphExtension(start, tuple(normalise_action(a) for a in plan), reason, new_edges,
-                             len(self.states) - new_states, seconds)  # fmt: skip
+        ext = GraphExtension(
+            start,
+            tuple(normalise_action(a) for a in plan),
+            reason,
+            new_edges,
+            len(self.states) - new_states,
+            seconds,
+        )
         self.extensions.append(ext)
         return ext
 
@@ -264,8 +286,13 @@ def start_state_graph(
         if not result.plans and result.status is TopKStatus.TIMEOUT and satisficing > 0:
             greedy = plan_satisficing(task.domain_file, task.problem_file, satisficing)
             if greedy.plans:
-                result = greedy.__class__(greedy.status, greedy.plans, greedy.costs, result.seconds + greedy.seconds,
-                                          f"K* found no plan within {result.detail}; {greedy.detail}")  # fmt: skip
+                result = greedy.__class__(
+                    greedy.status,
+                    greedy.plans,
+                    greedy.costs,
+                    result.seconds + greedy.seconds,
+                    f"K* found no plan within {result.detail}; {greedy.detail}",
+                )
         result.raise_for_status()
         return GraphResult(build_state_graph(task, result.plans), result), None
     except BaseException:
@@ -288,12 +315,15 @@ def merge_plans(graph: StateGraph, plans: Iterable[Sequence[str]], reason: str, 
         new_states += len(graph.states) - states
         merged += 1
     if merged:
-        graph.extensions.append(GraphExtension(graph.init, (), f"{reason} ({merged} new plans)", new_edges,
-                                               new_states, seconds))  # fmt: skip
+        graph.extensions.append(
+            GraphExtension(graph.init, (), f"{reason} ({merged} new plans)", new_edges, new_states, seconds)
+        )
     return new_edges
 
 
-def plan_state_graph(task: Task, k: int = 30, timeout: float = 60.0, satisficing: float = 30.0) -> GraphResult:
+def plan_state_graph(
+    task: Task, k: int = 30, timeout: float = 60.0, satisficing: float = 30.0
+) -> GraphResult:
     """Run K* on the task's files and merge its plans into a :class:`StateGraph`.
 
     When K* runs out of time without a plan (optimal top-k planning grows exponentially with the
@@ -309,7 +339,12 @@ def plan_state_graph(task: Task, k: int = 30, timeout: float = 60.0, satisficing
     if not result.plans and result.status is TopKStatus.TIMEOUT and satisficing > 0:
         greedy = plan_satisficing(task.domain_file, task.problem_file, satisficing)
         if greedy.plans:
-            result = greedy.__class__(greedy.status, greedy.plans, greedy.costs, result.seconds + greedy.seconds,
-                                      f"K* found no plan within {result.detail}; {greedy.detail}")  # fmt: skip
+            result = greedy.__class__(
+                greedy.status,
+                greedy.plans,
+                greedy.costs,
+                result.seconds + greedy.seconds,
+                f"K* found no plan within {result.detail}; {greedy.detail}",
+            )
     result.raise_for_status()
     return GraphResult(build_state_graph(task, result.plans), result)

@@ -185,16 +185,25 @@ def _read_sexpr(src: _Source) -> _List:
                 top.append(node)
         else:
             if not stack:
-                raise PDDLError(f"unexpected '{tok}' outside parentheses, expected '(define'", src.name, line, col)
+                raise PDDLError(
+                    f"unexpected '{tok}' outside parentheses, expected '(define'", src.name, line, col
+                )
             stack[-1][0].append(_Sym(tok.lower(), line, col))
     if stack:
         _, line, col = stack[-1]
         raise PDDLError("unbalanced parentheses: '(' is never closed", src.name, line, col)
     if not top:
-        raise PDDLError("empty file, expected '(define (domain ...) ...)' or '(define (problem ...) ...)'", src.name, 1, 1)
+        raise PDDLError(
+            "empty file, expected '(define (domain ...) ...)' or '(define (problem ...) ...)'", src.name, 1, 1
+        )
     if len(top) > 1:
         extra = top[1]
-        raise PDDLError("more than one top-level expression, expected a single '(define ...)'", src.name, extra.line, extra.col)
+        raise PDDLError(
+            "more than one top-level expression, expected a single '(define ...)'",
+            src.name,
+            extra.line,
+            extra.col,
+        )
     return top[0]
 
 
@@ -453,7 +462,9 @@ class _DomainBuilder:
             args = _typed_list(self.src, p.items[1:], f"predicate '{name}'", self.typing)
             for sym, _, _ in args:
                 if not sym.text.startswith("?"):
-                    raise self.src.error(f"expected a variable such as '?x' in predicate '{name}', found '{sym.text}'", sym)
+                    raise self.src.error(
+                        f"expected a variable such as '?x' in predicate '{name}', found '{sym.text}'", sym
+                    )
             self.predicates[name] = tuple(self._type_of(tt, t, s) for s, t, tt in args)
 
     def _action(self, sec: _List) -> None:
@@ -485,7 +496,10 @@ class _DomainBuilder:
             plist = _expect_list(src, fields[":parameters"], "a parameter list")
             for sym, t, ttok in _typed_list(src, plist.items, f"the parameters of '{name}'", self.typing):
                 if not sym.text.startswith("?"):
-                    raise src.error(f"expected a variable such as '?x' in the parameters of '{name}', found '{sym.text}'", sym)
+                    raise src.error(
+                        f"expected a variable such as '?x' in the parameters of '{name}', found '{sym.text}'",
+                        sym,
+                    )
                 if any(v == sym.text for v, _ in params):
                     raise src.error(f"parameter '{sym.text}' given twice in action '{name}'", sym)
                 params.append((sym.text, self._type_of(ttok, t, sym)))
@@ -606,7 +620,9 @@ def _arg_type(
         if ground_only:
             raise src.error(f"variable '{a}' in {where}, expected an object name", tok)
         if a not in scope:
-            raise src.error(f"unknown variable '{a}' in {where}; parameters: {', '.join(scope) or 'none'}", tok)
+            raise src.error(
+                f"unknown variable '{a}' in {where}; parameters: {', '.join(scope) or 'none'}", tok
+            )
         return scope[a]
     objs = scope if ground_only else dom.constants
     if a in objs:
@@ -615,7 +631,9 @@ def _arg_type(
     raise src.error(f"unknown {what} '{a}' in {where}", tok)
 
 
-def parse_domain(path: str | Path | None = None, *, text: str | None = None, name: str = "<domain>") -> Domain:
+def parse_domain(
+    path: str | Path | None = None, *, text: str | None = None, name: str = "<domain>"
+) -> Domain:
     """Parse a domain from a file (or from ``text``) and type-check it."""
     src = _Source.from_file(path) if text is None else _Source(text, name)
     return _DomainBuilder(src).build()
@@ -645,7 +663,9 @@ def _problem_objects(src: _Source, sec: _List, domain: Domain, typing: bool, obj
             raise src.error(f"object '{sym.text}' declared twice (or already a domain constant)", sym)
         if t not in domain.types:
             known = ", ".join(sorted(domain.types))
-            raise src.error(f"unknown type '{t}' of object '{sym.text}'; declared types: {known}", ttok or sym)
+            raise src.error(
+                f"unknown type '{t}' of object '{sym.text}'; declared types: {known}", ttok or sym
+            )
         objects[sym.text] = t
 
 
@@ -890,7 +910,9 @@ def _ground_schema(
         return atom_str(atom.predicate, (b.get(a, a) for a in atom.args))
 
     for b in rec(0):
-        pre_pos = frozenset(sub(l.atom, b) for l in schema.preconditions if l.positive and l.atom.predicate != "=")
+        pre_pos = frozenset(
+            sub(l.atom, b) for l in schema.preconditions if l.positive and l.atom.predicate != "="
+        )
         pre_neg = frozenset(sub(l.atom, b) for l in dynamic if not l.positive)
         add = frozenset(sub(a, b) for a in schema.add)
         delete = frozenset(sub(a, b) for a in schema.delete)

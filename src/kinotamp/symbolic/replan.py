@@ -98,8 +98,10 @@ def _action_text(
     eff += [f"(not (f{facts[p]}))" for p in sorted(act.delete - act.add)]
     eff.append(f"(not ({_START}))")
     eff += [f"(not (kt-blocked{b}))" for b in frees]
-    return (f"  (:action a{j}\n    :parameters ()\n    :precondition (and {' '.join(pre)})\n"
-            f"    :effect (and {' '.join(eff)}))\n")  # fmt: skip
+    return (
+        f"  (:action a{j}\n    :parameters ()\n    :precondition (and {' '.join(pre)})\n"
+        f"    :effect (and {' '.join(eff)}))\n"
+    )
 
 
 def grounded_pddl(task: Task, query: ReplanQuery) -> GroundedPDDL:
@@ -113,22 +115,31 @@ def grounded_pddl(task: Task, query: ReplanQuery) -> GroundedPDDL:
     # the plan itself put there, which would unblock it by putting a block down and up again)
     blocked = sorted(normalise_action(a) for a in query.blocked if normalise_action(a) not in never)
     # (blocked action, what frees it): a deleted start atom's predicate, or a place atom naming an object
-    freed_by: list[tuple[str, frozenset[str], frozenset[str]]] = [(b, place_predicates(task, b), frozenset())
-                                                                  for b in blocked]  # fmt: skip
+    freed_by: list[tuple[str, frozenset[str], frozenset[str]]] = [
+        (b, place_predicates(task, b), frozenset()) for b in blocked
+    ]
     if query.blocked_by:
         places = _all_places(task)
-        freed_by += [(normalise_action(a), places, frozenset(objs)) for a, objs in query.blocked_by
-                     if normalise_action(a) not in never]  # fmt: skip
+        freed_by += [
+            (normalise_action(a), places, frozenset(objs))
+            for a, objs in query.blocked_by
+            if normalise_action(a) not in never
+        ]
     blocks_of: dict[str, list[int]] = {}
     for i, (b, _, _) in enumerate(freed_by):
         blocks_of.setdefault(b, []).append(i)
 
     def frees(a: GroundAction) -> list[int]:
         gone = a.delete & query.state
-        return [i for i, (_, ps, objs) in enumerate(freed_by)
-                if any(_pred(x) in ps and (not objs or objs & set(_args(x))) for x in gone)]  # fmt: skip
+        return [
+            i
+            for i, (_, ps, objs) in enumerate(freed_by)
+            if any(_pred(x) in ps and (not objs or objs & set(_args(x))) for x in gone)
+        ]
 
-    preds = " ".join([f"(f{i})" for i in range(len(facts))] + [f"(kt-blocked{i})" for i in range(len(freed_by))])
+    preds = " ".join(
+        [f"(f{i})" for i in range(len(facts))] + [f"(kt-blocked{i})" for i in range(len(freed_by))]
+    )
     actions = "".join(
         _action_text(j, a, facts, a.name in not_first, blocks_of.get(a.name, []), frees(a))
         for j, a in enumerate(kept)
@@ -137,8 +148,13 @@ def grounded_pddl(task: Task, query: ReplanQuery) -> GroundedPDDL:
         "(define (domain kt-grounded)\n  (:requirements :strips :negative-preconditions)\n"
         f"  (:predicates ({_START}) {preds})\n{actions})\n"
     )
-    init = " ".join([f"({_START})", *(f"(f{facts[p]})" for p in sorted(query.state)),
-                     *(f"(kt-blocked{i})" for i in range(len(freed_by)))])  # fmt: skip
+    init = " ".join(
+        [
+            f"({_START})",
+            *(f"(f{facts[p]})" for p in sorted(query.state)),
+            *(f"(kt-blocked{i})" for i in range(len(freed_by))),
+        ]
+    )
     goal = [f"(f{facts[p]})" for p in sorted(task.goal_pos)]
     goal += [f"(not (f{facts[p]}))" for p in sorted(task.goal_neg)]
     problem = (
@@ -175,4 +191,3 @@ def _name(actions: tuple[str, ...], step: str) -> str:
     if not (label.startswith("a") and label[1:].isdigit() and int(label[1:]) < len(actions)):
         raise ValueError(f"the replanner returned an action '{step}' that the grounded task lacks")
     return actions[int(label[1:])]
-

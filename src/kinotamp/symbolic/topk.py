@@ -29,7 +29,17 @@ from pathlib import Path
 
 from kinotamp.errors import PlannerCrashError, PlannerTimeoutError, UnsolvableError
 
-__all__ = ["TopKStatus", "TopKResult", "TopKQuery", "TopKJob", "start_topk", "plan_topk", "plan_satisficing", "DEFAULT_K", "GREEDY_SEARCH"]
+__all__ = [
+    "TopKStatus",
+    "TopKResult",
+    "TopKQuery",
+    "TopKJob",
+    "start_topk",
+    "plan_topk",
+    "plan_satisficing",
+    "DEFAULT_K",
+    "GREEDY_SEARCH",
+]
 
 # The satisficing route where optimal top-k planning cannot finish: Fast Downward's lazy weighted
 # A* (w=3) with the (inadmissible) FF heuristic and its preferred operators, from the same binaries
@@ -248,10 +258,14 @@ class TopKJob:
         self.result: TopKResult | None = None
         try:
             self._proc: subprocess.Popen | None = subprocess.Popen(
-                query.argv(self._plans_json), cwd=self._tmp.name, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                start_new_session=True, env={**os.environ, "PYTHONHASHSEED": "0"},
+                query.argv(self._plans_json),
+                cwd=self._tmp.name,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                start_new_session=True,
+                env={**os.environ, "PYTHONHASHSEED": "0"},
                 preexec_fn=(lambda: os.nice(nice)) if nice else None,
-            )  # fmt: skip
+            )
         except OSError as exc:
             self._proc = None
             self._finish(TopKResult(TopKStatus.CRASHED, (), (), 0.0, f"cannot start the planner: {exc}"))
@@ -280,8 +294,11 @@ class TopKJob:
         seconds = time.monotonic() - self.start
         if killed:
             note = "" if not bad_file else "; its plans file was incomplete"
-            return self._finish(TopKResult(TopKStatus.TIMEOUT, plans, costs, seconds,
-                                           f"{self.query.timeout:g} s (killed{note})"))  # fmt: skip
+            return self._finish(
+                TopKResult(
+                    TopKStatus.TIMEOUT, plans, costs, seconds, f"{self.query.timeout:g} s (killed{note})"
+                )
+            )
         return self._finish(_classify(self.query, proc.returncode, out, err, plans, costs, bad_file, seconds))
 
     def cancel(self) -> None:
@@ -292,7 +309,9 @@ class TopKJob:
             self._finish(TopKResult(TopKStatus.TIMEOUT, (), (), time.monotonic() - self.start, "cancelled"))
 
 
-def start_topk(domain_file: str | Path, problem_file: str | Path, k: int = DEFAULT_K, timeout: float = 60.0) -> TopKJob:
+def start_topk(
+    domain_file: str | Path, problem_file: str | Path, k: int = DEFAULT_K, timeout: float = 60.0
+) -> TopKJob:
     """Start K* in the background; see :class:`TopKJob`."""
     return TopKJob(TopKQuery(Path(domain_file), Path(problem_file), k, timeout))
 
@@ -312,10 +331,21 @@ def plan_satisficing(
     deadline = start + timeout - _slack(timeout)
     with tempfile.TemporaryDirectory(prefix="kinotamp-greedy-") as tmp:
         plan_file = Path(tmp) / "found_plans" / "sas_plan"  # where kstar-planner's driver puts it
-        argv = [sys.executable, "-B", "-m", "kstar_planner.driver.main", "--build", str(_build_dir()),
-                "--overall-time-limit", f"{_planner_seconds(timeout) + 1}s",
-                str(Path(domain_file).resolve()), str(Path(problem_file).resolve()), *translate,
-                "--search", GREEDY_SEARCH]  # fmt: skip
+        argv = [
+            sys.executable,
+            "-B",
+            "-m",
+            "kstar_planner.driver.main",
+            "--build",
+            str(_build_dir()),
+            "--overall-time-limit",
+            f"{_planner_seconds(timeout) + 1}s",
+            str(Path(domain_file).resolve()),
+            str(Path(problem_file).resolve()),
+            *translate,
+            "--search",
+            GREEDY_SEARCH,
+        ]
         try:
             code, out, _, killed = _run_group(argv, tmp, deadline)
         except OSError as exc:
@@ -323,10 +353,19 @@ def plan_satisficing(
         text = plan_file.read_text(encoding="utf-8", errors="replace") if plan_file.is_file() else ""
     took = time.monotonic() - start
     # (the driver's own compiled-in goal action, "__extra_goal_operator", is not the problem's)
-    actions = tuple(a for a in (" ".join(ln.strip().strip("()").lower().split()) for ln in text.splitlines()
-                                if ln.strip().startswith("(")) if not a.startswith("__"))  # fmt: skip
+    actions = tuple(
+        a
+        for a in (
+            " ".join(ln.strip().strip("()").lower().split())
+            for ln in text.splitlines()
+            if ln.strip().startswith("(")
+        )
+        if not a.startswith("__")
+    )
     if actions:
-        return TopKResult(TopKStatus.SOLVED, (actions,), (float(len(actions)),), took, "one plan by greedy search")
+        return TopKResult(
+            TopKStatus.SOLVED, (actions,), (float(len(actions)),), took, "one plan by greedy search"
+        )
     if killed:
         return TopKResult(TopKStatus.TIMEOUT, (), (), took, f"{timeout:g} s (greedy search, killed)")
     log = out.decode("utf-8", errors="replace") if isinstance(out, bytes) else str(out)
@@ -369,8 +408,10 @@ def _classify(
     ):
         note = "" if not bad_file else f"; its plans file {bad_file}"
         return TopKResult(TopKStatus.TIMEOUT, plans, costs, seconds, f"{query.timeout:g} s{note}")
-    proved = code in _FD_UNSOLVABLE or search_code in _FD_UNSOLVABLE or (
-        code == _FD_UNSOLVED_INCOMPLETE and any(p in stdout for p in _PROOFS)
+    proved = (
+        code in _FD_UNSOLVABLE
+        or search_code in _FD_UNSOLVABLE
+        or (code == _FD_UNSOLVED_INCOMPLETE and any(p in stdout for p in _PROOFS))
     )
     if proved and not plans:
         return TopKResult(TopKStatus.UNSOLVABLE, (), (), seconds, "proved by K*")
@@ -380,23 +421,27 @@ def _classify(
             return TopKResult(TopKStatus.CRASHED, (), (), seconds, why)
         if not plans:
             return TopKResult(
-                TopKStatus.CRASHED, (), (), seconds,
+                TopKStatus.CRASHED,
+                (),
+                (),
+                seconds,
                 "exit code 0, but it wrote no plans and did not report the problem unsolvable",
-            )  # fmt: skip
+            )
         return TopKResult(TopKStatus.SOLVED, plans, costs, seconds)
     if proved:
         return TopKResult(
-            TopKStatus.CRASHED, (), (), seconds,
+            TopKStatus.CRASHED,
+            (),
+            (),
+            seconds,
             f"exit code {code} says the problem has no plan, but it wrote {len(plans)} plans",
-        )  # fmt: skip
+        )
     tail = (stderr.strip() or stdout.strip()).splitlines()[-3:]
     if code == _FD_UNSOLVED_INCOMPLETE:
         why = "the search stopped without a plan and without a proof that none exists"
         detail = f"exit code {code}: {why}: " + " | ".join(tail)
         return TopKResult(TopKStatus.CRASHED, (), (), seconds, detail)
-    return TopKResult(
-        TopKStatus.CRASHED, plans, costs, seconds, f"exit code {code}: " + " | ".join(tail)
-    )
+    return TopKResult(TopKStatus.CRASHED, plans, costs, seconds, f"exit code {code}: " + " | ".join(tail))
 
 
 def _search_exit_code(stdout: str) -> int | None:

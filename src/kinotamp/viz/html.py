@@ -30,9 +30,14 @@ from kinotamp.fileio import write_text_atomic
 __all__ = ["write_report", "render_template", "Markup", "graph_svg", "script_json", "OUTCOME_COLOURS"]
 
 OUTCOME_COLOURS = {
-    "ok": "#2e9b4f", "no_goal_sample": "#8e6bbf", "goal_in_collision": "#e08a1e", "no_ik": "#c0392b",
-    "no_motion_plan": "#2874a6", "execution_violation": "#d4458f", "worker_crashed": "#555555",
-}  # fmt: skip
+    "ok": "#2e9b4f",
+    "no_goal_sample": "#8e6bbf",
+    "goal_in_collision": "#e08a1e",
+    "no_ik": "#c0392b",
+    "no_motion_plan": "#2874a6",
+    "execution_violation": "#d4458f",
+    "worker_crashed": "#555555",
+}
 
 
 def _jpeg(image: np.ndarray, width: int | None = None, quality: int = 72) -> str:
@@ -88,8 +93,13 @@ def script_json(value) -> str:
     """JSON that is safe inside ``<script>``: no ``<``, ``>`` or ``&`` (so no ``</script>`` or
     ``<!--``) and no U+2028/U+2029, all written as ``\\uXXXX`` escapes that JSON reads back."""
     text = json.dumps(value)
-    for ch, code in (("<", "\\u003c"), (">", "\\u003e"), ("&", "\\u0026"), ("\u2028", "\\u2028"),
-                     ("\u2029", "\\u2029")):  # fmt: skip
+    for ch, code in (
+        ("<", "\\u003c"),
+        (">", "\\u003e"),
+        ("&", "\\u0026"),
+        ("\u2028", "\\u2028"),
+        ("\u2029", "\\u2029"),
+    ):
         text = text.replace(ch, code)
     return text
 
@@ -121,22 +131,38 @@ def graph_svg(graph: dict, path_states: list[int], width: int = 900) -> str:
     for e in graph["edges"]:
         (x1, y1), (x2, y2) = pos[e["source"]], pos[e["target"]]
         hot = (e["source"], e["target"]) in steps
-        out.append(f'<line x1="{x1:.1f}" y1="{y1:.1f}" x2="{x2:.1f}" y2="{y2:.1f}" '
-                   f'stroke="{"#d62728" if hot else "#bbb"}" '
-                   f'stroke-width="{3 if hot else 1}"><title>{_esc(e["action"])}</title></line>')  # fmt: skip
+        out.append(
+            f'<line x1="{x1:.1f}" y1="{y1:.1f}" x2="{x2:.1f}" y2="{y2:.1f}" '
+            f'stroke="{"#d62728" if hot else "#bbb"}" '
+            f'stroke-width="{3 if hot else 1}"><title>{_esc(e["action"])}</title></line>'
+        )
     for n in nodes:
         x, y = pos[n["id"]]
         fill = "#2e9b4f" if n.get("goal") else ("#d62728" if n["id"] in on_path else "#fff")
         atoms = _esc(" ".join(map(str, n["atoms"])))
-        title = f's{_esc(n["id"])} ({_esc(n["distance"])} to goal): {atoms}'
-        out.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="6" fill="{fill}" stroke="#333">'
-                   f"<title>{title}</title></circle>")  # fmt: skip
+        title = f"s{_esc(n['id'])} ({_esc(n['distance'])} to goal): {atoms}"
+        out.append(
+            f'<circle cx="{x:.1f}" cy="{y:.1f}" r="6" fill="{fill}" stroke="#333">'
+            f"<title>{title}</title></circle>"
+        )
     out.append("</svg>")
     return "".join(out)
 
 
-STAGE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
-                 "#bcbd22", "#17becf", "#aec7e8", "#ffbb78")
+STAGE_COLOURS = (
+    "#1f77b4",
+    "#ff7f0e",
+    "#2ca02c",
+    "#d62728",
+    "#9467bd",
+    "#8c564b",
+    "#e377c2",
+    "#7f7f7f",
+    "#bcbd22",
+    "#17becf",
+    "#aec7e8",
+    "#ffbb78",
+)
 
 
 def _stage_bar(stages: dict) -> str:
@@ -144,47 +170,62 @@ def _stage_bar(stages: dict) -> str:
     parts = []
     for i, (k, v) in enumerate(sorted(((k, v) for k, v in stages.items() if v > 0), key=lambda kv: -kv[1])):
         pct = 100.0 * v / total
-        parts.append(f'<div style="width:{pct:.2f}%;background:{STAGE_COLOURS[i % len(STAGE_COLOURS)]}" '
-                     f'title="{_esc(k)}: {v:.2f} s ({pct:.0f}%)">{_esc(k)} {v:.1f} s</div>')  # fmt: skip
+        parts.append(
+            f'<div style="width:{pct:.2f}%;background:{STAGE_COLOURS[i % len(STAGE_COLOURS)]}" '
+            f'title="{_esc(k)}: {v:.2f} s ({pct:.0f}%)">{_esc(k)} {v:.1f} s</div>'
+        )
     return f'<div class="bar" id="stagebar">{"".join(parts)}</div>'
 
 
 def _why_section(why: dict) -> str:
     rows = []
     for f in why["failures"]:
-        against = "; ".join(f"{(a['robot_part'] + ' against ') if a['robot_part'] else ''}{a['object']} at "
-                            f"({a['at'][0]:.2f}, {a['at'][1]:.2f}) x{a['times']}" for a in f["against"])  # fmt: skip
+        against = "; ".join(
+            f"{(a['robot_part'] + ' against ') if a['robot_part'] else ''}{a['object']} at "
+            f"({a['at'][0]:.2f}, {a['at'][1]:.2f}) x{a['times']}"
+            for a in f["against"]
+        )
         kinds = ", ".join(f"{k} x{c}" for k, c in f["kinds"].items())
-        rows.append(f"<tr><td>{_esc(f['action'])}</td><td>{f['failed']}</td><td>{_esc(kinds)}</td><td>{_esc(against)}</td>"
-                    f"<td>{_esc(f['example'])}</td></tr>")  # fmt: skip
+        rows.append(
+            f"<tr><td>{_esc(f['action'])}</td><td>{f['failed']}</td><td>{_esc(kinds)}</td><td>{_esc(against)}</td>"
+            f"<td>{_esc(f['example'])}</td></tr>"
+        )
     ex = why["explored"]
     time = ", ".join(f"{_esc(t['stage'])} {t['seconds']:.1f} s ({t['share']:.0%})" for t in why["time"])
     tips = "".join(f"<li>{_esc(t)}</li>" for t in why["suggestions"])
-    return (f'<section id="why"><h2>Why no plan</h2><p id="why-summary">{_esc(why["summary"])}</p>'
-            f"<p>Time went to {time}. "
-            f"The tree reached {ex['states_reached']} of {ex['graph_states']} discrete states "
-            f"(closest: {_esc(ex['closest_to_goal'])} actions from a goal).</p>"
-            "<table><tr><th>action</th><th>failed</th><th>why</th><th>against</th><th>example</th></tr>"
-            f"{''.join(rows)}</table><p><b>What to try</b></p><ul>{tips}</ul></section>")  # fmt: skip
+    return (
+        f'<section id="why"><h2>Why no plan</h2><p id="why-summary">{_esc(why["summary"])}</p>'
+        f"<p>Time went to {time}. "
+        f"The tree reached {ex['states_reached']} of {ex['graph_states']} discrete states "
+        f"(closest: {_esc(ex['closest_to_goal'])} actions from a goal).</p>"
+        "<table><tr><th>action</th><th>failed</th><th>why</th><th>against</th><th>example</th></tr>"
+        f"{''.join(rows)}</table><p><b>What to try</b></p><ul>{tips}</ul></section>"
+    )
 
 
 def _player(run: Path, sol: dict) -> str:
     video = next((run / f for f in ("plan.mp4", "plan.gif") if (run / f).is_file()), None)
     t, items = 0.0, []
     for a in sol["actions"]:
-        items.append(f'<li data-start="{t:.3f}" data-action="{_esc(a["action"])}">{t:6.1f} s  {_esc(a["action"])}</li>')
+        items.append(
+            f'<li data-start="{t:.3f}" data-action="{_esc(a["action"])}">{t:6.1f} s  {_esc(a["action"])}</li>'
+        )
         t += sum(s["trajectory"]["duration"] for s in a.get("segments", []))
     if video is None:
-        return ("<p>No plan video in this folder (kinotamp render-plan DIR writes one).</p>"
-                f"<ol id=\"actions\">{''.join(items)}</ol>")
+        return (
+            "<p>No plan video in this folder (kinotamp render-plan DIR writes one).</p>"
+            f'<ol id="actions">{"".join(items)}</ol>'
+        )
     data = base64.b64encode(video.read_bytes()).decode("ascii")
     if video.suffix == ".gif":
         media = f'<img id="playergif" alt="plan" src="data:image/gif;base64,{data}">'
     else:
         media = f'<video id="player" controls width="480" src="data:video/mp4;base64,{data}"></video>'
-    return (f'<div id="playerbox"><div>{media}<div>now: <b id="now"></b></div></div>'
-            f'<ol id="actions">{"".join(items)}</ol></div>'
-            "<p>The continuous replay of the plan in a fresh simulated world; click an action to jump to it.</p>")
+    return (
+        f'<div id="playerbox"><div>{media}<div>now: <b id="now"></b></div></div>'
+        f'<ol id="actions">{"".join(items)}</ol></div>'
+        "<p>The continuous replay of the plan in a fresh simulated world; click an action to jump to it.</p>"
+    )
 
 
 def _path_ids(tree: list[dict], sol: dict) -> list[int]:
@@ -214,14 +255,24 @@ def _node_data(world: Any, tree: list[dict], progress=None) -> dict[str, dict]:
             for e in n["edges"]:
                 v = e["violation"]
                 outcome = "ok" if v is None else v["kind"]
-                edges.append({"action": e["action"], "round": e["round"], "outcome": outcome,
-                              "colour": _colour(outcome),
-                              "text": f"feasible, leads to h{e['child']}" if v is None else v["detail"]})  # fmt: skip
+                edges.append(
+                    {
+                        "action": e["action"],
+                        "round": e["round"],
+                        "outcome": outcome,
+                        "colour": _colour(outcome),
+                        "text": f"feasible, leads to h{e['child']}" if v is None else v["detail"],
+                    }
+                )
             data[n["name"]] = {
-                "action": n["action"], "params": n["params"] or None, "notes": n.get("notes", []),
-                "goal": n["distance_to_goal"] == 0, "edges": edges,
-                "views": [_jpeg(views[v], 240) for v in VIEWS], "thumb": _jpeg(composite(views), 80, 60),
-            }  # fmt: skip
+                "action": n["action"],
+                "params": n["params"] or None,
+                "notes": n.get("notes", []),
+                "goal": n["distance_to_goal"] == 0,
+                "edges": edges,
+                "views": [_jpeg(views[v], 240) for v in VIEWS],
+                "thumb": _jpeg(composite(views), 80, 60),
+            }
             if progress is not None:
                 progress(k + 1, len(tree))
     return data
@@ -235,21 +286,28 @@ def _tree_html(tree: list[dict], data: dict[str, dict], on_path: set[int]) -> st
     def li(n: dict) -> str:
         d = data[n["name"]]
         name = _esc(n["name"])
-        label = f'{name} {_esc(n["action"] or "(root)")}'
+        label = f"{name} {_esc(n['action'] or '(root)')}"
         cls = "goal" if d["goal"] else ""
-        swatches = "".join(f'<span class="sw" title="{_esc(e["action"])}: {_esc(e["text"])}" '
-                           f'style="background:{_esc(e["colour"])}"></span>' for e in d["edges"])  # fmt: skip
+        swatches = "".join(
+            f'<span class="sw" title="{_esc(e["action"])}: {_esc(e["text"])}" '
+            f'style="background:{_esc(e["colour"])}"></span>'
+            for e in d["edges"]
+        )
         # the name reaches show() through a data attribute, never spliced into script text
-        head = (f'<span class="node-el {cls}" id="node-{name}" data-node="{name}" '
-                f'onclick="show(this.dataset.node)"><img src="{d["thumb"]}" alt="{name}">'
-                f'<span>{label}</span></span><span class="edge">{swatches}</span>')  # fmt: skip
+        head = (
+            f'<span class="node-el {cls}" id="node-{name}" data-node="{name}" '
+            f'onclick="show(this.dataset.node)"><img src="{d["thumb"]}" alt="{name}">'
+            f'<span>{label}</span></span><span class="edge">{swatches}</span>'
+        )
         attrs = f'class="tnode" data-name="{name}" data-action="{_esc(n["action"] or "")}"'
         if len(n["children"]) < 2:  # a leaf, or a link of a chain: its child follows it at the same depth
             return f"<li {attrs}>{head}</li>"
         kids = "".join(chain(by_id[c]) for c in n["children"])
         opened = " open" if any(c in on_path for c in n["children"]) else ""
-        return (f'<li {attrs}><details{opened}><summary>{head}</summary>'
-                f'<ul class="tree">{kids}</ul></details></li>')
+        return (
+            f"<li {attrs}><details{opened}><summary>{head}</summary>"
+            f'<ul class="tree">{kids}</ul></details></li>'
+        )
 
     def chain(n: dict) -> str:
         out = [li(n)]
@@ -268,7 +326,7 @@ def _plan_rows(sol: dict) -> str:
         f"<td>{_num(a['sim_seconds'], '.2f')}</td><td>{_num(a['motion_cost'], '.2f')}</td>"
         f"<td>{_num(sum(s['trajectory']['duration'] for s in a.get('segments', [])), '.2f')}</td></tr>"
         for a in sol["actions"]
-    )  # fmt: skip
+    )
 
 
 def _violation_rows(why: dict) -> str:
@@ -277,11 +335,15 @@ def _violation_rows(why: dict) -> str:
     for f in why["failures"]:
         for k, c in f["kinds"].items():
             by_kind.setdefault(k, []).append((c, f["action"]))
-    return "".join(
-        f"<tr><td>{_esc(k)}</td><td>{sum(c for c, _ in v)}</td><td>"
-        + _esc(", ".join(f"{a} x{c}" for c, a in sorted(v, reverse=True)[:3])) + "</td></tr>"
-        for k, v in sorted(by_kind.items(), key=lambda kv: -sum(c for c, _ in kv[1]))
-    ) or "<tr><td colspan=3>none</td></tr>"  # fmt: skip
+    return (
+        "".join(
+            f"<tr><td>{_esc(k)}</td><td>{sum(c for c, _ in v)}</td><td>"
+            + _esc(", ".join(f"{a} x{c}" for c, a in sorted(v, reverse=True)[:3]))
+            + "</td></tr>"
+            for k, v in sorted(by_kind.items(), key=lambda kv: -sum(c for c, _ in kv[1]))
+        )
+        or "<tr><td colspan=3>none</td></tr>"
+    )
 
 
 def _extensions_section(stats: dict, graph: dict) -> str:
@@ -295,10 +357,12 @@ def _extensions_section(stats: dict, graph: dict) -> str:
         f"<td>{_esc(x['new_states'])}</td><td>{_esc(x['new_edges'])}</td><td>{_num(x.get('seconds', 0), '.2f')}</td></tr>"
         for x in ext
     )
-    return (f'<h2>Graph extensions</h2><p id="extensions">The symbolic layer was asked {_esc(stats.get("replans", 0))} '
-            f"times for plans from states the tree had reached; {len(ext)} answers extended the graph.</p>"
-            "<table><tr><th>tree node</th><th>graph state</th><th>why</th><th>plan length</th><th>first actions</th>"
-            f"<th>new states</th><th>new edges</th><th>s</th></tr>{rows}</table>")  # fmt: skip
+    return (
+        f'<h2>Graph extensions</h2><p id="extensions">The symbolic layer was asked {_esc(stats.get("replans", 0))} '
+        f"times for plans from states the tree had reached; {len(ext)} answers extended the graph.</p>"
+        "<table><tr><th>tree node</th><th>graph state</th><th>why</th><th>plan length</th><th>first actions</th>"
+        f"<th>new states</th><th>new edges</th><th>s</th></tr>{rows}</table>"
+    )
 
 
 def _replay_note(run: Path) -> str:
@@ -341,27 +405,48 @@ def write_report(run: str | Path, out: str | Path | None = None, progress=None) 
     pose_world(world, by_id[path_ids[-1]]["continuous_state"])
     with Renderer(world, 320, 240) as r:
         final = composite(r.views())
-    why = stats.get("why") or explain({"nodes": tree}, graph, stats, scene.to_dict(), str(stats.get("status", "")))
-    legend = " ".join(f'<span class="sw" style="background:{c}"></span>{k.replace("_", " ")}'
-                      for k, c in OUTCOME_COLOURS.items())  # fmt: skip
+    why = stats.get("why") or explain(
+        {"nodes": tree}, graph, stats, scene.to_dict(), str(stats.get("status", ""))
+    )
+    legend = " ".join(
+        f'<span class="sw" style="background:{c}"></span>{k.replace("_", " ")}'
+        for k, c in OUTCOME_COLOURS.items()
+    )
     nodes_json = script_json({k: {kk: vv for kk, vv in v.items() if kk != "thumb"} for k, v in data.items()})
     page = render_template(
         "report.html",
-        problem=sol["problem"], domain=sol["domain"], robot=sol["robot"], status=sol["status"],
-        actions=len(sol["actions"]), nodes=stats["nodes"], refinements=stats["refinements"],
-        feasible=stats["feasible_refinements"], retries=stats["retries"], backtracks=stats["backtracks"],
-        wall=Markup(_num(stats["wall_s"], ".1f")), replay_note=_replay_note(run),
-        stage_bar=Markup(_stage_bar(stats["stages_s"])), violation_rows=Markup(_violation_rows(why)),
-        why=Markup(_why_section(why) if sol["status"] != "solved" else ""), player=Markup(_player(run, sol)),
+        problem=sol["problem"],
+        domain=sol["domain"],
+        robot=sol["robot"],
+        status=sol["status"],
+        actions=len(sol["actions"]),
+        nodes=stats["nodes"],
+        refinements=stats["refinements"],
+        feasible=stats["feasible_refinements"],
+        retries=stats["retries"],
+        backtracks=stats["backtracks"],
+        wall=Markup(_num(stats["wall_s"], ".1f")),
+        replay_note=_replay_note(run),
+        stage_bar=Markup(_stage_bar(stats["stages_s"])),
+        violation_rows=Markup(_violation_rows(why)),
+        why=Markup(_why_section(why) if sol["status"] != "solved" else ""),
+        player=Markup(_player(run, sol)),
         extensions=Markup(_extensions_section(stats, graph)),
-        domain_text=_text(run, "domain.pddl"), problem_text=_text(run, "problem.pddl"),
+        domain_text=_text(run, "domain.pddl"),
+        problem_text=_text(run, "problem.pddl"),
         final_image=Markup(_jpeg(final)),
         graph=Markup(graph_svg(graph, [by_id[i]["discrete_state"]["graph_node"] for i in path_ids])),
-        legend=Markup(legend), tree=Markup(_tree_html(tree, data, set(path_ids))), plan_rows=Markup(_plan_rows(sol)),
-        stage_rows=Markup("".join(f"<tr><td>{_esc(k)}</td><td>{_num(v, '.3f')}</td></tr>"
-                                  for k, v in stats["stages_s"].items())),
-        views_json=Markup(script_json(list(VIEWS))), nodes_json=Markup(nodes_json),
-    )  # fmt: skip
+        legend=Markup(legend),
+        tree=Markup(_tree_html(tree, data, set(path_ids))),
+        plan_rows=Markup(_plan_rows(sol)),
+        stage_rows=Markup(
+            "".join(
+                f"<tr><td>{_esc(k)}</td><td>{_num(v, '.3f')}</td></tr>" for k, v in stats["stages_s"].items()
+            )
+        ),
+        views_json=Markup(script_json(list(VIEWS))),
+        nodes_json=Markup(nodes_json),
+    )
     out = Path(out) if out is not None else run / "report.html"
     write_text_atomic(out, page)
     return out

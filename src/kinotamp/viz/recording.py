@@ -64,12 +64,20 @@ def _log_geometry(rr, rec, world) -> list[int]:
         rgba = (np.clip(m.geom_rgba[g], 0, 1) * 255).astype(np.uint8)
         if t == mujoco.mjtGeom.mjGEOM_PLANE:
             continue
-        rec.log(path, rr.Transform3D(translation=m.geom_pos[g], quaternion=_quat_xyzw(m.geom_quat[g])), static=True)
+        rec.log(
+            path,
+            rr.Transform3D(translation=m.geom_pos[g], quaternion=_quat_xyzw(m.geom_quat[g])),
+            static=True,
+        )
         size = m.geom_size[g]
         if t == mujoco.mjtGeom.mjGEOM_BOX:
             rec.log(path, rr.Boxes3D(half_sizes=[size], colors=[rgba], fill_mode="solid"), static=True)
         elif t == mujoco.mjtGeom.mjGEOM_SPHERE:
-            rec.log(path, rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=[rgba], fill_mode="solid"), static=True)
+            rec.log(
+                path,
+                rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=[rgba], fill_mode="solid"),
+                static=True,
+            )
         elif t == mujoco.mjtGeom.mjGEOM_CYLINDER:
             rec.log(path, rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=[rgba]), static=True)
         elif t == mujoco.mjtGeom.mjGEOM_CAPSULE:
@@ -78,35 +86,68 @@ def _log_geometry(rr, rec, world) -> list[int]:
             k = int(m.geom_dataid[g])
             v0, nv = int(m.mesh_vertadr[k]), int(m.mesh_vertnum[k])
             f0, nf = int(m.mesh_faceadr[k]), int(m.mesh_facenum[k])
-            rec.log(path, rr.Mesh3D(vertex_positions=m.mesh_vert[v0 : v0 + nv], triangle_indices=m.mesh_face[f0 : f0 + nf],
-                                    albedo_factor=rgba), static=True)  # fmt: skip
+            rec.log(
+                path,
+                rr.Mesh3D(
+                    vertex_positions=m.mesh_vert[v0 : v0 + nv],
+                    triangle_indices=m.mesh_face[f0 : f0 + nf],
+                    albedo_factor=rgba,
+                ),
+                static=True,
+            )
     for b in range(1, m.nbody):
         if b not in moving:  # welded to the world: its pose never changes
-            rec.log(f"world/{m.body(b).name}", rr.Transform3D(translation=world.data.xpos[b],
-                                                               quaternion=_quat_xyzw(world.data.xquat[b])), static=True)  # fmt: skip
+            rec.log(
+                f"world/{m.body(b).name}",
+                rr.Transform3D(translation=world.data.xpos[b], quaternion=_quat_xyzw(world.data.xquat[b])),
+                static=True,
+            )
     return moving
 
 
 def _log_graphs(rr, rec, tree: dict, graph: dict, solution: dict) -> None:
     nodes = tree["nodes"]
     on_path = {a.get("node") for a in solution.get("actions", [])} | {"h0"}
-    rec.log("tree", rr.GraphNodes(
-        node_ids=[n["name"] for n in nodes],
-        labels=[f"{n['name']}: {n['action'] or 'start'}" for n in nodes],
-        colors=[(220, 40, 40) if n["name"] in on_path else (120, 120, 120) for n in nodes],
-    ), static=True)  # fmt: skip
-    rec.log("tree", rr.GraphEdges(edges=[(f"h{n['parent']}", n["name"]) for n in nodes if n["parent"] is not None],
-                                  graph_type="directed"), static=True)  # fmt: skip
+    rec.log(
+        "tree",
+        rr.GraphNodes(
+            node_ids=[n["name"] for n in nodes],
+            labels=[f"{n['name']}: {n['action'] or 'start'}" for n in nodes],
+            colors=[(220, 40, 40) if n["name"] in on_path else (120, 120, 120) for n in nodes],
+        ),
+        static=True,
+    )
+    rec.log(
+        "tree",
+        rr.GraphEdges(
+            edges=[(f"h{n['parent']}", n["name"]) for n in nodes if n["parent"] is not None],
+            graph_type="directed",
+        ),
+        static=True,
+    )
     states_on_path = {n["discrete_state"]["graph_node"] for n in nodes if n["name"] in on_path}
     gnodes = graph["nodes"]
-    rec.log("graph", rr.GraphNodes(
-        node_ids=[f"s{n['id']}" for n in gnodes],
-        labels=[f"s{n['id']} (to goal {n['distance']})" for n in gnodes],
-        colors=[(220, 40, 40) if n["id"] in states_on_path else ((40, 160, 40) if n["goal"] else (120, 120, 120))
-                for n in gnodes],
-    ), static=True)  # fmt: skip
-    rec.log("graph", rr.GraphEdges(edges=[(f"s{e['source']}", f"s{e['target']}") for e in graph["edges"]],
-                                   graph_type="directed"), static=True)  # fmt: skip
+    rec.log(
+        "graph",
+        rr.GraphNodes(
+            node_ids=[f"s{n['id']}" for n in gnodes],
+            labels=[f"s{n['id']} (to goal {n['distance']})" for n in gnodes],
+            colors=[
+                (220, 40, 40)
+                if n["id"] in states_on_path
+                else ((40, 160, 40) if n["goal"] else (120, 120, 120))
+                for n in gnodes
+            ],
+        ),
+        static=True,
+    )
+    rec.log(
+        "graph",
+        rr.GraphEdges(
+            edges=[(f"s{e['source']}", f"s{e['target']}") for e in graph["edges"]], graph_type="directed"
+        ),
+        static=True,
+    )
 
 
 def _log_attempts(rr, rec, tree: dict) -> int:
@@ -119,14 +160,32 @@ def _log_attempts(rr, rec, tree: dict) -> int:
             v = e.get("violation")
             label = f"{n['name']}: {e['action']} ({'ok' if v is None else v['kind']})"
             if pose is not None:
-                rec.log("attempts/pose", rr.Points3D([pose["pos"]], radii=0.008, labels=[label],
-                                                     colors=[(40, 160, 40) if v is None else (230, 140, 20)]))  # fmt: skip
-            rec.log("attempts/log", rr.TextLog(label if v is None else f"{label}: {v['detail']}",
-                                               level="INFO" if v is None else "WARN"))  # fmt: skip
+                rec.log(
+                    "attempts/pose",
+                    rr.Points3D(
+                        [pose["pos"]],
+                        radii=0.008,
+                        labels=[label],
+                        colors=[(40, 160, 40) if v is None else (230, 140, 20)],
+                    ),
+                )
+            rec.log(
+                "attempts/log",
+                rr.TextLog(
+                    label if v is None else f"{label}: {v['detail']}", level="INFO" if v is None else "WARN"
+                ),
+            )
             where = (v or {}).get("where") or {}
             if where.get("pos") is not None:
-                rec.log("attempts/contact", rr.Points3D([where["pos"]], radii=0.012, colors=[(230, 30, 30)],
-                                                        labels=[" touched ".join(where.get("geoms", []))]))  # fmt: skip
+                rec.log(
+                    "attempts/contact",
+                    rr.Points3D(
+                        [where["pos"]],
+                        radii=0.012,
+                        colors=[(230, 30, 30)],
+                        labels=[" touched ".join(where.get("geoms", []))],
+                    ),
+                )
             k += 1
     return k
 
@@ -166,9 +225,15 @@ class PoseRecorder:
         self.joints.append(w.arm_q)
 
 
-def write_recording(run: str | Path, out: str | Path | None = None, views: bool = True, max_view_nodes: int = 200,
-                    progress: Callable[[str], None] | None = None, recorder: PoseRecorder | None = None,
-                    result=None) -> Path:  # fmt: skip
+def write_recording(
+    run: str | Path,
+    out: str | Path | None = None,
+    views: bool = True,
+    max_view_nodes: int = 200,
+    progress: Callable[[str], None] | None = None,
+    recorder: PoseRecorder | None = None,
+    result=None,
+) -> Path:
     """Write ``run/run.rrd`` (or ``out``) for a finished run folder; returns its path. With
     ``recorder`` and ``result`` (a :class:`PoseRecorder` that watched a replay already run, and
     that replay's :class:`~kinotamp.replay.ReplayResult`) no second replay is run."""
@@ -203,7 +268,9 @@ def write_recording(run: str | Path, out: str | Path | None = None, views: bool 
     m = world.model
     if recorder is None or result is None:
         recorder = PoseRecorder()
-        result = replay(files.scene, files.task, files.solution, on_step=recorder.on_step, stop_at_violation=False)
+        result = replay(
+            files.scene, files.task, files.solution, on_step=recorder.on_step, stop_at_violation=False
+        )
     times, poses, quats, joints = recorder.times, recorder.poses, recorder.quats, recorder.joints
     if recorder.moving != moving:
         raise RenderError(f"{run}: the replay's moving bodies differ from the scene's")
@@ -212,8 +279,11 @@ def write_recording(run: str | Path, out: str | Path | None = None, views: bool 
     tcol = rr.TimeColumn("robot_time", duration=np.asarray(times))
     P, Q = np.stack(poses), np.stack(quats)[:, :, [1, 2, 3, 0]]
     for i, b in enumerate(moving):
-        rec.send_columns(f"world/{m.body(b).name}", indexes=[tcol],
-                         columns=rr.Transform3D.columns(translation=P[:, i], quaternion=Q[:, i]))  # fmt: skip
+        rec.send_columns(
+            f"world/{m.body(b).name}",
+            indexes=[tcol],
+            columns=rr.Transform3D.columns(translation=P[:, i], quaternion=Q[:, i]),
+        )
     J = np.stack(joints)
     names = world.robot.arm_joints
     for j, name in enumerate(names):
@@ -225,8 +295,13 @@ def write_recording(run: str | Path, out: str | Path | None = None, views: bool 
     fk = World(files.scene)
     for i, (a, verdict) in enumerate(zip(files.solution["actions"], result.actions)):
         rec.set_time("robot_time", duration=t0)
-        rec.log("plan/action", rr.TextLog(f"{i + 1}. {a['action']}" + ("" if verdict.ok else f": {verdict.violation}"),
-                                          level="INFO" if verdict.ok else "WARN"))  # fmt: skip
+        rec.log(
+            "plan/action",
+            rr.TextLog(
+                f"{i + 1}. {a['action']}" + ("" if verdict.ok else f": {verdict.violation}"),
+                level="INFO" if verdict.ok else "WARN",
+            ),
+        )
         segs = segments_from_dict(a, len(names), f"actions[{i}]")
         ts, qs, tcp = [], [], []
         t = t0
@@ -243,9 +318,16 @@ def write_recording(run: str | Path, out: str | Path | None = None, views: bool 
             tq, qq = np.concatenate(ts), np.concatenate(qs)
             step = max(1, int(round(FRAME_DT / segs[0].trajectory.dt)))
             for j, name in enumerate(names):
-                rec.send_columns(f"plan/commanded/{name}", indexes=[rr.TimeColumn("robot_time", duration=tq[::step])],
-                                 columns=rr.Scalars.columns(scalars=qq[::step, j]))  # fmt: skip
-            rec.log(f"plan/tcp_path/{i}", rr.LineStrips3D([np.asarray(tcp)], radii=0.003, labels=[a["action"]]), static=True)
+                rec.send_columns(
+                    f"plan/commanded/{name}",
+                    indexes=[rr.TimeColumn("robot_time", duration=tq[::step])],
+                    columns=rr.Scalars.columns(scalars=qq[::step, j]),
+                )
+            rec.log(
+                f"plan/tcp_path/{i}",
+                rr.LineStrips3D([np.asarray(tcp)], radii=0.003, labels=[a["action"]]),
+                static=True,
+            )
         t0 = t0 + verdict.sim_seconds if not segs else t
     if progress:
         progress(f"replay: {len(times)} frames over {times[-1]:.1f} s")

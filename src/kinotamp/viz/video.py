@@ -31,8 +31,9 @@ class FrameRecorder:
     """Takes the video's frames from a replay: pass :meth:`on_step` as the replay's ``on_step``
     (alone, or with other recorders, so that one replay serves them all)."""
 
-    def __init__(self, solution: dict, camera: str = "front", fps: float = 25.0, width: int = 320,
-                 height: int = 240) -> None:  # fmt: skip
+    def __init__(
+        self, solution: dict, camera: str = "front", fps: float = 25.0, width: int = 320, height: int = 240
+    ) -> None:
         self.camera, self.fps, self.width, self.height = camera, fps, width, height
         self.total = plan_duration(solution)
         self.count = int(math.floor(self.total * fps + 1e-9)) + 1
@@ -85,8 +86,15 @@ def _check_camera(run: Path, scene, camera: str) -> None:
         raise KinoTampError(f"no camera '{camera}' in {run / 'scene.json'}; cameras: {names}")
 
 
-def render_plan(run: str | Path, camera: str = "front", fps: float = 25.0, width: int = 320, height: int = 240,
-                out: str | Path | None = None, recorder: FrameRecorder | None = None) -> Path:  # fmt: skip
+def render_plan(
+    run: str | Path,
+    camera: str = "front",
+    fps: float = 25.0,
+    width: int = 320,
+    height: int = 240,
+    out: str | Path | None = None,
+    recorder: FrameRecorder | None = None,
+) -> Path:
     """Write ``run/plan.mp4`` (``plan.gif`` without an encoder); returns its path. With ``recorder``
     (a :class:`FrameRecorder` that watched a replay already run) its frames are used."""
     import imageio.v2 as imageio
@@ -106,8 +114,9 @@ def render_plan(run: str | Path, camera: str = "front", fps: float = 25.0, width
 
         path = Path(out) if out is not None else run / "plan.mp4"
         tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-        with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=8, macro_block_size=8,
-                                ffmpeg_log_level="error") as w:  # fmt: skip
+        with imageio.get_writer(
+            tmp, fps=fps, codec="libx264", quality=8, macro_block_size=8, ffmpeg_log_level="error"
+        ) as w:
             for f in frames:
                 w.append_data(f)  # type: ignore[attr-defined]  # imageio's v2 writer, untyped there
     except ImportError:

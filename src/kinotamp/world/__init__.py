@@ -16,7 +16,21 @@ from kinotamp.world.robots import RobotSpec, build_robot, robot_spec
 from kinotamp.world.scene import Box, Camera, Region, Scene, load_scene
 
 __all__ = [
-    "Box", "Camera", "Region", "Scene", "Snapshot", "World", "build_world", "load_scene",
-    "RobotFile", "load_robot_file", "RobotEntry", "find_robot", "robot_catalogue", "robot_names",
-    "RobotSpec", "build_robot", "robot_spec",
-]  # fmt: skip
+    "Box",
+    "Camera",
+    "Region",
+    "Scene",
+    "Snapshot",
+    "World",
+    "build_world",
+    "load_scene",
+    "RobotFile",
+    "load_robot_file",
+    "RobotEntry",
+    "find_robot",
+    "robot_catalogue",
+    "robot_names",
+    "RobotSpec",
+    "build_robot",
+    "robot_spec",
+]

@@ -106,9 +106,7 @@ def rests_in_region(world: World, a: str, region: str, held: Iterable[str] = ())
     return r.contains(float(pos[0]), float(pos[1]), XY_MARGIN)
 
 
-def disagreement(
-    observed: Iterable[str], symbolic: Iterable[str], predicates: Iterable[str]
-) -> list[str]:
+def disagreement(observed: Iterable[str], symbolic: Iterable[str], predicates: Iterable[str]) -> list[str]:
     """Atoms of the given predicates on which the world and the symbolic state differ.
 
     ``+atom``: true in the world, false in the symbolic state; ``-atom``: the other way round.

@@ -15,8 +15,14 @@ import numpy as np
 from kinotamp.model.state import CarryRef, Snapshot
 from kinotamp.world.meshes import mesh_bounds
 from kinotamp.world.robots import (
-    OBJECT_GROUP, ROBOT_GROUP, WORLD_GROUP, RobotSpec, add_self_collision_excludes, build_robot, place_base,
-)  # fmt: skip
+    OBJECT_GROUP,
+    ROBOT_GROUP,
+    WORLD_GROUP,
+    RobotSpec,
+    add_self_collision_excludes,
+    build_robot,
+    place_base,
+)
 from kinotamp.world.scene import Box, Scene
 
 __all__ = ["CarryRef", "Snapshot", "World", "build_world", "build_spec", "TIMESTEP"]
@@ -63,44 +69,75 @@ def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
     light.diffuse = [0.45, 0.45, 0.45]
     light.specular = [0.05, 0.05, 0.05]
     world.add_geom(
-        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1],
-        pos=[0, 0, min(0.0, scene.table.pos[2] - scene.table.size[2] / 2)], rgba=[0.82, 0.82, 0.8, 1],
-        contype=WORLD_GROUP, conaffinity=OBJECT_GROUP,
-    )  # fmt: skip
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[3, 3, 0.1],
+        pos=[0, 0, min(0.0, scene.table.pos[2] - scene.table.size[2] / 2)],
+        rgba=[0.82, 0.82, 0.8, 1],
+        contype=WORLD_GROUP,
+        conaffinity=OBJECT_GROUP,
+    )
     t = scene.table
     world.add_geom(
-        name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in t.size], pos=list(t.pos),
-        rgba=[0.76, 0.6, 0.42, 1], contype=WORLD_GROUP, conaffinity=OBJECT_GROUP | ROBOT_GROUP,
+        name="table",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[s / 2 for s in t.size],
+        pos=list(t.pos),
+        rgba=[0.76, 0.6, 0.42, 1],
+        contype=WORLD_GROUP,
+        conaffinity=OBJECT_GROUP | ROBOT_GROUP,
         friction=[1.0, 0.005, 0.0001],
-    )  # fmt: skip
+    )
     for r in scene.regions:
         # A thin slab whose top is the region's surface; objects stand on it.
         world.add_geom(
-            name=r.name, type=mujoco.mjtGeom.mjGEOM_BOX,
+            name=r.name,
+            type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[r.size[0] / 2, r.size[1] / 2, r.height / 2],
-            pos=[r.center[0], r.center[1], scene.table_top + r.height / 2], rgba=list(r.rgba),
-            contype=WORLD_GROUP, conaffinity=OBJECT_GROUP | ROBOT_GROUP, friction=[1.0, 0.005, 0.0001],
-        )  # fmt: skip
+            pos=[r.center[0], r.center[1], scene.table_top + r.height / 2],
+            rgba=list(r.rgba),
+            contype=WORLD_GROUP,
+            conaffinity=OBJECT_GROUP | ROBOT_GROUP,
+            friction=[1.0, 0.005, 0.0001],
+        )
     for f in scene.all_fixtures:
         if f.shape == "box":
             world.add_geom(
-                name=f.name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in f.size], pos=list(f.pos),
-                quat=list(f.quat), rgba=list(f.rgba), contype=WORLD_GROUP,
+                name=f.name,
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[s / 2 for s in f.size],
+                pos=list(f.pos),
+                quat=list(f.quat),
+                rgba=list(f.rgba),
+                contype=WORLD_GROUP,
                 conaffinity=OBJECT_GROUP | ROBOT_GROUP,
-            )  # fmt: skip
+            )
         else:
-            g = world.add_geom(name=f.name, pos=list(f.pos), quat=list(f.quat), rgba=list(f.rgba),
-                               contype=WORLD_GROUP, conaffinity=OBJECT_GROUP | ROBOT_GROUP)  # fmt: skip
+            g = world.add_geom(
+                name=f.name,
+                pos=list(f.pos),
+                quat=list(f.quat),
+                rgba=list(f.rgba),
+                contype=WORLD_GROUP,
+                conaffinity=OBJECT_GROUP | ROBOT_GROUP,
+            )
             _shape(spec, g, f)
     for o in scene.objects:
         b = world.add_body(name=o.name, pos=list(o.pos), quat=list(o.quat))
         b.add_freejoint(name=f"{o.name}_free")
         g = b.add_geom(
-            name=o.name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in o.size], rgba=list(o.rgba),
-            mass=o.mass, friction=[o.friction, 0.005, 0.0001], condim=4,
-            solref=[0.004, 1], solimp=[0.99, 0.999, 0.0005, 0.5, 2],
-            contype=OBJECT_GROUP, conaffinity=WORLD_GROUP | OBJECT_GROUP | ROBOT_GROUP,
-        )  # fmt: skip
+            name=o.name,
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[s / 2 for s in o.size],
+            rgba=list(o.rgba),
+            mass=o.mass,
+            friction=[o.friction, 0.005, 0.0001],
+            condim=4,
+            solref=[0.004, 1],
+            solimp=[0.99, 0.999, 0.0005, 0.5, 2],
+            contype=OBJECT_GROUP,
+            conaffinity=WORLD_GROUP | OBJECT_GROUP | ROBOT_GROUP,
+        )
         if o.shape != "box":
             _shape(spec, g, o)
     for c in scene.cameras:
@@ -174,9 +211,16 @@ class World:
     def snapshot(self) -> Snapshot:
         d = self.data
         return Snapshot(
-            d.time, d.qpos.copy(), d.qvel.copy(), d.act.copy(), d.ctrl.copy(), d.qacc_warmstart.copy(),
-            d.mocap_pos.copy(), d.mocap_quat.copy(), self.carry,
-        )  # fmt: skip
+            d.time,
+            d.qpos.copy(),
+            d.qvel.copy(),
+            d.act.copy(),
+            d.ctrl.copy(),
+            d.qacc_warmstart.copy(),
+            d.mocap_pos.copy(),
+            d.mocap_quat.copy(),
+            self.carry,
+        )
 
     def restore(self, snap: Snapshot) -> None:
         d = self.data

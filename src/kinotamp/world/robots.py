@@ -28,10 +28,18 @@ from kinotamp.world.robot_file import BUILTIN_TRAVEL, BuiltinHand, ModelHand, Ro
 from kinotamp.world.robot_registry import find_robot
 
 __all__ = [
-    "RobotSpec", "HAND", "build_robot", "robot_spec", "place_base", "self_collision_excludes",
-    "add_self_collision_excludes", "touching_pairs",
-    "ROBOT_GROUP", "WORLD_GROUP", "OBJECT_GROUP",
-]  # fmt: skip
+    "RobotSpec",
+    "HAND",
+    "build_robot",
+    "robot_spec",
+    "place_base",
+    "self_collision_excludes",
+    "add_self_collision_excludes",
+    "touching_pairs",
+    "ROBOT_GROUP",
+    "WORLD_GROUP",
+    "OBJECT_GROUP",
+]
 
 # Collision bits: the world (table, fixtures), free objects and the robot.
 WORLD_GROUP, OBJECT_GROUP, ROBOT_GROUP = 1, 2, 4
@@ -116,25 +124,39 @@ def _add_hand(parent: mujoco.MjsBody, pos, quat, hand: HandSpec = HAND) -> None:
     body.gravcomp = 1
     hx, hy, hz = hand.palm
     body.add_geom(
-        name="palm", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, hz], pos=[0, 0, hz],
-        rgba=[0.25, 0.25, 0.28, 1], mass=0.3,
-    )  # fmt: skip
+        name="palm",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[hx, hy, hz],
+        pos=[0, 0, hz],
+        rgba=[0.25, 0.25, 0.28, 1],
+        mass=0.3,
+    )
     tcp_z = 2 * hz + hand.finger_len / 2
     body.add_site(name="tcp", pos=[0, 0, tcp_z], size=[0.005, 0.005, 0.005], rgba=[1, 0, 0, 0.5])
     for side, sign in (("left", 1.0), ("right", -1.0)):
         f = body.add_body(name=f"finger_{side}_link", pos=[0, 0, 2 * hz])
         f.gravcomp = 1
         f.add_joint(
-            name=f"finger_{side}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, sign, 0],
-            range=[0, hand.finger_travel], damping=5.0, armature=0.01,
-        )  # fmt: skip
+            name=f"finger_{side}",
+            type=mujoco.mjtJoint.mjJNT_SLIDE,
+            axis=[0, sign, 0],
+            range=[0, hand.finger_travel],
+            damping=5.0,
+            armature=0.01,
+        )
         t = hand.finger_thick / 2
         f.add_geom(
-            name=f"pad_{side}", type=mujoco.mjtGeom.mjGEOM_BOX,
+            name=f"pad_{side}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[hand.finger_width / 2, t, hand.finger_len / 2],
-            pos=[0, sign * t, hand.finger_len / 2], rgba=[0.15, 0.15, 0.15, 1], mass=0.05,
-            friction=[1.5, 0.02, 0.002], condim=4, solref=[0.005, 1], solimp=[0.95, 0.99, 0.001, 0.5, 2],
-        )  # fmt: skip
+            pos=[0, sign * t, hand.finger_len / 2],
+            rgba=[0.15, 0.15, 0.15, 1],
+            mass=0.05,
+            friction=[1.5, 0.02, 0.002],
+            condim=4,
+            solref=[0.005, 1],
+            solimp=[0.95, 0.99, 0.001, 0.5, 2],
+        )
 
 
 def _finish_hand(
@@ -230,7 +252,9 @@ def self_collision_excludes(m: mujoco.MjModel, robot: RobotSpec) -> tuple[tuple[
     fully open or fully closed (the shoulder against the torso, the two finger pads when closed on
     nothing). Every other pair of robot bodies collides. ``m`` is a compiled model of the robot (a
     scene around it does not change the answer)."""
-    robot_bodies = {b for b in range(1, m.nbody) if _under_root(m, b, robot.base_body) and np.any(m.geom_bodyid == b)}
+    robot_bodies = {
+        b for b in range(1, m.nbody) if _under_root(m, b, robot.base_body) and np.any(m.geom_bodyid == b)
+    }
     moving = {b for b in robot_bodies if _under_root(m, b, robot.moving_root)}
     pairs: set[tuple[str, str]] = set()
     for b in moving:
@@ -244,8 +268,11 @@ def self_collision_excludes(m: mujoco.MjModel, robot: RobotSpec) -> tuple[tuple[
     fingers = [m.jnt_qposadr[m.joint(j).id] for j in robot.finger_joints]
     for opening in (0.0, float(m.jnt_range[m.joint(robot.finger_joints[0]).id][1])):
         qpos[fingers] = opening
-        pairs |= {p for p in touching_pairs(m, qpos, robot_bodies)
-                  if m.body(p[0]).id in moving or m.body(p[1]).id in moving}  # fmt: skip
+        pairs |= {
+            p
+            for p in touching_pairs(m, qpos, robot_bodies)
+            if m.body(p[0]).id in moving or m.body(p[1]).id in moving
+        }
     return tuple(sorted(pairs))
 
 
@@ -375,8 +402,13 @@ def _adapt_model_hand(spec: mujoco.MjSpec, hand: ModelHand, where: str) -> None:
             )
         j.damping = [5.0, 0.0, 0.0]
         j.armature = max(float(j.armature), 0.01)
-    body.add_site(name="tcp", pos=list(hand.tcp_pos), quat=list(hand.tcp_quat), size=[0.005, 0.005, 0.005],
-                  rgba=[1, 0, 0, 0.5])  # fmt: skip
+    body.add_site(
+        name="tcp",
+        pos=list(hand.tcp_pos),
+        quat=list(hand.tcp_quat),
+        size=[0.005, 0.005, 0.005],
+        rgba=[1, 0, 0, 0.5],
+    )
     for i, ((bname, idx), label) in enumerate(zip(hand.pads, ("pad_left", "pad_right"))):
         b = _need_body(spec, bname, f"{where}.pads[{i}].body")
         geoms = list(b.geoms)
@@ -399,12 +431,21 @@ def robot_spec(key: str | RobotFile) -> RobotSpec:
     travel = rf.hand.travel if isinstance(rf.hand, ModelHand) else HAND.finger_travel
     fingers = rf.hand.fingers if isinstance(rf.hand, ModelHand) else ("finger_left", "finger_right")
     return RobotSpec(
-        name=rf.name, arm_joints=rf.arm.joints, home=rf.arm.home, kp=rf.arm.kp, kv=rf.arm.kv,
-        base_body=rf.arm.base_body, vel_limits=rf.arm.velocity, acc_limits=rf.arm.acceleration,
-        hand_body=rf.hand.body if isinstance(rf.hand, ModelHand) else "hand", finger_joints=fingers,
-        moving_root=rf.arm.moving_root, key=key if isinstance(key, str) else rf.source, finger_travel=travel,
+        name=rf.name,
+        arm_joints=rf.arm.joints,
+        home=rf.arm.home,
+        kp=rf.arm.kp,
+        kv=rf.arm.kv,
+        base_body=rf.arm.base_body,
+        vel_limits=rf.arm.velocity,
+        acc_limits=rf.arm.acceleration,
+        hand_body=rf.hand.body if isinstance(rf.hand, ModelHand) else "hand",
+        finger_joints=fingers,
+        moving_root=rf.arm.moving_root,
+        key=key if isinstance(key, str) else rf.source,
+        finger_travel=travel,
         base_quat=rf.arm.base_quat,
-    )  # fmt: skip
+    )
 
 
 def build_robot(key: str | RobotFile) -> tuple[mujoco.MjSpec, RobotSpec]:
@@ -434,8 +475,12 @@ def build_robot(key: str | RobotFile) -> tuple[mujoco.MjSpec, RobotSpec]:
         j = spec.joint(name)
         j.range = [lo, hi]
         j.limited = True
-    base = replace(robot_spec(rf), key=key if isinstance(key, str) else src, moving_root=moving_root,
-                        vel_limits=_velocities(rf, text))  # fmt: skip
+    base = replace(
+        robot_spec(rf),
+        key=key if isinstance(key, str) else src,
+        moving_root=moving_root,
+        vel_limits=_velocities(rf, text),
+    )
     if isinstance(rf.hand, BuiltinHand):
         parent = _need_body(spec, rf.hand.attach_body, f"{src}: hand.attach_body")
         _add_hand(parent, pos=list(rf.hand.pos), quat=list(rf.hand.quat))

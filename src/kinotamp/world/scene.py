@@ -27,9 +27,19 @@ from kinotamp.world.meshes import mesh_bounds
 from kinotamp.world.robot_registry import find_robot, is_robot_path, robot_names
 
 __all__ = [
-    "Box", "SceneObject", "SHAPES", "Region", "Container", "Shelf", "SupportArea", "Camera", "Scene",
-    "SCENE_VERSION", "load_scene", "yaw_quat",
-]  # fmt: skip
+    "Box",
+    "SceneObject",
+    "SHAPES",
+    "Region",
+    "Container",
+    "Shelf",
+    "SupportArea",
+    "Camera",
+    "Scene",
+    "SCENE_VERSION",
+    "load_scene",
+    "yaw_quat",
+]
 
 SHAPES = ("box", "cylinder", "mesh")
 
@@ -156,7 +166,9 @@ class Box:
             raise SceneError(f"object '{self.name}': friction must be positive, got {self.friction}")
         norm = math.sqrt(sum(q * q for q in self.quat))
         if abs(norm - 1) > 1e-3:
-            raise SceneError(f"object '{self.name}': quat must be a unit quaternion (w, x, y, z), got {self.quat}")
+            raise SceneError(
+                f"object '{self.name}': quat must be a unit quaternion (w, x, y, z), got {self.quat}"
+            )
 
     @property
     def yaw(self) -> float:
@@ -234,13 +246,17 @@ class Container:
         (cx, cy), (sx, sy, sz), w = self.center, self.size, self.wall
         z = table_top + sz / 2
         return (
-            Box(f"{self.name}_floor", (sx - 2 * w, sy - 2 * w, self.floor),
-                (cx, cy, table_top + self.floor / 2), rgba=self.rgba),
+            Box(
+                f"{self.name}_floor",
+                (sx - 2 * w, sy - 2 * w, self.floor),
+                (cx, cy, table_top + self.floor / 2),
+                rgba=self.rgba,
+            ),
             Box(f"{self.name}_wall_n", (sx, w, sz), (cx, cy + sy / 2 - w / 2, z), rgba=self.rgba),
             Box(f"{self.name}_wall_s", (sx, w, sz), (cx, cy - sy / 2 + w / 2, z), rgba=self.rgba),
             Box(f"{self.name}_wall_e", (w, sy - 2 * w, sz), (cx + sx / 2 - w / 2, cy, z), rgba=self.rgba),
             Box(f"{self.name}_wall_w", (w, sy - 2 * w, sz), (cx - sx / 2 + w / 2, cy, z), rgba=self.rgba),
-        )  # fmt: skip
+        )
 
     def area(self, table_top: float) -> SupportArea:
         """The free floor inside the walls."""
@@ -436,7 +452,9 @@ class Scene:
                 group = "containers" if any(c.name == owner[b.name] for c in self.containers) else "shelves"
                 where = self._where(f"{group}[{owner[b.name]}]")
             if not b.upright:
-                raise SceneError(f"{where}.quat: only upright boxes (a rotation about z) are supported, got {b.quat}")
+                raise SceneError(
+                    f"{where}.quat: only upright boxes (a rotation about z) are supported, got {b.quat}"
+                )
             fx, fy = b.footprint()
             if abs(b.pos[0] - tx) + fx > hx + 1e-9 or abs(b.pos[1] - ty) + fy > hy + 1e-9:
                 raise SceneError(
@@ -446,13 +464,20 @@ class Scene:
             bottom = b.pos[2] - b.size[2] / 2
             if bottom < top - OVERLAP_TOL:
                 raise SceneError(f"{where}.pos: bottom z={bottom:.4f} is below the table top z={top:.4f}")
-            supported = kind == "parts" or abs(bottom - top) <= SUPPORT_TOL or any(
-                o is not b
-                and abs(bottom - (o.pos[2] + o.size[2] / 2)) <= SUPPORT_TOL
-                and _overlap_xy(b, o) > 0
-                for o in boxes
-            ) or any(abs(bottom - (top + r.height)) <= SUPPORT_TOL and r.contains(b.pos[0], b.pos[1])
-                     for r in self.regions)  # on a region's slab  # fmt: skip
+            supported = (
+                kind == "parts"
+                or abs(bottom - top) <= SUPPORT_TOL
+                or any(
+                    o is not b
+                    and abs(bottom - (o.pos[2] + o.size[2] / 2)) <= SUPPORT_TOL
+                    and _overlap_xy(b, o) > 0
+                    for o in boxes
+                )
+                or any(
+                    abs(bottom - (top + r.height)) <= SUPPORT_TOL and r.contains(b.pos[0], b.pos[1])
+                    for r in self.regions
+                )
+            )  # on a region's slab
             if not supported:
                 raise SceneError(
                     f"{where}.pos: the object floats (bottom z={bottom:.4f}); it must rest on the table "
@@ -504,9 +529,18 @@ class Scene:
         if not isinstance(data, Mapping):
             raise SceneError(f"{pre}expected a JSON object at the top level")
         keys = {
-            "version", "domain", "robot", "robot_base", "table", "objects", "fixtures", "regions", "cameras",
-            "containers", "shelves",
-        }  # fmt: skip
+            "version",
+            "domain",
+            "robot",
+            "robot_base",
+            "table",
+            "objects",
+            "fixtures",
+            "regions",
+            "cameras",
+            "containers",
+            "shelves",
+        }
         _no_unknown(data, keys, f"{pre}scene")
         version = data.get("version", SCENE_VERSION)
         if not _is_number(version) or version != SCENE_VERSION:
@@ -525,18 +559,28 @@ class Scene:
             raise SceneError(f"{pre}domain: expected a string (a shipped domain's name or ''), got {got}")
         base_dir = Path(source).parent if source else Path(".")
         table = _box(data["table"], f"{pre}table", full=False, name_default="table", shapes=False)
-        objects = tuple(_box(o, f"{pre}objects[{i}]", full=True, base_dir=base_dir)
-                        for i, o in enumerate(_list(data["objects"], f"{pre}objects")))  # fmt: skip
+        objects = tuple(
+            _box(o, f"{pre}objects[{i}]", full=True, base_dir=base_dir)
+            for i, o in enumerate(_list(data["objects"], f"{pre}objects"))
+        )
         fixture_list = _list(data.get("fixtures", []), f"{pre}fixtures")
         fixtures = tuple(
             _box(o, f"{pre}fixtures[{i}]", full=False, base_dir=base_dir) for i, o in enumerate(fixture_list)
         )
         container_list = _list(data.get("containers", []), f"{pre}containers")
         containers = tuple(_container(c, f"{pre}containers[{i}]") for i, c in enumerate(container_list))
-        shelves = tuple(_shelf(c, f"{pre}shelves[{i}]")
-                        for i, c in enumerate(_list(data.get("shelves", []), f"{pre}shelves")))  # fmt: skip
-        regions = tuple(_region(r, f"{pre}regions[{i}]") for i, r in enumerate(_list(data.get("regions", []), f"{pre}regions")))
-        cameras = tuple(_camera(c, f"{pre}cameras[{i}]") for i, c in enumerate(_list(data.get("cameras", []), f"{pre}cameras")))
+        shelves = tuple(
+            _shelf(c, f"{pre}shelves[{i}]")
+            for i, c in enumerate(_list(data.get("shelves", []), f"{pre}shelves"))
+        )
+        regions = tuple(
+            _region(r, f"{pre}regions[{i}]")
+            for i, r in enumerate(_list(data.get("regions", []), f"{pre}regions"))
+        )
+        cameras = tuple(
+            _camera(c, f"{pre}cameras[{i}]")
+            for i, c in enumerate(_list(data.get("cameras", []), f"{pre}cameras"))
+        )
         if "cameras" not in data:  # the four views around the table
             cameras = default_cameras(table)
         base = _vec(data.get("robot_base", [0, 0, 0]), 3, f"{pre}robot_base")
@@ -570,8 +614,14 @@ def _list(v, where: str) -> list:
     return v
 
 
-def _box(d, where: str, full: bool, name_default: str | None = None, shapes: bool = True,
-         base_dir: Path = Path(".")) -> Box:  # fmt: skip
+def _box(
+    d,
+    where: str,
+    full: bool,
+    name_default: str | None = None,
+    shapes: bool = True,
+    base_dir: Path = Path("."),
+) -> Box:
     if not isinstance(d, Mapping):
         raise SceneError(f"{where}: expected an object with name, size, pos, ...")
     allowed = {"name", "size", "pos", "quat", "rgba"} | ({"mass", "friction"} if full else set())
@@ -715,7 +765,9 @@ def _overlap_xy(a: Box, b: Box) -> float:
 
 def _penetration(a: Box, b: Box) -> float:
     """Depth of overlap of the two boxes' axis-aligned bounds (<= 0: apart or touching)."""
-    oz = min(a.pos[2] + a.size[2] / 2, b.pos[2] + b.size[2] / 2) - max(a.pos[2] - a.size[2] / 2, b.pos[2] - b.size[2] / 2)
+    oz = min(a.pos[2] + a.size[2] / 2, b.pos[2] + b.size[2] / 2) - max(
+        a.pos[2] - a.size[2] / 2, b.pos[2] - b.size[2] / 2
+    )
     return min(_overlap_xy(a, b), oz)
 
 

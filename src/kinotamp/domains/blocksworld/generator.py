@@ -17,10 +17,31 @@ __all__ = ["COLOURS", "BlocksworldInstance", "generate"]
 
 # Colour names of the paper's blocks first, then more for larger instances.
 COLOURS = (
-    "red", "green", "blue", "yellow", "cyan", "magenta", "grey", "brown",
-    "white", "orange", "purple", "pink", "black", "olive", "navy", "teal",
-    "lime", "maroon", "coral", "gold", "silver", "indigo", "beige", "violet",
-)  # fmt: skip
+    "red",
+    "green",
+    "blue",
+    "yellow",
+    "cyan",
+    "magenta",
+    "grey",
+    "brown",
+    "white",
+    "orange",
+    "purple",
+    "pink",
+    "black",
+    "olive",
+    "navy",
+    "teal",
+    "lime",
+    "maroon",
+    "coral",
+    "gold",
+    "silver",
+    "indigo",
+    "beige",
+    "violet",
+)
 
 MIN_N, MAX_N = 2, len(COLOURS)
 

@@ -21,9 +21,13 @@ DISTRACTOR = (0.05, 0.05, 0.08)
 TABLE_AREA = ((0.45, 0.0), (0.1, 0.085))
 
 FOOD_RGBA = {
-    "radish": (0.9, 0.3, 0.6, 1), "egg": (0.96, 0.94, 0.82, 1), "bacon": (0.6, 0.22, 0.14, 1),
-    "chicken": (0.95, 0.78, 0.3, 1), "celery": (0.45, 0.8, 0.3, 1), "apple": (1.0, 0.5, 0.05, 1),
-}  # fmt: skip
+    "radish": (0.9, 0.3, 0.6, 1),
+    "egg": (0.96, 0.94, 0.82, 1),
+    "bacon": (0.6, 0.22, 0.14, 1),
+    "chicken": (0.95, 0.78, 0.3, 1),
+    "celery": (0.45, 0.8, 0.3, 1),
+    "apple": (1.0, 0.5, 0.05, 1),
+}
 
 CAMERAS = (
     Camera("front", pos=(1.6, 0.0, 1.1), lookat=(0.2, 0.0, 0.05)),
@@ -40,11 +44,15 @@ def _distractors() -> tuple[Box, ...]:
     for y_row in (0.5, -0.5):
         sign = 1 if y_row > 0 else -1
         for x in (-0.225, -0.075, 0.075, 0.225):
-            out.append(Box(f"distractor{i}", DISTRACTOR, (x, y_row, DISTRACTOR[2] / 2), rgba=(0.45, 0.45, 0.45, 1)))
+            out.append(
+                Box(f"distractor{i}", DISTRACTOR, (x, y_row, DISTRACTOR[2] / 2), rgba=(0.45, 0.45, 0.45, 1))
+            )
             i += 1
         for x in (-0.15, 0.15):
             y = y_row + sign * 0.13
-            out.append(Box(f"distractor{i}", DISTRACTOR, (x, y, DISTRACTOR[2] / 2), rgba=(0.45, 0.45, 0.45, 1)))
+            out.append(
+                Box(f"distractor{i}", DISTRACTOR, (x, y, DISTRACTOR[2] / 2), rgba=(0.45, 0.45, 0.45, 1))
+            )
             i += 1
     return tuple(out)
 
@@ -54,13 +62,25 @@ def build_scene(inst: KitchenInstance, seed: int | None = None) -> Scene:
     rng = np.random.default_rng([inst.seed if seed is None else seed, inst.n, 0xF00D])
     order = rng.permutation(len(SLOTS))
     objects = tuple(
-        Box(food, FOOD_SIZE, (SLOTS[k][0], SLOTS[k][1], FOOD_SIZE[2] / 2), rgba=FOOD_RGBA[food], mass=0.1, friction=1.0)
+        Box(
+            food,
+            FOOD_SIZE,
+            (SLOTS[k][0], SLOTS[k][1], FOOD_SIZE[2] / 2),
+            rgba=FOOD_RGBA[food],
+            mass=0.1,
+            friction=1.0,
+        )
         for food, k in zip(inst.foods, order)
     )
     return Scene(
-        robot="iiwa", table=TABLE, objects=objects, fixtures=_distractors(), regions=(SINK, STOVE),
-        cameras=CAMERAS, domain="kitchen",
-    )  # fmt: skip
+        robot="iiwa",
+        table=TABLE,
+        objects=objects,
+        fixtures=_distractors(),
+        regions=(SINK, STOVE),
+        cameras=CAMERAS,
+        domain="kitchen",
+    )
 
 
 def with_extra_distractors(scene: Scene, count: int, seed: int) -> Scene:
@@ -82,18 +102,32 @@ def with_extra_distractors(scene: Scene, count: int, seed: int) -> Scene:
             continue
         if abs(x - ax) < ahx + half + 0.06 and abs(y - ay) < ahy + half + 0.06:
             continue
-        if any(abs(x - r.center[0]) < r.size[0] / 2 + half + 0.05 and abs(y - r.center[1]) < r.size[1] / 2 + half + 0.05
-               for r in scene.regions):  # fmt: skip
+        if any(
+            abs(x - r.center[0]) < r.size[0] / 2 + half + 0.05
+            and abs(y - r.center[1]) < r.size[1] / 2 + half + 0.05
+            for r in scene.regions
+        ):
             continue
         if any(np.hypot(x - sx, y - sy) < 0.12 for sx, sy in SLOTS):
             continue
-        if any(abs(x - b.pos[0]) < b.size[0] / 2 + half + 0.04 and abs(y - b.pos[1]) < b.size[1] / 2 + half + 0.04
-               for b in [*boxes, *extra]):  # fmt: skip
+        if any(
+            abs(x - b.pos[0]) < b.size[0] / 2 + half + 0.04
+            and abs(y - b.pos[1]) < b.size[1] / 2 + half + 0.04
+            for b in [*boxes, *extra]
+        ):
             continue
-        extra.append(Box(f"distractor{len(scene.fixtures) + len(extra)}", DISTRACTOR, (x, y, DISTRACTOR[2] / 2),
-                         rgba=(0.45, 0.45, 0.45, 1)))  # fmt: skip
+        extra.append(
+            Box(
+                f"distractor{len(scene.fixtures) + len(extra)}",
+                DISTRACTOR,
+                (x, y, DISTRACTOR[2] / 2),
+                rgba=(0.45, 0.45, 0.45, 1),
+            )
+        )
     if len(extra) < count:
-        raise SceneError(f"room for only {len(extra)} more distractors on the kitchen table, asked for {count}")
+        raise SceneError(
+            f"room for only {len(extra)} more distractors on the kitchen table, asked for {count}"
+        )
     import dataclasses
 
     return dataclasses.replace(scene, fixtures=(*scene.fixtures, *extra))

@@ -15,8 +15,14 @@ TABLE = Box("table", size=(1.0, 1.3, 0.05), pos=(0.3, 0.0, -0.025))
 TRAY_X = 0.52  # the tray's centre (y = 0)
 WALL, FLOOR, WALL_HEIGHT = 0.01, 0.01, 0.03
 ROW_X = 0.3  # the boxes' start row
-PALETTE = ((0.85, 0.3, 0.1, 1), (0.1, 0.5, 0.85, 1), (0.2, 0.7, 0.3, 1), (0.9, 0.75, 0.1, 1),
-           (0.6, 0.3, 0.7, 1), (0.1, 0.7, 0.7, 1))  # fmt: skip
+PALETTE = (
+    (0.85, 0.3, 0.1, 1),
+    (0.1, 0.5, 0.85, 1),
+    (0.2, 0.7, 0.3, 1),
+    (0.9, 0.75, 0.1, 1),
+    (0.6, 0.3, 0.7, 1),
+    (0.1, 0.7, 0.7, 1),
+)
 
 
 def build_scene(inst: PackingInstance, seed: int | None = None) -> Scene:
@@ -30,11 +36,26 @@ def build_scene(inst: PackingInstance, seed: int | None = None) -> Scene:
         y = -span / 2 + 0.13 * k
         yaw = float(rng.uniform(-0.3, 0.3))
         # each box lies with its length along y, as in the tray (the Panda grasps it across)
-        objects.append(Box(inst.boxes[i], (across, along, h), (ROW_X - 0.04 * (k % 2), y, h / 2),
-                           yaw_quat(yaw), PALETTE[i % len(PALETTE)], mass=0.1, friction=1.0))  # fmt: skip
+        objects.append(
+            Box(
+                inst.boxes[i],
+                (across, along, h),
+                (ROW_X - 0.04 * (k % 2), y, h / 2),
+                yaw_quat(yaw),
+                PALETTE[i % len(PALETTE)],
+                mass=0.1,
+                friction=1.0,
+            )
+        )
     objects.sort(key=lambda b: b.name)
-    tray = Container("tray", (TRAY_X, 0.0), (TRAY_WIDTH + 2 * WALL, inst.tray_length + 2 * WALL, WALL_HEIGHT), WALL,
-                     FLOOR, rgba=(0.55, 0.45, 0.35, 1))  # fmt: skip
+    tray = Container(
+        "tray",
+        (TRAY_X, 0.0),
+        (TRAY_WIDTH + 2 * WALL, inst.tray_length + 2 * WALL, WALL_HEIGHT),
+        WALL,
+        FLOOR,
+        rgba=(0.55, 0.45, 0.35, 1),
+    )
     return Scene(
         robot="panda",
         table=TABLE,
@@ -53,6 +74,8 @@ def scene_from_problem(task, seed: int = 0) -> Scene:
     boxes = sorted(o for o, t in task.objects.items() if t == "box")
     inst = generate(len(boxes), seed)
     if list(inst.boxes) != boxes:
-        raise SceneError(f"{task.problem_file or 'problem'}: boxes {', '.join(boxes)}: packing lays out box0..boxN-1 "
-                         "only; give a scene file (--scene)")  # fmt: skip
+        raise SceneError(
+            f"{task.problem_file or 'problem'}: boxes {', '.join(boxes)}: packing lays out box0..boxN-1 "
+            "only; give a scene file (--scene)"
+        )
     return build_scene(inst, seed)

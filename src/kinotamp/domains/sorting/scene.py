@@ -26,8 +26,10 @@ def _spots(rng: np.random.Generator, k: int) -> list[tuple[float, float]]:
     if k > len(cells):
         raise SceneError(f"cannot place {k} stacks: the table has {len(cells)} spots for them")
     pick = rng.choice(len(cells), size=k, replace=False)
-    return [(cells[i][0] + float(rng.uniform(-JITTER, JITTER)), cells[i][1] + float(rng.uniform(-JITTER, JITTER)))
-            for i in pick]  # fmt: skip
+    return [
+        (cells[i][0] + float(rng.uniform(-JITTER, JITTER)), cells[i][1] + float(rng.uniform(-JITTER, JITTER)))
+        for i in pick
+    ]
 
 
 def build_scene(inst: SortingInstance, seed: int | None = None) -> Scene:
@@ -39,13 +41,29 @@ def build_scene(inst: SortingInstance, seed: int | None = None) -> Scene:
         yaw = float(rng.uniform(-math.pi / 4, math.pi / 4))
         for level, name in enumerate(stack):
             z = ITEM[2] / 2 + level * ITEM[2]
-            objects.append(Box(name, ITEM, (x, y, z), yaw_quat(yaw), RGBA[inst.colour(name)], mass=0.1,
-                               friction=1.0, shape=shape[name]))  # fmt: skip
+            objects.append(
+                Box(
+                    name,
+                    ITEM,
+                    (x, y, z),
+                    yaw_quat(yaw),
+                    RGBA[inst.colour(name)],
+                    mass=0.1,
+                    friction=1.0,
+                    shape=shape[name],
+                )
+            )
     bins = tuple(
         Container(f"{c}bin", (BIN_X, y), BIN_SIZE, 0.01, 0.01, rgba=RGBA[c]) for c, y in zip(COLOURS, BIN_YS)
     )
-    return Scene(robot="ur5", table=TABLE, objects=tuple(objects), containers=bins, cameras=default_cameras(TABLE),
-                 domain="sorting")  # fmt: skip
+    return Scene(
+        robot="ur5",
+        table=TABLE,
+        objects=tuple(objects),
+        containers=bins,
+        cameras=default_cameras(TABLE),
+        domain="sorting",
+    )
 
 
 def scene_from_problem(task, seed: int = 0) -> Scene:
@@ -67,7 +85,9 @@ def scene_from_problem(task, seed: int = 0) -> Scene:
             stacks.append(tuple(st))
     bad = [i for i in items if i.split("-")[0] not in COLOURS or "-" not in i]
     if bad or sum(len(s) for s in stacks) != len(items):
-        raise SceneError(f"{task.problem_file or 'problem'}: sorting lays out items named COLOUR-SHAPEk standing in "
-                         "stacks on the table only; give a scene file (--scene)")  # fmt: skip
+        raise SceneError(
+            f"{task.problem_file or 'problem'}: sorting lays out items named COLOUR-SHAPEk standing in "
+            "stacks on the table only; give a scene file (--scene)"
+        )
     shapes = tuple("cylinder" if i.split("-")[1].startswith("cyl") else "box" for i in items)
     return build_scene(SortingInstance(len(items), seed, items, shapes, tuple(sorted(stacks))), seed)
