@@ -6,7 +6,8 @@ The shipped packing folder is copied with ``pack = "corner"`` and solved as a us
 on evaluation seeds (default 3000-3009), each solved plan replayed in a fresh world; one CSV row per
 run (``--out``/results.csv) and a summary on stdout.
 
-    python benchmarks/packing_sampler_ablation.py --n 4 --timeout 120 --out benchmarks/results/packing-corner-ablation
+    python benchmarks/packing_sampler_ablation.py --n 4 --timeout 120 \
+--out benchmarks/results/packing-corner-ablation
 """
 
 from __future__ import annotations

@@ -35,7 +35,8 @@ BAD = {
     "workers = -2": r"workers must be 0 \(one per core\) or more, got -2$",
     'guide = "oracle"': r"guide must be one of heuristic, bfs, vlm or an installed guide \(entry point group "
     r"kinotamp.guides\), got 'oracle'$",
-    "guide = 3": r"guide must be a string \(one of heuristic, bfs, vlm or an installed guide \(entry point group "
+    "guide = 3": r"guide must be a string \(one of heuristic, bfs, vlm or an installed guide \(entry point "
+    r"group "
     r"kinotamp.guides\)\), got 3 \(a whole number\)$",
     'expansion = "greedy"': r"expansion must be one of auto, all, lazy, got 'greedy'$",
     "[seed]\nx = 1": r"seed is a table, expected a whole number \(0 or more\)$",

@@ -49,7 +49,8 @@ def test_the_walkthrough_binding_reads(tmp_path):
         (
             'at = "rests-on"',
             'atx = "rests-on"',
-            r"binding.toml: predicates.atx: the domain has no predicate 'atx'; its predicates: at, carry, free",
+            r"binding.toml: predicates.atx: the domain has no predicate 'atx'; its predicates: at, carry, "
+            r"free",
         ),
         (
             'at = "rests-on"',
@@ -59,7 +60,8 @@ def test_the_walkthrough_binding_reads(tmp_path):
         (
             'carry = "held"',
             'carry = "on-object"',
-            r"predicates.carry: test 'on-object' takes 2 argument\(s\) but 'carry' has 1; tests with 1: on-table, held",
+            r"predicates.carry: test 'on-object' takes 2 argument\(s\) but 'carry' has 1; tests with 1: "
+            r"on-table, held",
         ),
         (
             "[actions.drop]",

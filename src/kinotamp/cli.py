@@ -87,7 +87,8 @@ EXAMPLES = """examples:
   kinotamp graph out/bw6/domain.pddl out/bw6/problem.pddl -k 30 --json out/bw6/graph.json
   kinotamp solve kitchen --n 2 --seed 1 --workers 1 --out out/k2
   kinotamp generate blocksworld --n 3 --seed 1 --out out/bw3
-  kinotamp solve --domain-file out/bw3/domain.pddl --problem-file out/bw3/problem.pddl --workers 1 --out out/bw3/solve
+  kinotamp solve --domain-file out/bw3/domain.pddl --problem-file out/bw3/problem.pddl --workers 1 \
+--out out/bw3/solve
 """
 
 
@@ -164,7 +165,8 @@ def build_parser() -> argparse.ArgumentParser:
         "graph",
         help="top-k plans merged into the discrete state graph",
         description="Run K* for the top-k plans and merge them into the discrete state graph.",
-        epilog="example:\n  kinotamp graph domain.pddl problem.pddl -k 30 --json graph.json --dot graph.dot\n\n"
+        epilog="example:\n"
+        "  kinotamp graph domain.pddl problem.pddl -k 30 --json graph.json --dot graph.dot\n\n"
         + EXIT_CODES_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -222,7 +224,8 @@ def build_parser() -> argparse.ArgumentParser:
         "DIR/solution.json (actions, continuous parameters, timed joint trajectories, gripper commands), "
         "DIR/tree.json, DIR/stats.json, DIR/final.png and DIR/final/*.png, and the inputs (domain.pddl, "
         "problem.pddl, scene.json). With only a DOMAIN it solves a small default instance.",
-        epilog="examples:\n  kinotamp solve blocksworld\n  kinotamp solve kitchen --n 3 --seed 2 --guide bfs --out out/k3\n"
+        epilog="examples:\n  kinotamp solve blocksworld\n"
+        "  kinotamp solve kitchen --n 3 --seed 2 --guide bfs --out out/k3\n"
         "  kinotamp solve --domain-file d.pddl --problem-file p.pddl --scene scene.json --out out/mine\n\n"
         + EXIT_CODES_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -297,8 +300,8 @@ def build_parser() -> argparse.ArgumentParser:
         "domains",
         help="list the available domains: NAME  ROBOT  summary",
         description="One line per domain kinotamp can solve by name: the shipped ones and those installed "
-        "packages add (entry point group kinotamp.domains). A domain of your own is a folder with domain.pddl "
-        "and binding.toml: kinotamp solve --domain-dir DIR.",
+        "packages add (entry point group kinotamp.domains). A domain of your own is a folder with "
+        "domain.pddl and binding.toml: kinotamp solve --domain-dir DIR.",
         epilog="example:\n  kinotamp domains\n\n" + EXIT_CODES_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -307,10 +310,11 @@ def build_parser() -> argparse.ArgumentParser:
     rr_ = sub.add_parser(
         "rerun",
         help="write a Rerun recording of a finished run",
-        description="Write DIR/run.rrd: the robot's and objects' meshes and poses over the continuous replay of the "
-        "plan (timeline robot_time), the executed and planned joint trajectories, the hybrid tree and the state graph "
-        "as graph views, every node's camera views (timeline node) and every refinement attempt with its sampled pose "
-        "and violation (timeline attempt). Open it with 'rerun DIR/run.rrd' or in Rerun's web viewer.",
+        description="Write DIR/run.rrd: the robot's and objects' meshes and poses over the continuous replay "
+        "of the plan (timeline robot_time), the executed and planned joint trajectories, the hybrid tree and "
+        "the state graph as graph views, every node's camera views (timeline node) and every refinement "
+        "attempt with its sampled pose and violation (timeline attempt). Open it with 'rerun DIR/run.rrd' or "
+        "in Rerun's web viewer.",
         epilog="example:\n  kinotamp rerun out/example && rerun out/example/run.rrd\n\n" + EXIT_CODES_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -323,12 +327,13 @@ def build_parser() -> argparse.ArgumentParser:
     rl = sub.add_parser(
         "replay",
         help="re-execute a run's plan open loop in a fresh simulated world: the simulator as the judge",
-        description="Build a fresh world from DIR/scene.json and re-execute DIR/solution.json open loop from the "
-        "initial state (the arm's servos from the timed joint samples, the fingers from each segment's opening), "
-        "watching every physics step for unplanned contacts, slip, knocked objects and tracking errors; check each "
-        "action's symbolic effect, let the final scene settle for 1 s and check the goal. One line per action and a "
-        "verdict; exit 0 only when the goal holds and nothing was violated. With --perturb, replay TRIALS times "
-        "under random perturbations and report the fraction that still reach the goal.",
+        description="Build a fresh world from DIR/scene.json and re-execute DIR/solution.json open loop from "
+        "the initial state (the arm's servos from the timed joint samples, the fingers from each segment's "
+        "opening), watching every physics step for unplanned contacts, slip, knocked objects and tracking "
+        "errors; check each action's symbolic effect, let the final scene settle for 1 s and check the goal. "
+        "One line per action and a verdict; exit 0 only when the goal holds and nothing was violated. With "
+        "--perturb, replay TRIALS times under random perturbations and report the fraction that still reach "
+        "the goal.",
         epilog="examples:\n  kinotamp replay out/example\n"
         "  kinotamp replay out/example --perturb friction=0.2,mass=0.3,pose=0.002 --trials 20 --seed 0\n\n"
         + EXIT_CODES_HELP,
@@ -354,10 +359,11 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run domains x n x instances x methods, one process per run with a hard time limit, in "
         "parallel (local processes, or Ray tasks with --executor ray); append one row per run to "
         "DIR/results.csv (rows already there are not run again; each with the commit, the configuration's "
-        "hash and the versions) and keep each run's folder under DIR/runs/DOMAIN/INSTANCE/METHOD, then "
-        "write DIR/table.md (laid out like the paper's Table I, the paper's numbers beside ours) and DIR/plot.png. "
+        "hash and the versions) and keep each run's folder under DIR/runs/DOMAIN/INSTANCE/METHOD, then write "
+        "DIR/table.md (laid out like the paper's Table I, the paper's numbers beside ours) and DIR/plot.png. "
         "'kinotamp bench report CSV' writes the table and the plot for an existing results file.",
-        epilog="examples:\n  kinotamp bench --domain blocksworld --n 3 --instances 2 --methods ours --out out/bench\n"
+        epilog="examples:\n"
+        "  kinotamp bench --domain blocksworld --n 3 --instances 2 --methods ours --out out/bench\n"
         "  kinotamp bench --domain blocksworld --n 3 --instances 2 --executor ray --jobs 2 "
         "--out out/bench-ray\n"
         "  kinotamp bench report out/bench/results.csv --out out/bench\n\n" + EXIT_CODES_HELP,
@@ -463,9 +469,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser(
         "report",
         help="write report.html for a finished solve run",
-        description="Write DIR/report.html, one self-contained page (images embedded, no network): the problem, "
-        "the state graph with the path taken, the hybrid tree (every node's views, edges coloured by outcome, "
-        "details on click, search), the plan with per-action timings and the stats.",
+        description="Write DIR/report.html, one self-contained page (images embedded, no network): the "
+        "problem, the state graph with the path taken, the hybrid tree (every node's views, edges coloured "
+        "by outcome, details on click, search), the plan with per-action timings and the stats.",
         epilog="example:\n  kinotamp report out/k2\n\n" + EXIT_CODES_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -475,8 +481,8 @@ def build_parser() -> argparse.ArgumentParser:
     rv = sub.add_parser(
         "render-plan",
         help="replay a finished solve run's plan as a video",
-        description="Replay the executed plan in the simulator from one camera at real time and write DIR/plan.mp4 "
-        "(DIR/plan.gif where no video encoder is installed).",
+        description="Replay the executed plan in the simulator from one camera at real time and write "
+        "DIR/plan.mp4 (DIR/plan.gif where no video encoder is installed).",
         epilog="example:\n  kinotamp render-plan out/k2 --camera front --fps 25\n\n" + EXIT_CODES_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -532,7 +538,8 @@ def _cmd_graph(args: argparse.Namespace) -> int:
     note = " (time limit reached, partial)" if result.topk.status.value == "timeout" else ""
     print(f"problem     {task.name} ({len(task.actions)} ground actions)")
     print(
-        f"plans       {len(graph.plans)} of k={args.k}{note}, lengths {shortest}..{max(len(p) for p in graph.plans)}"
+        f"plans       {len(graph.plans)} of k={args.k}{note}, lengths "
+        f"{shortest}..{max(len(p) for p in graph.plans)}"
     )
     print(f"nodes       {len(graph)}")
     print(f"edges       {len(graph.edges)}")
@@ -593,7 +600,8 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     _write_text(args.out / "problem.pddl", problem_text)
     _write_text(args.out / "scene.json", scene.to_json())
     print(
-        f"scene       {scene.domain or 'custom'}: {len(scene.objects)} objects, {len(scene.fixtures)} fixtures, robot {scene.robot}"
+        f"scene       {scene.domain or 'custom'}: {len(scene.objects)} objects, {len(scene.fixtures)} "
+        f"fixtures, robot {scene.robot}"
     )
     print(f"wrote       {args.out / 'scene.json'}, {args.out / 'views.png'} and {args.out / 'views'}/")
     return ExitCode.OK
@@ -953,7 +961,8 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         rob = robustness(files.scene, files.task, files.solution, perturb, args.trials, args.seed, progress)
         causes = ", ".join(f"{k} {v}" for k, v in sorted(rob.failures.items())) or "none"
         print(
-            f"robustness  {rob.goal_reached}/{rob.trials} reach the goal ({rob.fraction:.0%}) under {perturb}, "
+            f"robustness  {rob.goal_reached}/{rob.trials} reach the goal ({rob.fraction:.0%}) under "
+            f"{perturb}, "
             f"seed {args.seed}; {rob.clean} with no violation; first violations: {causes}"
         )
         doc["robustness"] = rob.to_dict()

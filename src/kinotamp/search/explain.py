@@ -155,7 +155,10 @@ def explain(tree: dict, graph: dict, stats: dict, scene: dict, status: str) -> d
             f"{explored['states_reached']} of {n_graph} discrete states"
         )
     else:
-        summary = f"{status}: no refinement failed; the tree reached {explored['states_reached']} of {n_graph} states"
+        summary = (
+            f"{status}: no refinement failed; the tree reached {explored['states_reached']} of "
+            f"{n_graph} states"
+        )
     if status == "timeout":  # the symbolic stage running out ends before the search (exit 5 too)
         summary = "out of time in refinement" + summary[len("timeout") :]
     worst_states = [{"state": f"s{s}", "action": a, "failed": c} for (s, a), c in by_state.most_common(5)]

@@ -704,7 +704,8 @@ def _problem_sections(src: _Source, sections: tuple[_Expr, ...], domain: Domain)
             raise src.error(f"section '{key}' is outside the supported STRIPS fragment", sec)
         else:
             raise src.error(
-                f"unknown problem section '{key}'; expected one of :domain, :requirements, :objects, :init, :goal",
+                f"unknown problem section '{key}'; expected one of :domain, :requirements, :objects, :init, "
+                f":goal",
                 sec,
             )
     if out.domain_name is None:

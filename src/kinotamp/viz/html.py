@@ -352,15 +352,19 @@ def _extensions_section(stats: dict, graph: dict) -> str:
     if not ext:
         return ""
     rows = "".join(
-        f"<tr><td>h{_esc(x.get('node', x.get('source')))}</td><td>s{_esc(x['source'])}</td><td>{_esc(x['reason'])}</td>"
+        f"<tr><td>h{_esc(x.get('node', x.get('source')))}</td><td>s{_esc(x['source'])}</td>"
+        f"<td>{_esc(x['reason'])}</td>"
         f"<td>{len(x.get('plan', []))}</td><td>{_esc(' ; '.join(x.get('plan', [])[:3]))}</td>"
-        f"<td>{_esc(x['new_states'])}</td><td>{_esc(x['new_edges'])}</td><td>{_num(x.get('seconds', 0), '.2f')}</td></tr>"
+        f"<td>{_esc(x['new_states'])}</td><td>{_esc(x['new_edges'])}</td>"
+        f"<td>{_num(x.get('seconds', 0), '.2f')}</td></tr>"
         for x in ext
     )
     return (
-        f'<h2>Graph extensions</h2><p id="extensions">The symbolic layer was asked {_esc(stats.get("replans", 0))} '
-        f"times for plans from states the tree had reached; {len(ext)} answers extended the graph.</p>"
-        "<table><tr><th>tree node</th><th>graph state</th><th>why</th><th>plan length</th><th>first actions</th>"
+        f'<h2>Graph extensions</h2><p id="extensions">The symbolic layer was asked '
+        f"{_esc(stats.get('replans', 0))} times for plans from states the tree had reached; "
+        f"{len(ext)} answers extended the graph.</p>"
+        "<table><tr><th>tree node</th><th>graph state</th><th>why</th><th>plan length</th>"
+        "<th>first actions</th>"
         f"<th>new states</th><th>new edges</th><th>s</th></tr>{rows}</table>"
     )
 
