@@ -17,6 +17,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from functools import cache
 from pathlib import Path
+from typing import TypedDict
 
 from kinotamp.errors import DomainError, PDDLError
 
@@ -33,6 +34,13 @@ __all__ = [
 ]
 
 BINDING_FILE = "binding.toml"
+
+
+class _PlaceOptions(TypedDict, total=False):
+    """The placement options an action binding sets (the target's defaults otherwise)."""
+
+    clearance: float
+    pack: str
 
 # Geometric tests: name -> the roles of its arguments, in the predicate's argument order.
 # "object": a scene object; "support": a scene object, region, container or the table;
@@ -211,7 +219,11 @@ class Binding:
             return Primitive(PrimitiveKind.PICK, obj, support=support, approaches=b.grasp)
         on = "table" if b.target == "table" else args[b.target]  # type: ignore[index]
         kind = "tables" if on == "table" else self.kinds.get(on, "objects")
-        opts = {k: v for k, v in (("clearance", b.clearance), ("pack", b.pack)) if v is not None}
+        opts: _PlaceOptions = {}
+        if b.clearance is not None:
+            opts["clearance"] = b.clearance
+        if b.pack is not None:
+            opts["pack"] = b.pack
         if kind == "tables":
             if b.area is None:
                 t = world.scene.table
@@ -506,13 +518,13 @@ def read_binding(folder: str | Path) -> Binding:
     kinds: dict[str, str] = {}
     scene_names: dict[str, str] = {}
     for kind in KINDS:
-        v = objs.get(kind, [])
-        if isinstance(v, list) and all(isinstance(x, str) for x in v):
-            v = {x: x for x in v}
-        if not isinstance(v, Mapping) or not all(isinstance(x, str) for x in v.values()):
+        listed: object = objs.get(kind, [])
+        if isinstance(listed, list) and all(isinstance(x, str) for x in listed):
+            listed = {x: x for x in listed}
+        if not isinstance(listed, Mapping) or not all(isinstance(x, str) for x in listed.values()):
             want = "a list of PDDL objects or a table PDDL object = scene name"
-            raise r.err(f"objects.{kind}", f"expected {want}, got {_show(v)}")
-        for o, scene_name in v.items():
+            raise r.err(f"objects.{kind}", f"expected {want}, got {_show(listed)}")
+        for o, scene_name in listed.items():
             if o in kinds:
                 raise r.err(f"objects.{kind}", f"'{o}' is already one of objects.{kinds[o]}")
             kinds[o], scene_names[o] = kind, scene_name
@@ -573,7 +585,9 @@ def read_binding(folder: str | Path) -> Binding:
             valid = f"{', '.join(PRIMITIVES)} (or 'function' = 'module:function')"
             raise r.err(f"{where}.primitive", f"unknown primitive {_show(prim)}; valid: {valid}")
 
-        def param(key: str, table_ok: bool, *, _spec=spec, _where=where, _params=params) -> int | str | None:
+        def param(
+            key: str, table_ok: bool, *, _spec=spec, _where=where, _params=params, _aname=aname
+        ) -> int | str | None:
             v = _spec.get(key)
             if v is None:
                 return None
@@ -583,10 +597,11 @@ def read_binding(folder: str | Path) -> Binding:
                 return _params.index(v.lower())
             valid = ", ".join(_params) + (" or 'table'" if table_ok else "")
             raise r.err(
-                f"{_where}.{key}", f"{_show(v)} is not a parameter of '{aname}'; valid: {valid or 'none'}"
+                f"{_where}.{key}", f"{_show(v)} is not a parameter of '{_aname}'; valid: {valid or 'none'}"
             )
 
         obj = param("object", False)
+        assert not isinstance(obj, str)  # without table_ok: a parameter index or None
         support = param("support", True)
         target = param("on", True)
         if prim in ("pick", "place") and obj is None:
@@ -604,17 +619,19 @@ def read_binding(folder: str | Path) -> Binding:
             raise r.err(
                 f"{where}.grasp", f"expected grasp families from {', '.join(GRASPS)}, got {_show(grasp)}"
             )
-        area = None
+        area: tuple[tuple[float, float], tuple[float, float]] | None = None
         if "area" in spec:
             a = r.table(spec, "area", where + ".")
             r.keys(a, ("center", "half"), f"{where}.area.")
             if "center" not in a or "half" not in a:
                 raise r.err(f"{where}.area", "expected center = [x, y] and half = [hx, hy]")
-            area = (
-                r.numbers(a["center"], 2, f"{where}.area.center"),
-                r.numbers(a["half"], 2, f"{where}.area.half"),
-            )
-        reach = r.numbers(spec["reach"], 3, f"{where}.reach") if "reach" in spec else None
+            cx, cy = r.numbers(a["center"], 2, f"{where}.area.center")
+            hx, hy = r.numbers(a["half"], 2, f"{where}.area.half")
+            area = ((cx, cy), (hx, hy))
+        reach: tuple[float, float, float] | None = None
+        if "reach" in spec:
+            rx, ry, rr = r.numbers(spec["reach"], 3, f"{where}.reach")
+            reach = (rx, ry, rr)
         clearance = spec.get("clearance")
         if clearance is not None and (not isinstance(clearance, (int, float)) or clearance < 0):
             raise r.err(
@@ -630,12 +647,12 @@ def read_binding(folder: str | Path) -> Binding:
             support,
             target,
             tuple(grasp),
-            area,  # type: ignore[arg-type]
+            area,
             reach,
             None if clearance is None else float(clearance),
             pack,
             fn,
-        )  # type: ignore[arg-type]
+        )
     unbound = [a for a in dom.actions if a not in acts]
     if unbound:
         need = f"every action needs a primitive ({', '.join(PRIMITIVES)})"

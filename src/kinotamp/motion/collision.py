@@ -8,7 +8,7 @@ contact means "in collision" (after the allowed pairs a query names):
 geoms                 contype  collide with
 ====================  =======  ==============================
 world (table, fixtures, regions, the robot's fixed parts)   W      arm, hand, carried
-free objects          O        arm, hand, carried
+free objects          OB       arm, hand, carried
 arm links             A|S      world, objects, carried, self
 hand (palm, fingers)  H|S      world, objects, self
 the carried object    C        world, objects, arm
@@ -39,7 +39,7 @@ from kinotamp.world.mujoco_world import World, build_spec
 
 __all__ = ["Carry", "Contact", "CollisionChecker", "CARRY_MARGIN", "segment_states"]
 
-W, O, A, H, C, S, P = 1, 2, 4, 8, 16, 32, 64  # P: an object probed alone, robot ignored
+W, OB, A, H, C, S, P = 1, 2, 4, 8, 16, 32, 64  # P: an object probed alone, robot ignored
 CARRY_MARGIN = 0.003  # a carried object is inflated by 3 mm
 ROBOT_MARGIN = 0.003  # the arm and hand must stay 3 mm clear of everything
 
@@ -79,11 +79,11 @@ class CollisionChecker:
         for g in spec.geoms:
             body = g.parent.name
             if body in object_bodies:
-                g.contype, g.conaffinity = O, A | H | C
+                g.contype, g.conaffinity = OB, A | H | C
             elif body in hand_bodies:
-                g.contype, g.conaffinity, g.margin = H | S, W | O | S, ROBOT_MARGIN
+                g.contype, g.conaffinity, g.margin = H | S, W | OB | S, ROBOT_MARGIN
             elif body in moving_bodies:
-                g.contype, g.conaffinity, g.margin = A | S, W | O | C | S, ROBOT_MARGIN
+                g.contype, g.conaffinity, g.margin = A | S, W | OB | C | S, ROBOT_MARGIN
             else:  # table, regions, fixtures, floor, and the robot's fixed parts
                 g.contype, g.conaffinity = W, A | H | C
         # the pairs that touch by construction come excluded from the world's own build
@@ -139,16 +139,16 @@ class CollisionChecker:
         the robot must keep a larger distance from (``clear``: its name and the distance, m)."""
         m = self.model
         for g in self._changed:  # back to a plain free object
-            self._set_bits(g, O, A | H | C, 0.0)
+            self._set_bits(g, OB, A | H | C, 0.0)
         self._changed = []
         if clear is not None:
             g = self.object_geom[clear[0]]
-            self._set_bits(g, O, A | H | C, clear[1])
+            self._set_bits(g, OB, A | H | C, clear[1])
             self._changed.append(g)
         self._carry = carry
         if carry is not None:
             g = self.object_geom[carry.name]
-            self._set_bits(g, C, W | O | A, CARRY_MARGIN)
+            self._set_bits(g, C, W | OB | A, CARRY_MARGIN)
             self._changed.append(g)
             opening = carry.opening
             # the carried body's frames in the tool frame: each query sets their world poses
@@ -214,7 +214,7 @@ class CollisionChecker:
         a = w.object_qpos[name]
         saved = d.qpos[a : a + 7].copy()
         ct, ca, mg = m.geom_contype[g], m.geom_conaffinity[g], m.geom_margin[g]
-        self._set_bits(g, P, W | O, clearance)
+        self._set_bits(g, P, W | OB, clearance)
         try:
             d.qpos[a : a + 3] = pose.pos
             d.qpos[a + 3 : a + 7] = pose.quat

@@ -24,6 +24,7 @@ from collections import Counter, defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -621,8 +622,8 @@ class Planner:
                     break
                 if children:
                     choice = self._ask(
-                        lambda: self.guide.choose_successor(self.ctx, node, children),
-                        lambda: min(children, key=lambda c: (c.distance or 0, c.id)).id,
+                        partial(self.guide.choose_successor, self.ctx, node, children),
+                        partial(_nearest_child, children),
                     )
                     current = self.tree[choice.node]
                     fb = " (fallback)" if choice.fallback else ""
@@ -660,8 +661,8 @@ class Planner:
                 if a.violation is not None and a.round == node.total_rounds - 1
             ]
             choice = self._ask(
-                lambda: self.guide.choose_backtrack(self.ctx, node, candidates, feedback),
-                lambda: max(candidates, key=lambda n: (n.depth, -n.id)).id,
+                partial(self.guide.choose_backtrack, self.ctx, node, candidates, feedback),
+                partial(_deepest_node, candidates),
             )
             back = self.tree[choice.node]
             fb = " (fallback)" if choice.fallback else ""
@@ -821,6 +822,16 @@ class Planner:
         if not 0 <= choice.node < len(self.tree):  # a guide must name a node of the tree
             choice = Choice(fallback(), f"guide named unknown node {choice.node}", True)
         return choice
+
+
+def _nearest_child(children: list[HybridNode]) -> int:
+    """The guide's fallback successor: the child nearest the goal (the oldest among equals)."""
+    return min(children, key=lambda c: (c.distance or 0, c.id)).id
+
+
+def _deepest_node(candidates: list[HybridNode]) -> int:
+    """The guide's fallback backtrack target: the deepest candidate (the newest among equals)."""
+    return max(candidates, key=lambda n: (n.depth, -n.id)).id
 
 
 def solve(

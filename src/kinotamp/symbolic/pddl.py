@@ -428,7 +428,8 @@ class _DomainBuilder:
                 raise self.src.error(f"type '{sym.text}' declared twice with different parents", sym)
             self.types[sym.text] = parent
         for sym, _, _ in entries:  # a type hierarchy must be a tree that reaches the root
-            seen, t = set(), sym.text
+            seen: set[str] = set()
+            t: str | None = sym.text
             while t is not None:
                 if t in seen:
                     raise self.src.error(f"type '{sym.text}' is part of a cycle of parent types", sym)
@@ -575,8 +576,8 @@ def _formula(
             head,
         )
     args: list[str] = []
-    for a in e.items[1:]:
-        sym = _expect_sym(src, a, f"an argument of '{word}' in {where}")
+    for item in e.items[1:]:
+        sym = _expect_sym(src, item, f"an argument of '{word}' in {where}")
         args.append(sym.text)
     if word == "=":
         if effect:
@@ -631,11 +632,20 @@ def _arg_type(
     raise src.error(f"unknown {what} '{a}' in {where}", tok)
 
 
+def _source(path: str | Path | None, text: str | None, name: str) -> _Source:
+    """The source to parse: ``text`` (named ``name``) when given, else the file at ``path``."""
+    if text is not None:
+        return _Source(text, name)
+    if path is None:
+        raise TypeError("a path or text is required")
+    return _Source.from_file(path)
+
+
 def parse_domain(
     path: str | Path | None = None, *, text: str | None = None, name: str = "<domain>"
 ) -> Domain:
     """Parse a domain from a file (or from ``text``) and type-check it."""
-    src = _Source.from_file(path) if text is None else _Source(text, name)
+    src = _source(path, text, name)
     return _DomainBuilder(src).build()
 
 
@@ -733,7 +743,7 @@ def parse_problem(
     domain: Domain, path: str | Path | None = None, *, text: str | None = None, name: str = "<problem>"
 ) -> Problem:
     """Parse a problem against ``domain`` and type-check it."""
-    src = _Source.from_file(path) if text is None else _Source(text, name)
+    src = _source(path, text, name)
     pname, sections = _header(src, _read_sexpr(src), "problem")
     secs = _problem_sections(src, sections, domain)
     assert secs.domain_name is not None and secs.goal is not None  # _problem_sections checked them
@@ -855,8 +865,8 @@ def ground(domain: Domain, problem: Problem) -> Task:
     order = {id(a): i for i, a in enumerate(candidates)}
     kept.sort(key=lambda a: order[id(a)])
 
-    goal_pos = frozenset(str(l.atom) for l in problem.goal if l.positive)
-    goal_neg = frozenset(str(l.atom) for l in problem.goal if not l.positive)
+    goal_pos = frozenset(str(lit.atom) for lit in problem.goal if lit.positive)
+    goal_neg = frozenset(str(lit.atom) for lit in problem.goal if not lit.positive)
     return Task(
         name=problem.name,
         domain_name=domain.name,
@@ -912,9 +922,9 @@ def _ground_schema(
 
     for b in rec(0):
         pre_pos = frozenset(
-            sub(l.atom, b) for l in schema.preconditions if l.positive and l.atom.predicate != "="
+            sub(lit.atom, b) for lit in schema.preconditions if lit.positive and lit.atom.predicate != "="
         )
-        pre_neg = frozenset(sub(l.atom, b) for l in dynamic if not l.positive)
+        pre_neg = frozenset(sub(lit.atom, b) for lit in dynamic if not lit.positive)
         add = frozenset(sub(a, b) for a in schema.add)
         delete = frozenset(sub(a, b) for a in schema.delete)
         name = " ".join([schema.name, *(b[p] for p in params)])

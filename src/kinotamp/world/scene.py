@@ -382,7 +382,13 @@ class Scene:
                     f"make it at most {widest:.3f} m wide in x or y, or use a robot with a wider hand"
                 )
         names: set[str] = set()
-        everything = (*self.objects, *self.fixtures, *self.regions, *self.containers, *self.shelves)
+        everything: tuple[Box | Region | Container | Shelf, ...] = (
+            *self.objects,
+            *self.fixtures,
+            *self.regions,
+            *self.containers,
+            *self.shelves,
+        )
         for b in (*everything, *self.fixture_parts()):
             if b.name in names:
                 raise SceneError(f"{self._where('objects')}: name '{b.name}' is used twice")
@@ -399,7 +405,8 @@ class Scene:
     def fixture_parts(self) -> tuple[Box, ...]:
         """The boxes the containers and shelves are made of."""
         top = self.table_top
-        return tuple(p for f in (*self.containers, *self.shelves) for p in f.parts(top))
+        holders: tuple[Container | Shelf, ...] = (*self.containers, *self.shelves)
+        return tuple(p for f in holders for p in f.parts(top))
 
     @property
     def all_fixtures(self) -> tuple[Box, ...]:
@@ -436,7 +443,8 @@ class Scene:
         hx, hy = self.table.size[0] / 2, self.table.size[1] / 2
         top = self.table_top
         top_z = self.table_top
-        owner = {p.name: f.name for f in (*self.containers, *self.shelves) for p in f.parts(top_z)}
+        holders: tuple[Container | Shelf, ...] = (*self.containers, *self.shelves)
+        owner = {p.name: f.name for f in holders for p in f.parts(top_z)}
         boxes = [*self.objects, *self.fixtures, *self.fixture_parts()]
         for i, a in enumerate(boxes):
             for b in boxes[i + 1 :]:

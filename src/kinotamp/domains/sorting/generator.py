@@ -67,6 +67,6 @@ def generate(n: int, seed: int) -> SortingInstance:
         items[order[0]] = f"{colours[order[0]]}-box{order[0]}"
         bottoms = [order[0]]
     rest = [i for i in order if i not in bottoms]
-    stacks = [(items[b], items[rest.pop()]) for b in bottoms if rest]
+    stacks: list[tuple[str, ...]] = [(items[b], items[rest.pop()]) for b in bottoms if rest]
     stacks += [(items[i],) for i in rest]
     return SortingInstance(n, seed, tuple(items), tuple(shapes), tuple(sorted(stacks)))
