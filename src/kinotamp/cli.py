@@ -31,8 +31,9 @@ import enum
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from kinotamp import __version__
 from kinotamp.errors import (
@@ -50,6 +51,9 @@ from kinotamp.errors import (
 )
 from kinotamp.fileio import write_text_atomic
 from kinotamp.replay import ReplayError
+
+if TYPE_CHECKING:
+    from kinotamp.bench.executors import Executor
 
 __all__ = ["ExitCode", "main"]
 
@@ -758,6 +762,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
                     else:
                         scene = folder_spec.stamp(load_scene(scene))
             else:
+                assert n is not None  # a DOMAIN without --n and without default_n was refused above
                 dom, prob = spec.write(n, args.seed, tmp)
                 scene = build_scene_for(spec, inst)
             info = {"out": str(folder.path), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
@@ -800,6 +805,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             from kinotamp.world import build_world
 
             world = build_world(sol.scene)
+            assert final.snapshot is not None  # a node of this search, not one read from JSON
             world.restore(final.snapshot)
             with Renderer(world) as r:
                 views = r.views()
@@ -870,7 +876,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 
                 files = load_run(folder.staging)
                 # one replay: the verdict, and (when asked for) the video's frames and the recording's poses
-                observers = []
+                observers: list[Callable[[Any, float], None]] = []
                 if args.report:
                     from kinotamp.viz.video import FrameRecorder
 
@@ -1078,6 +1084,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.address and args.executor != "ray":
         raise _BadOutput("--address goes with --executor ray")
     t0 = time.perf_counter()
+    executor: Executor
     if args.executor == "ray":
         from kinotamp.bench.executors import RayExecutor
 

@@ -42,6 +42,7 @@ class _PlaceOptions(TypedDict, total=False):
     clearance: float
     pack: str
 
+
 # Geometric tests: name -> the roles of its arguments, in the predicate's argument order.
 # "object": a scene object; "support": a scene object, region, container or the table;
 # "region"; "container"; "place": any of the above or a fixture (for near).

@@ -258,13 +258,14 @@ def check_scene_against(scene, task, domain: str | DomainSpec | None = None) -> 
         )
     regions = {r.name for r in scene.regions}
     for o, kind in spec.binding.kinds.items() if spec is not None else ():
+        assert spec is not None  # the loop runs only over a spec's binding
         if kind == "regions" and o in task.objects and spec.binding.scene_names[o] not in regions:
-            have = ", ".join(sorted(regions)) or "none"
+            listing = ", ".join(sorted(regions)) or "none"
             name = spec.binding.scene_names[o]
             where = f"{scene.source or 'scene'}: regions"
             raise SceneError(
                 f"{where}: the binding's region '{name}' (PDDL object {o}) is not in the scene; "
-                f"its regions: {have}"
+                f"its regions: {listing}"
             )
 
 

@@ -125,7 +125,10 @@ def disagreement(observed: Iterable[str], symbolic: Iterable[str], predicates: I
 class Binding(Protocol):
     """What a domain's binding module provides (see ``kinotamp.domains.<d>.binding``)."""
 
-    GEOMETRIC: tuple[str, ...]
+    @property
+    def GEOMETRIC(self) -> tuple[str, ...]:  # noqa: N802 (a constant of the binding, read-only)
+        """The predicates that `abstract` decides from the world (those :func:`consistent` compares)."""
+        ...
 
     def abstract(self, world: World) -> frozenset[str]: ...
 
