@@ -216,9 +216,15 @@ class Binding:
         if b.primitive == "none":
             return Primitive(PrimitiveKind.NONE, obj)
         if b.primitive == "pick":
-            support = "table" if b.support in (None, "table") else self._support_name(args[b.support])  # type: ignore[index]
+            support = "table"
+            if b.support is not None and b.support != "table":
+                assert isinstance(b.support, int)  # read_binding: a parameter index, "table" or None
+                support = self._support_name(args[b.support])
             return Primitive(PrimitiveKind.PICK, obj, support=support, approaches=b.grasp)
-        on = "table" if b.target == "table" else args[b.target]  # type: ignore[index]
+        on = "table"
+        if b.target != "table":
+            assert isinstance(b.target, int)  # read_binding: a parameter index or "table" for a place
+            on = args[b.target]
         kind = "tables" if on == "table" else self.kinds.get(on, "objects")
         opts: _PlaceOptions = {}
         if b.clearance is not None:
