@@ -123,7 +123,7 @@ def plot(summary: list[dict], c: float, p: float, path: Path, title: str) -> Non
         bottom_acc = [a + b for a, b in zip(bottom_acc, vals)]
     bottom.set_ylabel("share of the time, %")
     bottom.set_xlabel("n")
-    bottom.legend(fontsize=7, ncol=3)
+    bottom.legend(fontsize=7, ncol=5, loc="upper center", bbox_to_anchor=(0.5, -0.3))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

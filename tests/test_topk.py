@@ -250,7 +250,7 @@ def test_query_is_inspectable_and_validated(tmp_path, bw):
 
 @pytest.mark.slow
 def test_a_satisficing_plan_when_optimal_top_k_runs_out_of_time(tmp_path):
-    """Blocksworld n=14: K* finds no plan in a few seconds, the greedy search does; the graph holds
+    """Blocksworld n=20: K* finds no plan in a few seconds, the greedy search does; the graph holds
     that one plan and it is a valid plan of the grounded task."""
     import subprocess
     import sys
@@ -258,7 +258,7 @@ def test_a_satisficing_plan_when_optimal_top_k_runs_out_of_time(tmp_path):
     from kinotamp.symbolic.graph import plan_state_graph
     from kinotamp.symbolic.pddl import load_task
 
-    out = tmp_path / "bw14"
+    out = tmp_path / "bw20"
     p = subprocess.run(
         [
             sys.executable,
@@ -267,9 +267,9 @@ def test_a_satisficing_plan_when_optimal_top_k_runs_out_of_time(tmp_path):
             "generate",
             "blocksworld",
             "--n",
-            "14",
+            "20",
             "--seed",
-            "3100",
+            "600",
             "--out",
             str(out),
         ],
