@@ -235,3 +235,16 @@ def test_the_report_lists_the_graph_extensions_escaped():
     assert "asked 3 times" in html and "<td>h7</td><td>s4</td>" in html
     assert "&lt;in every retry&gt;" in html and "<in every" not in html
     assert _extensions_section({"replans": 0}, {}) == ""
+
+
+def test_kstar_waited_for_runs_at_normal_priority_and_yields_once_in_the_background(tmp_path):
+    dom, prob = DOMAINS["blocksworld"].write(20, 600, tmp_path)
+    job = start_topk(dom, prob, k=30, timeout=20)
+    try:
+        assert job.poll(wait=0.3) is None
+        pgid = job._proc.pid
+        assert os.getpriority(os.PRIO_PROCESS, pgid) == os.getpriority(os.PRIO_PROCESS, 0)
+        job.lower_priority()
+        assert os.getpriority(os.PRIO_PROCESS, pgid) == max(10, os.getpriority(os.PRIO_PROCESS, 0))
+    finally:
+        job.cancel()

@@ -222,7 +222,8 @@ def test_a_failed_run_says_why_in_the_cli_stats_and_page(tmp_path):
     # a motion budget too small for most motions and no replanning: the search runs dry
     cfg = tmp_path / "hard.toml"
     cfg.write_text(
-        "retries = 0\nmax_backtracks = 1\nreplans = 0\n[motion]\nrrt_checks = 30\ngoal_samples = 1\nspot_samples = 1\n"
+        "retries = 0\nmax_backtracks = 1\nreplans = 0\n"
+        "[motion]\nrrt_checks = 30\ngoal_samples = 1\nspot_samples = 1\n"
         "ik_restarts = 0\nik_collision_restarts = 0\n"
     )
     out = tmp_path / "failed"

@@ -279,6 +279,7 @@ def start_state_graph(
             if greedy.plans:
                 detail = f"K* still running after {wait:g} s; {greedy.detail}"
                 greedy = greedy.__class__(greedy.status, greedy.plans, greedy.costs, greedy.seconds, detail)
+                job.lower_priority()  # from now on K* takes what CPU the search leaves
                 return GraphResult(build_state_graph(task, greedy.plans), greedy), job
         if result is None:
             result = job.poll(wait=math.inf)

@@ -245,11 +245,12 @@ def run_query(query: TopKQuery) -> TopKResult:
 
 
 class TopKJob:
-    """K* running in the background (at a lower CPU priority): :meth:`poll` gives its result once
-    it has ended or its budget is spent, :meth:`cancel` ends it. The same budget and clean-up
-    guarantees as :func:`plan_topk`, and the whole process group is ended by :meth:`cancel`."""
+    """K* running while the caller goes on: :meth:`poll` gives its result once it has ended or its
+    budget is spent, :meth:`lower_priority` makes it yield the CPU to the search, :meth:`cancel`
+    ends it. The same budget and clean-up guarantees as :func:`plan_topk`, and the whole process
+    group is ended by :meth:`cancel`."""
 
-    def __init__(self, query: TopKQuery, nice: int = 10) -> None:
+    def __init__(self, query: TopKQuery, nice: int = 0) -> None:
         self.query = query
         self.start = time.monotonic()
         self.deadline = self.start + query.timeout - _slack(query.timeout)
@@ -300,6 +301,16 @@ class TopKJob:
                 )
             )
         return self._finish(_classify(self.query, proc.returncode, out, err, plans, costs, bad_file, seconds))
+
+    def lower_priority(self, nice: int = 10) -> None:
+        """Renice K*'s whole process group (the driver and the components it runs) to at least
+        ``nice``."""
+        if self.result is None and self._proc is not None:
+            try:
+                now = os.getpriority(os.PRIO_PROCESS, self._proc.pid)
+                os.setpriority(os.PRIO_PGRP, self._proc.pid, max(now, nice))
+            except (ProcessLookupError, PermissionError):
+                pass  # it has just ended, or the system refuses: it keeps its priority
 
     def cancel(self) -> None:
         """End K* (and every process it started) if it is still running."""
