@@ -154,6 +154,9 @@ def test_a_signal_mid_search_keeps_the_search_so_far_and_leaves_no_process(tmp_p
         stderr=subprocess.PIPE,
         stdout=subprocess.PIPE,
         text=True,
+        # the solve must see SIGINT as a terminal would send it, even where this test process
+        # inherited it ignored (a program started with SIGINT ignored keeps ignoring it, by design)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         t = time.monotonic()
