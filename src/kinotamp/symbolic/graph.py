@@ -7,11 +7,11 @@ error, never silently skipped. Loops in plans are harmless: a revisited state is
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections import deque
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 
 from kinotamp.errors import PlanError
 from kinotamp.symbolic.pddl import Task, normalise_action
@@ -29,14 +29,14 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True, slots=True)
+@dataclasses.dataclass(frozen=True, slots=True)
 class GraphEdge:
     source: int
     target: int
     action: str
 
 
-@dataclass(frozen=True, slots=True)
+@dataclasses.dataclass(frozen=True, slots=True)
 class GraphExtension:
     """A plan merged into the graph from a state the search reached, and why it was asked for."""
 
@@ -238,17 +238,26 @@ def build_state_graph(task: Task, plans: Iterable[Sequence[str]]) -> StateGraph:
     Duplicate plans are merged once. Raises :class:`PlanError` for a plan that does not replay.
     """
     graph = StateGraph(task)
-    seen: set[tuple[str, ...]] = set()
-    for k, plan in enumerate(plans, start=1):
+    _add_new_plans(graph, plans, "")
+    return graph
+
+
+def _add_new_plans(graph: StateGraph, plans: Iterable[Sequence[str]], label: str) -> tuple[int, int]:
+    """Add the plans (from the initial state) that the graph does not hold yet; the i-th is named
+    ``f"{label}plan {i}"`` in errors. Returns (plans added, new edges)."""
+    seen = set(graph.plans)
+    merged = new_edges = 0
+    for i, plan in enumerate(plans, start=1):
         key = tuple(normalise_action(a) for a in plan)
         if key in seen:
             continue
         seen.add(key)
-        graph.add_plan(key, label=f"plan {k}")
-    return graph
+        new_edges += graph.add_plan(key, label=f"{label}plan {i}")
+        merged += 1
+    return merged, new_edges
 
 
-@dataclass(frozen=True, slots=True)
+@dataclasses.dataclass(frozen=True, slots=True)
 class GraphResult:
     """The state graph and the top-k call that produced it."""
 
@@ -269,7 +278,7 @@ def start_state_graph(
     plans with :meth:`StateGraph.add_plan` when :meth:`TopKJob.poll` gives them, and cancel it when
     the search ends. Raises as :func:`plan_state_graph` when no plan comes at all.
     """
-    from kinotamp.symbolic.topk import TopKStatus, plan_satisficing, start_topk
+    from kinotamp.symbolic.topk import plan_satisficing, start_topk
 
     job = start_topk(task.domain_file, task.problem_file, k=k, timeout=timeout)
     try:
@@ -278,23 +287,13 @@ def start_state_graph(
             greedy = plan_satisficing(task.domain_file, task.problem_file, satisficing)
             if greedy.plans:
                 detail = f"K* still running after {wait:g} s; {greedy.detail}"
-                greedy = greedy.__class__(greedy.status, greedy.plans, greedy.costs, greedy.seconds, detail)
+                greedy = dataclasses.replace(greedy, detail=detail)
                 job.lower_priority()  # from now on K* takes what CPU the search leaves
                 return GraphResult(build_state_graph(task, greedy.plans), greedy), job
         if result is None:
             result = job.poll(wait=math.inf)
         assert result is not None
-        if not result.plans and result.status is TopKStatus.TIMEOUT and satisficing > 0:
-            greedy = plan_satisficing(task.domain_file, task.problem_file, satisficing)
-            if greedy.plans:
-                result = greedy.__class__(
-                    greedy.status,
-                    greedy.plans,
-                    greedy.costs,
-                    result.seconds + greedy.seconds,
-                    f"K* found no plan within {result.detail}; {greedy.detail}",
-                )
-        result.raise_for_status()
+        result = _greedy_if_timed_out(task, result, satisficing).raise_for_status()
         return GraphResult(build_state_graph(task, result.plans), result), None
     except BaseException:
         job.cancel()
@@ -304,17 +303,9 @@ def start_state_graph(
 def merge_plans(graph: StateGraph, plans: Iterable[Sequence[str]], reason: str, seconds: float = 0.0) -> int:
     """Merge further plans from the initial state (K* finishing in the background); returns the
     number of new edges and records the growth in :attr:`StateGraph.extensions`."""
-    seen = set(graph.plans)
-    new_edges = new_states = merged = 0
-    for i, plan in enumerate(plans, start=1):
-        key = tuple(normalise_action(a) for a in plan)
-        if key in seen:
-            continue
-        seen.add(key)
-        states = len(graph.states)
-        new_edges += graph.add_plan(key, label=f"{reason}: plan {i}")
-        new_states += len(graph.states) - states
-        merged += 1
+    states = len(graph.states)
+    merged, new_edges = _add_new_plans(graph, plans, f"{reason}: ")
+    new_states = len(graph.states) - states
     if merged:
         graph.extensions.append(
             GraphExtension(graph.init, (), f"{reason} ({merged} new plans)", new_edges, new_states, seconds)
@@ -334,18 +325,23 @@ def plan_state_graph(
     :class:`PlannerCrashError` when no plan came back; a timeout after some plans were found keeps
     those plans.
     """
+    result = plan_topk(task.domain_file, task.problem_file, k=k, timeout=timeout)
+    result = _greedy_if_timed_out(task, result, satisficing).raise_for_status()
+    return GraphResult(build_state_graph(task, result.plans), result)
+
+
+def _greedy_if_timed_out(task: Task, result: TopKResult, satisficing: float) -> TopKResult:
+    """K*'s result, or, where K* ran out of time without a plan, the satisficing search's one
+    plan (up to ``satisficing`` seconds; 0: none) when it finds one."""
     from kinotamp.symbolic.topk import TopKStatus, plan_satisficing
 
-    result = plan_topk(task.domain_file, task.problem_file, k=k, timeout=timeout)
-    if not result.plans and result.status is TopKStatus.TIMEOUT and satisficing > 0:
-        greedy = plan_satisficing(task.domain_file, task.problem_file, satisficing)
-        if greedy.plans:
-            result = greedy.__class__(
-                greedy.status,
-                greedy.plans,
-                greedy.costs,
-                result.seconds + greedy.seconds,
-                f"K* found no plan within {result.detail}; {greedy.detail}",
-            )
-    result.raise_for_status()
-    return GraphResult(build_state_graph(task, result.plans), result)
+    if result.plans or result.status is not TopKStatus.TIMEOUT or satisficing <= 0:
+        return result
+    greedy = plan_satisficing(task.domain_file, task.problem_file, satisficing)
+    if not greedy.plans:
+        return result
+    return dataclasses.replace(
+        greedy,
+        seconds=result.seconds + greedy.seconds,
+        detail=f"K* found no plan within {result.detail}; {greedy.detail}",
+    )

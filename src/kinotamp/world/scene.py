@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Protocol, TypeVar
 
 from kinotamp.errors import RobotModelError, SceneError
 from kinotamp.fileio import write_text_atomic
@@ -414,28 +415,16 @@ class Scene:
         return (*self.fixtures, *self.fixture_parts())
 
     def container(self, name: str) -> Container:
-        for c in self.containers:
-            if c.name == name:
-                return c
-        raise KeyError(name)
+        return _named(self.containers, name)
 
     def shelf(self, name: str) -> Shelf:
-        for c in self.shelves:
-            if c.name == name:
-                return c
-        raise KeyError(name)
+        return _named(self.shelves, name)
 
     def object(self, name: str) -> Box:
-        for o in self.objects:
-            if o.name == name:
-                return o
-        raise KeyError(name)
+        return _named(self.objects, name)
 
     def region(self, name: str) -> Region:
-        for r in self.regions:
-            if r.name == name:
-                return r
-        raise KeyError(name)
+        return _named(self.regions, name)
 
     def validate_layout(self) -> None:
         """Upright, on the table, resting on a support, and no two boxes interpenetrating."""
@@ -777,6 +766,22 @@ def _penetration(a: Box, b: Box) -> float:
         a.pos[2] - a.size[2] / 2, b.pos[2] - b.size[2] / 2
     )
     return min(_overlap_xy(a, b), oz)
+
+
+class _HasName(Protocol):
+    @property
+    def name(self) -> str: ...
+
+
+_T = TypeVar("_T", bound=_HasName)
+
+
+def _named(items: Iterable[_T], name: str) -> _T:
+    """The first of ``items`` called ``name``; ``KeyError`` if none is."""
+    for item in items:
+        if item.name == name:
+            return item
+    raise KeyError(name)
 
 
 def load_scene(path: str | Path) -> Scene:
