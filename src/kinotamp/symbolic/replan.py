@@ -19,6 +19,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from kinotamp.model.atoms import Atom
 from kinotamp.symbolic.pddl import GroundAction, Task, normalise_action
 from kinotamp.symbolic.topk import TopKResult, TopKStatus, plan_satisficing
 
@@ -71,11 +72,7 @@ def place_predicates(task: Task, action: str) -> frozenset[str]:
 
 
 def _pred(atom: str) -> str:
-    return atom[1:].split(" ", 1)[0].rstrip(")")
-
-
-def _args(atom: str) -> list[str]:
-    return atom.strip("()").split()[1:]
+    return Atom.parse(atom).pred
 
 
 def _all_places(task: Task) -> frozenset[str]:
@@ -134,7 +131,7 @@ def grounded_pddl(task: Task, query: ReplanQuery) -> GroundedPDDL:
         return [
             i
             for i, (_, ps, objs) in enumerate(freed_by)
-            if any(_pred(x) in ps and (not objs or objs & set(_args(x))) for x in gone)
+            if any(_pred(x) in ps and (not objs or objs & set(Atom.parse(x).args)) for x in gone)
         ]
 
     preds = " ".join(
