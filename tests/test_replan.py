@@ -248,3 +248,29 @@ def test_kstar_waited_for_runs_at_normal_priority_and_yields_once_in_the_backgro
         assert os.getpriority(os.PRIO_PROCESS, pgid) == max(10, os.getpriority(os.PRIO_PROCESS, 0))
     finally:
         job.cancel()
+
+
+BACK = """(define (problem back) (:domain blocksworld-original) (:objects a b c d e f)
+  (:init (arm-empty) (on-table a) (on b a) (on c b) (clear c) (on-table d) (on e d) (on f e) (clear f))
+  (:goal (and (on c b) (on-table f) (on e f))))"""
+
+
+def test_a_blocker_put_back_where_it_stood_blocks_the_action_again():
+    # 'unstack f e' refused with c in the arm's way, and the goal wants c back on b: the plan may
+    # not take c off b and put it straight back to free the action
+    dom = parse_domain(text=DOMAINS["blocksworld"].domain_text())
+    task = ground(dom, parse_problem(dom, text=BACK))
+    query = ReplanQuery(task.init, blocked_by=(("unstack f e", frozenset({"c"})),))
+    g = grounded_pddl(task, query)
+    stack_cb = g.actions.index("stack c b")
+    unstack_cb = g.actions.index("unstack c b")
+    text = g.domain
+    assert "(kt-blocked0))" in text.split(f"(:action a{stack_cb}\n")[1].split("(:action")[0]
+    assert "(not (kt-blocked0))" in text.split(f"(:action a{unstack_cb}\n")[1].split("(:action")[0]
+    plan = replan(task, query, 20).plans[0]
+    state = task.init
+    for a in plan:
+        if a == "unstack f e":
+            assert "(on c b)" not in state, plan
+        state = task.action(a).apply(state)
+    assert task.is_goal(state) and "unstack f e" in plan

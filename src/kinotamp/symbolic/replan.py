@@ -38,8 +38,9 @@ class ReplanQuery:
     never: frozenset[str] = frozenset()
     # refused where they stand, allowed again once something is taken from a place of their kind
     blocked: frozenset[str] = frozenset()
-    # refused because of these objects (a tower in the arm's way): allowed again once one of them,
-    # or something on it, has been moved (an action deleting a place atom that names one of them)
+    # refused because of these objects (a tower in the arm's way): allowed while one of them, or
+    # something on it, is away from where it stood (an action deleting a place atom of the start
+    # that names one of them), refused again once it is back (an action adding that atom again)
     blocked_by: tuple[tuple[str, frozenset[str]], ...] = ()
 
 
@@ -82,7 +83,13 @@ def _all_places(task: Task) -> frozenset[str]:
 
 
 def _action_text(
-    j: int, act: GroundAction, facts: dict[str, int], not_first: bool, blocked: list[int], frees: list[int]
+    j: int,
+    act: GroundAction,
+    facts: dict[str, int],
+    not_first: bool,
+    blocked: list[int],
+    frees: list[int],
+    rearms: list[int],
 ) -> str:
     pre = [f"(f{facts[p]})" for p in sorted(act.pre_pos)]
     pre += [f"(not (f{facts[p]}))" for p in sorted(act.pre_neg)]
@@ -94,7 +101,8 @@ def _action_text(
     eff = [f"(f{facts[p]})" for p in sorted(act.add)]
     eff += [f"(not (f{facts[p]}))" for p in sorted(act.delete - act.add)]
     eff.append(f"(not ({_START}))")
-    eff += [f"(not (kt-blocked{b}))" for b in frees]
+    eff += [f"(not (kt-blocked{b}))" for b in frees if b not in rearms]
+    eff += [f"(kt-blocked{b})" for b in rearms]
     return (
         f"  (:action a{j}\n    :parameters ()\n    :precondition (and {' '.join(pre)})\n"
         f"    :effect (and {' '.join(eff)}))\n"
@@ -134,11 +142,20 @@ def grounded_pddl(task: Task, query: ReplanQuery) -> GroundedPDDL:
             if any(_pred(x) in ps and (not objs or objs & set(Atom.parse(x).args)) for x in gone)
         ]
 
+    def rearms(a: GroundAction) -> list[int]:
+        # a blocker put back where it stood at the start: the action it blocked is refused again
+        back = (a.add - a.delete) & query.state
+        return [
+            i
+            for i, (_, ps, objs) in enumerate(freed_by)
+            if objs and any(_pred(x) in ps and objs & set(Atom.parse(x).args) for x in back)
+        ]
+
     preds = " ".join(
         [f"(f{i})" for i in range(len(facts))] + [f"(kt-blocked{i})" for i in range(len(freed_by))]
     )
     actions = "".join(
-        _action_text(j, a, facts, a.name in not_first, blocks_of.get(a.name, []), frees(a))
+        _action_text(j, a, facts, a.name in not_first, blocks_of.get(a.name, []), frees(a), rearms(a))
         for j, a in enumerate(kept)
     )
     domain = (
