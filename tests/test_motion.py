@@ -285,6 +285,27 @@ def test_spread_packing_prefers_room_then_spots_far_from_the_arm():
             )
 
 
+def test_on_a_crowded_table_spread_still_keeps_the_band_in_front_of_the_arm_free():
+    from kinotamp.motion.placements import ROOM_ENOUGH, ROOM_TIGHT, Placement, packing_order
+
+    world = _world("blocksworld", 3, 1)
+    t = table_area(world, (0.505, 0.35), (0.185, 0.28), reach=(-0.05, 0.34, 0.70))
+
+    def spot(x, y):
+        pose = Pose(np.array([x, y, 0.75]), np.eye(3))
+        return Placement("red", t, pose, pose, pose)
+
+    # no spot has ROOM_ENOUGH; one near the arm has more room than one far from it, both room to
+    # grasp between: the far one first; a spot with less room than that comes last
+    others = [(0.40, 0.30 - ROOM_TIGHT - 0.03), (0.60, 0.45 + ROOM_TIGHT + 0.005), (0.45, 0.05)]
+    near, far = spot(0.40, 0.30), spot(0.60, 0.45)
+    squeezed = spot(0.45, 0.05 + ROOM_TIGHT - 0.02)
+    for p in (near, far):
+        room = min(np.hypot(*(p.obj_pose.pos[:2] - np.array(o))) for o in others)
+        assert ROOM_TIGHT <= room < ROOM_ENOUGH
+    assert packing_order([squeezed, near, far], others) == [far, near, squeezed]
+
+
 def test_reach_map_picks_a_tall_tower_inside_the_put_down_area_and_not_beyond_the_arm():
     sys.path.insert(0, str(ROOT / "benchmarks"))
     try:

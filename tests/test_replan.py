@@ -15,7 +15,7 @@ from kinotamp.domains.blocksworld import scene as bs
 from kinotamp.search.planner import Planner, SolveStatus
 from kinotamp.symbolic.graph import build_state_graph, merge_plans
 from kinotamp.symbolic.pddl import ground, load_task, parse_domain, parse_problem
-from kinotamp.symbolic.replan import ReplanQuery, grounded_pddl, place_predicates, replan
+from kinotamp.symbolic.replan import ReplanQuery, capacity_after, grounded_pddl, place_predicates, replan
 from kinotamp.symbolic.topk import TopKStatus, start_topk
 from kinotamp.world.scene import Box, Scene
 
@@ -274,3 +274,46 @@ def test_a_blocker_put_back_where_it_stood_blocks_the_action_again():
             assert "(on c b)" not in state, plan
         state = task.action(a).apply(state)
     assert task.is_goal(state) and "unstack f e" in plan
+
+
+def _on_table(state) -> int:
+    return sum(1 for x in state if x.startswith("(on-table "))
+
+
+def test_a_capped_support_never_holds_more_than_its_capacity(six):
+    # the goal has three blocks on the table; with room for three, no plan step may put a fourth
+    # there (blocks wait on other blocks instead), and with room for two there is no plan at all
+    res = replan(six, ReplanQuery(six.init, capacity=(("(on-table ?)", 3),)), 20)
+    assert res.status is TopKStatus.SOLVED
+    state = six.init
+    for a in res.plans[0]:
+        state = six.action(a).apply(state)
+        assert _on_table(state) <= 3, res.plans[0]
+    assert six.is_goal(state)
+    assert (
+        replan(six, ReplanQuery(six.init, capacity=(("(on-table ?)", 2),)), 20).status
+        is TopKStatus.UNSOLVABLE
+    )
+
+
+def test_a_state_past_a_cap_learned_elsewhere_may_only_lower_the_count(six):
+    mid = _run(six, ["unstack c b", "putdown c", "unstack f e", "putdown f", "unstack b a", "putdown b"])
+    assert _on_table(mid) == 5
+    res = replan(six, ReplanQuery(mid, capacity=(("(on-table ?)", 3),)), 20)
+    counts, state = [], mid
+    for a in res.plans[0]:
+        state = six.action(a).apply(state)
+        counts.append(_on_table(state))
+    assert six.is_goal(state)
+    assert all(b <= max(a, 3) for a, b in zip([5, *counts], counts)), (res.plans[0], counts)
+
+
+def test_a_full_table_caps_the_table_and_never_below_the_goal(six):
+    blocks = frozenset("abcdef")
+    mid = _run(six, ["unstack c b", "putdown c", "unstack f e", "putdown f", "unstack b a"])
+    # four blocks on the table when putting b down found no room: the table holds four
+    assert capacity_after(six, mid, "putdown b", blocks) == [("(on-table ?)", 4)]
+    # at the start two stand there, but the goal puts three there: three
+    assert capacity_after(six, six.init, "putdown c", blocks) == [("(on-table ?)", 3)]
+    # a block's top is no fixed support: a stack that found no pose teaches no capacity
+    assert capacity_after(six, mid, "stack b d", blocks) == []

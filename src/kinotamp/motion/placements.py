@@ -111,6 +111,7 @@ def hand_heading(rot: np.ndarray) -> float:
 
 
 ROOM_ENOUGH = 0.18  # m from the nearest other object beyond which "spread" prefers spots far from the arm
+ROOM_TIGHT = 0.14  # m: still room for the fingers between two 8 cm blocks; far from the arm again first
 
 
 def packing_order(placements: list[Placement], others=()) -> list[Placement]:
@@ -129,8 +130,15 @@ def packing_order(placements: list[Placement], others=()) -> list[Placement]:
             if t.reach is None:
                 return -room, 0.0
             # with room enough, the farther from the arm the better: a tower near the arm's base
-            # stands between the arm and everything behind it
-            return -min(room, ROOM_ENOUGH), -math.dist(xy, t.reach[:2])
+            # stands between the arm and everything behind it. On a crowded table (less room than
+            # that) still the farther the better among the spots with room to grasp between, so
+            # the band in front of the arm stays free as long as there is room elsewhere
+            far = -math.dist(xy, t.reach[:2])
+            if room >= ROOM_ENOUGH:
+                return -ROOM_ENOUGH, far
+            if room >= ROOM_TIGHT:
+                return -ROOM_TIGHT, far
+            return -room, far
         dx, dy = xy[0] - t.center[0], xy[1] - t.center[1]
         c, s = math.cos(t.yaw), math.sin(t.yaw)
         lx, ly = c * dx + s * dy, -s * dx + c * dy

@@ -330,6 +330,8 @@ class Planner:
             self.progress = progress
             self.tree = HybridTree()
             self._asked: set = set()  # (graph node, ReplanQuery) pairs already put to the replanner
+            # place pattern -> the most objects geometry found room for there (see _learn_capacity)
+            self._capacity: dict[str, int] = {}
             self._renderer: Renderer | None = None
             self._views: dict[int, dict] = {}
             self._goal_views: dict | None = None
@@ -695,17 +697,21 @@ class Planner:
         # (the goal needs the action), only as the first step.
         refused = frozenset(a for a in tried if not any(b.feasible for b in node.attempts if b.action == a))
         here = self.graph.states[node.state]
-        queries = [ReplanQuery(here, not_first=tried, never=refused)]
+        self._learn_capacity(node, here, refused)
+        caps = tuple(sorted(self._capacity.items()))
+        queries = [ReplanQuery(here, not_first=tried, never=refused, capacity=caps)]
         if refused:
             # refused until the objects they ran into have been moved (where the failures name
             # any), or until something is taken from where they put things; then first only
             blockers = self._blockers(node, refused)
             if blockers:
-                queries.append(ReplanQuery(here, not_first=tried, blocked_by=blockers))
+                queries.append(ReplanQuery(here, not_first=tried, blocked_by=blockers, capacity=caps))
             queries += [
-                ReplanQuery(here, not_first=tried, blocked=refused),
-                ReplanQuery(here, not_first=tried),
+                ReplanQuery(here, not_first=tried, blocked=refused, capacity=caps),
+                ReplanQuery(here, not_first=tried, capacity=caps),
             ]
+        if caps:  # a cap learned on another branch may be too tight here: last, the plain question
+            queries.append(ReplanQuery(here, not_first=tried))
         node.replans.append({"why": why})  # counts towards the limit even where nothing is asked
         result = None
         for q in queries:
@@ -727,6 +733,7 @@ class Planner:
                 "forbidden": sorted(q.never),
                 "blocked": sorted(q.blocked),
                 "blocked_by": {a: sorted(o) for a, o in q.blocked_by},
+                "capacity": dict(q.capacity),
                 "status": result.status.value,
                 "seconds": round(result.seconds, 3),
                 "plan_length": len(result.plans[0]) if result.plans else 0,
@@ -755,6 +762,19 @@ class Planner:
             node, f"replanned from {node.name}: {len(result.plans[0])} actions, first '{result.plans[0][0]}'"
         )
         return True
+
+    def _learn_capacity(self, node: HybridNode, state: frozenset[str], refused: frozenset[str]) -> None:
+        """Remember, per place pattern, the fewest objects a fixed support held where putting one
+        more there found no free pose in most tries (:func:`~kinotamp.symbolic.replan.capacity_after`)."""
+        from kinotamp.symbolic.replan import capacity_after
+
+        names = frozenset(self.world.object_names)
+        for a in sorted(refused):
+            fails = [t.violation.kind for t in node.attempts if t.action == a and t.violation is not None]
+            if not fails or 2 * fails.count(ViolationKind.NO_GOAL_SAMPLE) < len(fails):
+                continue
+            for pattern, cap in capacity_after(self.task, state, a, names):
+                self._capacity[pattern] = min(cap, self._capacity.get(pattern, cap))
 
     def _blockers(self, node: HybridNode, refused: frozenset[str]) -> tuple[tuple[str, frozenset[str]], ...]:
         """For each refused action, the scene objects its failures at ``node`` ran into (not the

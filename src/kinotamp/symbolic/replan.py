@@ -23,7 +23,16 @@ from kinotamp.model.atoms import Atom
 from kinotamp.symbolic.pddl import GroundAction, Task, normalise_action
 from kinotamp.symbolic.topk import TopKResult, TopKStatus, plan_satisficing
 
-__all__ = ["ReplanQuery", "GroundedPDDL", "grounded_pddl", "place_predicates", "replan"]
+__all__ = [
+    "ReplanQuery",
+    "GroundedPDDL",
+    "capacity_after",
+    "grounded_pddl",
+    "matches",
+    "place_pattern",
+    "place_predicates",
+    "replan",
+]
 
 _START = "kt-start"  # true in the initial state only: every action deletes it
 
@@ -42,6 +51,10 @@ class ReplanQuery:
     # something on it, is away from where it stood (an action deleting a place atom of the start
     # that names one of them), refused again once it is back (an action adding that atom again)
     blocked_by: tuple[tuple[str, frozenset[str]], ...] = ()
+    # (place pattern, most atoms matching it at once): a support that geometry found full. A
+    # pattern is an atom with "?" for the object put there (Blocksworld: the part of the table the
+    # arm reaches holds so many blocks, ("(on-table ?)", 8); Kitchen: ("(on ? sink)", 3))
+    capacity: tuple[tuple[str, int], ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
@@ -83,13 +96,13 @@ def _all_places(task: Task) -> frozenset[str]:
 
 
 def _action_text(
-    j: int,
     act: GroundAction,
     facts: dict[str, int],
     not_first: bool,
     blocked: list[int],
     frees: list[int],
     rearms: list[int],
+    copies: list[tuple[str, list[str], list[str]]],
 ) -> str:
     pre = [f"(f{facts[p]})" for p in sorted(act.pre_pos)]
     pre += [f"(not (f{facts[p]}))" for p in sorted(act.pre_neg)]
@@ -103,10 +116,91 @@ def _action_text(
     eff.append(f"(not ({_START}))")
     eff += [f"(not (kt-blocked{b}))" for b in frees if b not in rearms]
     eff += [f"(kt-blocked{b})" for b in rearms]
-    return (
-        f"  (:action a{j}\n    :parameters ()\n    :precondition (and {' '.join(pre)})\n"
-        f"    :effect (and {' '.join(eff)}))\n"
+    return "".join(
+        f"  (:action {name}\n    :parameters ()\n    :precondition (and {' '.join(pre + more_pre)})\n"
+        f"    :effect (and {' '.join(eff + more_eff)}))\n"
+        for name, more_pre, more_eff in copies
     )
+
+
+def matches(atom: str, pattern: str) -> bool:
+    """Whether ``atom`` fits ``pattern``, an atom with "?" for any argument."""
+    a, p = Atom.parse(atom), Atom.parse(pattern)
+    return (
+        a.pred == p.pred and len(a.args) == len(p.args) and all(q in ("?", x) for x, q in zip(a.args, p.args))
+    )
+
+
+def place_pattern(atom: str, obj: str) -> str:
+    """The place atom ``atom`` with the object put there, ``obj``, as "?": (on-table b) -> (on-table ?)."""
+    a = Atom.parse(atom)
+    return f"({' '.join((a.pred, *('?' if x == obj else x for x in a.args)))})"
+
+
+def capacity_after(
+    task: Task, state: frozenset[str], action: str, objects: frozenset[str]
+) -> list[tuple[str, int]]:
+    """What a put-down that found no free pose in ``state`` says: the fixed support it puts its
+    object on (a place atom naming no free object of ``objects`` besides it: the table, a region)
+    holds no more than it does now, nor fewer than the goal puts there. (pattern, cap) pairs."""
+    obj = Atom.parse(f"({action})").args[0] if len(action.split()) > 1 else ""
+    places = place_predicates(task, action)
+    out = []
+    for atom in sorted(task.action(action).add):
+        pattern = place_pattern(atom, obj)
+        parsed = Atom.parse(pattern)
+        if parsed.pred not in places or "?" not in parsed.args or set(parsed.args) & objects:
+            continue
+        here = sum(1 for x in state if matches(x, pattern))
+        goal = sum(1 for x in task.goal_pos if matches(x, pattern))
+        out.append((pattern, max(goal, here)))
+    return out
+
+
+def _capacity_levels(task: Task, query: ReplanQuery) -> list[tuple[str, int, int, int]]:
+    """Per capped place pattern: (pattern, its count in the state, the cap, the top level a
+    counter needs: the larger of the two, since a state may already hold more than a cap learned
+    elsewhere; the plan may then only lower it)."""
+    out = []
+    for pattern, cap in query.capacity:
+        count = sum(1 for x in query.state if matches(x, pattern))
+        if any(matches(x, pattern) for a in task.actions for x in a.add):
+            out.append((pattern, count, cap, max(cap, count)))
+    return out
+
+
+def _delta(act: GroundAction, pattern: str) -> int:
+    """How many atoms fitting ``pattern`` ``act`` adds less those it deletes (where it applies, an
+    atom it adds is false before and one it deletes true; one it both deletes and adds stays)."""
+    add = {x for x in act.add - act.delete if matches(x, pattern)}
+    gone = {x for x in act.delete - act.add if matches(x, pattern)}
+    return len(add) - len(gone)
+
+
+def _counted(
+    j: int, act: GroundAction, levels: list[tuple[str, int, int, int]]
+) -> list[tuple[str, list[str], list[str]]]:
+    """The copies of ground action ``j`` that keep count of the capped predicates: (name, extra
+    preconditions, extra effects), one copy per counter level it may start from."""
+    copies: list[tuple[str, list[str], list[str]]] = [(f"a{j}", [], [])]
+    for c, (pattern, _, cap, top) in enumerate(levels):
+        d = _delta(act, pattern)
+        if d == 0:
+            continue
+        nxt = []
+        for k in range(top + 1):
+            if not 0 <= k + d <= top or (d > 0 and k + d > cap):
+                continue
+            for name, pre, eff in copies:
+                nxt.append(
+                    (
+                        f"{name}c{c}l{k}",
+                        [*pre, f"(kt-count{c}-{k})"],
+                        [*eff, f"(not (kt-count{c}-{k}))", f"(kt-count{c}-{k + d})"],
+                    )
+                )
+        copies = nxt
+    return copies
 
 
 def grounded_pddl(task: Task, query: ReplanQuery) -> GroundedPDDL:
@@ -151,11 +245,22 @@ def grounded_pddl(task: Task, query: ReplanQuery) -> GroundedPDDL:
             if objs and any(_pred(x) in ps and objs & set(Atom.parse(x).args) for x in back)
         ]
 
+    levels = _capacity_levels(task, query)
     preds = " ".join(
-        [f"(f{i})" for i in range(len(facts))] + [f"(kt-blocked{i})" for i in range(len(freed_by))]
+        [f"(f{i})" for i in range(len(facts))]
+        + [f"(kt-blocked{i})" for i in range(len(freed_by))]
+        + [f"(kt-count{c}-{k})" for c, (_, _, _, top) in enumerate(levels) for k in range(top + 1)]
     )
     actions = "".join(
-        _action_text(j, a, facts, a.name in not_first, blocks_of.get(a.name, []), frees(a), rearms(a))
+        _action_text(
+            a,
+            facts,
+            a.name in not_first,
+            blocks_of.get(a.name, []),
+            frees(a),
+            rearms(a),
+            _counted(j, a, levels),
+        )
         for j, a in enumerate(kept)
     )
     domain = (
@@ -167,6 +272,7 @@ def grounded_pddl(task: Task, query: ReplanQuery) -> GroundedPDDL:
             f"({_START})",
             *(f"(f{facts[p]})" for p in sorted(query.state)),
             *(f"(kt-blocked{i})" for i in range(len(freed_by))),
+            *(f"(kt-count{c}-{count})" for c, (_, count, _, _) in enumerate(levels)),
         ]
     )
     goal = [f"(f{facts[p]})" for p in sorted(task.goal_pos)]
@@ -201,7 +307,7 @@ def replan(task: Task, query: ReplanQuery, timeout: float) -> TopKResult:
 
 
 def _name(actions: tuple[str, ...], step: str) -> str:
-    label = step.split()[0]
+    label = step.split()[0].split("c")[0]  # a<j>, or a<j>c<counter>l<level> for a counted copy
     if not (label.startswith("a") and label[1:].isdigit() and int(label[1:]) < len(actions)):
         raise ValueError(f"the replanner returned an action '{step}' that the grounded task lacks")
     return actions[int(label[1:])]
