@@ -27,6 +27,7 @@ ALLOWED = {
     "replay": {"model", "symbolic", "world", "motion", "domains", "search"},
     "viz": {"model", "symbolic", "world", "motion", "domains", "search", "replay"},
     "runfolder": set(),
+    "runs": {"model", "symbolic", "world", "motion", "domains", "search", "replay", "viz", "runfolder"},
     "bench": {"model", "symbolic", "world", "motion", "domains", "guide", "search", "replay", "runfolder"},
     "cli": {
         "model",
@@ -39,6 +40,7 @@ ALLOWED = {
         "replay",
         "viz",
         "runfolder",
+        "runs",
         "bench",
     },
 }

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import enum
+import json
 import sys
 import tempfile
 import time
@@ -137,9 +138,7 @@ def _nonneg_int(text: str) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from kinotamp.config import guide_names
-    from kinotamp.domains import DOMAINS
-
+    """The ``kinotamp`` argument parser: one subcommand per command, each with its ``func``."""
     parser = argparse.ArgumentParser(
         prog="kinotamp",
         description="Kinodynamic task and motion planning with a hybrid state tree.",
@@ -149,30 +148,105 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"kinotamp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
+    for add in (
+        _add_generate,
+        _add_graph,
+        _add_scene,
+        _add_solve,
+        _add_domains,
+        _add_rerun,
+        _add_replay,
+        _add_bench,
+        _add_robots,
+        _add_report,
+        _add_render_plan,
+    ):
+        add(sub)
+    return parser
 
-    g = sub.add_parser(
-        "generate",
-        help="write a random instance of a shipped domain",
-        description="Write DIR/domain.pddl and DIR/problem.pddl for a seeded random instance.",
-        epilog="example:\n  kinotamp generate kitchen --n 4 --seed 3 --out out/k4\n\n" + EXIT_CODES_HELP,
+
+def _subcommand(
+    sub: argparse._SubParsersAction,
+    name: str,
+    func: Callable[[argparse.Namespace], int],
+    *,
+    help: str,
+    description: str,
+    epilog: str,
+) -> argparse.ArgumentParser:
+    """A subcommand whose help ends with ``epilog`` and the exit codes, and that runs ``func``."""
+    p = sub.add_parser(
+        name,
+        help=help,
+        description=description,
+        epilog=epilog + EXIT_CODES_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    g.add_argument("domain", choices=sorted(DOMAINS), metavar="DOMAIN", help="a domain of 'kinotamp domains'")
+    p.set_defaults(func=func)
+    return p
+
+
+def _add_domain_argument(p: argparse.ArgumentParser, optional: bool) -> None:
+    """The DOMAIN positional, a name of ``kinotamp domains`` (``optional``: may be left out)."""
+    from kinotamp.domains import DOMAINS
+
+    kw: dict[str, Any] = {"nargs": "?"} if optional else {}
+    p.add_argument(
+        "domain", **kw, choices=sorted(DOMAINS), metavar="DOMAIN", help="a domain of 'kinotamp domains'"
+    )
+
+
+def _add_seed(p: argparse.ArgumentParser, what: str) -> None:
+    """``--seed`` (a non-negative whole number, default 0); ``what``: the help's first words."""
+    p.add_argument("--seed", type=_seed, default=0, help=f"{what} (default 0)")
+
+
+def _add_run_argument(p: argparse.ArgumentParser) -> None:
+    """The DIR positional of the commands that read a finished run."""
+    p.add_argument("run", type=Path, metavar="DIR", help="the --out folder of kinotamp solve")
+
+
+def _add_out_folder(p: argparse.ArgumentParser) -> None:
+    """A required ``--out DIR``."""
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+
+
+def _add_vlm_endpoint(p: argparse.ArgumentParser, helped: bool) -> None:
+    """``--vlm-base-url`` and ``--vlm-model`` (``helped``: with their help lines)."""
+    url = "OpenAI-compatible endpoint (or $KINOTAMP_VLM_BASE_URL)" if helped else None
+    model = "model name (or $KINOTAMP_VLM_MODEL)" if helped else None
+    p.add_argument("--vlm-base-url", metavar="URL", help=url)
+    p.add_argument("--vlm-model", metavar="NAME", help=model)
+
+
+def _add_generate(sub: argparse._SubParsersAction) -> None:
+    """``kinotamp generate``."""
+    g = _subcommand(
+        sub,
+        "generate",
+        _cmd_generate,
+        help="write a random instance of a shipped domain",
+        description="Write DIR/domain.pddl and DIR/problem.pddl for a seeded random instance.",
+        epilog="example:\n  kinotamp generate kitchen --n 4 --seed 3 --out out/k4\n\n",
+    )
+    _add_domain_argument(g, optional=False)
     g.add_argument(
         "--n", type=_positive_int, required=True, help="the instance's size (blocks, foods to cook, boxes)"
     )
-    g.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
-    g.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    g.set_defaults(func=_cmd_generate)
+    _add_seed(g, "random seed")
+    _add_out_folder(g)
 
-    gr = sub.add_parser(
+
+def _add_graph(sub: argparse._SubParsersAction) -> None:
+    """``kinotamp graph``."""
+    gr = _subcommand(
+        sub,
         "graph",
+        _cmd_graph,
         help="top-k plans merged into the discrete state graph",
         description="Run K* for the top-k plans and merge them into the discrete state graph.",
         epilog="example:\n"
-        "  kinotamp graph domain.pddl problem.pddl -k 30 --json graph.json --dot graph.dot\n\n"
-        + EXIT_CODES_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        "  kinotamp graph domain.pddl problem.pddl -k 30 --json graph.json --dot graph.dot\n\n",
     )
     gr.add_argument("domain_file", type=Path, metavar="DOMAIN_FILE")
     gr.add_argument("problem_file", type=Path, metavar="PROBLEM_FILE")
@@ -186,23 +260,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     gr.add_argument("--json", type=Path, metavar="FILE", help="write the graph as JSON")
     gr.add_argument("--dot", type=Path, metavar="FILE", help="write the graph as Graphviz DOT")
-    gr.set_defaults(func=_cmd_graph)
 
-    sc = sub.add_parser(
+
+def _add_scene(sub: argparse._SubParsersAction) -> None:
+    """``kinotamp scene``."""
+    sc = _subcommand(
+        sub,
         "scene",
+        _cmd_scene,
         help="build and render a simulated scene",
         description="Write DIR/scene.json, DIR/domain.pddl, DIR/problem.pddl, the four views "
         "DIR/views/{front,top,left,right}.png and their composite DIR/views.png.",
         epilog="examples:\n  kinotamp scene kitchen --n 3 --seed 0 --out out/k3\n"
-        "  kinotamp scene --scene out/k3/scene.json --problem out/k3/problem.pddl --out out/k3b\n\n"
-        + EXIT_CODES_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        "  kinotamp scene --scene out/k3/scene.json --problem out/k3/problem.pddl --out out/k3b\n\n",
     )
-    sc.add_argument(
-        "domain", nargs="?", choices=sorted(DOMAINS), metavar="DOMAIN", help="a domain of 'kinotamp domains'"
-    )
+    _add_domain_argument(sc, optional=True)
     sc.add_argument("--n", type=_positive_int, help="the instance's size")
-    sc.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
+    _add_seed(sc, "random seed")
     sc.add_argument(
         "--scene", type=Path, metavar="FILE", help="a scene.json to render instead of a generated one"
     )
@@ -217,11 +291,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sc.add_argument("--width", type=_positive_int, default=320)
     sc.add_argument("--height", type=_positive_int, default=240)
-    sc.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    sc.set_defaults(func=_cmd_scene)
+    _add_out_folder(sc)
 
-    so = sub.add_parser(
+
+def _add_solve(sub: argparse._SubParsersAction) -> None:
+    """``kinotamp solve``: the problem, the search, the model endpoint and the output options."""
+    so = _subcommand(
+        sub,
         "solve",
+        _cmd_solve,
         help="plan a problem end to end in simulation",
         description="Plan with the hybrid state tree: K* top-k plans, the state graph, and every action "
         "refined (grasp/placement sampling, IK, RRT-Connect, timing) and executed in MuJoCo. Writes "
@@ -230,15 +308,21 @@ def build_parser() -> argparse.ArgumentParser:
         "problem.pddl, scene.json). With only a DOMAIN it solves a small default instance.",
         epilog="examples:\n  kinotamp solve blocksworld\n"
         "  kinotamp solve kitchen --n 3 --seed 2 --guide bfs --out out/k3\n"
-        "  kinotamp solve --domain-file d.pddl --problem-file p.pddl --scene scene.json --out out/mine\n\n"
-        + EXIT_CODES_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        "  kinotamp solve --domain-file d.pddl --problem-file p.pddl --scene scene.json --out out/mine\n\n",
     )
-    so.add_argument(
-        "domain", nargs="?", choices=sorted(DOMAINS), metavar="DOMAIN", help="a domain of 'kinotamp domains'"
-    )
+    _add_problem_options(so)
+    _add_search_options(so)
+    _add_vlm_endpoint(so, helped=True)
+    so.add_argument("--vlm-cache", type=Path, metavar="DIR", help="cache model requests and answers here")
+    so.add_argument("--vlm-replay", action="store_true", help="answer only from the cache")
+    _add_output_options(so)
+
+
+def _add_problem_options(so: argparse.ArgumentParser) -> None:
+    """What ``solve`` plans: a DOMAIN's instance, a domain folder, or PDDL files and a scene."""
+    _add_domain_argument(so, optional=True)
     so.add_argument("--n", type=_positive_int, help="the instance's size (default: the domain's default_n)")
-    so.add_argument("--seed", type=_seed, default=0, help="instance and planner seed (default 0)")
+    _add_seed(so, "instance and planner seed")
     so.add_argument(
         "--domain-dir",
         type=Path,
@@ -253,6 +337,12 @@ def build_parser() -> argparse.ArgumentParser:
     so.add_argument(
         "--scene", type=Path, metavar="FILE", help="its scene.json (default: laid out from the problem)"
     )
+
+
+def _add_search_options(so: argparse.ArgumentParser) -> None:
+    """The planner options of ``solve`` (each overrides ``--config``, itself one of them)."""
+    from kinotamp.config import guide_names
+
     so.add_argument(
         "--guide",
         choices=guide_names(),
@@ -278,12 +368,10 @@ def build_parser() -> argparse.ArgumentParser:
     so.add_argument(
         "--config", type=Path, metavar="FILE", help="a TOML planner configuration (options override it)"
     )
-    so.add_argument(
-        "--vlm-base-url", metavar="URL", help="OpenAI-compatible endpoint (or $KINOTAMP_VLM_BASE_URL)"
-    )
-    so.add_argument("--vlm-model", metavar="NAME", help="model name (or $KINOTAMP_VLM_MODEL)")
-    so.add_argument("--vlm-cache", type=Path, metavar="DIR", help="cache model requests and answers here")
-    so.add_argument("--vlm-replay", action="store_true", help="answer only from the cache")
+
+
+def _add_output_options(so: argparse.ArgumentParser) -> None:
+    """Where ``solve`` writes and what else it makes (report, recording, replay)."""
     so.add_argument("--out", type=Path, metavar="DIR", help="output folder (default out/solve-DOMAIN-nN-sS)")
     so.add_argument("--quiet", action="store_true", help="no progress lines")
     so.add_argument("--report", action="store_true", help="also write DIR/report.html and DIR/plan.mp4")
@@ -298,38 +386,48 @@ def build_parser() -> argparse.ArgumentParser:
         help="skip the replay of the plan in a fresh world (by default a solved plan is replayed and "
         "only counts when the replay passes)",
     )
-    so.set_defaults(func=_cmd_solve)
 
-    dm = sub.add_parser(
+
+def _add_domains(sub: argparse._SubParsersAction) -> None:
+    """``kinotamp domains``."""
+    _subcommand(
+        sub,
         "domains",
+        _cmd_domains,
         help="list the available domains: NAME  ROBOT  summary",
         description="One line per domain kinotamp can solve by name: the shipped ones and those installed "
         "packages add (entry point group kinotamp.domains). A domain of your own is a folder with "
         "domain.pddl and binding.toml: kinotamp solve --domain-dir DIR.",
-        epilog="example:\n  kinotamp domains\n\n" + EXIT_CODES_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="example:\n  kinotamp domains\n\n",
     )
-    dm.set_defaults(func=_cmd_domains)
 
-    rr_ = sub.add_parser(
+
+def _add_rerun(sub: argparse._SubParsersAction) -> None:
+    """``kinotamp rerun``."""
+    rr_ = _subcommand(
+        sub,
         "rerun",
+        _cmd_rerun,
         help="write a Rerun recording of a finished run",
         description="Write DIR/run.rrd: the robot's and objects' meshes and poses over the continuous replay "
         "of the plan (timeline robot_time), the executed and planned joint trajectories, the hybrid tree and "
         "the state graph as graph views, every node's camera views (timeline node) and every refinement "
         "attempt with its sampled pose and violation (timeline attempt). Open it with 'rerun DIR/run.rrd' or "
         "in Rerun's web viewer.",
-        epilog="example:\n  kinotamp rerun out/example && rerun out/example/run.rrd\n\n" + EXIT_CODES_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="example:\n  kinotamp rerun out/example && rerun out/example/run.rrd\n\n",
     )
-    rr_.add_argument("run", type=Path, metavar="DIR", help="the --out folder of kinotamp solve")
+    _add_run_argument(rr_)
     rr_.add_argument(
         "--no-views", action="store_true", help="leave out the nodes' camera views (a smaller file)"
     )
-    rr_.set_defaults(func=_cmd_rerun)
 
-    rl = sub.add_parser(
+
+def _add_replay(sub: argparse._SubParsersAction) -> None:
+    """``kinotamp replay``."""
+    rl = _subcommand(
+        sub,
         "replay",
+        _cmd_replay,
         help="re-execute a run's plan open loop in a fresh simulated world: the simulator as the judge",
         description="Build a fresh world from DIR/scene.json and re-execute DIR/solution.json open loop from "
         "the initial state (the arm's servos from the timed joint samples, the fingers from each segment's "
@@ -339,11 +437,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--perturb, replay TRIALS times under random perturbations and report the fraction that still reach "
         "the goal.",
         epilog="examples:\n  kinotamp replay out/example\n"
-        "  kinotamp replay out/example --perturb friction=0.2,mass=0.3,pose=0.002 --trials 20 --seed 0\n\n"
-        + EXIT_CODES_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        "  kinotamp replay out/example --perturb friction=0.2,mass=0.3,pose=0.002 --trials 20 --seed 0\n\n",
     )
-    rl.add_argument("run", type=Path, metavar="DIR", help="the --out folder of kinotamp solve")
+    _add_run_argument(rl)
     rl.add_argument(
         "--perturb",
         metavar="SPEC",
@@ -353,12 +449,16 @@ def build_parser() -> argparse.ArgumentParser:
         "(default when given alone: friction=0.2,mass=0.3,pose=0.002)",
     )
     rl.add_argument("--trials", type=_positive_int, default=20, help="perturbed replays (default 20)")
-    rl.add_argument("--seed", type=_seed, default=0, help="seed of the perturbations (default 0)")
+    _add_seed(rl, "seed of the perturbations")
     rl.add_argument("--json", type=Path, metavar="FILE", help="write the verdict as JSON")
-    rl.set_defaults(func=_cmd_replay)
 
-    be = sub.add_parser(
+
+def _add_bench(sub: argparse._SubParsersAction) -> None:
+    """``kinotamp bench`` and ``kinotamp bench report CSV``."""
+    be = _subcommand(
+        sub,
         "bench",
+        _cmd_bench,
         help="run the paper's benchmark protocol, or report on its results",
         description="Run domains x n x instances x methods, one process per run with a hard time limit, in "
         "parallel (local processes, or Ray tasks with --executor ray); append one row per run to "
@@ -370,10 +470,22 @@ def build_parser() -> argparse.ArgumentParser:
         "  kinotamp bench --domain blocksworld --n 3 --instances 2 --methods ours --out out/bench\n"
         "  kinotamp bench --domain blocksworld --n 3 --instances 2 --executor ray --jobs 2 "
         "--out out/bench-ray\n"
-        "  kinotamp bench report out/bench/results.csv --out out/bench\n\n" + EXIT_CODES_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        "  kinotamp bench report out/bench/results.csv --out out/bench\n\n",
     )
     be.add_argument("words", nargs="*", metavar="report CSV", help="'report' and a results.csv to report on")
+    _add_bench_instance_options(be)
+    _add_bench_run_options(be)
+    _add_vlm_endpoint(be, helped=False)
+    be.add_argument(
+        "--paper", type=Path, metavar="CSV", help="the paper's table1.csv (default: beside the instances)"
+    )
+    be.add_argument("--out", type=Path, default=Path("out/bench"), metavar="DIR")
+
+
+def _add_bench_instance_options(be: argparse.ArgumentParser) -> None:
+    """Which trials ``bench`` runs: domains, sizes, instances, the paper's set or generated ones."""
+    from kinotamp.domains import DOMAINS
+
     be.add_argument(
         "--domain",
         nargs="+",
@@ -411,6 +523,10 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="K",
         help="with --set generated: K more distractors, for a domain with a clutter hook",
     )
+
+
+def _add_bench_run_options(be: argparse.ArgumentParser) -> None:
+    """How ``bench`` runs them: methods, time limit, executor, robustness replays."""
     be.add_argument(
         "--methods",
         default="ours,ours-bfs,sequencing-first",
@@ -452,51 +568,52 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="SPEC",
         help="the perturbations of --robustness (default friction=0.2,mass=0.3,pose=0.002)",
     )
-    be.add_argument("--vlm-base-url", metavar="URL")
-    be.add_argument("--vlm-model", metavar="NAME")
-    be.add_argument(
-        "--paper", type=Path, metavar="CSV", help="the paper's table1.csv (default: beside the instances)"
-    )
-    be.add_argument("--out", type=Path, default=Path("out/bench"), metavar="DIR")
-    be.set_defaults(func=_cmd_bench)
 
-    ro = sub.add_parser(
+
+def _add_robots(sub: argparse._SubParsersAction) -> None:
+    """``kinotamp robots``."""
+    _subcommand(
+        sub,
         "robots",
+        _cmd_robots,
         help="list the robots a scene can name",
         description="One line per robot, shipped or installed (entry-point group kinotamp.robots): "
         "NAME  SOURCE  summary. A scene's robot may also be the path of a robot file (.toml).",
-        epilog="example:\n  kinotamp robots\n\n" + EXIT_CODES_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="example:\n  kinotamp robots\n\n",
     )
-    ro.set_defaults(func=_cmd_robots)
 
-    rp = sub.add_parser(
+
+def _add_report(sub: argparse._SubParsersAction) -> None:
+    """``kinotamp report``."""
+    rp = _subcommand(
+        sub,
         "report",
+        _cmd_report,
         help="write report.html for a finished solve run",
         description="Write DIR/report.html, one self-contained page (images embedded, no network): the "
         "problem, the state graph with the path taken, the hybrid tree (every node's views, edges coloured "
         "by outcome, details on click, search), the plan with per-action timings and the stats.",
-        epilog="example:\n  kinotamp report out/k2\n\n" + EXIT_CODES_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="example:\n  kinotamp report out/k2\n\n",
     )
-    rp.add_argument("run", type=Path, metavar="DIR", help="the --out folder of kinotamp solve")
-    rp.set_defaults(func=_cmd_report)
+    _add_run_argument(rp)
 
-    rv = sub.add_parser(
+
+def _add_render_plan(sub: argparse._SubParsersAction) -> None:
+    """``kinotamp render-plan``."""
+    rv = _subcommand(
+        sub,
         "render-plan",
+        _cmd_render_plan,
         help="replay a finished solve run's plan as a video",
         description="Replay the executed plan in the simulator from one camera at real time and write "
         "DIR/plan.mp4 (DIR/plan.gif where no video encoder is installed).",
-        epilog="example:\n  kinotamp render-plan out/k2 --camera front --fps 25\n\n" + EXIT_CODES_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="example:\n  kinotamp render-plan out/k2 --camera front --fps 25\n\n",
     )
-    rv.add_argument("run", type=Path, metavar="DIR", help="the --out folder of kinotamp solve")
+    _add_run_argument(rv)
     rv.add_argument("--camera", default="front", help="front, top, left or right (default front)")
     rv.add_argument(
         "--fps", type=_positive_float, default=25.0, help="frames per second of robot time (default 25)"
     )
-    rv.set_defaults(func=_cmd_render_plan)
-    return parser
 
 
 def _write_text(path: Path, text: str) -> None:
@@ -698,99 +815,33 @@ class _StopOnSignals:
 _SECOND_SIGNAL_S = 10.0
 
 
-def _config_dict(config) -> dict:
-    """The planner configuration as plain data for manifest.json, any API key left out."""
-    import dataclasses
-
-    d = dataclasses.asdict(config)
-    if d.get("vlm", {}).get("api_key"):
-        d["vlm"]["api_key"] = "(set, not recorded)"
-    return d
-
-
 def _cmd_solve(args: argparse.Namespace) -> int:
-    import json
-
-    from kinotamp.domains import get_domain
-    from kinotamp.domains.registry import build_scene_for, load_domain_dir, register
-    from kinotamp.runfolder import RunFolder, manifest
+    from kinotamp.runfolder import RunFolder
+    from kinotamp.runs import replay_run, resolve_source, write_extras, write_manifest, write_results
     from kinotamp.search.planner import solve
-    from kinotamp.world.render import VIEWS, Renderer, composite, save_png
 
-    folder_spec = None
-    if args.domain_dir is not None:
-        if args.domain or args.domain_file:
-            raise _BadOutput("give one of DOMAIN, --domain-dir DIR or --domain-file FILE")
-        folder_spec = load_domain_dir(args.domain_dir)
-        register(folder_spec)  # found by name from here on (and in forked workers)
-        if args.problem_file is not None:
-            args.domain_file = Path(folder_spec.binding.pddl_file)
-    own = args.domain_file is not None or args.problem_file is not None
-    if own and args.domain:
-        raise _BadOutput("give either DOMAIN [--n N] or --domain-file FILE --problem-file FILE, not both")
-    if own and (args.domain_file is None or args.problem_file is None):
-        raise _BadOutput("--domain-file (or --domain-dir) and --problem-file go together")
-    if not own and args.domain is None and folder_spec is None:
-        raise _BadOutput(
-            "give a DOMAIN (see 'kinotamp domains'), --domain-dir DIR [--problem-file FILE], "
-            "or --domain-file FILE --problem-file FILE"
-        )
-    if not own and args.scene is not None:
-        raise _BadOutput("--scene goes with --problem-file")
+    source = resolve_source(
+        args.domain, args.n, args.seed, args.domain_dir, args.domain_file, args.problem_file, args.scene
+    )
     config = _solve_config(args)
     with tempfile.TemporaryDirectory(prefix="kinotamp-") as tmp:
-        if own:
-            out = args.out or Path("out") / f"solve-{args.problem_file.stem}"
-        else:
-            spec = folder_spec or get_domain(args.domain)
-            n = args.n or spec.default_n
-            if n is None:
-                raise _BadOutput(f"{spec.binding.file}: domain.default_n: missing; give --n N")
-            inst = spec.generate(n, args.seed)
-            out = args.out or Path("out") / f"solve-{inst.name}"
-        folder = RunFolder(out)  # checked (and its staging folder made) before any work
+        default_out = source.default_out()
+        folder = RunFolder(args.out or default_out)  # checked (and its staging folder made) before any work
         with folder, _StopOnSignals() as stop:
-            if own:
-                dom, prob, scene = args.domain_file, args.problem_file, args.scene
-                if folder_spec is not None:  # the scene names the folder, so that a replay finds its binding
-                    from kinotamp.domains.registry import scene_for_task
-                    from kinotamp.symbolic.pddl import load_task
-                    from kinotamp.world.scene import load_scene
-
-                    if scene is None:
-                        scene = scene_for_task(folder_spec, load_task(dom, prob), config.seed)
-                    else:
-                        scene = folder_spec.stamp(load_scene(scene))
-            else:
-                assert n is not None  # a DOMAIN without --n and without default_n was refused above
-                dom, prob = spec.write(n, args.seed, tmp)
-                scene = build_scene_for(spec, inst)
-            info = {"out": str(folder.path), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-            folder.write_text(
-                "manifest.json",
-                json.dumps(
-                    manifest(getattr(args, "argv", sys.argv), _config_dict(config), config.seed, info),
-                    indent=1,
-                ),
-            )
+            dom, prob, scene = source.materialise(tmp, config.seed)
+            write_manifest(folder, getattr(args, "argv", sys.argv), config)
             start = time.perf_counter()
-
-            def progress(p) -> None:
-                if not args.quiet:
-                    dist = "?" if p.distance is None else p.distance
-                    print(
-                        f"[{p.elapsed:6.1f} s] nodes {p.nodes:4d}  depth {p.depth:3d}  to goal {dist:>3}  "
-                        f"backtracks {p.backtracks:3d}  {p.message}",
-                        file=sys.stderr,
-                        flush=True,
-                    )
-
-            def checkpoint(tree, stats) -> None:
-                doc = {"status": "running", **stats.to_dict()}
-                folder.checkpoint(tree.to_json(), json.dumps(doc, indent=1))
-
             try:
-                sol = solve(dom, prob, scene=scene, config=config, progress=progress, checkpoint=checkpoint)
+                sol = solve(
+                    dom,
+                    prob,
+                    scene=scene,
+                    config=config,
+                    progress=_search_progress(args.quiet),
+                    checkpoint=lambda tree, stats: folder.checkpoint(
+                        tree.to_json(), json.dumps({"status": "running", **stats.to_dict()}, indent=1)
+                    ),
+                )
             except KeyboardInterrupt:
                 folder.discard()  # stopped before the search began: the folder keeps what it held
                 print(
@@ -801,66 +852,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
                 return stop.exit_code
             seconds = time.perf_counter() - start
             interrupted = sol.status.value == "interrupted"
-            final = sol.tree[sol.final_node] if sol.final_node is not None else sol.tree.root
-            from kinotamp.world import build_world
-
-            world = build_world(sol.scene)
-            assert final.snapshot is not None  # a node of this search, not one read from JSON
-            world.restore(final.snapshot)
-            with Renderer(world) as r:
-                views = r.views()
-            status = {"status": sol.status.value, **({"signal": stop.name} if interrupted else {})}
-            folder.write_text("solution.json", json.dumps(sol.to_dict(), indent=1))
-            folder.write_text("tree.json", sol.tree.to_json())
-            folder.write_text("graph.json", sol.graph.to_json())
-            stats_doc = {**status, **sol.stats.to_dict()}
-            why = None
-            if not sol.solved:
-                from kinotamp.search.explain import explain
-
-                why = explain(
-                    sol.tree.to_dict(),
-                    json.loads(sol.graph.to_json()),
-                    stats_doc,
-                    sol.scene.to_dict(),
-                    sol.status.value,
-                )
-                stats_doc["why"] = why
-            folder.write_text("stats.json", json.dumps(stats_doc, indent=1))
-            folder.write_text("domain.pddl", Path(dom).read_text(encoding="utf-8"))
-            folder.write_text("problem.pddl", Path(prob).read_text(encoding="utf-8"))
-            folder.write_text("scene.json", sol.scene.to_json())
-            for name in VIEWS:
-                save_png(views[name], folder.file(f"final/{name}.png"))
-            save_png(composite(views), folder.file("final.png"))
-            st = sol.stats
-            missing = "" if sol.solved else f" (goal atoms missing: {' '.join(sol.goal_missing)})"
-            print(f"problem     {sol.task.name} ({sol.scene.robot}, {len(sol.scene.objects)} objects)")
-            print(f"status      {sol.status.value}" + missing)
-            robot_s = sum(s.refinement.sim_seconds for s in sol.steps)
-            print(f"plan        {len(sol.steps)} actions, {robot_s:.1f} s of robot motion")
-            print(
-                f"search      {st.nodes} nodes, {st.refinements} refinements ({st.feasible_refinements} "
-                f"feasible), {st.retries} retries, {st.backtracks} backtracks"
+            why = write_results(folder, sol, dom, prob, stop.name if interrupted else None)
+            _print_solve_summary(sol, seconds, why)
+            wrote = (
+                f"wrote       {folder.path}/solution.json, tree.json, stats.json, graph.json, manifest.json"
             )
-            if st.replans or st.graph_extensions:
-                print(
-                    f"symbolic    {st.plans} plans from the start, {st.replans} replanning calls, "
-                    f"{len(st.graph_extensions)} graph extensions ({st.graph_nodes} states)"
-                )
-            bad = ", ".join(f"{k} {v}" for k, v in st.violations.items() if v) or "none"
-            print(f"violations  {bad}")
-            print(
-                f"seconds     {seconds:.1f} (simulation {st.stages['simulation']:.1f}, motion planning "
-                f"{st.stages['motion_planning']:.1f}, symbolic {st.stages['symbolic']:.1f})"
-            )
-            if why is not None:
-                from kinotamp.search.explain import explanation_lines
-
-                for i, line in enumerate(explanation_lines(why)):
-                    print(f"{'why' if i == 0 else '':<12}{line}")
-            names = "solution.json, tree.json, stats.json, graph.json, manifest.json"
-            wrote = f"wrote       {folder.path}/{names}"
             if interrupted:
                 folder.commit()
                 print(wrote)
@@ -870,56 +866,84 @@ def _cmd_solve(args: argparse.Namespace) -> int:
                 )
                 return stop.exit_code
             replayed = None
-            frames = poses = None
             if sol.solved and not args.no_replay:
-                from kinotamp.replay import load_run, replay
-
-                files = load_run(folder.staging)
-                # one replay: the verdict, and (when asked for) the video's frames and the recording's poses
-                observers: list[Callable[[Any, float], None]] = []
-                if args.report:
-                    from kinotamp.viz.video import FrameRecorder
-
-                    frames = FrameRecorder(files.solution)
-                    observers.append(frames.on_step)
-                if args.rerun:
-                    from kinotamp.viz.recording import PoseRecorder
-
-                    poses = PoseRecorder()
-                    observers.append(poses.on_step)
-
-                def on_step(world, t: float) -> None:
-                    for o in observers:
-                        o(world, t)
-
-                replayed = replay(
-                    files.scene, files.task, files.solution, on_step=on_step if observers else None
-                )
-                if not replayed.ok:  # the video and the recording go on past a violation: their own replay
-                    frames = poses = None
-                folder.write_text("replay.json", json.dumps(replayed.to_dict(), indent=1))
-                v = replayed.violation
-                print(
-                    f"replay      {'ok' if replayed.ok else 'FAILED'}: {len(replayed.actions)} actions, "
-                    f"{replayed.sim_seconds:.1f} s of robot time in a fresh world"
-                    + ("" if v is None else f"; {v}")
-                )
-            made = _make_report(folder.staging, args.quiet, frames) if args.report else []
-            if args.rerun:
-                from kinotamp.viz.recording import write_recording
-
-                made.append(
-                    write_recording(folder.staging, recorder=poses, result=replayed if poses else None)
-                )
+                replayed = replay_run(folder, video=args.report, recording=args.rerun)
+                _print_replay_line(replayed.result)
+            made = write_extras(folder, args.report, args.rerun, replayed, _report_progress(args.quiet))
             folder.commit()
         print(wrote + ", final.png" + (", replay.json" if replayed is not None else ""))
         if made:
             print(f"wrote       {' and '.join(str(folder.path / m.name) for m in made)}")
-    if replayed is not None and not replayed.ok:
+    if replayed is not None and not replayed.result.ok:
         return ExitCode.REPLAY_FAILED
     if sol.solved:
         return ExitCode.OK
     return ExitCode.TIMEOUT if sol.status.value == "timeout" else ExitCode.NOT_SOLVED
+
+
+def _search_progress(quiet: bool) -> Callable[[Any], None]:
+    """The search's progress: one line on stderr per report, unless quiet."""
+
+    def progress(p: Any) -> None:
+        if not quiet:
+            dist = "?" if p.distance is None else p.distance
+            print(
+                f"[{p.elapsed:6.1f} s] nodes {p.nodes:4d}  depth {p.depth:3d}  to goal {dist:>3}  "
+                f"backtracks {p.backtracks:3d}  {p.message}",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    return progress
+
+
+def _report_progress(quiet: bool) -> Callable[[int, int], None]:
+    """The report's rendering progress: every 25th node and the last on stderr, unless quiet."""
+
+    def progress(done: int, total: int) -> None:
+        if not quiet and (done == total or done % 25 == 0):
+            print(f"report      rendered {done}/{total} nodes", file=sys.stderr, flush=True)
+
+    return progress
+
+
+def _print_solve_summary(sol: Any, seconds: float, why: dict | None) -> None:
+    """The lines ``solve`` prints about a finished search: problem, status, plan, search, time."""
+    from kinotamp.search.explain import explanation_lines
+
+    st = sol.stats
+    missing = "" if sol.solved else f" (goal atoms missing: {' '.join(sol.goal_missing)})"
+    print(f"problem     {sol.task.name} ({sol.scene.robot}, {len(sol.scene.objects)} objects)")
+    print(f"status      {sol.status.value}" + missing)
+    robot_s = sum(s.refinement.sim_seconds for s in sol.steps)
+    print(f"plan        {len(sol.steps)} actions, {robot_s:.1f} s of robot motion")
+    print(
+        f"search      {st.nodes} nodes, {st.refinements} refinements ({st.feasible_refinements} "
+        f"feasible), {st.retries} retries, {st.backtracks} backtracks"
+    )
+    if st.replans or st.graph_extensions:
+        print(
+            f"symbolic    {st.plans} plans from the start, {st.replans} replanning calls, "
+            f"{len(st.graph_extensions)} graph extensions ({st.graph_nodes} states)"
+        )
+    bad = ", ".join(f"{k} {v}" for k, v in st.violations.items() if v) or "none"
+    print(f"violations  {bad}")
+    print(
+        f"seconds     {seconds:.1f} (simulation {st.stages['simulation']:.1f}, motion planning "
+        f"{st.stages['motion_planning']:.1f}, symbolic {st.stages['symbolic']:.1f})"
+    )
+    if why is not None:
+        for i, line in enumerate(explanation_lines(why)):
+            print(f"{'why' if i == 0 else '':<12}{line}")
+
+
+def _print_replay_line(res: Any) -> None:
+    """The ``replay`` line of ``solve``: ok or FAILED, actions, robot time, the violation."""
+    v = res.violation
+    print(
+        f"replay      {'ok' if res.ok else 'FAILED'}: {len(res.actions)} actions, "
+        f"{res.sim_seconds:.1f} s of robot time in a fresh world" + ("" if v is None else f"; {v}")
+    )
 
 
 def _cmd_rerun(args: argparse.Namespace) -> int:
@@ -933,8 +957,6 @@ def _cmd_rerun(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    import json
-
     from kinotamp.replay import Perturbation, load_run, replay, robustness
 
     perturb = Perturbation.parse(args.perturb) if args.perturb else None
@@ -1127,21 +1149,6 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     )
     print(f"wrote       {csv_path}, {table}, {png} and {args.out / 'runs'}/")
     return ExitCode.OK
-
-
-def _make_report(run: Path, quiet: bool = False, frames=None) -> list[Path]:
-    """Write the plan video and ``run/report.html`` (which embeds it); their paths. ``frames``: a
-    :class:`~kinotamp.viz.video.FrameRecorder` that watched the replay already run."""
-    from kinotamp.viz.html import write_report
-    from kinotamp.viz.video import render_plan
-
-    def progress(done: int, total: int) -> None:
-        if not quiet and (done == total or done % 25 == 0):
-            print(f"report      rendered {done}/{total} nodes", file=sys.stderr, flush=True)
-
-    video = render_plan(run, recorder=frames)
-    page = write_report(run, progress=progress)  # after the video: the page embeds it
-    return [page, video]
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
