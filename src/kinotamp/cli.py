@@ -818,7 +818,6 @@ _SECOND_SIGNAL_S = 10.0
 def _cmd_solve(args: argparse.Namespace) -> int:
     from kinotamp.runfolder import RunFolder
     from kinotamp.runs import replay_run, resolve_source, write_extras, write_manifest, write_results
-    from kinotamp.search.planner import solve
 
     source = resolve_source(
         args.domain, args.n, args.seed, args.domain_dir, args.domain_file, args.problem_file, args.scene
@@ -831,24 +830,8 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             dom, prob, scene = source.materialise(tmp, config.seed)
             write_manifest(folder, getattr(args, "argv", sys.argv), config)
             start = time.perf_counter()
-            try:
-                sol = solve(
-                    dom,
-                    prob,
-                    scene=scene,
-                    config=config,
-                    progress=_search_progress(args.quiet),
-                    checkpoint=lambda tree, stats: folder.checkpoint(
-                        tree.to_json(), json.dumps({"status": "running", **stats.to_dict()}, indent=1)
-                    ),
-                )
-            except KeyboardInterrupt:
-                folder.discard()  # stopped before the search began: the folder keeps what it held
-                print(
-                    f"kinotamp: stopped by {stop.name} before the search began; nothing written to "
-                    f"{folder.path}",
-                    file=sys.stderr,
-                )
+            sol = _search(folder, stop, dom, prob, scene, config, args.quiet)
+            if sol is None:
                 return stop.exit_code
             seconds = time.perf_counter() - start
             interrupted = sol.status.value == "interrupted"
@@ -879,6 +862,30 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     if sol.solved:
         return ExitCode.OK
     return ExitCode.TIMEOUT if sol.status.value == "timeout" else ExitCode.NOT_SOLVED
+
+
+def _search(
+    folder: Any, stop: _StopOnSignals, dom: Path, prob: Path, scene: Any, config: Any, quiet: bool
+) -> Any:
+    """Run the search, checkpointing into ``folder``; None (the folder discarded, a note on
+    stderr) when a signal stopped it before the search began."""
+    from kinotamp.search.planner import solve
+
+    def checkpoint(tree: Any, stats: Any) -> None:
+        doc = {"status": "running", **stats.to_dict()}
+        folder.checkpoint(tree.to_json(), json.dumps(doc, indent=1))
+
+    try:
+        return solve(
+            dom, prob, scene=scene, config=config, progress=_search_progress(quiet), checkpoint=checkpoint
+        )
+    except KeyboardInterrupt:
+        folder.discard()  # stopped before the search began: the folder keeps what it held
+        print(
+            f"kinotamp: stopped by {stop.name} before the search began; nothing written to {folder.path}",
+            file=sys.stderr,
+        )
+        return None
 
 
 def _search_progress(quiet: bool) -> Callable[[Any], None]:
@@ -1048,19 +1055,8 @@ def _cmd_domains(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    import os
-
-    from kinotamp.bench.methods import METHODS, endpoint_missing, needs_endpoint
-    from kinotamp.bench.runner import (
-        RunSpec,
-        check_results_file,
-        default_instances_dir,
-        generated_instances,
-        paper_instances,
-        run_benchmark,
-    )
-    from kinotamp.config import VLMConfig
-    from kinotamp.domains import DOMAINS
+    from kinotamp.bench.runner import RunSpec, check_results_file, default_instances_dir, run_benchmark
+    from kinotamp.replay import Perturbation
 
     paper_csv = args.paper or (args.instances_dir or default_instances_dir()) / "table1.csv"
     if args.words:
@@ -1070,6 +1066,46 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         print(table.read_text(), end="")
         print(f"wrote       {table} and {png}")
         return ExitCode.OK
+    methods, vlm = _bench_methods(args)
+    instances = _bench_instances(args, _bench_domains(args))
+    Perturbation.parse(args.perturb)  # refused here, before any run, if malformed
+    specs = [RunSpec(i, m, args.timeout, args.robustness, args.perturb) for i in instances for m in methods]
+    csv_path = args.out / "results.csv"
+    check_results_file(csv_path)  # before any cluster is started or reached
+    if args.address and args.executor != "ray":
+        raise _BadOutput("--address goes with --executor ray")
+    t0 = time.perf_counter()
+    executor, where = _bench_executor(args)
+    print(
+        f"benchmark   {len(specs)} runs ({len(instances)} instances x {len(methods)} methods), "
+        f"{executor.slots} at a time on {where}, timeout {args.timeout:g} s -> {csv_path}",
+        file=sys.stderr,
+    )
+    t1 = time.perf_counter()
+    try:
+        with _StopOnSignals():  # SIGINT and SIGTERM end every run going on (rows written so far are kept)
+            ran, skipped = run_benchmark(specs, csv_path, executor.slots, vlm, _bench_progress, executor)
+    finally:
+        t2 = time.perf_counter()
+        executor.close()
+    wall = time.perf_counter() - t0
+    table, png = _bench_report(csv_path, args.out, paper_csv)
+    print(table.read_text(), end="")
+    print(f"runs        {ran} run now, {skipped} already in {csv_path}")
+    print(
+        f"wall        {wall:.1f} s on {where}: {t2 - t1:.1f} s running trials, "
+        f"{wall - (t2 - t1):.1f} s starting and stopping the executor"
+    )
+    print(f"wrote       {csv_path}, {table}, {png} and {args.out / 'runs'}/")
+    return ExitCode.OK
+
+
+def _bench_methods(args: argparse.Namespace) -> tuple[list[str], dict[str, str]]:
+    """The methods to run (those needing a model endpoint left out, with a note, when none is
+    set) and the endpoint options."""
+    from kinotamp.bench.methods import METHODS, endpoint_missing, needs_endpoint
+    from kinotamp.config import VLMConfig
+
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     bad = [m for m in methods if m not in METHODS]
     if bad:
@@ -1082,7 +1118,15 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             methods.remove(m)
     if not methods:
         raise _BadOutput("no method left to run")
-    domains = _bench_domains(args)
+    return methods, vlm
+
+
+def _bench_instances(args: argparse.Namespace, domains: list[str]) -> list:
+    """The instances of every domain: the paper's trials, or generated ones (each domain at the
+    sizes it has, for 'all')."""
+    from kinotamp.bench.runner import generated_instances, paper_instances
+    from kinotamp.domains import DOMAINS
+
     instances = []
     for d in domains:
         if args.instance_set == "paper":
@@ -1097,58 +1141,32 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             instances += generated_instances(
                 d, ns, args.instances, args.out / "instances", args.extra_distractors, args.seed_start
             )
-    from kinotamp.replay import Perturbation
+    return instances
 
-    Perturbation.parse(args.perturb)  # refused here, before any run, if malformed
-    specs = [RunSpec(i, m, args.timeout, args.robustness, args.perturb) for i in instances for m in methods]
-    csv_path = args.out / "results.csv"
-    check_results_file(csv_path)  # before any cluster is started or reached
-    if args.address and args.executor != "ray":
-        raise _BadOutput("--address goes with --executor ray")
-    t0 = time.perf_counter()
-    executor: Executor
+
+def _bench_executor(args: argparse.Namespace) -> tuple[Executor, str]:
+    """The executor of ``--executor`` and where it runs, in words."""
+    import os
+
     if args.executor == "ray":
         from kinotamp.bench.executors import RayExecutor
 
-        executor = RayExecutor(args.address, args.jobs)
         where = f"Ray {'local runtime' if args.address is None else 'cluster at ' + args.address}"
-    else:
-        from kinotamp.bench.executors import LocalExecutor
+        return RayExecutor(args.address, args.jobs), where
+    from kinotamp.bench.executors import LocalExecutor
 
-        executor = LocalExecutor(args.jobs or os.cpu_count() or 1)
-        where = "local processes"
+    return LocalExecutor(args.jobs or os.cpu_count() or 1), "local processes"
+
+
+def _bench_progress(done: int, total: int, eta: float, spec: Any, row: dict) -> None:
+    """One progress bar line per finished run, on stderr."""
+    bar = "#" * int(30 * done / total) + "." * (30 - int(30 * done / total))
     print(
-        f"benchmark   {len(specs)} runs ({len(instances)} instances x {len(methods)} methods), "
-        f"{executor.slots} at a time on {where}, timeout {args.timeout:g} s -> {csv_path}",
+        f"[{bar}] {done}/{total} ETA {eta / 60:5.1f} min  {spec.instance.name} {spec.method}: "
+        f"{row.get('status')} {float(row.get('planning_time_s', 0)):.1f} s",
         file=sys.stderr,
+        flush=True,
     )
-
-    def progress(done: int, total: int, eta: float, spec, row) -> None:
-        bar = "#" * int(30 * done / total) + "." * (30 - int(30 * done / total))
-        print(
-            f"[{bar}] {done}/{total} ETA {eta / 60:5.1f} min  {spec.instance.name} {spec.method}: "
-            f"{row.get('status')} {float(row.get('planning_time_s', 0)):.1f} s",
-            file=sys.stderr,
-            flush=True,
-        )
-
-    t1 = time.perf_counter()
-    try:
-        with _StopOnSignals():  # SIGINT and SIGTERM end every run going on (rows written so far are kept)
-            ran, skipped = run_benchmark(specs, csv_path, executor.slots, vlm, progress, executor)
-    finally:
-        t2 = time.perf_counter()
-        executor.close()
-    wall = time.perf_counter() - t0
-    table, png = _bench_report(csv_path, args.out, paper_csv)
-    print(table.read_text(), end="")
-    print(f"runs        {ran} run now, {skipped} already in {csv_path}")
-    print(
-        f"wall        {wall:.1f} s on {where}: {t2 - t1:.1f} s running trials, "
-        f"{wall - (t2 - t1):.1f} s starting and stopping the executor"
-    )
-    print(f"wrote       {csv_path}, {table}, {png} and {args.out / 'runs'}/")
-    return ExitCode.OK
 
 
 def _cmd_report(args: argparse.Namespace) -> int:

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import time
 from collections import Counter, defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from functools import partial
@@ -39,8 +39,10 @@ from kinotamp.domains.registry import (
 from kinotamp.errors import PlannerTimeoutError, SceneError
 from kinotamp.model import (
     STAGES,
+    Atom,
     Attempt,
     Choice,
+    Guide,
     GuideContext,
     HybridNode,
     HybridTree,
@@ -56,6 +58,8 @@ from kinotamp.world.mujoco_world import World
 from kinotamp.world.scene import Scene
 
 if TYPE_CHECKING:
+    from kinotamp.symbolic.replan import ReplanQuery
+    from kinotamp.symbolic.topk import TopKJob, TopKResult
     from kinotamp.world.render import Renderer
 
 __all__ = [
@@ -243,7 +247,7 @@ def goal_missing(task: Task, binding, world: World, snapshot, atoms) -> list[str
     geometric = set(binding.GEOMETRIC)
 
     def holds(atom: str) -> bool:
-        pred = atom.strip("()").split()[0]
+        pred = Atom.parse(atom).pred
         return atom in (observed if pred in geometric else atoms)
 
     missing = [a for a in sorted(task.goal_pos) if not holds(a)]
@@ -281,7 +285,7 @@ class Planner:
         scene: Scene,
         config: PlannerConfig = PlannerConfig(),
         graph: StateGraph | None = None,
-        guide=None,
+        guide: Guide | None = None,
         progress: Callable[[Progress], None] | None = None,
         domain_text: str = "",
         problem_text: str = "",
@@ -289,7 +293,7 @@ class Planner:
         checkpoint: Callable[[HybridTree, SearchStats], None] | None = None,
         checkpoint_every: float = 5.0,
     ) -> None:
-        self._topk_job = None  # K* still running in the background (see start_state_graph)
+        self._topk_job: TopKJob | None = None  # K* still running in the background (see start_state_graph)
         self.t0 = time.perf_counter() if started is None else started
         self.deadline = self.t0 + config.timeout
         self.checkpoint = checkpoint
@@ -303,55 +307,74 @@ class Planner:
         check_scene_against(scene, task, self.domain)
         self.clock.lap("setup")
         if graph is None:
-            left = self.time_left()
-            if left <= 0:
-                raise PlannerTimeoutError(f"the time limit of {config.timeout:g} s was spent before K* ran")
-            budget = min(config.topk_timeout, left)
-            wait = min(config.topk_wait, budget)
-            # a satisficing plan where K* has not finished within the wait: with what time is left
-            first, self._topk_job = start_state_graph(
-                task, config.k, budget, wait, satisficing=max(0.0, min(30.0, left - wait))
-            )
-            graph = first.graph
+            graph = self._start_topk()
         try:
-            self.graph = graph
-            self.stats.plans = len(graph.plans)
-            self.stats.graph_nodes = len(graph)
-            self.stats.graph_edges = len(graph.edges)
-            self.clock.lap("symbolic")
-            self.world = World(scene)
-            off = disagreement(self.binding.abstract(self.world), task.init, self.binding.GEOMETRIC)
-            if off:
-                raise SceneError(
-                    f"{scene.source or 'scene'}: the initial scene disagrees with the problem's :init on "
-                    f"{', '.join(off)} (+: true in the scene only, -: in the problem only)"
-                )
-            self.guide = guide if guide is not None else make_guide(config)
-            self.progress = progress
-            self.tree = HybridTree()
-            self._asked: set = set()  # (graph node, ReplanQuery) pairs already put to the replanner
-            self._renderer: Renderer | None = None
-            self._views: dict[int, dict] = {}
-            self._goal_views: dict | None = None
-            self.ctx = GuideContext(
-                self.tree,
-                graph,
-                domain_text,
-                problem_text,
-                self._node_views,
-                self._goal_scene_views,
-                frozenset(self.world.object_names),
-                self.deadline,
-            )
-            self.expander = make_expander(
-                self.world, scene, self.domain, self.binding, config.motion, config.worker_count
-            )
-            self.stats.workers = config.worker_count if config.worker_count > 1 else 1
-            self.clock.lap("setup")
+            self._set_up(graph, guide, progress, domain_text, problem_text)
         except BaseException:
             if self._topk_job is not None:  # nothing of the planner outlives a failed set-up
                 self._topk_job.cancel()
             raise
+
+    def _start_topk(self) -> StateGraph:
+        """Start K* (in the background where it takes longer than ``topk_wait``); the graph of its
+        first plans, or of a satisficing plan where K* has not finished within the wait."""
+        config = self.config
+        left = self.time_left()
+        if left <= 0:
+            raise PlannerTimeoutError(f"the time limit of {config.timeout:g} s was spent before K* ran")
+        budget = min(config.topk_timeout, left)
+        wait = min(config.topk_wait, budget)
+        # a satisficing plan where K* has not finished within the wait: with what time is left
+        first, self._topk_job = start_state_graph(
+            self.task, config.k, budget, wait, satisficing=max(0.0, min(30.0, left - wait))
+        )
+        return first.graph
+
+    def _set_up(
+        self,
+        graph: StateGraph,
+        guide: Guide | None,
+        progress: Callable[[Progress], None] | None,
+        domain_text: str,
+        problem_text: str,
+    ) -> None:
+        """The rest of the set-up: the world (checked against :init), the guide, the tree, the
+        guide's context and the expander."""
+        task, scene, config = self.task, self.scene, self.config
+        self.graph = graph
+        self.stats.plans = len(graph.plans)
+        self.stats.graph_nodes = len(graph)
+        self.stats.graph_edges = len(graph.edges)
+        self.clock.lap("symbolic")
+        self.world = World(scene)
+        off = disagreement(self.binding.abstract(self.world), task.init, self.binding.GEOMETRIC)
+        if off:
+            raise SceneError(
+                f"{scene.source or 'scene'}: the initial scene disagrees with the problem's :init on "
+                f"{', '.join(off)} (+: true in the scene only, -: in the problem only)"
+            )
+        self.guide = guide if guide is not None else make_guide(config)
+        self.progress = progress
+        self.tree = HybridTree()
+        self._asked: set = set()  # (graph node, ReplanQuery) pairs already put to the replanner
+        self._renderer: Renderer | None = None
+        self._views: dict[int, dict] = {}
+        self._goal_views: dict | None = None
+        self.ctx = GuideContext(
+            self.tree,
+            graph,
+            domain_text,
+            problem_text,
+            self._node_views,
+            self._goal_scene_views,
+            frozenset(self.world.object_names),
+            self.deadline,
+        )
+        self.expander = make_expander(
+            self.world, scene, self.domain, self.binding, config.motion, config.worker_count
+        )
+        self.stats.workers = config.worker_count if config.worker_count > 1 else 1
+        self.clock.lap("setup")
 
     def time_left(self) -> float:
         return self.deadline - time.perf_counter()
@@ -590,18 +613,14 @@ class Planner:
 
     def _search(self) -> tuple[SolveStatus, int | None, list[str]]:
         """The search loop; returns (status, final node or None, goal atoms missing)."""
-        cfg = self.config
         root = self._make_node(self.graph.init, self.world.snapshot(), None, None, {})
         current = root
-        status = SolveStatus.EXHAUSTED
-        final = None
         missing: list[str] = []
         self._notify(root, f"search starts: {len(self.graph)} discrete states, {self.stats.plans} plans")
         self._maybe_checkpoint(force=True)
         while True:
             if self.time_left() <= 0:
-                status = SolveStatus.TIMEOUT
-                break
+                return SolveStatus.TIMEOUT, None, missing
             self._maybe_checkpoint()
             self._poll_topk()
             node = current
@@ -609,72 +628,83 @@ class Planner:
                 missing = self._settled_goal_missing(node)
                 self.clock.lap("simulation")
                 if not missing:
-                    status, final = SolveStatus.SOLVED, node.id
                     self._notify(node, f"goal reached at {node.name}")
-                    break
+                    return SolveStatus.SOLVED, node.id, missing
                 node.exhausted = True
-                node.backtracked_to = cfg.max_backtracks
+                node.backtracked_to = self.config.max_backtracks
             else:
                 batches = self._candidates(node)
                 children = self._expand(node, batches) if batches else []
                 if self.time_left() <= 0:
-                    status = SolveStatus.TIMEOUT
-                    break
-                if children:
-                    choice = self._ask(
-                        partial(self.guide.choose_successor, self.ctx, node, children),
-                        partial(_nearest_child, children),
-                    )
-                    current = self.tree[choice.node]
-                    fb = " (fallback)" if choice.fallback else ""
-                    current.notes.append(
-                        f"successor chosen by {self.guide.name}{fb} among "
-                        f"{', '.join(c.name for c in children)}: {choice.reason}"
-                    )
-                    self._notify(current, f"{current.action}  -> {current.name}")
+                    return SolveStatus.TIMEOUT, None, missing
+                after = self._after_expansion(node, bool(batches), children)
+                if after is not None:
+                    current = after
                     continue
-                if batches and node.rounds <= cfg.retries:
-                    self.stats.retries += 1
-                    self._notify(node, f"no successor at {node.name}: retry {node.rounds}/{cfg.retries}")
-                    continue
-                if self._replan_from(node, "its actions failed in every retry"):
-                    continue
-                node.exhausted = True
-            candidates = [
-                n
-                for n in self.tree.nodes
-                if n.id != node.id
-                and n.backtracked_to < cfg.max_backtracks
-                and not (self.graph.is_goal(n.state) and n.exhausted)
-            ]
-            if not candidates:
-                again = self._replan_anywhere()
-                if again is not None:
-                    current = again
-                    continue
-                status = SolveStatus.EXHAUSTED
-                final = None
-                break
-            feedback = [
-                a.violation
-                for a in node.attempts
-                if a.violation is not None and a.round == node.total_rounds - 1
-            ]
-            choice = self._ask(
-                partial(self.guide.choose_backtrack, self.ctx, node, candidates, feedback),
-                partial(_deepest_node, candidates),
-            )
-            back = self.tree[choice.node]
-            fb = " (fallback)" if choice.fallback else ""
-            back.notes.append(f"backtracked to from {node.name} by {self.guide.name}{fb}: {choice.reason}")
-            back.backtracked_to += 1
-            back.deferred += [a for a in choice.avoid if a not in back.deferred]
-            back.rounds = 0
-            back.exhausted = False
-            self.stats.backtracks += 1
+            back = self._backtrack_from(node)
+            if back is None:
+                return SolveStatus.EXHAUSTED, None, missing
             current = back
-            self._notify(back, f"backtrack from {node.name} to {back.name}: {choice.reason}")
-        return status, final, missing
+
+    def _after_expansion(
+        self, node: HybridNode, had_candidates: bool, children: list[HybridNode]
+    ) -> HybridNode | None:
+        """Where the search goes after expanding ``node``: the successor the guide chooses among
+        ``children``; ``node`` again for a retry or after a replanning that gave it a new edge;
+        None (``node`` exhausted) to backtrack."""
+        cfg = self.config
+        if children:
+            choice = self._ask(
+                partial(self.guide.choose_successor, self.ctx, node, children),
+                partial(_nearest_child, children),
+            )
+            current = self.tree[choice.node]
+            fb = " (fallback)" if choice.fallback else ""
+            current.notes.append(
+                f"successor chosen by {self.guide.name}{fb} among "
+                f"{', '.join(c.name for c in children)}: {choice.reason}"
+            )
+            self._notify(current, f"{current.action}  -> {current.name}")
+            return current
+        if had_candidates and node.rounds <= cfg.retries:
+            self.stats.retries += 1
+            self._notify(node, f"no successor at {node.name}: retry {node.rounds}/{cfg.retries}")
+            return node
+        if self._replan_from(node, "its actions failed in every retry"):
+            return node
+        node.exhausted = True
+        return None
+
+    def _backtrack_from(self, node: HybridNode) -> HybridNode | None:
+        """The node the guide backtracks to from ``node`` (reset for new rounds), or where no node
+        is left to backtrack to, the one a replanning from anywhere resumes; None when neither."""
+        cfg = self.config
+        candidates = [
+            n
+            for n in self.tree.nodes
+            if n.id != node.id
+            and n.backtracked_to < cfg.max_backtracks
+            and not (self.graph.is_goal(n.state) and n.exhausted)
+        ]
+        if not candidates:
+            return self._replan_anywhere()
+        feedback = [
+            a.violation for a in node.attempts if a.violation is not None and a.round == node.total_rounds - 1
+        ]
+        choice = self._ask(
+            partial(self.guide.choose_backtrack, self.ctx, node, candidates, feedback),
+            partial(_deepest_node, candidates),
+        )
+        back = self.tree[choice.node]
+        fb = " (fallback)" if choice.fallback else ""
+        back.notes.append(f"backtracked to from {node.name} by {self.guide.name}{fb}: {choice.reason}")
+        back.backtracked_to += 1
+        back.deferred += [a for a in choice.avoid if a not in back.deferred]
+        back.rounds = 0
+        back.exhausted = False
+        self.stats.backtracks += 1
+        self._notify(back, f"backtrack from {node.name} to {back.name}: {choice.reason}")
+        return back
 
     # -- replanning from failure ---------------------------------------------------------------
 
@@ -682,44 +712,17 @@ class Planner:
         """Ask the symbolic layer for a plan from ``node``'s discrete state whose first action is
         none of those tried from there; merge it into the graph. True when it added an edge at
         ``node`` (the node is then resumable); at most ``config.replans`` times per node."""
-        from kinotamp.symbolic.replan import ReplanQuery, replan
-
         cfg = self.config
         left = self.time_left()
         if len(node.replans) >= cfg.replans or self.graph.is_goal(node.state) or left < 1.0:
             return False
         tried = frozenset(a.action for a in node.attempts)
-        # What geometry refused here (tried, never refined): first asked to be avoided everywhere in
-        # the new plan, since forbidding it only as the first step invites a detour that comes
-        # straight back to it (stack b c, unstack b c, the same put-down); where that leaves no plan
-        # (the goal needs the action), only as the first step.
-        refused = frozenset(a for a in tried if not any(b.feasible for b in node.attempts if b.action == a))
-        here = self.graph.states[node.state]
-        queries = [ReplanQuery(here, not_first=tried, never=refused)]
-        if refused:
-            # refused until the objects they ran into have been moved (where the failures name
-            # any), or until something is taken from where they put things; then first only
-            blockers = self._blockers(node, refused)
-            if blockers:
-                queries.append(ReplanQuery(here, not_first=tried, blocked_by=blockers))
-            queries += [
-                ReplanQuery(here, not_first=tried, blocked=refused),
-                ReplanQuery(here, not_first=tried),
-            ]
+        queries = self._replan_queries(node, tried)
         node.replans.append({"why": why})  # counts towards the limit even where nothing is asked
-        result = None
-        for q in queries:
-            if (node.state, q) in self._asked or self.time_left() < 1.0:
-                continue
-            self._asked.add((node.state, q))
-            self.clock.lap("bookkeeping")
-            result = replan(self.task, q, min(cfg.replan_timeout, self.time_left() / 4))
-            self.clock.lap("symbolic")
-            self.stats.replans += 1
-            if result.plans and result.plans[0]:
-                break
-        if result is None:
+        asked = self._ask_replanner(node, queries)
+        if asked is None:
             return False
+        q, result = asked
         record = node.replans[-1]
         record.update(
             {
@@ -738,22 +741,71 @@ class Planner:
                 f"({result.status.value}: {result.detail})"
             )
             return False
+        return self._extend_graph_at(node, why, result.plans[0], result.seconds, record)
+
+    def _replan_queries(self, node: HybridNode, tried: frozenset[str]) -> list[ReplanQuery]:
+        """The replanning queries from ``node``, strictest first."""
+        from kinotamp.symbolic.replan import ReplanQuery
+
+        # What geometry refused here (tried, never refined): first asked to be avoided everywhere in
+        # the new plan, since forbidding it only as the first step invites a detour that comes
+        # straight back to it (stack b c, unstack b c, the same put-down); where that leaves no plan
+        # (the goal needs the action), only as the first step.
+        refused = frozenset(a for a in tried if not any(b.feasible for b in node.attempts if b.action == a))
+        here = self.graph.states[node.state]
+        queries = [ReplanQuery(here, not_first=tried, never=refused)]
+        if refused:
+            # refused until the objects they ran into have been moved (where the failures name
+            # any), or until something is taken from where they put things; then first only
+            blockers = self._blockers(node, refused)
+            if blockers:
+                queries.append(ReplanQuery(here, not_first=tried, blocked_by=blockers))
+            queries += [
+                ReplanQuery(here, not_first=tried, blocked=refused),
+                ReplanQuery(here, not_first=tried),
+            ]
+        return queries
+
+    def _ask_replanner(
+        self, node: HybridNode, queries: list[ReplanQuery]
+    ) -> tuple[ReplanQuery, TopKResult] | None:
+        """Put the queries not yet asked at ``node`` to the replanner until one gives a plan; the
+        last query looked at and the last result, or None when none was asked."""
+        from kinotamp.symbolic.replan import replan
+
+        result = None
+        q = queries[-1]
+        for q in queries:
+            if (node.state, q) in self._asked or self.time_left() < 1.0:
+                continue
+            self._asked.add((node.state, q))
+            self.clock.lap("bookkeeping")
+            result = replan(self.task, q, min(self.config.replan_timeout, self.time_left() / 4))
+            self.clock.lap("symbolic")
+            self.stats.replans += 1
+            if result.plans and result.plans[0]:
+                break
+        return None if result is None else (q, result)
+
+    def _extend_graph_at(
+        self, node: HybridNode, why: str, plan: Sequence[str], seconds: float, record: dict
+    ) -> bool:
+        """Merge a replanned ``plan`` from ``node`` into the graph; True (``node`` made resumable)
+        when that gave ``node`` a new out-edge."""
         before = len(self.graph.out_edges(node.state))
-        ext = self.graph.extend(node.state, result.plans[0], f"{why} at {node.name}", result.seconds)
+        ext = self.graph.extend(node.state, plan, f"{why} at {node.name}", seconds)
         self.stats.graph_extensions.append({"node": node.id, **ext.to_dict()})
-        record.update(new_edges=ext.new_edges, new_states=ext.new_states, first=result.plans[0][0])
+        record.update(new_edges=ext.new_edges, new_states=ext.new_states, first=plan[0])
         self._graph_grew()
         if len(self.graph.out_edges(node.state)) == before:
             return False
         node.notes.append(
-            f"graph extended here ({why}): a {len(result.plans[0])}-action plan starting "
-            f"'{result.plans[0][0]}', {ext.new_states} new states, {ext.new_edges} new edges"
+            f"graph extended here ({why}): a {len(plan)}-action plan starting "
+            f"'{plan[0]}', {ext.new_states} new states, {ext.new_edges} new edges"
         )
         node.exhausted, node.rounds = False, 0
-        node.backtracked_to = min(node.backtracked_to, cfg.max_backtracks - 1)
-        self._notify(
-            node, f"replanned from {node.name}: {len(result.plans[0])} actions, first '{result.plans[0][0]}'"
-        )
+        node.backtracked_to = min(node.backtracked_to, self.config.max_backtracks - 1)
+        self._notify(node, f"replanned from {node.name}: {len(plan)} actions, first '{plan[0]}'")
         return True
 
     def _blockers(self, node: HybridNode, refused: frozenset[str]) -> tuple[tuple[str, frozenset[str]], ...]:
@@ -762,7 +814,7 @@ class Planner:
         names = set(self.world.object_names)
         out = []
         for a in sorted(refused):
-            handled = set(a.split()[1:2])
+            handled = set(Atom.parse(a).args[:1])
             hit = {
                 o
                 for t in node.attempts
