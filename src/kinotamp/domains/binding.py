@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import TypedDict
 
 from kinotamp.errors import DomainError, PDDLError
+from kinotamp.model.atoms import Atom
 
 __all__ = [
     "TESTS",
@@ -198,7 +199,7 @@ class Binding:
                 cands.append([o for o in self._candidates(role, world) if self._is_a(o, typ)])
             for args in itertools.product(*cands):
                 if ctx.test(p, args):
-                    atoms.add(f"({' '.join((p.name, *args))})")
+                    atoms.add(Atom(p.name, *args))
         return frozenset(atoms)
 
     def primitive(self, action: str, world):
@@ -206,7 +207,8 @@ class Binding:
         from kinotamp.motion.placements import object_top, region_top, table_area
         from kinotamp.motion.refine import Primitive, PrimitiveKind
 
-        schema, *args = action.split()
+        act = Atom.parse(action)  # a ground action "verb arg ..." read as an atom
+        schema, args = act.pred, list(act.args)
         b = self.actions.get(schema)
         if b is None:
             raise ValueError(f"{self.name} has no motion for action '{action}'")

@@ -111,7 +111,7 @@ class HeuristicGuide:
 
         def can_move_blocker(n: HybridNode) -> bool:
             return bool(block) and any(
-                set(e.action.split()[1:]) & block for e in ctx.graph.out_edges(n.state)
+                set(Atom.parse(e.action).args) & block for e in ctx.graph.out_edges(n.state)
             )
 
         best = min(
@@ -133,7 +133,8 @@ def moved_object(n: HybridNode) -> str | None:
     ref = getattr(n, "refinement", None)
     if ref is not None:
         return ref.obj if ref.primitive != "none" else None
-    return n.action.split()[1] if len(n.action.split()) > 1 else None
+    args = Atom.parse(n.action).args
+    return args[0] if args else None
 
 
 def _dist(n: HybridNode) -> int:

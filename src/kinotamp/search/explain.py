@@ -17,6 +17,8 @@ from __future__ import annotations
 from collections import Counter, defaultdict
 from typing import Any
 
+from kinotamp.model.atoms import Atom
+
 __all__ = ["explain", "explanation_lines"]
 
 ROBOT_HINTS = ("link", "pad_", "palm", "finger", "gripper", "shoulder", "elbow", "wrist", "forearm", "arm")
@@ -66,7 +68,8 @@ def explain(tree: dict, graph: dict, stats: dict, scene: dict, status: str) -> d
             by_action[a][key] += 1
             examples.setdefault(a, v["detail"])
             by_state[(n["discrete_state"]["graph_node"], a)] += 1
-            handled = a.split()[1] if len(a.split()) > 1 else ""
+            args = Atom.parse(a).args  # an action "verb arg ..." read as an atom
+            handled = args[0] if args else ""
             objs = [o for o in v.get("objects", []) if o and o != handled]
             for o in objs:
                 if not _is_robot(o) and o in pos:
@@ -121,7 +124,7 @@ def explain(tree: dict, graph: dict, stats: dict, scene: dict, status: str) -> d
     if top and any(
         k.startswith(("goal configuration in collision", "no valid goal sample")) for k in top["kinds"]
     ):
-        verb = top["action"].split()[0]
+        verb = Atom.parse(top["action"]).pred
         if verb.startswith(("put", "stack")):
             suggestions.append(
                 f"more room where '{verb}' puts things (a larger put-down area in the domain's binding, "

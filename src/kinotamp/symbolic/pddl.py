@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from kinotamp.errors import PDDLError
+from kinotamp.model.atoms import Atom as GroundAtom
 
 __all__ = [
     "SUPPORTED_REQUIREMENTS",
@@ -221,6 +222,11 @@ class Atom:
     def __str__(self) -> str:
         return atom_str(self.predicate, self.args)
 
+    def ground(self, binding: Mapping[str, str] | None = None) -> GroundAtom:
+        """The ground atom with ``binding``'s objects for its variables (all of them bound)."""
+        b = binding or {}
+        return GroundAtom(self.predicate, *(b.get(a, a) for a in self.args))
+
 
 @dataclass(frozen=True, slots=True)
 class Literal:
@@ -275,8 +281,8 @@ def atom_str(predicate: str, args: Iterable[str]) -> str:
 
 def parse_atom(text: str) -> tuple[str, tuple[str, ...]]:
     """``"(on b1 b2)"`` -> ``("on", ("b1", "b2"))``."""
-    parts = text.strip().strip("()").split()
-    return parts[0], tuple(parts[1:])
+    atom = GroundAtom.parse(text)
+    return atom.pred, atom.args
 
 
 # --------------------------------------------------------------------------------------------
@@ -735,7 +741,7 @@ def _ground_init(src: _Source, view: Domain, init: _List, universe: dict[str, st
         if fact.items and isinstance(fact.items[0], _Sym) and fact.items[0].text in ("not", "and", "="):
             raise src.error(f"'{fact.items[0].text}' is not allowed in :init; list the true atoms", fact)
         (lit,) = _formula(src, view, fact, universe, ":init", effect=True, ground_only=True)
-        atoms.add(str(lit.atom))
+        atoms.add(lit.atom.ground())
     return atoms
 
 
@@ -839,7 +845,7 @@ def ground(domain: Domain, problem: Problem) -> Task:
     for t in domain.types:
         by_type[t] = sorted(o for o, ot in objects.items() if domain.is_subtype(ot, t))
     fluent = {a.predicate for s in domain.actions.values() for a in (*s.add, *s.delete)}
-    static = frozenset(a for a in problem.init if a[1:].split(" ", 1)[0].rstrip(")") not in fluent)
+    static = frozenset(a for a in problem.init if GroundAtom.parse(a).pred not in fluent)
 
     candidates: list[GroundAction] = []
     for schema in domain.actions.values():
@@ -865,8 +871,8 @@ def ground(domain: Domain, problem: Problem) -> Task:
     order = {id(a): i for i, a in enumerate(candidates)}
     kept.sort(key=lambda a: order[id(a)])
 
-    goal_pos = frozenset(str(lit.atom) for lit in problem.goal if lit.positive)
-    goal_neg = frozenset(str(lit.atom) for lit in problem.goal if not lit.positive)
+    goal_pos = frozenset(lit.atom.ground() for lit in problem.goal if lit.positive)
+    goal_neg = frozenset(lit.atom.ground() for lit in problem.goal if not lit.positive)
     return Task(
         name=problem.name,
         domain_name=domain.name,
@@ -917,8 +923,8 @@ def _ground_schema(
                 yield from rec(i + 1)
         binding.pop(params[i], None)
 
-    def sub(atom: Atom, b: Mapping[str, str]) -> str:
-        return atom_str(atom.predicate, (b.get(a, a) for a in atom.args))
+    def sub(atom: Atom, b: Mapping[str, str]) -> GroundAtom:
+        return atom.ground(b)
 
     for b in rec(0):
         pre_pos = frozenset(

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from kinotamp.errors import PlannerCrashError, PlannerTimeoutError, UnsolvableError
+from kinotamp.symbolic.pddl import normalise_action
 
 __all__ = [
     "TopKStatus",
@@ -366,11 +367,7 @@ def plan_satisficing(
     # (the driver's own compiled-in goal action, "__extra_goal_operator", is not the problem's)
     actions = tuple(
         a
-        for a in (
-            " ".join(ln.strip().strip("()").lower().split())
-            for ln in text.splitlines()
-            if ln.strip().startswith("(")
-        )
+        for a in (normalise_action(ln) for ln in text.splitlines() if ln.strip().startswith("("))
         if not a.startswith("__")
     )
     if actions:
@@ -491,6 +488,6 @@ def _read_plans(path: Path) -> tuple[tuple[tuple[str, ...], ...], tuple[float, .
         cost = p.get("cost", len(actions))
         if isinstance(cost, bool) or not isinstance(cost, (int, float)) or not 0 <= cost < math.inf:
             return (), (), f"has a plan {i} whose cost is {cost!r}"
-        plans.append(tuple(" ".join(a.strip().strip("()").lower().split()) for a in actions))
+        plans.append(tuple(normalise_action(a) for a in actions))
         costs.append(float(cost))
     return tuple(plans), tuple(costs), ""
