@@ -60,6 +60,8 @@ __all__ = ["ExitCode", "main"]
 
 
 class ExitCode(enum.IntEnum):
+    """The exit codes of ``kinotamp`` (see the module text)."""
+
     OK = 0
     INTERNAL = 1
     USAGE = 2
@@ -1195,6 +1197,7 @@ def _cmd_render_plan(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``kinotamp`` command line ``argv`` (default: ``sys.argv``); its exit code."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -1237,6 +1240,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def entry() -> None:
+    """The console-script entry point: run :func:`main` and exit with its code."""
     sys.exit(main())
 
 

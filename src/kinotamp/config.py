@@ -248,6 +248,7 @@ class VLMConfig:
         _validate(self, "vlm.")
 
     def resolved(self) -> VLMConfig:
+        """This configuration with the endpoint, model and key filled in from the environment where unset."""
         env = os.environ
         base_url = self.base_url or env.get("KINOTAMP_VLM_BASE_URL") or env.get("OPENAI_BASE_URL") or None
         model = self.model or env.get("KINOTAMP_VLM_MODEL") or None
@@ -295,6 +296,8 @@ class MotionConfig:
 
 @dataclass(frozen=True, slots=True)
 class PlannerConfig:
+    """Every setting of a search (read from TOML with :meth:`from_toml`); the defaults are the paper's."""
+
     k: int = 30  # top-k symbolic plans merged into the state graph
     topk_timeout: float = 60.0  # s for K* (a wall-clock budget it never exceeds)
     # s the search waits for K* before it starts on a satisficing plan (K* then goes on in the
@@ -339,6 +342,7 @@ class PlannerConfig:
 
     @property
     def worker_count(self) -> int:
+        """The refinement processes to use: ``workers``, or one per core when it is 0."""
         return self.workers or (os.cpu_count() or 1)
 
     @classmethod
@@ -386,6 +390,7 @@ class PlannerConfig:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> PlannerConfig:
+        """The configuration a TOML file sets (unknown keys and bad values refused, naming the file)."""
         path = Path(path)
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8"))

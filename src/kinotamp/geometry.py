@@ -50,6 +50,7 @@ def mat_to_quat(r: np.ndarray) -> np.ndarray:
 
 
 def rot_z(angle: float) -> np.ndarray:
+    """The 3x3 rotation about z by ``angle`` radians."""
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
@@ -77,16 +78,19 @@ class Pose:
 
     @classmethod
     def from_pos_quat(cls, pos, quat) -> Pose:
+        """The pose at ``pos`` with the orientation of the quaternion ``quat`` (w, x, y, z)."""
         return cls(np.asarray(pos, float), quat_to_mat(quat))
 
     @property
     def quat(self) -> np.ndarray:
+        """The orientation as a quaternion (w, x, y, z)."""
         return mat_to_quat(self.rot)
 
     def __matmul__(self, other: Pose) -> Pose:
         return Pose(self.pos + self.rot @ other.pos, self.rot @ other.rot)
 
     def inverse(self) -> Pose:
+        """The inverse transform."""
         return Pose(-self.rot.T @ self.pos, self.rot.T)
 
     def translated(self, offset) -> Pose:
@@ -94,6 +98,7 @@ class Pose:
         return Pose(self.pos + np.asarray(offset, float), self.rot)
 
     def to_dict(self) -> dict:
+        """The pose as JSON data: position and quaternion, rounded to 6 decimals."""
         return {
             "pos": [round(float(v), 6) for v in self.pos],
             "quat": [round(float(v), 6) for v in self.quat],

@@ -57,6 +57,8 @@ class ReplayError(KinoTampError):
 
 @dataclass(frozen=True, slots=True)
 class ActionVerdict:
+    """One action of a replay: its first violation (None when it went as planned) and its robot time."""
+
     index: int
     action: str
     violation: Violation | None
@@ -64,9 +66,11 @@ class ActionVerdict:
 
     @property
     def ok(self) -> bool:
+        """True when the action ran without a violation."""
         return self.violation is None
 
     def to_dict(self) -> dict:
+        """The verdict as JSON data."""
         return {
             "index": self.index,
             "action": self.action,
@@ -105,13 +109,16 @@ class ReplayResult:
 
     @property
     def ok(self) -> bool:
+        """True when every action ran and nothing was violated."""
         return self.completed and self.violation is None
 
     @property
     def goal_reached(self) -> bool:
+        """True when every action ran and the settled final scene satisfies the goal."""
         return self.completed and not self.goal_missing
 
     def to_dict(self) -> dict:
+        """The replay as JSON data (replay.json)."""
         v = self.violation
         return {
             "ok": self.ok,
@@ -193,6 +200,7 @@ def trajectory_from_dict(d: dict, dof: int, where: str = "trajectory") -> Trajec
 
 
 def segments_from_dict(action: dict, dof: int, where: str) -> list[Segment]:
+    """The segments of one action of a solution.json, checked (``where`` names it in errors)."""
     segs = _field(action, "segments", where, list) if action.get("segments") is not None else []
     out = []
     for i, s in enumerate(segs):
@@ -450,6 +458,8 @@ class Perturbation:
 
 @dataclass(frozen=True, slots=True)
 class RobustnessResult:
+    """Perturbed replays of one plan: how many reached the goal, how many ran clean, why the others failed."""
+
     perturbation: Perturbation
     trials: int
     seed: int
@@ -459,9 +469,11 @@ class RobustnessResult:
 
     @property
     def fraction(self) -> float:
+        """The fraction of trials that reached the goal."""
         return self.goal_reached / self.trials if self.trials else 0.0
 
     def to_dict(self) -> dict:
+        """The result as JSON data."""
         return {
             "perturbation": str(self.perturbation),
             "trials": self.trials,

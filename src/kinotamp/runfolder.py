@@ -156,6 +156,7 @@ class RunFolder:
         return out
 
     def write_text(self, name: str, text: str) -> Path:
+        """Write ``name`` into the staging folder, all or nothing; its path."""
         try:
             return write_text_atomic(self.file(name), text)
         except OSError as exc:

@@ -15,6 +15,7 @@ class Stopwatch:
         self.t = time.perf_counter() if start is None else start
 
     def lap(self, stage: str) -> float:
+        """Add the time since the last lap to ``stage``; that time."""
         now = time.perf_counter()
         dt = now - self.t
         self.stages[stage] += dt

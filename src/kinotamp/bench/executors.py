@@ -32,12 +32,16 @@ RAY_SLACK = 120.0  # s past a trial's own limit before the driver gives up on it
 
 
 class Executor(Protocol):
+    """Runs trial jobs somewhere (local processes, Ray tasks) and yields their results as they finish."""
+
     name: str
     slots: int  # trials at a time
 
-    def run(self, jobs: list[TrialJob]) -> Iterator[tuple[int, TrialResult]]: ...
+    def run(self, jobs: list[TrialJob]) -> Iterator[tuple[int, TrialResult]]:
+        """Run ``jobs``; yield (index into ``jobs``, result) in the order they finish."""
 
-    def close(self) -> None: ...
+    def close(self) -> None:
+        """Release what the executor holds (a Ray runtime it started); safe to call twice."""
 
 
 def _failed(job: TrialJob, status: str, detail: str, wall: float = 0.0) -> TrialResult:
@@ -61,6 +65,7 @@ class LocalExecutor:
         self.slots = max(1, jobs)
 
     def run(self, jobs: list[TrialJob]) -> Iterator[tuple[int, TrialResult]]:
+        """Run ``jobs`` as local worker processes, ``slots`` at a time; yield (index, result) as each ends."""
         with ThreadPoolExecutor(self.slots) as pool:
             futures = {pool.submit(run_trial, j): i for i, j in enumerate(jobs)}
             try:
@@ -78,6 +83,7 @@ class LocalExecutor:
                 raise
 
     def close(self) -> None:
+        """Nothing to release: each trial's process ends with it."""
         pass
 
 
@@ -176,6 +182,7 @@ class RayExecutor:
         self._task = ray.remote(num_cpus=1, max_retries=0)(run_trial)
 
     def run(self, jobs: list[TrialJob]) -> Iterator[tuple[int, TrialResult]]:
+        """Run ``jobs`` as Ray tasks, ``slots`` at a time; yield (index, result) as each ends."""
         ray = self._ray
         todo = list(range(len(jobs)))[::-1]
         pending: dict = {}  # ObjectRef -> (index, submitted at)
@@ -217,5 +224,6 @@ class RayExecutor:
                 ray.cancel(ref, force=True)
 
     def close(self) -> None:
+        """Shut down the Ray runtime if this executor started it."""
         if self._own and self._ray.is_initialized():
             self._ray.shutdown()

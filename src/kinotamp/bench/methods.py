@@ -51,6 +51,7 @@ GUIDE = {"ours": "heuristic", "ours-bfs": "bfs", "ours-vlm": "vlm"}
 
 
 def needs_endpoint(method: str) -> bool:
+    """True for the methods that ask a vision-language model (ours-vlm, llm3)."""
     return method in ("ours-vlm", "llm3")
 
 
@@ -128,6 +129,7 @@ def run_method(
     timeout: float,
     vlm: VLMConfig,
 ) -> MethodResult:
+    """Run one benchmark method on one problem within ``timeout`` seconds; its result."""
     if method in GUIDE:
         return _ours(method, domain_file, problem_file, scene, seed, timeout, vlm)
     cfg = method_config(method, seed, timeout, vlm)

@@ -28,6 +28,7 @@ PAPER_NAMES = {
 
 
 def read_rows(path: str | Path) -> list[dict]:
+    """The rows of a results.csv, one dict per run."""
     with Path(path).open(newline="") as f:
         return list(csv.DictReader(f))
 
@@ -70,18 +71,22 @@ class Cell:
 
     @property
     def successes(self) -> int:
+        """How many runs of the cell succeeded."""
         return len(self.times)
 
     @property
     def rate(self) -> float:
+        """The success rate in percent (0 for a cell without runs)."""
         return 100.0 * self.successes / self.runs if self.runs else 0.0
 
     @property
     def mean(self) -> float | None:
+        """The mean planning time of the successful runs; None without any."""
         return float(np.mean(self.times)) if self.times else None
 
     @property
     def median(self) -> float | None:
+        """The median planning time of the successful runs; None without any."""
         return float(np.median(self.times)) if self.times else None
 
     @property
@@ -134,6 +139,8 @@ def _methods(s: dict) -> list[str]:
 
 
 def markdown_table(rows: list[dict], paper: dict | None = None) -> str:
+    """The results as a Markdown table laid out like the paper's Table I (``paper``: its numbers beside
+    ours)."""
     s = summarise(rows)
     cols = sorted({(d, n) for (_, d, n) in s}, key=lambda x: (x[0], x[1]))
     domains = sorted({d for d, _ in cols})

@@ -91,6 +91,8 @@ def default_instances_dir() -> Path:
 
 @dataclass(frozen=True, slots=True)
 class Instance:
+    """One benchmark problem: its domain, size, name, seed and PDDL files."""
+
     domain: str
     n: int
     name: str
@@ -102,6 +104,8 @@ class Instance:
 
 @dataclass(frozen=True, slots=True)
 class RunSpec:
+    """One run of the benchmark: an instance, a method, a time limit and the robustness replays."""
+
     instance: Instance
     method: str
     timeout: float
@@ -110,6 +114,7 @@ class RunSpec:
 
     @property
     def key(self) -> tuple:
+        """The run's identity in results.csv (a row with this key is not run again)."""
         return (
             self.instance.domain,
             str(self.instance.n),
@@ -186,6 +191,7 @@ def machine() -> dict:
 
 
 def read_header(csv_path: Path) -> list[str]:
+    """The header row of a CSV file (empty for an empty file)."""
     with csv_path.open(newline="") as f:
         return next(csv.reader(f), [])
 

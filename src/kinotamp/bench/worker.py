@@ -47,6 +47,7 @@ def _write(run: Path | None, name: str, text: str) -> None:
 
 
 def main() -> int:
+    """The worker process: read one trial from stdin, run it, write its result; the exit code."""
     _watch_parent()
     import kinotamp  # noqa: F401
     from kinotamp.bench.methods import run_method

@@ -95,6 +95,8 @@ def _is_ref(v: str) -> bool:
 
 @dataclass(frozen=True, slots=True)
 class PredicateBinding:
+    """How one PDDL predicate is read off the simulated world: a geometric test and its roles."""
+
     name: str
     test: str  # a name of TESTS, or "module:function" (world, held, *args) -> bool
     roles: tuple[str, ...]
@@ -103,6 +105,8 @@ class PredicateBinding:
 
 @dataclass(frozen=True, slots=True)
 class ActionBinding:
+    """How one PDDL action is refined: its motion primitive and which parameters it moves and where."""
+
     name: str
     primitive: str
     obj: int | None = None  # parameter index of the object moved / acted on
@@ -143,6 +147,7 @@ class Binding:
 
     @property
     def GEOMETRIC(self) -> tuple[str, ...]:  # noqa: N802 (the binding protocol's name)
+        """The predicates read off the simulated world (the others are only symbolic)."""
         return tuple(self.predicates)
 
     @property
@@ -155,6 +160,8 @@ class Binding:
         return replace(self, object_types=dict(task.objects))
 
     def hook(self, name: str) -> Callable | None:
+        """The binding's hook ``name`` (generator, scene builder, ...) resolved to a function; None if
+        unset."""
         ref = self.hooks.get(name)
         return resolve(ref, self.folder) if ref else None
 

@@ -36,13 +36,17 @@ _SHIPPED = Path(__file__).parent
 
 
 class Instance(Protocol):
+    """What a domain's generator returns: a sized, seeded instance that writes its PDDL problem."""
+
     n: int
     seed: int
 
     @property
-    def name(self) -> str: ...
+    def name(self) -> str:
+        """The instance's name (used for folders and result rows)."""
 
-    def to_pddl(self) -> str: ...
+    def to_pddl(self) -> str:
+        """The instance as a PDDL problem."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,17 +60,21 @@ class DomainSpec:
 
     @property
     def summary(self) -> str:
+        """The domain's one-line summary (from its binding)."""
         return self.binding.summary
 
     @property
     def robot(self) -> str:
+        """The robot the domain's scenes use (from its binding)."""
         return self.binding.robot
 
     @property
     def default_n(self) -> int | None:
+        """The instance size ``solve DOMAIN`` uses without ``--n``; None if the binding sets none."""
         return self.binding.default_n
 
     def domain_text(self) -> str:
+        """The domain's PDDL text."""
         return Path(self.binding.pddl_file).read_text(encoding="utf-8")
 
     def _hook(self, name: str, what: str):
@@ -78,6 +86,8 @@ class DomainSpec:
         return f
 
     def generate(self, n: int, seed: int) -> Instance:
+        """A seeded random instance of size ``n`` from the domain's generator (``n`` checked against its
+        range)."""
         lo_hi = self.binding.n_range
         if lo_hi is not None and not lo_hi[0] <= n <= lo_hi[1]:
             raise DomainError(f"{self.name} needs n between {lo_hi[0]} and {lo_hi[1]}, got n={n}")

@@ -15,12 +15,15 @@ __all__ = ["BFSGuide"]
 
 
 class BFSGuide:
+    """Breadth-first guide: prefers discrete states not reached before, then the earliest node."""
+
     name = "bfs"
 
     def __init__(self) -> None:
         self.stats = GuideStats()
 
     def choose_successor(self, ctx: GuideContext, node: HybridNode, children: list[HybridNode]) -> Choice:
+        """The first child in a discrete state the tree had not reached before (else the first child)."""
         self.stats.calls += 1
         first_at: dict[int, int] = {}
         for n in ctx.tree.nodes:
@@ -33,6 +36,7 @@ class BFSGuide:
     def choose_backtrack(
         self, ctx: GuideContext, stuck: HybridNode, candidates: list[HybridNode], feedback: list[Violation]
     ) -> Choice:
+        """The earliest candidate with an unvisited discrete successor (else the earliest candidate)."""
         self.stats.calls += 1
         reached = {n.state for n in ctx.tree.nodes}
         for n in sorted(candidates, key=lambda n: n.id):

@@ -58,12 +58,16 @@ def root(atoms: Iterable[str], obj: str, movable: frozenset[str]) -> str:
 
 
 class HeuristicGuide:
+    """The default guide: nearest to the goal first; backtracks to where the blockers a failure names can be
+    moved."""
+
     name = "heuristic"
 
     def __init__(self) -> None:
         self.stats = GuideStats()
 
     def choose_successor(self, ctx: GuideContext, node: HybridNode, children: list[HybridNode]) -> Choice:
+        """The child nearest the goal (deferred actions last, then the cheaper motion, then the oldest)."""
         self.stats.calls += 1
         best = min(children, key=lambda c: (c.action in node.deferred, _dist(c), _cost(node, c), c.id))
         return Choice(
@@ -74,6 +78,8 @@ class HeuristicGuide:
     def choose_backtrack(
         self, ctx: GuideContext, stuck: HybridNode, candidates: list[HybridNode], feedback: list[Violation]
     ) -> Choice:
+        """Where to resume after ``stuck`` failed: a node from which the objects in the way can be moved
+        first."""
         self.stats.calls += 1
         block = blockers(feedback, ctx.movable)
         moving = {v.objects[0] for v in feedback if v.objects and v.objects[0] in ctx.movable}

@@ -107,6 +107,9 @@ def _tree_summary(ctx: GuideContext) -> list[dict]:
 
 
 class VLMGuide:
+    """A guide that asks a vision-language model, with the nodes' camera views; falls back to another
+    guide."""
+
     name = "vlm"
 
     def __init__(self, config: VLMConfig, fallback=None, client=None) -> None:
@@ -213,6 +216,8 @@ class VLMGuide:
         return f"PDDL domain:\n{ctx.domain_text}\nPDDL problem:\n{ctx.problem_text}\n"
 
     def choose_successor(self, ctx: GuideContext, node: HybridNode, children: list[HybridNode]) -> Choice:
+        """The child the model picks (no request for a single child); the fallback's choice on a bad
+        answer."""
         self.stats.calls += 1
         if len(children) == 1:
             self.transcript.append(
@@ -272,6 +277,8 @@ class VLMGuide:
     def choose_backtrack(
         self, ctx: GuideContext, stuck: HybridNode, candidates: list[HybridNode], feedback: list[Violation]
     ) -> Choice:
+        """The node the model picks to resume from, given the failures; the fallback's choice on a bad
+        answer."""
         self.stats.calls += 1
         names = {c.name: c for c in candidates}
         content: list[dict] = [

@@ -116,6 +116,7 @@ class CollisionChecker:
         m.body_margin[b] = margin
 
     def name_of(self, geom: int) -> str:
+        """A readable name of geom ``geom``: its own, or its body's."""
         m = self.model
         g = m.geom(geom)
         if g.name:
@@ -123,6 +124,7 @@ class CollisionChecker:
         return m.body(m.geom_bodyid[geom]).name
 
     def geom_id(self, name: str) -> int:
+        """The id of the geom named ``name``."""
         return self.model.geom(name).id
 
     # -- queries ------------------------------------------------------------------------------
@@ -186,6 +188,7 @@ class CollisionChecker:
         return None
 
     def valid(self, q) -> bool:
+        """True when the arm at ``q`` touches nothing it must not."""
         return self.contact(q) is None
 
     def segment_contact(self, q0, q1, resolution: float = 0.01) -> Contact | None:
@@ -198,6 +201,7 @@ class CollisionChecker:
         return None
 
     def path_contact(self, path: np.ndarray, resolution: float = 0.01) -> Contact | None:
+        """The first contact along ``path`` (checked every ``resolution`` rad); None when it is free."""
         for a, b in zip(path[:-1], path[1:]):
             hit = self.segment_contact(a, b, resolution)
             if hit is not None:

@@ -100,6 +100,9 @@ class Watch:
 
 @dataclass(slots=True)
 class ExecutionLog:
+    """What executing a refinement in the simulator left: the first violation, time taken, peaks the monitors
+    saw."""
+
     start_poses: dict[str, np.ndarray]
     sim_seconds: float = 0.0
     violation: Violation | None = None  # the first monitor that fired; execution stopped there
@@ -457,5 +460,6 @@ def check_place(world: World, log: ExecutionLog, obj: str, support: str) -> Viol
 
 
 def hand_pose(world: World) -> Pose:
+    """The tool centre point's pose in the world."""
     p, r = world.tcp_pose()
     return Pose(p, r)

@@ -30,6 +30,8 @@ logging.getLogger("mink").setLevel(logging.ERROR)
 
 @dataclass(frozen=True, slots=True)
 class IKResult:
+    """An IK solution: the joints, the remaining errors and whether it converged."""
+
     q: np.ndarray
     pos_error: float
     rot_error: float
@@ -63,6 +65,7 @@ class IKSolver:
         self.calls = 0
 
     def fk(self, q) -> Pose:
+        """The tool centre point's pose at joints ``q``."""
         d = self.conf.data
         d.qpos[self.arm_qpos] = q
         mujoco.mj_kinematics(self.model, d)

@@ -43,6 +43,8 @@ PICK_CLEARANCE = 0.01  # m the transit to a grasp keeps from the object to be gr
 
 
 class PrimitiveKind(str, Enum):
+    """The kinds of motion primitive an action refines to."""
+
     PICK = "pick"
     PLACE = "place"
     NONE = "none"  # a symbolic-only action (clean, cook): the world does not change

@@ -31,6 +31,8 @@ ESCAPE = 0.05  # rad around a start that lies inside the safety margin
 
 @dataclass(frozen=True, slots=True)
 class RRTQuery:
+    """One RRT-Connect query: start, goal, joint bounds, seed and its limits."""
+
     start: np.ndarray
     goal: np.ndarray
     bounds: np.ndarray  # (dof, 2)
@@ -45,6 +47,8 @@ class RRTQuery:
 
 @dataclass(frozen=True, slots=True)
 class RRTResult:
+    """An RRT-Connect answer: the path, or why there is none."""
+
     path: np.ndarray | None  # (M, dof), start and goal included; None when no path was found
     seconds: float
     reason: str = ""  # why there is no path

@@ -64,6 +64,8 @@ def job_seed(run_seed: int, node: int, action: str, round_: int) -> int:
 
 @dataclass(frozen=True, slots=True)
 class RefineJob:
+    """One refinement to run: an action from a node's snapshot towards a target discrete state."""
+
     node: int
     action: str
     target_state: int
@@ -75,6 +77,8 @@ class RefineJob:
 
 @dataclass(slots=True)
 class RefineOutcome:
+    """A finished refinement job: the refinement and, when consistent, the world after it."""
+
     job: RefineJob
     refinement: Refinement
     snapshot: Snapshot | None  # the world after a consistent refinement
@@ -82,6 +86,7 @@ class RefineOutcome:
 
     @property
     def ok(self) -> bool:
+        """True when the refinement succeeded."""
         return self.refinement.ok
 
 
@@ -89,7 +94,8 @@ class DomainBinding(Binding, Protocol):
     """A domain's binding as the search uses it: the geometric facts of a world (``abstract``) and
     the motion primitive of a ground action (see ``kinotamp.domains.<d>.binding``)."""
 
-    def primitive(self, action: str, world: World) -> Primitive: ...
+    def primitive(self, action: str, world: World) -> Primitive:
+        """The motion primitive of the ground ``action`` in ``world``."""
 
 
 class ActionRefiner:
@@ -148,6 +154,7 @@ class LocalExpander:
         return out
 
     def close(self, abandon: bool = False) -> None:
+        """Nothing to release: jobs run in this process."""
         pass
 
 
@@ -245,6 +252,7 @@ class PoolExpander:
         self._pool = self._make_pool()
 
     def run(self, jobs: list[RefineJob], deadline: float | None = None) -> list[RefineOutcome]:
+        """Run ``jobs`` in the worker pool; their outcomes in order (those past ``deadline`` left out)."""
         if not jobs:
             return []
         try:

@@ -80,6 +80,8 @@ MAIN_STAGES = ("setup", "symbolic", *STAGES, "guide", "render", "bookkeeping")
 
 
 class SolveStatus(str, Enum):
+    """How a search ended."""
+
     SOLVED = "solved"
     TIMEOUT = "timeout"  # the time limit came first
     EXHAUSTED = "exhausted"  # no node could be resumed any more
@@ -97,12 +99,15 @@ class Interrupted(KeyboardInterrupt):
 
 @dataclass(slots=True)
 class PlanStep:
+    """One action of a solution: the tree node it leads to and its refinement."""
+
     index: int
     action: str
     node: int  # the tree node it leads to
     refinement: Refinement
 
     def to_dict(self) -> dict:
+        """The step as JSON data for solution.json (continuous parameters and timed trajectories)."""
         r = self.refinement
         return {
             "index": self.index,
@@ -114,6 +119,8 @@ class PlanStep:
 
 @dataclass(slots=True)
 class SearchStats:
+    """Counts and times of one search (stats.json)."""
+
     wall: float = 0.0
     stages: dict[str, float] = field(default_factory=lambda: dict.fromkeys(MAIN_STAGES, 0.0))
     refinement_cpu: dict[str, float] = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
@@ -135,9 +142,11 @@ class SearchStats:
 
     @property
     def accounted(self) -> float:
+        """The fraction of the wall time the stages account for."""
         return sum(self.stages.values()) / self.wall if self.wall > 0 else 1.0
 
     def to_dict(self) -> dict:
+        """The stats as JSON data."""
         return {
             "wall_s": round(self.wall, 4),
             "stages_s": {k: round(v, 4) for k, v in self.stages.items()},
@@ -163,6 +172,8 @@ class SearchStats:
 
 @dataclass(slots=True)
 class Solution:
+    """What a search returns: status, plan steps, tree, stats and the inputs it used."""
+
     status: SolveStatus
     steps: list[PlanStep]
     tree: HybridTree
@@ -176,10 +187,12 @@ class Solution:
 
     @property
     def solved(self) -> bool:
+        """True when the search reached the goal."""
         return self.status is SolveStatus.SOLVED
 
     @property
     def actions(self) -> list[str]:
+        """The plan's ground actions in order."""
         return [s.action for s in self.steps]
 
     def to_dict(self) -> dict:
@@ -231,6 +244,8 @@ def _arm_joints(robot: str) -> tuple[str, ...]:
 
 @dataclass(frozen=True, slots=True)
 class Progress:
+    """One progress report of a running search."""
+
     elapsed: float
     nodes: int
     depth: int
@@ -256,6 +271,7 @@ def goal_missing(task: Task, binding, world: World, snapshot, atoms) -> list[str
 
 
 def make_guide(config: PlannerConfig):
+    """The guide ``config.guide`` names: heuristic, bfs, vlm, or an installed one."""
     if config.guide == "heuristic":
         from kinotamp.guide.heuristic import HeuristicGuide
 
@@ -377,6 +393,7 @@ class Planner:
         self.clock.lap("setup")
 
     def time_left(self) -> float:
+        """Seconds left before the search's deadline (negative once past it)."""
         return self.deadline - time.perf_counter()
 
     # -- views ----------------------------------------------------------------------------------
@@ -450,6 +467,7 @@ class Planner:
             )
 
     def goal_missing(self, node: HybridNode) -> list[str]:
+        """The goal atoms ``node``'s simulated and discrete states do not satisfy."""
         return goal_missing(self.task, self.binding, self.world, node.snapshot, node.atoms)
 
     def _settled_goal_missing(self, node: HybridNode) -> list[str]:
@@ -577,6 +595,7 @@ class Planner:
             self.clock.lap("bookkeeping")
 
     def run(self) -> Solution:
+        """Run the search to its end (solved, exhausted, out of time, interrupted); the solution."""
         cfg = self.config
         abandon = True  # unless the search ends by itself in time, jobs still running are not waited for
         try:

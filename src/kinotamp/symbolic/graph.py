@@ -31,6 +31,8 @@ __all__ = [
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class GraphEdge:
+    """An edge of the state graph: a ground action from one discrete state to another."""
+
     source: int
     target: int
     action: str
@@ -48,6 +50,7 @@ class GraphExtension:
     seconds: float = 0.0
 
     def to_dict(self) -> dict:
+        """The extension as JSON data."""
         return {
             "source": self.source,
             "reason": self.reason,
@@ -164,25 +167,31 @@ class StateGraph:
         return len(self.states)
 
     def id_of(self, state: frozenset[str]) -> int | None:
+        """The node of discrete state ``state``; None if the graph lacks it."""
         return self._ids.get(state)
 
     def out_edges(self, node: int) -> list[GraphEdge]:
+        """The edges leaving ``node``."""
         return list(self._out[node].values())
 
     @property
     def edges(self) -> list[GraphEdge]:
+        """Every edge of the graph."""
         return [e for edges in self._out for e in edges.values()]
 
     @property
     def goal_nodes(self) -> list[int]:
+        """The nodes whose discrete state satisfies the goal."""
         return [i for i, s in enumerate(self.states) if self.task.is_goal(s)]
 
     def is_goal(self, node: int) -> bool:
+        """True when ``node``'s discrete state satisfies the goal."""
         return self.task.is_goal(self.states[node])
 
     # -- export --------------------------------------------------------------------------------
 
     def to_dict(self) -> dict:
+        """The graph as JSON data (graph.json)."""
         return {
             "problem": self.task.name,
             "domain": self.task.domain_name,
@@ -203,6 +212,7 @@ class StateGraph:
         }
 
     def to_json(self, indent: int | None = 1) -> str:
+        """The graph as JSON text."""
         return json.dumps(self.to_dict(), indent=indent, sort_keys=False) + "\n"
 
     def to_dot(self) -> str:

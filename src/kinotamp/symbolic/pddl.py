@@ -238,6 +238,8 @@ class Literal:
 
 @dataclass(frozen=True, slots=True)
 class ActionSchema:
+    """A lifted PDDL action: typed parameters, preconditions and effects."""
+
     name: str
     parameters: tuple[tuple[str, str], ...]  # (variable, type)
     preconditions: tuple[Literal, ...]
@@ -247,6 +249,8 @@ class ActionSchema:
 
 @dataclass(frozen=True, slots=True)
 class Domain:
+    """A parsed PDDL domain."""
+
     name: str
     requirements: frozenset[str]
     types: Mapping[str, str | None]  # type -> parent (None for the root)
@@ -256,6 +260,7 @@ class Domain:
     source: str = ""
 
     def is_subtype(self, sub: str, sup: str) -> bool:
+        """True when type ``sub`` is ``sup`` or below it."""
         t: str | None = sub
         while t is not None:
             if t == sup:
@@ -266,6 +271,8 @@ class Domain:
 
 @dataclass(frozen=True, slots=True)
 class Problem:
+    """A parsed PDDL problem, checked against its domain."""
+
     name: str
     domain_name: str
     objects: Mapping[str, str]  # problem objects only, name -> type
@@ -275,6 +282,7 @@ class Problem:
 
 
 def atom_str(predicate: str, args: Iterable[str]) -> str:
+    """The text ``(predicate arg ...)`` of an atom."""
     args = tuple(args)
     return f"({predicate}{''.join(' ' + a for a in args)})"
 
@@ -784,6 +792,7 @@ class GroundAction:
     delete: frozenset[str]
 
     def applicable(self, state: frozenset[str]) -> bool:
+        """True when the action's preconditions hold in ``state``."""
         return self.pre_pos <= state and not (self.pre_neg & state)
 
     def apply(self, state: frozenset[str]) -> frozenset[str]:
@@ -792,10 +801,12 @@ class GroundAction:
 
     @property
     def schema(self) -> str:
+        """The action schema's name (the first word of the action)."""
         return self.name.split(" ", 1)[0]
 
     @property
     def args(self) -> tuple[str, ...]:
+        """The action's objects (the words after the schema)."""
         return tuple(self.name.split(" ")[1:])
 
 
@@ -824,12 +835,15 @@ class Task:
         return self._by_name[normalise_action(name)]
 
     def has_action(self, name: str) -> bool:
+        """True when ``name`` (in any case and spacing) is one of the task's ground actions."""
         return normalise_action(name) in self._by_name
 
     def is_goal(self, state: frozenset[str]) -> bool:
+        """True when ``state`` satisfies the goal."""
         return self.goal_pos <= state and not (self.goal_neg & state)
 
     def applicable(self, state: frozenset[str]) -> list[GroundAction]:
+        """The ground actions applicable in ``state``."""
         return [a for a in self.actions if a.applicable(state)]
 
 

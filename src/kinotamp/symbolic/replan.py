@@ -45,6 +45,8 @@ class ReplanQuery:
 
 @dataclass(frozen=True, slots=True)
 class GroundedPDDL:
+    """A task written as a grounded PDDL domain and problem, with its action labels."""
+
     domain: str
     problem: str
     actions: tuple[str, ...]  # index j -> the ground action that ``a<j>`` stands for

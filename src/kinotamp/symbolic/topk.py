@@ -66,6 +66,8 @@ _FD_UNSOLVED_INCOMPLETE = 12
 
 
 class TopKStatus(enum.Enum):
+    """How a top-k planning call ended."""
+
     SOLVED = "solved"  # k plans, or every plan there is when there are fewer than k
     UNSOLVABLE = "unsolvable"  # the planner proved that no plan exists
     TIMEOUT = "timeout"  # the time limit was hit; ``plans`` holds what was found before
@@ -74,6 +76,8 @@ class TopKStatus(enum.Enum):
 
 @dataclass(frozen=True, slots=True)
 class TopKResult:
+    """The plans of a top-k call, their costs, its status and time."""
+
     status: TopKStatus
     plans: tuple[tuple[str, ...], ...]
     costs: tuple[float, ...]
@@ -113,6 +117,7 @@ class TopKQuery:
         return _planner_seconds(self.timeout)
 
     def argv(self, plans_json: Path) -> list[str]:
+        """The command line that runs K* for this query, writing its plans to ``plans_json``."""
         build = _build_dir()
         seconds = self.planner_seconds
         search = (

@@ -214,6 +214,7 @@ class PoseRecorder:
         self.joints: list[np.ndarray] = []
 
     def on_step(self, w, t: float) -> None:
+        """Record the moving bodies' poses and the arm's joints at time ``t``, every ``FRAME_DT``."""
         if self.moving is None:
             m = w.model
             self.moving = _moving_bodies(m)

@@ -24,6 +24,7 @@ __all__ = ["render_plan", "plan_duration", "FrameRecorder"]
 
 
 def plan_duration(solution: dict) -> float:
+    """The seconds of robot motion a solution.json's segments take."""
     return sum(s["trajectory"]["duration"] for a in solution["actions"] for s in a.get("segments", []))
 
 
@@ -42,6 +43,7 @@ class FrameRecorder:
         self._last: np.ndarray | None = None
 
     def on_step(self, world, t: float) -> None:
+        """Render the frames due by time ``t`` of the replay (and the last one once the motion ends)."""
         if self._renderer is None:
             from kinotamp.world.render import Renderer
 

@@ -42,11 +42,13 @@ XY_MARGIN = 0.0
 
 
 def bottom_z(world: World, name: str) -> float:
+    """The height of object ``name``'s bottom face."""
     pos, _ = world.object_pose(name)
     return float(pos[2] - world.object_size(name)[2] / 2)
 
 
 def top_z(world: World, name: str) -> float:
+    """The height of object ``name``'s top face."""
     pos, _ = world.object_pose(name)
     return float(pos[2] + world.object_size(name)[2] / 2)
 
@@ -56,6 +58,7 @@ def _upright(world: World, name: str) -> bool:
 
 
 def held_objects(world: World) -> list[str]:
+    """The objects the gripper holds."""
     return world.held_objects()
 
 
@@ -77,6 +80,7 @@ def rests_on_object(world: World, a: str, b: str, held: Iterable[str] = ()) -> b
 
 
 def world_yaw(world: World, name: str) -> float:
+    """Object ``name``'s rotation about the world's z axis, in radians."""
     _, q = world.object_pose(name)
     w, x, y, z = q
     return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
@@ -130,7 +134,8 @@ class Binding(Protocol):
         """The predicates that `abstract` decides from the world (those :func:`consistent` compares)."""
         ...
 
-    def abstract(self, world: World) -> frozenset[str]: ...
+    def abstract(self, world: World) -> frozenset[str]:
+        """The geometric atoms that hold in ``world``."""
 
 
 def consistent(world: World, state: Iterable[str], binding: Binding) -> list[str]:

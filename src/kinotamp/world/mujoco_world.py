@@ -47,6 +47,8 @@ def _look_at_quat(pos, target) -> np.ndarray:
 
 
 def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
+    """The MuJoCo model specification of ``scene`` (robot, table, fixtures, objects, cameras) and its
+    robot."""
     spec, robot = build_robot(scene.robot)
     add_self_collision_excludes(spec, robot)
     spec.modelname = f"kinotamp-{scene.domain or 'scene'}"
@@ -209,6 +211,7 @@ class World:
         mujoco.mj_forward(self.model, self.data)
 
     def snapshot(self) -> Snapshot:
+        """The simulation state, to restore later."""
         d = self.data
         return Snapshot(
             d.time,
@@ -223,6 +226,7 @@ class World:
         )
 
     def restore(self, snap: Snapshot) -> None:
+        """Put the simulation back into the state ``snap``."""
         d = self.data
         d.time = snap.time
         d.qpos[:] = snap.qpos
@@ -236,22 +240,27 @@ class World:
         mujoco.mj_forward(self.model, self.data)
 
     def step(self, n: int = 1) -> None:
+        """Advance the physics by ``n`` steps."""
         mujoco.mj_step(self.model, self.data, nstep=n)
 
     def simulate(self, seconds: float) -> None:
+        """Advance the physics by about ``seconds`` (at least one step)."""
         self.step(max(1, int(round(seconds / self.model.opt.timestep))))
 
     # -- robot --------------------------------------------------------------------------------
 
     @property
     def arm_q(self) -> np.ndarray:
+        """The arm's joint positions."""
         return self.data.qpos[self.arm_qpos].copy()
 
     def set_arm(self, q) -> None:
+        """Set the arm's joints to ``q`` at rest (no physics step)."""
         self.data.qpos[self.arm_qpos] = q
         self.data.qvel[self.arm_dof] = 0
 
     def command_arm(self, q) -> None:
+        """Set the arm's servo targets to ``q``."""
         self.data.ctrl[self.arm_act] = q
 
     def command_gripper(self, opening: float) -> None:
@@ -261,6 +270,7 @@ class World:
 
     @property
     def finger_opening(self) -> float:
+        """The fingers' mean opening, m."""
         return float(self.data.qpos[self.finger_qpos].mean())
 
     def in_hand(self, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -281,6 +291,7 @@ class World:
         return self.data.qpos[a : a + 3].copy(), self.data.qpos[a + 3 : a + 7].copy()
 
     def object_poses(self) -> dict[str, np.ndarray]:
+        """Every object's free-joint pose (position and quaternion)."""
         return {n: self.data.qpos[a : a + 7].copy() for n, a in self.object_qpos.items()}
 
     def object_velocity(self, name: str) -> tuple[float, float]:
@@ -329,4 +340,5 @@ class World:
 
 
 def build_world(scene: Scene) -> World:
+    """A simulated world of ``scene``."""
     return World(scene)

@@ -48,9 +48,11 @@ class Renderer:
         return self._r.render().copy()
 
     def views(self, cameras=VIEWS) -> dict[str, np.ndarray]:
+        """An image from each of ``cameras``."""
         return {c: self.render(c) for c in cameras}
 
     def close(self) -> None:
+        """Free the renderer's graphics context."""
         self._r.close()
 
     def __enter__(self) -> Renderer:
@@ -69,6 +71,7 @@ def composite(views: dict[str, np.ndarray], order=VIEWS) -> np.ndarray:
 
 
 def save_png(image: np.ndarray, path: str | Path) -> Path:
+    """Write ``image`` as a PNG at ``path`` (its folder made); the path."""
     from PIL import Image
 
     path = Path(path)

@@ -116,6 +116,8 @@ class ModelSource:
 
 @dataclass(frozen=True, slots=True)
 class ArmSpec:
+    """The arm of a robot file: joints, home pose, servo gains, base body and limits."""
+
     joints: tuple[str, ...]
     home: tuple[float, ...]
     kp: tuple[float, ...]
@@ -138,6 +140,7 @@ class BuiltinHand:
 
     @property
     def open_width(self) -> float:
+        """The built-in gripper's full opening, m."""
         return 2 * BUILTIN_TRAVEL
 
 
@@ -158,6 +161,7 @@ class ModelHand:
 
     @property
     def travel(self) -> float:
+        """Each finger's travel from closed to open, m."""
         return (self.open_width - self.closed_width) / 2
 
 

@@ -47,6 +47,8 @@ WORLD_GROUP, OBJECT_GROUP, ROBOT_GROUP = 1, 2, 4
 
 @dataclass(frozen=True, slots=True)
 class HandSpec:
+    """The gripper's dimensions, grip force and finger travel."""
+
     finger_travel: float = BUILTIN_TRAVEL  # each finger's opening from closed, m
     finger_len: float = 0.055  # along the approach axis
     finger_width: float = 0.022  # across the closing direction

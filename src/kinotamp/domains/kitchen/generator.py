@@ -20,6 +20,8 @@ MIN_N, MAX_N = 1, len(FOODS)
 
 @dataclass(frozen=True, slots=True)
 class KitchenInstance:
+    """A kitchen problem: the foods on the table and the ones to cook."""
+
     n: int
     seed: int
     foods: tuple[str, ...]  # every food in the scene
@@ -27,9 +29,11 @@ class KitchenInstance:
 
     @property
     def name(self) -> str:
+        """The instance's name, ``kitchen-nN-sS``."""
         return f"kitchen-n{self.n}-s{self.seed}"
 
     def to_pddl(self) -> str:
+        """The instance as a PDDL problem."""
         init = ["(hand-empty)", "(flow-ok)", *(f"(on {f} mytable)" for f in self.foods)]
         goal = [f"(cooked {f})" for f in self.goal]
         return (
@@ -43,6 +47,7 @@ class KitchenInstance:
 
 
 def generate(n: int, seed: int) -> KitchenInstance:
+    """A seeded random kitchen instance with ``n`` foods to cook."""
     if not MIN_N <= n <= MAX_N:
         raise DomainError(f"kitchen needs n between {MIN_N} and {MAX_N} foods to cook, got n={n}")
     if seed < 0:

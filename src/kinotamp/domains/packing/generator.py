@@ -19,6 +19,8 @@ FILL = 0.72  # the boxes' footprints over the tray's floor
 
 @dataclass(frozen=True, slots=True)
 class PackingInstance:
+    """A packing problem: boxes of given sizes to put into a tray of a given length."""
+
     n: int
     seed: int
     boxes: tuple[str, ...]
@@ -27,13 +29,16 @@ class PackingInstance:
 
     @property
     def name(self) -> str:
+        """The instance's name, ``packing-nN-sS``."""
         return f"packing-n{self.n}-s{self.seed}"
 
     @property
     def fill(self) -> float:
+        """The fraction of the tray's floor the boxes' footprints cover."""
         return sum(s[0] * s[1] for s in self.sizes) / (TRAY_WIDTH * self.tray_length)
 
     def to_pddl(self) -> str:
+        """The instance as a PDDL problem."""
         init = ["(hand-empty)", *(f"(on-table {b})" for b in self.boxes)]
         goal = [f"(in {b} tray)" for b in self.boxes]
         return (

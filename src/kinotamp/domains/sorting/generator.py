@@ -17,6 +17,8 @@ MIN_N, MAX_N = 4, 10
 
 @dataclass(frozen=True, slots=True)
 class SortingInstance:
+    """A sorting problem: coloured items in stacks to be sorted by colour."""
+
     n: int
     seed: int
     items: tuple[str, ...]  # named colour + shape + index, e.g. red-box0
@@ -25,12 +27,15 @@ class SortingInstance:
 
     @property
     def name(self) -> str:
+        """The instance's name, ``sorting-nN-sS``."""
         return f"sorting-n{self.n}-s{self.seed}"
 
     def colour(self, item: str) -> str:
+        """The colour an item's name starts with."""
         return item.split("-")[0]
 
     def to_pddl(self) -> str:
+        """The instance as a PDDL problem."""
         init = ["(hand-empty)"]
         for st in self.stacks:
             init.append(f"(on-table {st[0]})")
