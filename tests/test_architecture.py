@@ -164,3 +164,57 @@ def test_reading_a_configuration_or_the_model_loads_nothing_heavy(module):
 
 def test_the_model_imports_no_other_kinotamp_package():
     assert _graph().get("model", set()) == set()
+
+
+# Files changed in parallel on another branch (the lead's): documented there, then dropped from here.
+UNDOCUMENTED_FOR_NOW = ("motion/placements.py", "motion/grasps.py", "world/scene.py", "domains/blocksworld/")
+
+
+def _public_defs() -> list[tuple[str, int, str, ast.AST]]:
+    """(file relative to src/kinotamp, line, qualified name, node) of every public function, method
+    and class: names without a leading underscore, inside public classes, not nested in functions."""
+    out = []
+    for f in sorted(SRC.rglob("*.py")):
+        rel = f.relative_to(SRC).as_posix()
+
+        def walk(node: ast.AST, prefix: str, rel: str = rel) -> None:
+            for ch in ast.iter_child_nodes(node):
+                if isinstance(ch, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                    if ch.name.startswith("_"):
+                        continue
+                    out.append((rel, ch.lineno, prefix + ch.name, ch))
+                    if isinstance(ch, ast.ClassDef):
+                        walk(ch, prefix + ch.name + ".")
+
+        walk(ast.parse(f.read_text(), str(f)), "")
+    return out
+
+
+def test_the_public_walker_sees_the_public_functions():
+    names = {(rel, name) for rel, _, name, _ in _public_defs()}
+    assert ("cli.py", "main") in names and ("model/atoms.py", "Atom.parse") in names
+    assert not any(n.split(".")[-1].startswith("_") for _, n in names)
+
+
+def test_every_public_function_and_class_has_a_docstring():
+    missing = [
+        f"{rel}:{line} {name}"
+        for rel, line, name, node in _public_defs()
+        if not rel.startswith(UNDOCUMENTED_FOR_NOW) and not ast.get_docstring(node)
+    ]
+    assert missing == []
+
+
+def test_every_public_function_is_typed():
+    untyped = []
+    for rel, line, name, node in _public_defs():
+        if rel.startswith(UNDOCUMENTED_FOR_NOW) or not isinstance(
+            node, (ast.FunctionDef, ast.AsyncFunctionDef)
+        ):
+            continue
+        a = node.args
+        params = [*a.posonlyargs, *a.args, *a.kwonlyargs, *filter(None, (a.vararg, a.kwarg))]
+        bare = [p.arg for p in params if p.annotation is None and p.arg not in ("self", "cls")]
+        if bare or node.returns is None:
+            untyped.append(f"{rel}:{line} {name} (parameters {bare}, return {node.returns is not None})")
+    assert untyped == []

@@ -6,14 +6,16 @@ Quaternions are MuJoCo's (w, x, y, z). Nothing here holds state or draws random 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 __all__ = ["Pose", "quat_to_mat", "mat_to_quat", "rot_z", "rotation_angle"]
 
 
-def quat_to_mat(q) -> np.ndarray:
+def quat_to_mat(q: Iterable[float]) -> np.ndarray:
     """(4,) unit quaternion (w, x, y, z) -> (3, 3) rotation matrix."""
     w, x, y, z = (float(v) for v in q)
     n = math.sqrt(w * w + x * x + y * y + z * z)
@@ -77,7 +79,7 @@ class Pose:
         object.__setattr__(self, "rot", rot)
 
     @classmethod
-    def from_pos_quat(cls, pos, quat) -> Pose:
+    def from_pos_quat(cls, pos: npt.ArrayLike, quat: Iterable[float]) -> Pose:
         """The pose at ``pos`` with the orientation of the quaternion ``quat`` (w, x, y, z)."""
         return cls(np.asarray(pos, float), quat_to_mat(quat))
 
@@ -93,7 +95,7 @@ class Pose:
         """The inverse transform."""
         return Pose(-self.rot.T @ self.pos, self.rot.T)
 
-    def translated(self, offset) -> Pose:
+    def translated(self, offset: npt.ArrayLike) -> Pose:
         """The same orientation, moved by ``offset`` in world coordinates."""
         return Pose(self.pos + np.asarray(offset, float), self.rot)
 

@@ -309,7 +309,7 @@ def _watch_and_check(binding, action: str, world: World):
 
 def replay(
     scene: Scene,
-    task,
+    task: Task,
     solution: dict,
     on_step: Callable[[World, float], None] | None = None,
     stop_at_violation: bool = True,

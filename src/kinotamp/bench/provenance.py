@@ -95,7 +95,7 @@ def provenance() -> dict:
     return {**code_version(), **_machine()}
 
 
-def config_hash(config) -> str:
+def config_hash(config: object) -> str:
     """The first 16 hex digits of the SHA-256 of a frozen configuration (a dataclass, nested ones
     included) as sorted JSON; equal configurations give equal hashes on every machine."""
     data = (

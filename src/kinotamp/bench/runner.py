@@ -16,7 +16,7 @@ import json
 import shutil
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -124,7 +124,7 @@ class RunSpec:
         )
 
 
-def paper_instances(domain: str, ns, count: int, root: Path | None = None) -> list[Instance]:
+def paper_instances(domain: str, ns: Iterable[int], count: int, root: Path | None = None) -> list[Instance]:
     """The paper's trials for ``domain``: the first ``count`` of each n, in the paper's order."""
     root = Path(root or default_instances_dir()) / domain
     index_file = root / "index.json"
@@ -152,7 +152,7 @@ def paper_instances(domain: str, ns, count: int, root: Path | None = None) -> li
 
 
 def generated_instances(
-    domain: str, ns, count: int, folder: Path, extra_distractors: int = 0, seed_start: int = 0
+    domain: str, ns: Iterable[int], count: int, folder: Path, extra_distractors: int = 0, seed_start: int = 0
 ) -> list[Instance]:
     """Seeded fresh instances (seeds seed_start..seed_start+count-1), written under ``folder``; for
     the kitchen, ``extra_distractors`` more grey blocks at random free spots."""

@@ -16,6 +16,11 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from kinotamp.bench.methods import MethodResult
+    from kinotamp.world.scene import Scene
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -101,7 +106,7 @@ def main() -> int:
     return 0
 
 
-def judge(res, scene, job: dict, run: Path | None = None) -> dict:
+def judge(res: MethodResult, scene: Scene, job: dict, run: Path | None = None) -> dict:
     """The simulator's verdict on a solved run: one continuous open-loop replay in a fresh world
     (``replay_ok``, and the first violation's category in ``replay_violation``; the verdict in
     ``run/replay.json``), and with ``job["robustness"]`` = N, the fraction of N perturbed replays

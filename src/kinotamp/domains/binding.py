@@ -13,14 +13,19 @@ import importlib
 import math
 import sys
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from functools import cache
 from pathlib import Path
-from typing import TypedDict
+from typing import TYPE_CHECKING, TypedDict
 
 from kinotamp.errors import DomainError, PDDLError
 from kinotamp.model.atoms import Atom
+
+if TYPE_CHECKING:
+    from kinotamp.motion.refine import Primitive
+    from kinotamp.symbolic.pddl import Task
+    from kinotamp.world.mujoco_world import World
 
 __all__ = [
     "TESTS",
@@ -151,11 +156,11 @@ class Binding:
         return tuple(self.predicates)
 
     @property
-    def TABLE_AREA(self):  # noqa: N802
+    def TABLE_AREA(self) -> tuple[tuple[float, float], tuple[float, float]] | None:  # noqa: N802
         """The first table area a place action puts objects on (for prompts), or None."""
         return next((a.area for a in self.actions.values() if a.area is not None), None)
 
-    def for_task(self, task) -> Binding:
+    def for_task(self, task: Task) -> Binding:
         """This binding with the task's object types (to enumerate only well-typed atoms)."""
         return replace(self, object_types=dict(task.objects))
 
@@ -165,7 +170,7 @@ class Binding:
         ref = self.hooks.get(name)
         return resolve(ref, self.folder) if ref else None
 
-    def movable(self, objects) -> list[str]:
+    def movable(self, objects: Iterable[str]) -> list[str]:
         """The PDDL objects that stand for free scene objects: every one not declared otherwise."""
         return [o for o in objects if o not in self.kinds]
 
@@ -192,7 +197,7 @@ class Binding:
             return objs + by["regions"] + by["containers"] + by["tables"]
         return objs + by["regions"] + by["containers"] + by["tables"] + by["fixtures"]
 
-    def abstract(self, world) -> frozenset[str]:
+    def abstract(self, world: World) -> frozenset[str]:
         """The geometric atoms that the world's continuous state makes true."""
         import itertools
 
@@ -209,7 +214,7 @@ class Binding:
                     atoms.add(Atom(p.name, *args))
         return frozenset(atoms)
 
-    def primitive(self, action: str, world):
+    def primitive(self, action: str, world: World) -> Primitive:
         """The motion primitive of a ground action."""
         from kinotamp.motion.placements import object_top, region_top, table_area
         from kinotamp.motion.refine import Primitive, PrimitiveKind

@@ -8,11 +8,15 @@ import dataclasses
 from dataclasses import dataclass
 from functools import cache, lru_cache
 from pathlib import Path
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from kinotamp.domains.binding import BINDING_FILE, Binding, read_binding
 from kinotamp.errors import DomainError, SceneError
 from kinotamp.fileio import write_text_atomic
+
+if TYPE_CHECKING:
+    from kinotamp.symbolic.pddl import Task
+    from kinotamp.world.scene import Scene
 
 __all__ = [
     "Instance",
@@ -103,12 +107,12 @@ class DomainSpec:
         write_text_atomic(prob, inst.to_pddl())
         return dom, prob
 
-    def scene_for(self, inst: Instance, seed: int | None = None):
+    def scene_for(self, inst: Instance, seed: int | None = None) -> Scene:
         """The initial scene x0 of a generated instance; its ``domain`` names this domain."""
         scene = self._hook("scene_builder", "scene builder")(inst, seed)
         return self.stamp(scene)
 
-    def stamp(self, scene):
+    def stamp(self, scene: Scene) -> Scene:
         """``scene`` naming this domain (its catalogue name, or its folder for a user's domain)."""
         want = self.name if self.origin != "folder" else str(self.folder)
         return scene if scene.domain == want else dataclasses.replace(scene, domain=want)
@@ -233,7 +237,7 @@ def get_domain(name: str) -> DomainSpec:
     )
 
 
-def build_scene_for(domain: str | DomainSpec, instance: Instance, seed: int | None = None):
+def build_scene_for(domain: str | DomainSpec, instance: Instance, seed: int | None = None) -> Scene:
     """The initial scene x0 of a generated instance."""
     spec = domain if isinstance(domain, DomainSpec) else get_domain(domain)
     return spec.scene_for(instance, seed)
@@ -243,7 +247,7 @@ def _spec_of(domain) -> DomainSpec:
     return domain if isinstance(domain, DomainSpec) else get_domain(domain)
 
 
-def check_scene_against(scene, task, domain: str | DomainSpec | None = None) -> None:
+def check_scene_against(scene: Scene, task: Task, domain: str | DomainSpec | None = None) -> None:
     """The scene's free objects are exactly the task's movable objects (those its binding does not
     declare tables, regions, containers or fixtures)."""
     if domain is not None:
@@ -295,14 +299,14 @@ def domain_for_pddl(pddl_name: str, scene_domain: str | None = None) -> DomainSp
     )
 
 
-def get_binding(domain: str | DomainSpec, task=None) -> Binding:
+def get_binding(domain: str | DomainSpec, task: Task | None = None) -> Binding:
     """A domain's binding (predicates -> geometric tests, actions -> motions), bound to ``task``'s
     object types when given."""
     b = _spec_of(domain).binding
     return b.for_task(task) if task is not None else b
 
 
-def scene_for_task(domain: str | DomainSpec, task, seed: int = 0):
+def scene_for_task(domain: str | DomainSpec, task: Task, seed: int = 0) -> Scene:
     """A scene x0 for a grounded problem, laid out from its initial state by the domain's
     ``scene_from_problem`` hook."""
     spec = _spec_of(domain)
@@ -317,7 +321,7 @@ def scene_for_task(domain: str | DomainSpec, task, seed: int = 0):
     return spec.stamp(f(task, seed))
 
 
-def goal_scene_for_task(domain: str | DomainSpec, task, scene):
+def goal_scene_for_task(domain: str | DomainSpec, task: Task, scene: Scene) -> Scene | None:
     """A picture of the goal for a guide that reads images (the domain's ``goal_scene`` hook),
     or None when the domain cannot draw one."""
     f = _spec_of(domain).binding.hook("goal_scene")

@@ -29,10 +29,12 @@ along with the tool frame) there.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+import numpy.typing as npt
 
 from kinotamp.geometry import Pose, quat_to_mat
 from kinotamp.world.mujoco_world import World, build_spec
@@ -169,7 +171,7 @@ class CollisionChecker:
         self.data.qpos[self.world.finger_qpos] = opening
         self._allowed = frozenset(frozenset((self.geom_id(a), self.geom_id(b))) for a, b in allow)
 
-    def contact(self, q) -> Contact | None:
+    def contact(self, q: npt.ArrayLike) -> Contact | None:
         """The first offending contact at arm configuration ``q``, or None when it is free."""
         m, d, w = self.model, self.data, self.world
         self.checks += 1
@@ -187,11 +189,13 @@ class CollisionChecker:
             return Contact(self.name_of(c.geom1), self.name_of(c.geom2), float(-c.dist))
         return None
 
-    def valid(self, q) -> bool:
+    def valid(self, q: npt.ArrayLike) -> bool:
         """True when the arm at ``q`` touches nothing it must not."""
         return self.contact(q) is None
 
-    def segment_contact(self, q0, q1, resolution: float = 0.01) -> Contact | None:
+    def segment_contact(
+        self, q0: npt.ArrayLike, q1: npt.ArrayLike, resolution: float = 0.01
+    ) -> Contact | None:
         """The first offending contact on the straight joint-space segment q0 -> q1, checked at
         steps of at most ``resolution`` radians per joint (both ends included)."""
         for q in segment_states(q0, q1, resolution):
@@ -236,7 +240,7 @@ class CollisionChecker:
             d.qpos[a : a + 7] = saved
 
 
-def segment_states(q0, q1, step: float):
+def segment_states(q0: npt.ArrayLike, q1: npt.ArrayLike, step: float) -> Iterator[np.ndarray]:
     """States along the straight joint-space segment q0 -> q1, both ends included, at most
     ``step`` radians apart per joint."""
     q0, q1 = np.asarray(q0, float), np.asarray(q1, float)

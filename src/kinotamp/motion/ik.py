@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import mink
 import mujoco
 import numpy as np
+import numpy.typing as npt
 
 from kinotamp.geometry import Pose, rotation_angle
 from kinotamp.world.mujoco_world import World
@@ -64,7 +65,7 @@ class IKSolver:
         self.max_iters = max_iters
         self.calls = 0
 
-    def fk(self, q) -> Pose:
+    def fk(self, q: npt.ArrayLike) -> Pose:
         """The tool centre point's pose at joints ``q``."""
         d = self.conf.data
         d.qpos[self.arm_qpos] = q
@@ -101,7 +102,7 @@ class IKSolver:
     def solve(
         self,
         target: Pose,
-        seed_q,
+        seed_q: npt.ArrayLike,
         rng: np.random.Generator,
         restarts: int = 4,
         pos_tol: float = POS_TOL,

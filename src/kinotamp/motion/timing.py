@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 
 from kinotamp.model.refinement import Trajectory
 
@@ -33,7 +34,9 @@ def _profile(vmax: float, amax: float) -> tuple[float, float, float]:
     return ta, (1.0 - vmax * ta) / vmax, vmax
 
 
-def time_parameterise(path, vel_limits, acc_limits, dt: float, speed: float = 1.0) -> Trajectory:
+def time_parameterise(
+    path: npt.ArrayLike, vel_limits: npt.ArrayLike, acc_limits: npt.ArrayLike, dt: float, speed: float = 1.0
+) -> Trajectory:
     """The time-optimal stop-at-corners trajectory along ``path`` (M, dof), sampled every ``dt``."""
     path = np.asarray(path, float)
     assert path.ndim == 2 and len(path) >= 1, path.shape
@@ -73,7 +76,7 @@ def time_parameterise(path, vel_limits, acc_limits, dt: float, speed: float = 1.
     return Trajectory(dt, np.concatenate(qs), np.concatenate(qds), path.copy())
 
 
-def hold(q, seconds: float, dt: float) -> Trajectory:
+def hold(q: npt.ArrayLike, seconds: float, dt: float) -> Trajectory:
     """Standing still at ``q`` for ``seconds``."""
     n = max(1, math.ceil(seconds / dt))
     q = np.asarray(q, float)

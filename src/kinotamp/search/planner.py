@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import time
 from collections import Counter, defaultdict
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from functools import partial
@@ -58,6 +58,8 @@ from kinotamp.world.mujoco_world import World
 from kinotamp.world.scene import Scene
 
 if TYPE_CHECKING:
+    from kinotamp.domains.binding import Binding
+    from kinotamp.model import Snapshot
     from kinotamp.symbolic.replan import ReplanQuery
     from kinotamp.symbolic.topk import TopKJob, TopKResult
     from kinotamp.world.render import Renderer
@@ -211,7 +213,13 @@ class Solution:
 
 
 def solution_document(
-    task: Task, scene: Scene, config: PlannerConfig, status: str, steps, final_state, missing
+    task: Task,
+    scene: Scene,
+    config: PlannerConfig,
+    status: str,
+    steps: Iterable[tuple],
+    final_state: Snapshot | None,
+    missing: Iterable[str],
 ) -> dict:
     """The ``solution.json`` document: ``steps`` are (action, Refinement[, tree node]) tuples."""
     robot = scene.robot
@@ -254,9 +262,12 @@ class Progress:
     message: str
 
 
-def goal_missing(task: Task, binding, world: World, snapshot, atoms) -> list[str]:
+def goal_missing(
+    task: Task, binding: Binding, world: World, snapshot: Snapshot | None, atoms: frozenset[str]
+) -> list[str]:
     """Goal atoms that the simulated state ``snapshot`` (for geometric predicates) or the discrete
     state ``atoms`` (for the others) does not satisfy; empty when the goal holds."""
+    assert snapshot is not None  # a node of this search, not one read from JSON
     world.restore(snapshot)
     observed = binding.abstract(world)
     geometric = set(binding.GEOMETRIC)
@@ -270,7 +281,7 @@ def goal_missing(task: Task, binding, world: World, snapshot, atoms) -> list[str
     return missing
 
 
-def make_guide(config: PlannerConfig):
+def make_guide(config: PlannerConfig) -> Guide:
     """The guide ``config.guide`` names: heuristic, bfs, vlm, or an installed one."""
     if config.guide == "heuristic":
         from kinotamp.guide.heuristic import HeuristicGuide
@@ -911,7 +922,7 @@ def solve(
     scene: Scene | str | Path | None = None,
     config: PlannerConfig = PlannerConfig(),
     progress: Callable[[Progress], None] | None = None,
-    guide=None,
+    guide: Guide | None = None,
     checkpoint: Callable[[HybridTree, SearchStats], None] | None = None,
     checkpoint_every: float = 5.0,
 ) -> Solution:

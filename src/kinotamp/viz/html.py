@@ -17,6 +17,7 @@ import base64
 import html
 import io
 import json
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 from string import Template
@@ -89,7 +90,7 @@ def _num(value, spec: str) -> str:
     return _esc(value)
 
 
-def script_json(value) -> str:
+def script_json(value: Any) -> str:
     """JSON that is safe inside ``<script>``: no ``<``, ``>`` or ``&`` (so no ``</script>`` or
     ``<!--``) and no U+2028/U+2029, all written as ``\\uXXXX`` escapes that JSON reads back."""
     text = json.dumps(value)
@@ -384,7 +385,9 @@ def _text(run: Path, name: str) -> str:
     return (run / name).read_text(encoding="utf-8") if (run / name).is_file() else ""
 
 
-def write_report(run: str | Path, out: str | Path | None = None, progress=None) -> Path:
+def write_report(
+    run: str | Path, out: str | Path | None = None, progress: Callable[[int, int], None] | None = None
+) -> Path:
     """Write ``run/report.html`` (or ``out``) for a finished solve run; returns its path.
 
     The page is ``templates/report.html`` filled with escaped text and with markup built here from

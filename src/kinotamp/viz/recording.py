@@ -22,10 +22,15 @@ import io
 import json
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from kinotamp.errors import KinoTampError, RenderError
+
+if TYPE_CHECKING:
+    from kinotamp.replay import ReplayResult
+    from kinotamp.world.mujoco_world import World
 
 __all__ = ["write_recording", "PoseRecorder", "FRAME_DT"]
 
@@ -213,7 +218,7 @@ class PoseRecorder:
         self.quats: list[np.ndarray] = []
         self.joints: list[np.ndarray] = []
 
-    def on_step(self, w, t: float) -> None:
+    def on_step(self, w: World, t: float) -> None:
         """Record the moving bodies' poses and the arm's joints at time ``t``, every ``FRAME_DT``."""
         if self.moving is None:
             m = w.model
@@ -233,7 +238,7 @@ def write_recording(
     max_view_nodes: int = 200,
     progress: Callable[[str], None] | None = None,
     recorder: PoseRecorder | None = None,
-    result=None,
+    result: ReplayResult | None = None,
 ) -> Path:
     """Write ``run/run.rrd`` (or ``out``) for a finished run folder; returns its path. With
     ``recorder`` and ``result`` (a :class:`PoseRecorder` that watched a replay already run, and

@@ -18,6 +18,7 @@ from kinotamp.errors import KinoTampError, RenderError
 if TYPE_CHECKING:
     import numpy as np
 
+    from kinotamp.world.mujoco_world import World
     from kinotamp.world.render import Renderer
 
 __all__ = ["render_plan", "plan_duration", "FrameRecorder"]
@@ -42,7 +43,7 @@ class FrameRecorder:
         self._renderer: Renderer | None = None
         self._last: np.ndarray | None = None
 
-    def on_step(self, world, t: float) -> None:
+    def on_step(self, world: World, t: float) -> None:
         """Render the frames due by time ``t`` of the replay (and the last one once the motion ends)."""
         if self._renderer is None:
             from kinotamp.world.render import Renderer

@@ -11,6 +11,7 @@ import math
 
 import mujoco
 import numpy as np
+import numpy.typing as npt
 
 from kinotamp.model.state import CarryRef, Snapshot
 from kinotamp.world.meshes import mesh_bounds
@@ -254,12 +255,12 @@ class World:
         """The arm's joint positions."""
         return self.data.qpos[self.arm_qpos].copy()
 
-    def set_arm(self, q) -> None:
+    def set_arm(self, q: npt.ArrayLike) -> None:
         """Set the arm's joints to ``q`` at rest (no physics step)."""
         self.data.qpos[self.arm_qpos] = q
         self.data.qvel[self.arm_dof] = 0
 
-    def command_arm(self, q) -> None:
+    def command_arm(self, q: npt.ArrayLike) -> None:
         """Set the arm's servo targets to ``q``."""
         self.data.ctrl[self.arm_act] = q
 

@@ -7,6 +7,7 @@ reflections are off by default (they cost 10x the time of a plain view).
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +48,7 @@ class Renderer:
         self._r.scene.flags[mj.mjtRndFlag.mjRND_REFLECTION] = False
         return self._r.render().copy()
 
-    def views(self, cameras=VIEWS) -> dict[str, np.ndarray]:
+    def views(self, cameras: Iterable[str] = VIEWS) -> dict[str, np.ndarray]:
         """An image from each of ``cameras``."""
         return {c: self.render(c) for c in cameras}
 
@@ -62,7 +63,7 @@ class Renderer:
         self.close()
 
 
-def composite(views: dict[str, np.ndarray], order=VIEWS) -> np.ndarray:
+def composite(views: dict[str, np.ndarray], order: Sequence[str] = VIEWS) -> np.ndarray:
     """A 2x2 grid: front and top above, left and right below."""
     imgs = [views[k] for k in order]
     top = np.concatenate(imgs[:2], axis=1)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import re
 import xml.etree.ElementTree as ET
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -498,7 +499,7 @@ def build_robot(key: str | RobotFile) -> tuple[mujoco.MjSpec, RobotSpec]:
     return spec, base
 
 
-def place_base(spec: mujoco.MjSpec, robot: RobotSpec, pos) -> None:
+def place_base(spec: mujoco.MjSpec, robot: RobotSpec, pos: Iterable[float]) -> None:
     """Put the robot's base body at ``pos`` (the scene's ``robot_base``) with the file's orientation."""
     base = spec.body(robot.base_body)
     base.pos = list(pos)

@@ -4,23 +4,28 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 from kinotamp.domains.kitchen.generator import FOODS, KitchenInstance
 from kinotamp.domains.kitchen.scene import build_scene
+from kinotamp.model.atoms import Atom
 from kinotamp.world.scene import Scene
+
+if TYPE_CHECKING:
+    from kinotamp.symbolic.pddl import Task
 
 __all__ = ["scene_from_problem", "goal_scene"]
 
 
-def scene_from_problem(task, seed: int = 0) -> Scene:
+def scene_from_problem(task: Task, seed: int = 0) -> Scene:
     """x0: the foods the problem puts on the table, shuffled over the paper's six positions."""
     foods = tuple(f for f in FOODS if f"(on {f} mytable)" in task.init)
     return build_scene(KitchenInstance(len(foods), seed, foods, ()), seed)
 
 
-def goal_scene(task, scene: Scene) -> Scene:
+def goal_scene(task: Task, scene: Scene) -> Scene:
     """``scene`` with the foods to cook standing on the stove."""
-    cook = [a.strip("()").split()[1] for a in sorted(task.goal_pos) if a.startswith("(cooked ")]
+    cook = [g.args[0] for g in map(Atom.parse, sorted(task.goal_pos)) if g.pred == "cooked"]
     stove = scene.region("mystove")
     top = scene.table_top + stove.height
     spots = [(dx, dy) for dy in (-0.045, 0.045) for dx in (-0.075, 0.0, 0.075)]

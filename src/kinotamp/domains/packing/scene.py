@@ -3,11 +3,16 @@ row on the table in front of it, the walled tray beyond them, its length across 
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from kinotamp.domains.packing.generator import TRAY_WIDTH, PackingInstance
 from kinotamp.errors import SceneError
 from kinotamp.world.scene import Box, Container, Scene, default_cameras, yaw_quat
+
+if TYPE_CHECKING:
+    from kinotamp.symbolic.pddl import Task
 
 __all__ = ["build_scene", "scene_from_problem", "TRAY_X", "WALL", "WALL_HEIGHT"]
 
@@ -66,7 +71,7 @@ def build_scene(inst: PackingInstance, seed: int | None = None) -> Scene:
     )
 
 
-def scene_from_problem(task, seed: int = 0) -> Scene:
+def scene_from_problem(task: Task, seed: int = 0) -> Scene:
     """A scene for a packing problem whose boxes are named as the generator names them: the sizes
     come from the generator with the problem's box count and ``seed``."""
     from kinotamp.domains.packing.generator import generate

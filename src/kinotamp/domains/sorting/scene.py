@@ -4,12 +4,16 @@ spots in front of it, three walled bins (red, green, blue) beyond them."""
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from kinotamp.domains.sorting.generator import COLOURS, SortingInstance
 from kinotamp.errors import SceneError
 from kinotamp.world.scene import Box, Container, Scene, default_cameras, yaw_quat
+
+if TYPE_CHECKING:
+    from kinotamp.symbolic.pddl import Task
 
 __all__ = ["build_scene", "scene_from_problem", "ITEM", "BIN_X", "BIN_YS"]
 
@@ -66,7 +70,7 @@ def build_scene(inst: SortingInstance, seed: int | None = None) -> Scene:
     )
 
 
-def scene_from_problem(task, seed: int = 0) -> Scene:
+def scene_from_problem(task: Task, seed: int = 0) -> Scene:
     """x0 for a grounded sorting problem: its initial stacks (items named colour-box|cyl-index)."""
     from kinotamp.domains.sorting.generator import SortingInstance
 
