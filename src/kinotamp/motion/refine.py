@@ -10,6 +10,7 @@ and leave the world in the state the primitive ends in; each returns a :class:`R
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -250,61 +251,88 @@ class Refiner:
         approaches: tuple[str, ...] = ("top",),
     ) -> Refinement:
         """Grasp ``obj`` (standing on the geom ``support``) and lift it by the retreat distance."""
-        w, c = self.world, self.config
+        w = self.world
         ref = Refinement("pick", obj)
         clock = Stopwatch(ref.times)
         self.checker.sync()
         pos, quat = w.object_pose(obj)
-        obj_pose = Pose.from_pos_quat(pos, quat)
-        size = w.object_size(obj)
-        shape = w.object_shape(obj)
-        max_width = 2 * (self.travel - 0.005)
-
-        def samples():
-            for _ in range(c.goal_samples):
-                approach = str(rng.choice(approaches))
-                g = sample_grasp(
-                    obj, obj_pose, size, rng, max_width, approach, retreat=c.retreat, shape=shape
-                )
-                if g is not None:
-                    yield g.tcp, g.pregrasp, {"grasp": g, "opening": pre_opening(g.width, self.travel)}
-
+        samples = self._grasp_samples(obj, Pose.from_pos_quat(pos, quat), rng, approaches)
         allow = ((obj, support),) if support else ()
 
-        def lift(q_grasp, q_pre, payload):
-            # the lift carries the object off its support: that contact is expected
-            g = payload["grasp"]
-            q_up = q_pre
-            if g.approach == "side":  # a side grasp lifts straight up, not back along the approach
-                up = self.ik.solve(g.tcp.translated([0.0, 0.0, c.retreat]), q_grasp, rng, 1)
-                if not up.converged:
-                    return Contact(obj, "the lift (no IK solution above the grasp)", 0.0)
-                q_up = up.q
-            payload["q_lift"] = q_up
-            self.checker.set_query(Carry(obj, g.obj_T_tcp.inverse(), g.width / 2), allow=allow)
-            return self.checker.segment_contact(q_grasp, q_up)
-
-        def hand(payload):  # the transit and the approach: open to the pre-grasp width, carrying nothing
-            return None, payload["opening"]
+        def lift(q_grasp: np.ndarray, q_pre: np.ndarray, payload: dict) -> Contact | None:
+            return self._lift_contact(obj, allow, rng, q_grasp, q_pre, payload)
 
         start = w.arm_q
         failures = GoalFailures()
         got = self._plan(
             start,
-            self._goal_configs(samples(), start, rng, ref, clock, failures, after=lift),
+            self._goal_configs(samples, start, rng, ref, clock, failures, after=lift),
             failures,
             ref,
             clock,
             int(rng.integers(1 << 30)),
-            hand,
+            _pick_hand,
             keep_clear=obj,
         )
         if isinstance(got, Violation):
             ref.violation = got
             return ref
-        path, q_grasp, q_pre, payload = got
+        self._execute_pick(ref, clock, support, *got)
+        return ref
+
+    def _grasp_samples(
+        self, obj: str, obj_pose: Pose, rng: np.random.Generator, approaches: tuple[str, ...]
+    ) -> Iterator[tuple[Pose, Pose, dict]]:
+        """Sampled grasps of ``obj``: (grasp pose, pre-grasp pose, payload with the grasp and the
+        pre-grasp opening), up to ``goal_samples`` tries."""
+        c, w = self.config, self.world
+        size = w.object_size(obj)
+        shape = w.object_shape(obj)
+        max_width = 2 * (self.travel - 0.005)
+        for _ in range(c.goal_samples):
+            approach = str(rng.choice(approaches))
+            g = sample_grasp(obj, obj_pose, size, rng, max_width, approach, retreat=c.retreat, shape=shape)
+            if g is not None:
+                yield g.tcp, g.pregrasp, {"grasp": g, "opening": pre_opening(g.width, self.travel)}
+
+    def _lift_contact(
+        self,
+        obj: str,
+        allow: tuple[tuple[str, str], ...],
+        rng: np.random.Generator,
+        q_grasp: np.ndarray,
+        q_pre: np.ndarray,
+        payload: dict,
+    ) -> Contact | None:
+        """The first contact of the lift from ``q_grasp`` carrying ``obj`` (off its support: that
+        contact is expected); the lift's end goes into ``payload["q_lift"]``."""
+        c = self.config
+        g = payload["grasp"]
+        q_up = q_pre
+        if g.approach == "side":  # a side grasp lifts straight up, not back along the approach
+            up = self.ik.solve(g.tcp.translated([0.0, 0.0, c.retreat]), q_grasp, rng, 1)
+            if not up.converged:
+                return Contact(obj, "the lift (no IK solution above the grasp)", 0.0)
+            q_up = up.q
+        payload["q_lift"] = q_up
+        self.checker.set_query(Carry(obj, g.obj_T_tcp.inverse(), g.width / 2), allow=allow)
+        return self.checker.segment_contact(q_grasp, q_up)
+
+    def _execute_pick(
+        self,
+        ref: Refinement,
+        clock: Stopwatch,
+        support: str | None,
+        path: np.ndarray,
+        q_grasp: np.ndarray,
+        q_pre: np.ndarray,
+        payload: dict,
+    ) -> None:
+        """Time the transit, approach, grasp, lift and settle, run them in the simulator and record
+        the outcome in ``ref``."""
+        c, obj = self.config, ref.obj
         grasp: Grasp = payload["grasp"]
-        _, opening = hand(payload)
+        _, opening = _pick_hand(payload)
         ref.params.update(
             grasp=grasp.to_dict(), q_pregrasp=q_pre.round(6).tolist(), q_grasp=q_grasp.round(6).tolist()
         )
@@ -319,11 +347,10 @@ class Refiner:
         ]
         ref.motion_cost = _path_length(path) + 2 * _path_length(np.stack([q_pre, q_grasp]))
         clock.lap("timing")
-        log = run(w, ref.segments, Watch(obj, pick_support=support))
+        log = run(self.world, ref.segments, Watch(obj, pick_support=support))
         ref.sim_seconds = log.sim_seconds
-        ref.violation = check_pick(w, log, obj)
+        ref.violation = check_pick(self.world, log, obj)
         clock.lap("simulation")
-        return ref
 
     # -- place ----------------------------------------------------------------------------------
 
@@ -338,68 +365,25 @@ class Refiner:
         self, obj: str, target: PlaceTarget, rng: np.random.Generator, jitter: float = 0.004
     ) -> Refinement:
         """Put the carried ``obj`` down on ``target``, open the hand and back off."""
-        w, c = self.world, self.config
+        w = self.world
         ref = Refinement("place", obj)
         clock = Stopwatch(ref.times)
         self.checker.sync()
         carry = self.carried(obj)
-        size = w.object_size(obj)
         _, hand_rot = w.tcp_pose()
         opening = pre_opening(2 * carry.opening, self.travel)
         blocked: Counter = Counter()
+        samples = self._placement_samples(obj, carry, hand_rot, target, rng, jitter, ref, blocked)
 
-        held = hand_pose_kind(hand_rot)
-        hand_yaw = heading(hand_rot) if held == "top" else hand_heading(hand_rot)
-
-        def samples():
-            free = []
-            for _ in range(c.spot_samples):
-                pl = sample_placement(
-                    obj,
-                    size,
-                    carry.tcp_T_obj,
-                    hand_yaw,
-                    target,
-                    rng,
-                    retreat=c.retreat,
-                    jitter=jitter,
-                    hand=held,
-                )
-                if pl is None:
-                    continue
-                hit = self.checker.object_contact(
-                    obj, pl.obj_pose, target.clearance, allow=(target.support_geom,)
-                )
-                if hit is not None:
-                    blocked[hit.b] += 1
-                    continue
-                free.append(pl)
-                if len(free) >= 2 * c.goal_samples:
-                    break
-            if blocked:
-                ref.params["blocked"] = dict(blocked)
-            others = [w.object_pose(n)[0] for n in w.object_names if n != obj]
-            for pl in packing_order(free, others)[: c.goal_samples]:
-                yield pl.tcp, pl.preplace, {"placement": pl}
-
-        def back_off(q_place, q_pre, payload):
-            # after release the object stands at its placement and the hand opens around it
-            pl = payload["placement"]
-            qpos = self.checker.data.qpos.copy()
-            a = w.object_qpos[obj]
-            qpos[a : a + 3], qpos[a + 3 : a + 7] = pl.obj_pose.pos, pl.obj_pose.quat
-            self.checker.sync(qpos)
-            self.checker.set_query(None, opening)
-            hit = self.checker.segment_contact(q_place, q_pre)
-            self.checker.sync()
-            return hit
+        def back_off(q_place: np.ndarray, q_pre: np.ndarray, payload: dict) -> Contact | None:
+            return self._back_off_contact(obj, opening, q_place, q_pre, payload)
 
         start = w.arm_q
         failures = GoalFailures()
         got = self._plan(
             start,
             self._goal_configs(
-                samples(),
+                samples,
                 start,
                 rng,
                 ref,
@@ -416,14 +400,7 @@ class Refiner:
             lambda payload: (carry, None),
         )
         if isinstance(got, Violation):
-            if got.kind is ViolationKind.NO_GOAL_SAMPLE and blocked:
-                names = ", ".join(f"{n} (x{k})" for n, k in blocked.most_common())
-                got = Violation(
-                    ViolationKind.NO_GOAL_SAMPLE,
-                    f"no free spot for {obj} on {target.name}: blocked by {names}",
-                    (obj, target.name, *blocked),
-                )
-            ref.violation = got
+            ref.violation = _blocked_spot(got, obj, target, blocked)
             return ref
         path, q_place, q_pre, payload = got
         pl: Placement = payload["placement"]
@@ -432,6 +409,62 @@ class Refiner:
         )
         self._execute_place(ref, clock, target, path, q_place, q_pre, opening)
         return ref
+
+    def _placement_samples(
+        self,
+        obj: str,
+        carry: Carry,
+        hand_rot: np.ndarray,
+        target: PlaceTarget,
+        rng: np.random.Generator,
+        jitter: float,
+        ref: Refinement,
+        blocked: Counter,
+    ) -> Iterator[tuple[Pose, Pose, dict]]:
+        """Sampled free spots for ``obj`` on ``target`` in packing order: (place pose, pre-place pose,
+        payload with the placement); the objects in the way of the others are counted in
+        ``blocked`` (and ``ref.params["blocked"]``)."""
+        c, w = self.config, self.world
+        size = w.object_size(obj)
+        held = hand_pose_kind(hand_rot)
+        hand_yaw = heading(hand_rot) if held == "top" else hand_heading(hand_rot)
+        free = []
+        for _ in range(c.spot_samples):
+            pl = sample_placement(
+                obj, size, carry.tcp_T_obj, hand_yaw, target, rng, retreat=c.retreat, jitter=jitter, hand=held
+            )
+            if pl is None:
+                continue
+            hit = self.checker.object_contact(
+                obj, pl.obj_pose, target.clearance, allow=(target.support_geom,)
+            )
+            if hit is not None:
+                blocked[hit.b] += 1
+                continue
+            free.append(pl)
+            if len(free) >= 2 * c.goal_samples:
+                break
+        if blocked:
+            ref.params["blocked"] = dict(blocked)
+        others = [w.object_pose(n)[0] for n in w.object_names if n != obj]
+        for pl in packing_order(free, others)[: c.goal_samples]:
+            yield pl.tcp, pl.preplace, {"placement": pl}
+
+    def _back_off_contact(
+        self, obj: str, opening: float, q_place: np.ndarray, q_pre: np.ndarray, payload: dict
+    ) -> Contact | None:
+        """The first contact of the open hand backing off from ``q_place`` once ``obj`` stands at
+        its placement."""
+        w = self.world
+        pl = payload["placement"]
+        qpos = self.checker.data.qpos.copy()
+        a = w.object_qpos[obj]
+        qpos[a : a + 3], qpos[a + 3 : a + 7] = pl.obj_pose.pos, pl.obj_pose.quat
+        self.checker.sync(qpos)
+        self.checker.set_query(None, opening)
+        hit = self.checker.segment_contact(q_place, q_pre)
+        self.checker.sync()
+        return hit
 
     def _execute_place(
         self,
@@ -460,3 +493,20 @@ class Refiner:
         ref.sim_seconds = log.sim_seconds
         ref.violation = check_place(self.world, log, obj, target.name)
         clock.lap("simulation")
+
+
+def _pick_hand(payload: dict) -> tuple[None, float]:
+    """The hand of a pick's transit and approach: open to the pre-grasp width, carrying nothing."""
+    return None, payload["opening"]
+
+
+def _blocked_spot(got: Violation, obj: str, target: PlaceTarget, blocked: Counter) -> Violation:
+    """A place's failure, naming the objects that blocked every sampled spot where that is why."""
+    if got.kind is ViolationKind.NO_GOAL_SAMPLE and blocked:
+        names = ", ".join(f"{n} (x{k})" for n, k in blocked.most_common())
+        return Violation(
+            ViolationKind.NO_GOAL_SAMPLE,
+            f"no free spot for {obj} on {target.name}: blocked by {names}",
+            (obj, target.name, *blocked),
+        )
+    return got
