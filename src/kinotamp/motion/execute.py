@@ -246,7 +246,15 @@ class _Monitor:
     def state(self, seg: Segment | None) -> Violation | None:
         """Every control period (two physics steps): objects not handled stay put, the carried
         object stays in the hand, the joints keep to their speed limits."""
-        w, d, peaks = self.world, self.world.data, self.log.peaks
+        for check in (self._disturbed, self._moved_after_release, self._slipped, self._too_fast):
+            v = check(seg)
+            if v is not None:
+                return v
+        return None
+
+    def _disturbed(self, seg: Segment | None) -> Violation | None:
+        """An object not handled that moved more than ``DISTURB_TOL``."""
+        d, peaks = self.world.data, self.log.peaks
         if len(self.other_idx):
             shift = np.abs(d.qpos[self.other_idx] - self.other_flat).max()
             if shift > peaks["disturbance"]:
@@ -265,6 +273,11 @@ class _Monitor:
                         value=dist,
                         limit=DISTURB_TOL,
                     )
+        return None
+
+    def _moved_after_release(self, seg: Segment | None) -> Violation | None:
+        """The placed object moving more than ``MOVE_TOL`` after its release."""
+        d = self.world.data
         if len(self.placed_idx):
             moved = float(np.linalg.norm(d.qpos[self.placed_idx] - self.placed_at))
             if moved > MOVE_TOL:
@@ -278,6 +291,11 @@ class _Monitor:
                     value=moved,
                     limit=MOVE_TOL,
                 )
+        return None
+
+    def _slipped(self, seg: Segment | None) -> Violation | None:
+        """The carried object slipping or turning in the hand beyond its limits."""
+        w, peaks = self.world, self.log.peaks
         ref = w.carry
         if ref is not None:
             pos, rot = w.in_hand(ref.name)
@@ -304,6 +322,11 @@ class _Monitor:
                     value=turn,
                     limit=SLIP_ROT_TOL,
                 )
+        return None
+
+    def _too_fast(self, seg: Segment | None) -> Violation | None:
+        """A joint moving faster than ``SPEED_TOL`` times its speed limit."""
+        w, d, peaks = self.world, self.world.data, self.log.peaks
         ratio = np.abs(d.qvel[self.arm_dof]) * self.inv_vel
         worst = float(ratio.max())
         if worst > peaks["speed"]:

@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from ompl import base as ob
@@ -71,26 +73,63 @@ def plan_path(query: RRTQuery, checker: CollisionChecker, attempts: int = 2) -> 
 
 
 def _plan_once(query: RRTQuery, checker: CollisionChecker) -> RRTResult:
+    """One query: the straight line where it is free, else RRT-Connect and its simplified path,
+    re-checked segment by segment at ``edge_step``."""
     t0 = time.perf_counter()
     start, goal = np.asarray(query.start, float), np.asarray(query.goal, float)
-    hit = checker.contact(goal)
-    if hit is not None:
-        return RRTResult(
-            None, time.perf_counter() - t0, f"the goal configuration is in collision: {hit}", hit
-        )
-    hit = checker.contact(start)
-    escape = 0.0
-    if hit is not None:
-        if hit.depth >= 0:  # a real contact: the arm is stuck
-            return RRTResult(
-                None, time.perf_counter() - t0, f"the start configuration is in collision: {hit}", hit
-            )
-        # The executed arm ended a little off its plan, inside the safety margin but touching nothing:
-        # let the path leave through the margin (states within ESCAPE rad of the start that touch nothing).
-        escape = ESCAPE
+    escape = _start_escape(checker, start, goal)
+    if not isinstance(escape, float):
+        reason, refused = escape
+        return RRTResult(None, time.perf_counter() - t0, reason, refused)
     valid = _validity(checker, start, escape)
     if _segment_ok(valid, start, goal, query.edge_step):  # the straight line is free
         return RRTResult(np.stack([start, goal]), time.perf_counter() - t0)
+    path = _rrt_connect(query, checker, valid, start, goal, t0 + query.time_limit)
+    if path is None:
+        return RRTResult(
+            None,
+            time.perf_counter() - t0,
+            f"RRT-Connect found no path within {query.max_checks} collision checks",
+        )
+    path[0], path[-1] = start, goal
+    for a, b in zip(path[:-1], path[1:]):
+        if not _segment_ok(valid, a, b, query.edge_step):
+            hit = checker.path_contact(np.stack([a, b]), query.edge_step)
+            return RRTResult(
+                None, time.perf_counter() - t0, f"the smoothed path touches an obstacle: {hit}", hit
+            )
+    return RRTResult(path, time.perf_counter() - t0)
+
+
+def _start_escape(
+    checker: CollisionChecker, start: np.ndarray, goal: np.ndarray
+) -> float | tuple[str, Contact]:
+    """How far (rad) the path may travel inside the safety margin to leave the start: 0, or
+    ``ESCAPE`` where the start is within the margin but touches nothing; (why, contact) where the
+    goal or the start is in collision."""
+    hit = checker.contact(goal)
+    if hit is not None:
+        return f"the goal configuration is in collision: {hit}", hit
+    hit = checker.contact(start)
+    if hit is None:
+        return 0.0
+    if hit.depth >= 0:  # a real contact: the arm is stuck
+        return f"the start configuration is in collision: {hit}", hit
+    # The executed arm ended a little off its plan, inside the safety margin but touching nothing:
+    # let the path leave through the margin (states within ESCAPE rad of the start that touch nothing).
+    return float(ESCAPE)
+
+
+def _rrt_connect(
+    query: RRTQuery,
+    checker: CollisionChecker,
+    valid: Callable[[Any], bool],
+    start: np.ndarray,
+    goal: np.ndarray,
+    deadline: float,
+) -> np.ndarray | None:
+    """OMPL's RRT-Connect from ``start`` to ``goal`` and its simplification, within the query's
+    collision-check budgets and ``deadline``; the path, or None when none was found."""
     dof = len(start)
     ou.RNG.setSeed(int(query.seed) % (2**31 - 1) + 1)
     space = ob.RealVectorStateSpace(dof)
@@ -110,9 +149,8 @@ def _plan_once(query: RRTQuery, checker: CollisionChecker) -> RRTResult:
     planner = og.RRTConnect(si)
     planner.setRange(query.step_range)
     setup.setPlanner(planner)
-    deadline = t0 + query.time_limit
 
-    def budget(n: int):
+    def budget(n: int) -> Any:
         c0 = checker.checks
         return ob.PlannerTerminationCondition(
             lambda: checker.checks - c0 >= n or time.perf_counter() > deadline
@@ -121,25 +159,13 @@ def _plan_once(query: RRTQuery, checker: CollisionChecker) -> RRTResult:
     try:
         solved = setup.solve(budget(query.max_checks))
         if not (solved and setup.haveExactSolutionPath()):
-            return RRTResult(
-                None,
-                time.perf_counter() - t0,
-                f"RRT-Connect found no path within {query.max_checks} collision checks",
-            )
+            return None
         setup.simplifySolution(budget(query.simplify_checks))
         p = setup.getSolutionPath()
-        path = np.array([[p.getState(k)[i] for i in range(dof)] for k in range(p.getStateCount())])
+        return np.array([[p.getState(k)[i] for i in range(dof)] for k in range(p.getStateCount())])
     finally:
         setup.clear()
         del setup, planner, si, space, bounds, a, b
-    path[0], path[-1] = start, goal
-    for a, b in zip(path[:-1], path[1:]):
-        if not _segment_ok(valid, a, b, query.edge_step):
-            hit = checker.path_contact(np.stack([a, b]), query.edge_step)
-            return RRTResult(
-                None, time.perf_counter() - t0, f"the smoothed path touches an obstacle: {hit}", hit
-            )
-    return RRTResult(path, time.perf_counter() - t0)
 
 
 def _validity(checker: CollisionChecker, start: np.ndarray, escape: float):
