@@ -8,6 +8,7 @@ a snapshot, never a model.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -53,6 +54,19 @@ def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
     spec, robot = build_robot(scene.robot)
     add_self_collision_excludes(spec, robot)
     spec.modelname = f"kinotamp-{scene.domain or 'scene'}"
+    _set_options(spec)
+    world = spec.worldbody
+    place_base(spec, robot, scene.robot_base)
+    _add_surfaces(world, scene)
+    _add_fixtures(spec, world, scene)
+    _add_objects(spec, world, scene)
+    for c in scene.cameras:
+        world.add_camera(name=c.name, pos=list(c.pos), quat=_look_at_quat(c.pos, c.lookat), fovy=c.fovy)
+    return spec, robot
+
+
+def _set_options(spec: mujoco.MjSpec) -> None:
+    """The physics (time step, elliptic cones, implicit-fast integrator) and the offscreen view."""
     opt = spec.option
     opt.timestep = TIMESTEP
     opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
@@ -64,9 +78,10 @@ def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
     spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
     spec.visual.headlight.diffuse = [0.35, 0.35, 0.35]
     spec.visual.headlight.specular = [0.0, 0.0, 0.0]
-    world = spec.worldbody
-    place_base(spec, robot, scene.robot_base)
 
+
+def _add_surfaces(world: Any, scene: Scene) -> None:
+    """The light, the floor, the table and the regions' slabs."""
     light = world.add_light(name="sun", pos=[0.3, 0, 3.0], dir=[0, 0, -1])
     light.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
     light.diffuse = [0.45, 0.45, 0.45]
@@ -103,6 +118,10 @@ def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
             conaffinity=OBJECT_GROUP | ROBOT_GROUP,
             friction=[1.0, 0.005, 0.0001],
         )
+
+
+def _add_fixtures(spec: mujoco.MjSpec, world: Any, scene: Scene) -> None:
+    """The scene's fixtures (containers' walls included) as static geoms."""
     for f in scene.all_fixtures:
         if f.shape == "box":
             world.add_geom(
@@ -125,6 +144,10 @@ def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
                 conaffinity=OBJECT_GROUP | ROBOT_GROUP,
             )
             _shape(spec, g, f)
+
+
+def _add_objects(spec: mujoco.MjSpec, world: Any, scene: Scene) -> None:
+    """The movable objects, each a free body with one frictional geom."""
     for o in scene.objects:
         b = world.add_body(name=o.name, pos=list(o.pos), quat=list(o.quat))
         b.add_freejoint(name=f"{o.name}_free")
@@ -143,9 +166,6 @@ def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
         )
         if o.shape != "box":
             _shape(spec, g, o)
-    for c in scene.cameras:
-        world.add_camera(name=c.name, pos=list(c.pos), quat=_look_at_quat(c.pos, c.lookat), fovy=c.fovy)
-    return spec, robot
 
 
 def _shape(spec: mujoco.MjSpec, g: mujoco.MjsGeom, b: Box) -> None:
