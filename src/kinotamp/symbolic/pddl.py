@@ -566,23 +566,7 @@ def _formula(
             out.extend(_formula(src, dom, sub, scope, where, effect, ground_only))
         return out
     if word == "not":
-        if len(e.items) != 2:
-            raise src.error(f"'not' takes exactly one literal in {where}", e)
-        inner = _expect_list(src, e.items[1], f"a literal after 'not' in {where}")
-        if not inner.items:
-            raise src.error(
-                f"'not' of an empty list in {where}, expected a literal such as '(not (p ?x))'", inner
-            )
-        if inner.items and isinstance(inner.items[0], _Sym) and inner.items[0].text in ("and", "not"):
-            raise src.error(f"'not' of '{inner.items[0].text}' is not STRIPS in {where}", inner)
-        if not effect and ":negative-preconditions" not in dom.requirements:
-            is_eq = inner.items and isinstance(inner.items[0], _Sym) and inner.items[0].text == "="
-            if not is_eq:
-                raise src.error(
-                    f"negative literal in {where} needs ':negative-preconditions' in :requirements", e
-                )
-        (lit,) = _formula(src, dom, inner, scope, where, effect, ground_only)
-        return [Literal(lit.atom, False)]
+        return [_negation(src, dom, e, scope, where, effect, ground_only)]
     if word in _UNSUPPORTED_CONNECTIVES:
         raise src.error(
             f"'{word}' in {where} is not supported (it needs {_UNSUPPORTED_CONNECTIVES[word]}); "
@@ -594,15 +578,74 @@ def _formula(
         sym = _expect_sym(src, item, f"an argument of '{word}' in {where}")
         args.append(sym.text)
     if word == "=":
-        if effect:
-            raise src.error(f"'=' cannot appear in {where}", head)
-        if ":equality" not in dom.requirements:
-            raise src.error(f"'=' in {where} needs ':equality' in :requirements", head)
-        if len(args) != 2:
-            raise src.error(f"'=' takes 2 arguments in {where}, found {len(args)}", e)
-        for a, tok in zip(args, e.items[1:]):
-            _arg_type(src, dom, a, tok, scope, where, ground_only)
-        return [Literal(Atom("=", tuple(args)), True)]
+        return [_equality(src, dom, e, args, scope, where, effect, ground_only)]
+    return [_predicate_literal(src, dom, e, word, args, scope, where, ground_only)]
+
+
+def _negation(
+    src: _Source,
+    dom: Domain,
+    e: _List,
+    scope: Mapping[str, str],
+    where: str,
+    effect: bool,
+    ground_only: bool,
+) -> Literal:
+    """The negative literal ``(not (p ...))`` (negative preconditions need their requirement)."""
+    if len(e.items) != 2:
+        raise src.error(f"'not' takes exactly one literal in {where}", e)
+    inner = _expect_list(src, e.items[1], f"a literal after 'not' in {where}")
+    if not inner.items:
+        raise src.error(
+            f"'not' of an empty list in {where}, expected a literal such as '(not (p ?x))'", inner
+        )
+    if inner.items and isinstance(inner.items[0], _Sym) and inner.items[0].text in ("and", "not"):
+        raise src.error(f"'not' of '{inner.items[0].text}' is not STRIPS in {where}", inner)
+    if not effect and ":negative-preconditions" not in dom.requirements:
+        is_eq = inner.items and isinstance(inner.items[0], _Sym) and inner.items[0].text == "="
+        if not is_eq:
+            raise src.error(
+                f"negative literal in {where} needs ':negative-preconditions' in :requirements", e
+            )
+    (lit,) = _formula(src, dom, inner, scope, where, effect, ground_only)
+    return Literal(lit.atom, False)
+
+
+def _equality(
+    src: _Source,
+    dom: Domain,
+    e: _List,
+    args: list[str],
+    scope: Mapping[str, str],
+    where: str,
+    effect: bool,
+    ground_only: bool,
+) -> Literal:
+    """The literal ``(= a b)``: only in preconditions, with ``:equality``."""
+    head = e.items[0]
+    if effect:
+        raise src.error(f"'=' cannot appear in {where}", head)
+    if ":equality" not in dom.requirements:
+        raise src.error(f"'=' in {where} needs ':equality' in :requirements", head)
+    if len(args) != 2:
+        raise src.error(f"'=' takes 2 arguments in {where}, found {len(args)}", e)
+    for a, tok in zip(args, e.items[1:]):
+        _arg_type(src, dom, a, tok, scope, where, ground_only)
+    return Literal(Atom("=", tuple(args)), True)
+
+
+def _predicate_literal(
+    src: _Source,
+    dom: Domain,
+    e: _List,
+    word: str,
+    args: list[str],
+    scope: Mapping[str, str],
+    where: str,
+    ground_only: bool,
+) -> Literal:
+    """The positive literal of a declared predicate ``word``, its arguments type-checked."""
+    head = e.items[0]
     if word not in dom.predicates:
         known = ", ".join(sorted(dom.predicates)) or "none"
         raise src.error(f"unknown predicate '{word}' in {where}; declared predicates: {known}", head)
@@ -619,7 +662,7 @@ def _formula(
             raise src.error(
                 f"argument '{a}' of '{word}' has type '{have}', expected '{want}' in {where}", tok
             )
-    return [Literal(Atom(word, tuple(args)), True)]
+    return Literal(Atom(word, tuple(args)), True)
 
 
 def _arg_type(
