@@ -24,7 +24,7 @@ from kinotamp.model.atoms import Atom
 
 if TYPE_CHECKING:
     from kinotamp.motion.refine import Primitive
-    from kinotamp.symbolic.pddl import Task
+    from kinotamp.symbolic.pddl import Domain, Task
     from kinotamp.world.mujoco_world import World
 
 __all__ = [
@@ -488,22 +488,77 @@ ACTION_KEYS = (
 
 def read_binding(folder: str | Path) -> Binding:
     """Read and check ``folder/binding.toml`` against ``folder``'s PDDL domain."""
-    from kinotamp.symbolic.pddl import parse_domain
-
     folder = Path(folder)
     path = folder / BINDING_FILE
     r = _Reader(path)
+    data = _load_binding_toml(folder, path)
+    r.keys(data, ("domain", "objects", "predicates", "actions"), "")
+    head = _read_domain_table(r, data, folder, path)
+    dom = head.dom
+    kinds, scene_names = _read_objects(r, data)
+    preds = {
+        pname: _read_predicate(r, dom, pname, spec) for pname, spec in r.table(data, "predicates", "").items()
+    }
+    acts = {aname: _read_action(r, dom, aname, spec) for aname, spec in r.table(data, "actions", "").items()}
+    unbound = [a for a in dom.actions if a not in acts]
+    if unbound:
+        need = f"every action needs a primitive ({', '.join(PRIMITIVES)})"
+        raise r.err(f"actions.{unbound[0]}", f"missing: {need}; unbound: {', '.join(unbound)}")
+    return Binding(
+        str(path),
+        head.name,
+        str(folder.resolve()),
+        str(head.pddl_file),
+        tuple(n.lower() for n in head.names),
+        head.robot,
+        head.summary,
+        head.hooks,
+        head.default_n,
+        head.n_range,
+        kinds,
+        scene_names,
+        preds,
+        acts,
+        dict(dom.constants),
+        {k: tuple(v) for k, v in dom.predicates.items()},
+        dict(dom.types),
+    )
+
+
+def _load_binding_toml(folder: Path, path: Path) -> dict:
+    """The TOML data of ``path`` (``folder``'s binding file); a missing or unreadable file or bad
+    TOML is a :class:`DomainError` naming it."""
     if not folder.is_dir():
         raise DomainError(f"{folder}: not a folder (a domain folder holds domain.pddl and {BINDING_FILE})")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise DomainError(f"{path}: missing (a domain folder holds domain.pddl and {BINDING_FILE})") from None
     except (OSError, UnicodeDecodeError) as e:
         raise DomainError(f"{path}: cannot read it: {e}") from None
     except tomllib.TOMLDecodeError as e:
         raise DomainError(f"{path}: not valid TOML: {e}") from None
-    r.keys(data, ("domain", "objects", "predicates", "actions"), "")
+
+
+@dataclass(frozen=True)
+class _DomainTable:
+    """What a binding's ``[domain]`` table says, with the PDDL domain it names parsed."""
+
+    dom: Domain
+    pddl_file: Path
+    name: str
+    names: list[str]
+    robot: str
+    summary: str
+    hooks: dict[str, str]
+    default_n: int | None
+    n_range: tuple[int, int] | None
+
+
+def _read_domain_table(r: _Reader, data: dict, folder: Path, path: Path) -> _DomainTable:
+    """The ``[domain]`` table checked, and its PDDL file parsed."""
+    from kinotamp.symbolic.pddl import parse_domain
+
     d = r.table(data, "domain", "")
     r.keys(d, DOMAIN_KEYS, "domain.")
     pddl_file = folder / (r.string(d, "pddl", "domain.", "domain.pddl") or "domain.pddl")
@@ -533,7 +588,11 @@ def read_binding(folder: str | Path) -> Binding:
     if "n_range" in d:
         lo, hi = r.numbers(d["n_range"], 2, "domain.n_range")
         n_range = (int(lo), int(hi))
+    return _DomainTable(dom, pddl_file, name, names, robot, summary, hooks, default_n, n_range)
 
+
+def _read_objects(r: _Reader, data: dict) -> tuple[dict[str, str], dict[str, str]]:
+    """The ``[objects]`` table: each declared PDDL object's kind, and its scene name."""
     objs = r.table(data, "objects", "")
     r.keys(objs, KINDS, "objects.")
     kinds: dict[str, str] = {}
@@ -549,151 +608,133 @@ def read_binding(folder: str | Path) -> Binding:
             if o in kinds:
                 raise r.err(f"objects.{kind}", f"'{o}' is already one of objects.{kinds[o]}")
             kinds[o], scene_names[o] = kind, scene_name
+    return kinds, scene_names
 
-    preds: dict[str, PredicateBinding] = {}
-    valid_tests = ", ".join(TESTS) + " or a Python function 'module:function'"
-    for pname, spec in r.table(data, "predicates", "").items():
-        where = f"predicates.{pname}"
-        if pname not in dom.predicates:
-            raise r.err(
-                where,
-                f"the domain has no predicate '{pname}'; its predicates: {', '.join(sorted(dom.predicates))}",
-            )
-        opts: dict = {}
-        if isinstance(spec, Mapping):
-            allowed = ("test", *TEST_OPTIONS.get(str(spec.get("test")), {}))
-            r.keys(spec, allowed, where + ".")
-            test = spec.get("test")
-            for k in allowed[1:]:
-                if k in spec:
-                    v = spec[k]
-                    if not isinstance(v, (int, float)) or isinstance(v, bool) or v <= 0:
-                        raise r.err(f"{where}.{k}", f"expected a positive number, got {_show(v)}")
-                    opts[k] = float(v)
-            where += ".test"
-        else:
-            test = spec
-        if not isinstance(test, str) or (test not in TESTS and not _is_ref(test)):
-            raise r.err(where, f"unknown geometric test {_show(test)}; valid: {valid_tests}")
-        arity = len(dom.predicates[pname])
-        if test in TESTS:
-            roles = TESTS[test]
-            if len(roles) != arity:
-                same = ", ".join(t for t, rr in TESTS.items() if len(rr) == arity) or "none"
-                msg = f"test '{test}' takes {len(roles)} argument(s) but '{pname}' has {arity}"
-                raise r.err(where, f"{msg}; tests with {arity}: {same}")
-            full = {**TEST_OPTIONS.get(test, {}), **opts}
-        else:
-            roles, full = ("place",) * arity, opts
-        preds[pname] = PredicateBinding(pname, test, roles, tuple(sorted(full.items())))
 
-    acts: dict[str, ActionBinding] = {}
-    for aname, spec in r.table(data, "actions", "").items():
-        where = f"actions.{aname}"
-        if aname not in dom.actions:
-            raise r.err(
-                where, f"the domain has no action '{aname}'; its actions: {', '.join(sorted(dom.actions))}"
-            )
-        if not isinstance(spec, Mapping):
-            raise r.err(
-                where, f"expected a table with 'primitive' ({', '.join(PRIMITIVES)}), got {_show(spec)}"
-            )
-        r.keys(spec, ACTION_KEYS, where + ".")
-        params = [v for v, _ in dom.actions[aname].parameters]
-        fn = r.ref(spec, "function", where + ".") or ""
-        prim = spec.get("primitive", "custom" if fn else None)
-        if not fn and prim not in PRIMITIVES:
-            valid = f"{', '.join(PRIMITIVES)} (or 'function' = 'module:function')"
-            raise r.err(f"{where}.primitive", f"unknown primitive {_show(prim)}; valid: {valid}")
-
-        def param(
-            key: str, table_ok: bool, *, _spec=spec, _where=where, _params=params, _aname=aname
-        ) -> int | str | None:
-            v = _spec.get(key)
-            if v is None:
-                return None
-            if table_ok and v == "table":
-                return "table"
-            if isinstance(v, str) and v.lower() in _params:
-                return _params.index(v.lower())
-            valid = ", ".join(_params) + (" or 'table'" if table_ok else "")
-            raise r.err(
-                f"{_where}.{key}", f"{_show(v)} is not a parameter of '{_aname}'; valid: {valid or 'none'}"
-            )
-
-        obj = param("object", False)
-        assert not isinstance(obj, str)  # without table_ok: a parameter index or None
-        support = param("support", True)
-        target = param("on", True)
-        if prim in ("pick", "place") and obj is None:
-            raise r.err(
-                f"{where}.object", f"missing: which parameter is the object moved; valid: {', '.join(params)}"
-            )
-        if prim == "place" and target is None:
-            raise r.err(
-                f"{where}.on", f"missing: where the object goes; valid: {', '.join(params)} or 'table'"
-            )
-        grasp = spec.get("grasp", ["top"])
-        if isinstance(grasp, str):
-            grasp = [grasp]
-        if not isinstance(grasp, list) or not grasp or any(g not in GRASPS for g in grasp):
-            raise r.err(
-                f"{where}.grasp", f"expected grasp families from {', '.join(GRASPS)}, got {_show(grasp)}"
-            )
-        area: tuple[tuple[float, float], tuple[float, float]] | None = None
-        if "area" in spec:
-            a = r.table(spec, "area", where + ".")
-            r.keys(a, ("center", "half"), f"{where}.area.")
-            if "center" not in a or "half" not in a:
-                raise r.err(f"{where}.area", "expected center = [x, y] and half = [hx, hy]")
-            cx, cy = r.numbers(a["center"], 2, f"{where}.area.center")
-            hx, hy = r.numbers(a["half"], 2, f"{where}.area.half")
-            area = ((cx, cy), (hx, hy))
-        reach: tuple[float, float, float] | None = None
-        if "reach" in spec:
-            rx, ry, rr = r.numbers(spec["reach"], 3, f"{where}.reach")
-            reach = (rx, ry, rr)
-        clearance = spec.get("clearance")
-        if clearance is not None and (not isinstance(clearance, (int, float)) or clearance < 0):
-            raise r.err(
-                f"{where}.clearance", f"expected a distance in m of 0 or more, got {_show(clearance)}"
-            )
-        pack = r.string(spec, "pack", where + ".")
-        if pack is not None and pack not in PACKS:
-            raise r.err(f"{where}.pack", f"unknown packing {_show(pack)}; valid: {', '.join(PACKS)}")
-        acts[aname] = ActionBinding(
-            aname,
-            prim,
-            obj,
-            support,
-            target,
-            tuple(grasp),
-            area,
-            reach,
-            None if clearance is None else float(clearance),
-            pack,
-            fn,
+def _read_predicate(r: _Reader, dom: Domain, pname: str, spec: object) -> PredicateBinding:
+    """One entry of ``[predicates]``: a test name (or a table with its options) for a predicate of
+    the domain, its arity checked against the test's."""
+    where = f"predicates.{pname}"
+    if pname not in dom.predicates:
+        raise r.err(
+            where,
+            f"the domain has no predicate '{pname}'; its predicates: {', '.join(sorted(dom.predicates))}",
         )
-    unbound = [a for a in dom.actions if a not in acts]
-    if unbound:
-        need = f"every action needs a primitive ({', '.join(PRIMITIVES)})"
-        raise r.err(f"actions.{unbound[0]}", f"missing: {need}; unbound: {', '.join(unbound)}")
-    return Binding(
-        str(path),
-        name,
-        str(folder.resolve()),
-        str(pddl_file),
-        tuple(n.lower() for n in names),
-        robot,
-        summary,
-        hooks,
-        default_n,
-        n_range,
-        kinds,
-        scene_names,
-        preds,
-        acts,
-        dict(dom.constants),
-        {k: tuple(v) for k, v in dom.predicates.items()},
-        dict(dom.types),
+    opts: dict = {}
+    if isinstance(spec, Mapping):
+        allowed = ("test", *TEST_OPTIONS.get(str(spec.get("test")), {}))
+        r.keys(spec, allowed, where + ".")
+        test = spec.get("test")
+        for k in allowed[1:]:
+            if k in spec:
+                v = spec[k]
+                if not isinstance(v, (int, float)) or isinstance(v, bool) or v <= 0:
+                    raise r.err(f"{where}.{k}", f"expected a positive number, got {_show(v)}")
+                opts[k] = float(v)
+        where += ".test"
+    else:
+        test = spec
+    valid_tests = ", ".join(TESTS) + " or a Python function 'module:function'"
+    if not isinstance(test, str) or (test not in TESTS and not _is_ref(test)):
+        raise r.err(where, f"unknown geometric test {_show(test)}; valid: {valid_tests}")
+    arity = len(dom.predicates[pname])
+    if test in TESTS:
+        roles = TESTS[test]
+        if len(roles) != arity:
+            same = ", ".join(t for t, rr in TESTS.items() if len(rr) == arity) or "none"
+            msg = f"test '{test}' takes {len(roles)} argument(s) but '{pname}' has {arity}"
+            raise r.err(where, f"{msg}; tests with {arity}: {same}")
+        full = {**TEST_OPTIONS.get(test, {}), **opts}
+    else:
+        roles, full = ("place",) * arity, opts
+    return PredicateBinding(pname, test, roles, tuple(sorted(full.items())))
+
+
+def _read_action(r: _Reader, dom: Domain, aname: str, spec: object) -> ActionBinding:
+    """One entry of ``[actions]``: the primitive (or function) of an action of the domain, which
+    parameters it moves and where, and the primitive's options."""
+    where = f"actions.{aname}"
+    if aname not in dom.actions:
+        raise r.err(
+            where, f"the domain has no action '{aname}'; its actions: {', '.join(sorted(dom.actions))}"
+        )
+    if not isinstance(spec, Mapping):
+        raise r.err(where, f"expected a table with 'primitive' ({', '.join(PRIMITIVES)}), got {_show(spec)}")
+    r.keys(spec, ACTION_KEYS, where + ".")
+    params = [v for v, _ in dom.actions[aname].parameters]
+    fn = r.ref(spec, "function", where + ".") or ""
+    prim = spec.get("primitive", "custom" if fn else None)
+    if not fn and prim not in PRIMITIVES:
+        valid = f"{', '.join(PRIMITIVES)} (or 'function' = 'module:function')"
+        raise r.err(f"{where}.primitive", f"unknown primitive {_show(prim)}; valid: {valid}")
+    obj = _action_param(r, spec, "object", False, where, params, aname)
+    assert not isinstance(obj, str)  # without table_ok: a parameter index or None
+    support = _action_param(r, spec, "support", True, where, params, aname)
+    target = _action_param(r, spec, "on", True, where, params, aname)
+    if prim in ("pick", "place") and obj is None:
+        raise r.err(
+            f"{where}.object", f"missing: which parameter is the object moved; valid: {', '.join(params)}"
+        )
+    if prim == "place" and target is None:
+        raise r.err(f"{where}.on", f"missing: where the object goes; valid: {', '.join(params)} or 'table'")
+    grasp = spec.get("grasp", ["top"])
+    if isinstance(grasp, str):
+        grasp = [grasp]
+    if not isinstance(grasp, list) or not grasp or any(g not in GRASPS for g in grasp):
+        raise r.err(f"{where}.grasp", f"expected grasp families from {', '.join(GRASPS)}, got {_show(grasp)}")
+    area, reach = _area_and_reach(r, spec, where)
+    clearance = spec.get("clearance")
+    if clearance is not None and (not isinstance(clearance, (int, float)) or clearance < 0):
+        raise r.err(f"{where}.clearance", f"expected a distance in m of 0 or more, got {_show(clearance)}")
+    pack = r.string(spec, "pack", where + ".")
+    if pack is not None and pack not in PACKS:
+        raise r.err(f"{where}.pack", f"unknown packing {_show(pack)}; valid: {', '.join(PACKS)}")
+    return ActionBinding(
+        aname,
+        prim,
+        obj,
+        support,
+        target,
+        tuple(grasp),
+        area,
+        reach,
+        None if clearance is None else float(clearance),
+        pack,
+        fn,
     )
+
+
+def _action_param(
+    r: _Reader, spec: Mapping, key: str, table_ok: bool, where: str, params: list[str], aname: str
+) -> int | str | None:
+    """The parameter ``spec[key]`` names, as its index (or ``"table"`` where ``table_ok``); None
+    when unset."""
+    v = spec.get(key)
+    if v is None:
+        return None
+    if table_ok and v == "table":
+        return "table"
+    if isinstance(v, str) and v.lower() in params:
+        return params.index(v.lower())
+    valid = ", ".join(params) + (" or 'table'" if table_ok else "")
+    raise r.err(f"{where}.{key}", f"{_show(v)} is not a parameter of '{aname}'; valid: {valid or 'none'}")
+
+
+def _area_and_reach(
+    r: _Reader, spec: Mapping, where: str
+) -> tuple[tuple[tuple[float, float], tuple[float, float]] | None, tuple[float, float, float] | None]:
+    """An action's put-down ``area`` (centre and half-extents) and ``reach``, where it sets them."""
+    area: tuple[tuple[float, float], tuple[float, float]] | None = None
+    if "area" in spec:
+        a = r.table(spec, "area", where + ".")
+        r.keys(a, ("center", "half"), f"{where}.area.")
+        if "center" not in a or "half" not in a:
+            raise r.err(f"{where}.area", "expected center = [x, y] and half = [hx, hy]")
+        cx, cy = r.numbers(a["center"], 2, f"{where}.area.center")
+        hx, hy = r.numbers(a["half"], 2, f"{where}.area.half")
+        area = ((cx, cy), (hx, hy))
+    reach: tuple[float, float, float] | None = None
+    if "reach" in spec:
+        rx, ry, rr = r.numbers(spec["reach"], 3, f"{where}.reach")
+        reach = (rx, ry, rr)
+    return area, reach
