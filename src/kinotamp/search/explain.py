@@ -15,6 +15,7 @@ report page and a guide can all use the same explanation:
 from __future__ import annotations
 
 from collections import Counter, defaultdict
+from dataclasses import dataclass, field
 from typing import Any
 
 from kinotamp.model.atoms import Atom
@@ -51,52 +52,8 @@ def _kind_label(kind: str, cause: str | None) -> str:
 def explain(tree: dict, graph: dict, stats: dict, scene: dict, status: str) -> dict:
     """The explanation of a run that did not solve (or of any run: failures are listed either way)."""
     nodes = tree["nodes"]
-    by_action: dict[str, Counter] = defaultdict(Counter)
-    examples: dict[str, str] = {}
-    blockers: dict[str, Counter] = defaultdict(Counter)
-    where: dict[tuple[str, str], tuple[float, float]] = {}
-    by_state: Counter = Counter()
-    robot_parts: dict[tuple[str, str], Counter] = defaultdict(Counter)
-    for n in nodes:
-        pos = _positions(n, scene)
-        for e in n.get("edges", []):
-            v = e.get("violation")
-            if v is None:
-                continue
-            a = e["action"]
-            key = _kind_label(v["kind"], v.get("cause"))
-            by_action[a][key] += 1
-            examples.setdefault(a, v["detail"])
-            by_state[(n["discrete_state"]["graph_node"], a)] += 1
-            args = Atom.parse(a).args  # an action "verb arg ..." read as an atom
-            handled = args[0] if args else ""
-            objs = [o for o in v.get("objects", []) if o and o != handled]
-            for o in objs:
-                if not _is_robot(o) and o in pos:
-                    blockers[a][o] += 1
-                    where.setdefault((a, o), pos[o])
-                    for r in objs:
-                        if _is_robot(r):
-                            robot_parts[(a, o)][r] += 1
-    failures: list[dict[str, Any]] = []
-    for a, kinds in sorted(by_action.items(), key=lambda kv: -sum(kv[1].values()))[:8]:
-        total = sum(kinds.values())
-        against = []
-        for o, c in blockers[a].most_common(3):
-            part = robot_parts[(a, o)].most_common(1)
-            x, y = where[(a, o)]
-            against.append(
-                {"object": o, "times": c, "at": [x, y], "robot_part": part[0][0] if part else None}
-            )
-        failures.append(
-            {
-                "action": a,
-                "failed": total,
-                "kinds": dict(kinds.most_common()),
-                "example": examples[a],
-                "against": against,
-            }
-        )
+    tally = _tally(nodes, scene)
+    failures = _failures(tally)
     reached = {n["discrete_state"]["graph_node"] for n in nodes}
     n_graph = len(graph.get("nodes", [])) or 1
     explored: dict[str, Any] = {
@@ -114,13 +71,100 @@ def explain(tree: dict, graph: dict, stats: dict, scene: dict, status: str) -> d
         for k, v in sorted(stages.items(), key=lambda kv: -kv[1])[:4]
         if v > 0
     ]
+    top = failures[0] if failures else None
+    worst_states = [
+        {"state": f"s{s}", "action": a, "failed": c} for (s, a), c in tally.by_state.most_common(5)
+    ]
+    symbolic = {
+        "plans": stats.get("plans", len(graph.get("plans", []))),
+        "replans": stats.get("replans", 0),
+        "extensions": len(stats.get("graph_extensions", graph.get("extensions", []))),
+    }
+    return {
+        "status": status,
+        "summary": _summary(status, top, explored, n_graph),
+        "time": time,
+        "failures": failures,
+        "worst_states": worst_states,
+        "explored": explored,
+        "symbolic": symbolic,
+        "suggestions": _suggestions(status, top, tally, explored),
+    }
+
+
+@dataclass
+class _Tally:
+    """The failed refinements of a tree, counted: by action and kind, by (state, action), the
+    objects they ran into (and where, and which robot parts touched them)."""
+
+    by_action: dict[str, Counter] = field(default_factory=lambda: defaultdict(Counter))
+    examples: dict[str, str] = field(default_factory=dict)
+    blockers: dict[str, Counter] = field(default_factory=lambda: defaultdict(Counter))
+    where: dict[tuple[str, str], tuple[float, float]] = field(default_factory=dict)
+    by_state: Counter = field(default_factory=Counter)
+    robot_parts: dict[tuple[str, str], Counter] = field(default_factory=lambda: defaultdict(Counter))
+
+
+def _tally(nodes: list[dict], scene: dict) -> _Tally:
+    """Count every failed refinement (an edge with a violation) of the tree's ``nodes``."""
+    t = _Tally()
+    for n in nodes:
+        pos = _positions(n, scene)
+        for e in n.get("edges", []):
+            v = e.get("violation")
+            if v is None:
+                continue
+            a = e["action"]
+            key = _kind_label(v["kind"], v.get("cause"))
+            t.by_action[a][key] += 1
+            t.examples.setdefault(a, v["detail"])
+            t.by_state[(n["discrete_state"]["graph_node"], a)] += 1
+            args = Atom.parse(a).args  # an action "verb arg ..." read as an atom
+            handled = args[0] if args else ""
+            objs = [o for o in v.get("objects", []) if o and o != handled]
+            for o in objs:
+                if not _is_robot(o) and o in pos:
+                    t.blockers[a][o] += 1
+                    t.where.setdefault((a, o), pos[o])
+                    for r in objs:
+                        if _is_robot(r):
+                            t.robot_parts[(a, o)][r] += 1
+    return t
+
+
+def _failures(t: _Tally) -> list[dict[str, Any]]:
+    """The eight actions that failed most, each with its failure kinds, an example and the three
+    objects it ran into most."""
+    failures: list[dict[str, Any]] = []
+    for a, kinds in sorted(t.by_action.items(), key=lambda kv: -sum(kv[1].values()))[:8]:
+        total = sum(kinds.values())
+        against = []
+        for o, c in t.blockers[a].most_common(3):
+            part = t.robot_parts[(a, o)].most_common(1)
+            x, y = t.where[(a, o)]
+            against.append(
+                {"object": o, "times": c, "at": [x, y], "robot_part": part[0][0] if part else None}
+            )
+        failures.append(
+            {
+                "action": a,
+                "failed": total,
+                "kinds": dict(kinds.most_common()),
+                "example": t.examples[a],
+                "against": against,
+            }
+        )
+    return failures
+
+
+def _suggestions(status: str, top: dict | None, t: _Tally, explored: dict) -> list[str]:
+    """What might help, from the status, the most frequent failure and how much was explored."""
     kinds_total: Counter = Counter()
-    for k in by_action.values():
+    for k in t.by_action.values():
         kinds_total.update(k)
     suggestions = []
     if status == "timeout":
         suggestions.append("more time (--timeout): the search was still going when the limit came")
-    top = failures[0] if failures else None
     if top and any(
         k.startswith(("goal configuration in collision", "no valid goal sample")) for k in top["kinds"]
     ):
@@ -145,6 +189,11 @@ def explain(tree: dict, graph: dict, stats: dict, scene: dict, status: str) -> d
         suggestions.append("another guide (--guide bfs, or --guide vlm with a model endpoint)")
     if not suggestions:
         suggestions.append("nothing failed often enough to blame; try another seed (--seed)")
+    return suggestions
+
+
+def _summary(status: str, top: dict | None, explored: dict, n_graph: int) -> str:
+    """One line: the status, the most frequent failure and what it ran into, how much was reached."""
     if top is not None:
         ag = top["against"][0] if top["against"] else None
         blame = (
@@ -164,22 +213,7 @@ def explain(tree: dict, graph: dict, stats: dict, scene: dict, status: str) -> d
         )
     if status == "timeout":  # the symbolic stage running out ends before the search (exit 5 too)
         summary = "out of time in refinement" + summary[len("timeout") :]
-    worst_states = [{"state": f"s{s}", "action": a, "failed": c} for (s, a), c in by_state.most_common(5)]
-    symbolic = {
-        "plans": stats.get("plans", len(graph.get("plans", []))),
-        "replans": stats.get("replans", 0),
-        "extensions": len(stats.get("graph_extensions", graph.get("extensions", []))),
-    }
-    return {
-        "status": status,
-        "summary": summary,
-        "time": time,
-        "failures": failures,
-        "worst_states": worst_states,
-        "explored": explored,
-        "symbolic": symbolic,
-        "suggestions": suggestions,
-    }
+    return summary
 
 
 def explanation_lines(why: dict) -> list[str]:
