@@ -261,6 +261,14 @@ def parse_robot_file(data: Mapping, source: str = "<string>", origin: Path | Non
     name = top.string("name")
     if not name or not name.replace("-", "").replace("_", "").isalnum():
         raise RobotModelError(f"{source}: name: use letters, digits, '-' and '_', got {name!r}")
+    model = _read_model(top, source, origin)
+    arm = _read_arm(top, source)
+    hand = _read_hand(top, source)
+    return RobotFile(name, model, arm, hand, top.string("summary", ""), source)
+
+
+def _read_model(top: _Reader, source: str, origin: Path | None) -> ModelSource:
+    """The ``[model]`` table: where the robot's MJCF is and what to change in it."""
     mr = _Reader(top.table("model"), f"{source}: model", {"path", "package", "remove_bodies", "fixed_joints"})
     fixed = mr.table("fixed_joints", {})
     for k, v in fixed.items():
@@ -273,6 +281,11 @@ def parse_robot_file(data: Mapping, source: str = "<string>", origin: Path | Non
         fixed_joints=tuple((k, float(v)) for k, v in fixed.items()),
         origin=origin if origin is not None else Path("."),
     )
+    return model
+
+
+def _read_arm(top: _Reader, source: str) -> ArmSpec:
+    """The ``[arm]`` table: joints, home, gains, base and limits (the gains and limits positive)."""
     arm_keys = {
         "joints",
         "home",
@@ -290,23 +303,7 @@ def parse_robot_file(data: Mapping, source: str = "<string>", origin: Path | Non
     if len(set(joints)) != len(joints):
         raise RobotModelError(f"{source}: arm.joints: a joint is named twice in {list(joints)}")
     n = len(joints)
-    limits = []
-    for k, v in ar.table("joint_limits", {}).items():
-        ok = (
-            isinstance(v, list)
-            and len(v) == 2
-            and all(isinstance(x, (int, float)) for x in v)
-            and v[0] < v[1]
-        )
-        if not ok:
-            raise RobotModelError(
-                f"{source}: arm.joint_limits.{k}: expected [lower, upper] with lower < upper, got {v!r}"
-            )
-        if k not in joints:
-            raise RobotModelError(
-                f"{source}: arm.joint_limits.{k}: not an arm joint; arm joints: {', '.join(joints)}"
-            )
-        limits.append((k, float(v[0]), float(v[1])))
+    limits = _joint_limits(ar, joints, source)
     arm = ArmSpec(
         joints=joints,
         home=ar.numbers("home", n),
@@ -324,6 +321,33 @@ def parse_robot_file(data: Mapping, source: str = "<string>", origin: Path | Non
             raise RobotModelError(
                 f"{source}: arm.{key}: every value must be positive, got {list(getattr(arm, key))}"
             )
+    return arm
+
+
+def _joint_limits(ar: _Reader, joints: tuple[str, ...], source: str) -> list[tuple[str, float, float]]:
+    """``arm.joint_limits``: (joint, lower, upper) for arm joints, lower < upper."""
+    limits = []
+    for k, v in ar.table("joint_limits", {}).items():
+        ok = (
+            isinstance(v, list)
+            and len(v) == 2
+            and all(isinstance(x, (int, float)) for x in v)
+            and v[0] < v[1]
+        )
+        if not ok:
+            raise RobotModelError(
+                f"{source}: arm.joint_limits.{k}: expected [lower, upper] with lower < upper, got {v!r}"
+            )
+        if k not in joints:
+            raise RobotModelError(
+                f"{source}: arm.joint_limits.{k}: not an arm joint; arm joints: {', '.join(joints)}"
+            )
+        limits.append((k, float(v[0]), float(v[1])))
+    return limits
+
+
+def _read_hand(top: _Reader, source: str) -> BuiltinHand | ModelHand:
+    """The ``[hand]`` table: the built-in gripper, or one from the robot's model."""
     hand_t = top.table("hand")
     kind = hand_t.get("type")
     hand: BuiltinHand | ModelHand
@@ -335,55 +359,60 @@ def parse_robot_file(data: Mapping, source: str = "<string>", origin: Path | Non
             quat=_unit_quat(hr.numbers("quat", 4, [1, 0, 0, 0]), f"{source}: hand.quat"),
         )
     elif kind == "model":
-        keys = {
-            "type",
-            "body",
-            "fingers",
-            "tcp_pos",
-            "tcp_quat",
-            "open_width",
-            "closed_width",
-            "pads",
-            "grip_force",
-            "kp",
-        }
-        hr = _Reader(hand_t, f"{source}: hand", keys)
-        fingers = hr.strings("fingers")
-        if len(fingers) != 2:
-            raise RobotModelError(
-                f"{source}: hand.fingers: expected the two finger slide joints, got {list(fingers)}"
-            )
-        pads_v = hr._get("pads", _REQUIRED, "two tables {body, geom}")
-        pads = []
-        if not isinstance(pads_v, list) or len(pads_v) != 2:
-            raise RobotModelError(
-                f"{source}: hand.pads: expected two tables {{ body = NAME, geom = INDEX }}, got {pads_v!r}"
-            )
-        for i, p in enumerate(pads_v):
-            pr = _Reader(p, f"{source}: hand.pads[{i}]", {"body", "geom"})
-            g = pr.number("geom", 0)
-            if g < 0 or g != int(g):
-                raise RobotModelError(f"{source}: hand.pads[{i}].geom: expected an index >= 0, got {g:g}")
-            pads.append((pr.string("body"), int(g)))
-        open_w, closed_w = hr.number("open_width", positive=True), hr.number("closed_width", 0.0)
-        if not 0 <= closed_w < open_w:
-            raise RobotModelError(
-                f"{source}: hand.closed_width: must be from 0 to open_width ({open_w:g}), got {closed_w:g}"
-            )
-        hand = ModelHand(
-            body=hr.string("body"),
-            fingers=(fingers[0], fingers[1]),
-            pads=(pads[0], pads[1]),
-            open_width=open_w,
-            closed_width=closed_w,
-            tcp_pos=hr.numbers("tcp_pos", 3, [0, 0, 0]),  # type: ignore[arg-type]
-            tcp_quat=_unit_quat(hr.numbers("tcp_quat", 4, [1, 0, 0, 0]), f"{source}: hand.tcp_quat"),
-            grip_force=hr.number("grip_force", 20.0, positive=True),
-            kp=hr.number("kp", 1000.0, positive=True),
-        )
+        hand = _model_hand(hand_t, source)
     else:
         raise RobotModelError(f"{source}: hand.type: expected 'builtin' or 'model', got {kind!r}")
-    return RobotFile(name, model, arm, hand, top.string("summary", ""), source)
+    return hand
+
+
+def _model_hand(hand_t: Mapping, source: str) -> ModelHand:
+    """A ``[hand]`` of type model: its body, two finger slide joints, their pads and widths."""
+    keys = {
+        "type",
+        "body",
+        "fingers",
+        "tcp_pos",
+        "tcp_quat",
+        "open_width",
+        "closed_width",
+        "pads",
+        "grip_force",
+        "kp",
+    }
+    hr = _Reader(hand_t, f"{source}: hand", keys)
+    fingers = hr.strings("fingers")
+    if len(fingers) != 2:
+        raise RobotModelError(
+            f"{source}: hand.fingers: expected the two finger slide joints, got {list(fingers)}"
+        )
+    pads_v = hr._get("pads", _REQUIRED, "two tables {body, geom}")
+    pads = []
+    if not isinstance(pads_v, list) or len(pads_v) != 2:
+        raise RobotModelError(
+            f"{source}: hand.pads: expected two tables {{ body = NAME, geom = INDEX }}, got {pads_v!r}"
+        )
+    for i, p in enumerate(pads_v):
+        pr = _Reader(p, f"{source}: hand.pads[{i}]", {"body", "geom"})
+        g = pr.number("geom", 0)
+        if g < 0 or g != int(g):
+            raise RobotModelError(f"{source}: hand.pads[{i}].geom: expected an index >= 0, got {g:g}")
+        pads.append((pr.string("body"), int(g)))
+    open_w, closed_w = hr.number("open_width", positive=True), hr.number("closed_width", 0.0)
+    if not 0 <= closed_w < open_w:
+        raise RobotModelError(
+            f"{source}: hand.closed_width: must be from 0 to open_width ({open_w:g}), got {closed_w:g}"
+        )
+    return ModelHand(
+        body=hr.string("body"),
+        fingers=(fingers[0], fingers[1]),
+        pads=(pads[0], pads[1]),
+        open_width=open_w,
+        closed_width=closed_w,
+        tcp_pos=hr.numbers("tcp_pos", 3, [0, 0, 0]),  # type: ignore[arg-type]
+        tcp_quat=_unit_quat(hr.numbers("tcp_quat", 4, [1, 0, 0, 0]), f"{source}: hand.tcp_quat"),
+        grip_force=hr.number("grip_force", 20.0, positive=True),
+        kp=hr.number("kp", 1000.0, positive=True),
+    )
 
 
 def load_robot_file(path: str | Path) -> RobotFile:
