@@ -385,42 +385,28 @@ def _text(run: Path, name: str) -> str:
     return (run / name).read_text(encoding="utf-8") if (run / name).is_file() else ""
 
 
-def write_report(
-    run: str | Path, out: str | Path | None = None, progress: Callable[[int, int], None] | None = None
-) -> Path:
-    """Write ``run/report.html`` (or ``out``) for a finished solve run; returns its path.
+def _report_page(
+    run: Path,
+    sol: dict,
+    stats: dict,
+    graph: dict,
+    why: dict,
+    tree: list[dict],
+    data: dict,
+    path_ids: list[int],
+    final: np.ndarray,
+) -> str:
+    """The page: ``templates/report.html`` filled in from the run's files, the explanation
+    ``why``, the nodes' ``data`` (views, details), the path taken and the final scene's image."""
+    from kinotamp.world.render import VIEWS
 
-    The page is ``templates/report.html`` filled with escaped text and with markup built here from
-    escaped parts (:func:`render_template`)."""
-    import kinotamp.world  # noqa: F401  (MUJOCO_GL before MuJoCo)
-    from kinotamp.search.explain import explain
-    from kinotamp.viz.state import pose_world
-    from kinotamp.world.mujoco_world import World
-    from kinotamp.world.render import VIEWS, Renderer, composite
-    from kinotamp.world.scene import load_scene
-
-    run = Path(run)
-    tree = _load(run, "tree.json")["nodes"]
-    sol = _load(run, "solution.json")
-    stats = _load(run, "stats.json")
-    graph = _load(run, "graph.json")
-    scene = load_scene(run / "scene.json")
-    world = World(scene)
     by_id = {n["id"]: n for n in tree}
-    path_ids = _path_ids(tree, sol)
-    data = _node_data(world, tree, progress)
-    pose_world(world, by_id[path_ids[-1]]["continuous_state"])
-    with Renderer(world, 320, 240) as r:
-        final = composite(r.views())
-    why = stats.get("why") or explain(
-        {"nodes": tree}, graph, stats, scene.to_dict(), str(stats.get("status", ""))
-    )
     legend = " ".join(
         f'<span class="sw" style="background:{c}"></span>{k.replace("_", " ")}'
         for k, c in OUTCOME_COLOURS.items()
     )
     nodes_json = script_json({k: {kk: vv for kk, vv in v.items() if kk != "thumb"} for k, v in data.items()})
-    page = render_template(
+    return render_template(
         "report.html",
         problem=sol["problem"],
         domain=sol["domain"],
@@ -454,6 +440,39 @@ def write_report(
         views_json=Markup(script_json(list(VIEWS))),
         nodes_json=Markup(nodes_json),
     )
+
+
+def write_report(
+    run: str | Path, out: str | Path | None = None, progress: Callable[[int, int], None] | None = None
+) -> Path:
+    """Write ``run/report.html`` (or ``out``) for a finished solve run; returns its path.
+
+    The page is ``templates/report.html`` filled with escaped text and with markup built here from
+    escaped parts (:func:`render_template`)."""
+    import kinotamp.world  # noqa: F401  (MUJOCO_GL before MuJoCo)
+    from kinotamp.search.explain import explain
+    from kinotamp.viz.state import pose_world
+    from kinotamp.world.mujoco_world import World
+    from kinotamp.world.render import Renderer, composite
+    from kinotamp.world.scene import load_scene
+
+    run = Path(run)
+    tree = _load(run, "tree.json")["nodes"]
+    sol = _load(run, "solution.json")
+    stats = _load(run, "stats.json")
+    graph = _load(run, "graph.json")
+    scene = load_scene(run / "scene.json")
+    world = World(scene)
+    by_id = {n["id"]: n for n in tree}
+    path_ids = _path_ids(tree, sol)
+    data = _node_data(world, tree, progress)
+    pose_world(world, by_id[path_ids[-1]]["continuous_state"])
+    with Renderer(world, 320, 240) as r:
+        final = composite(r.views())
+    why = stats.get("why") or explain(
+        {"nodes": tree}, graph, stats, scene.to_dict(), str(stats.get("status", ""))
+    )
+    page = _report_page(run, sol, stats, graph, why, tree, data, path_ids, final)
     out = Path(out) if out is not None else run / "report.html"
     write_text_atomic(out, page)
     return out
