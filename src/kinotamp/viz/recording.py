@@ -22,14 +22,14 @@ import io
 import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from kinotamp.errors import KinoTampError, RenderError
 
 if TYPE_CHECKING:
-    from kinotamp.replay import ReplayResult
+    from kinotamp.replay import ReplayResult, RunFiles
     from kinotamp.world.mujoco_world import World
 
 __all__ = ["write_recording", "PoseRecorder", "FRAME_DT"]
@@ -243,8 +243,6 @@ def write_recording(
     """Write ``run/run.rrd`` (or ``out``) for a finished run folder; returns its path. With
     ``recorder`` and ``result`` (a :class:`PoseRecorder` that watched a replay already run, and
     that replay's :class:`~kinotamp.replay.ReplayResult`) no second replay is run."""
-    import mujoco
-
     try:
         import rerun as rr
     except ImportError:  # pragma: no cover - a declared dependency
@@ -271,12 +269,36 @@ def write_recording(
     if progress:
         progress("geometry and graphs")
     # the one continuous replay: body poses, joints, action starts
-    m = world.model
     if recorder is None or result is None:
         recorder = PoseRecorder()
         result = replay(
             files.scene, files.task, files.solution, on_step=recorder.on_step, stop_at_violation=False
         )
+    _log_replay(rr, rec, world, moving, recorder, run)
+    names = world.robot.arm_joints
+    # the planned samples, action by action, and each action's tool path
+    _log_plan(rr, rec, files, result, names)
+    if progress:
+        progress(f"replay: {len(recorder.times)} frames over {recorder.times[-1]:.1f} s")
+    rec.reset_time()
+    attempts = _log_attempts(rr, rec, tree)
+    if progress:
+        progress(f"{attempts} refinement attempts")
+    if views:
+        _log_views(rr, rec, World(files.scene), tree, 320, 240, max_view_nodes)
+        if progress:
+            progress("node views")
+    rec.flush()
+    rec.disconnect()
+    tmp.replace(path)
+    return path
+
+
+def _log_replay(
+    rr: Any, rec: Any, world: World, moving: list[int], recorder: PoseRecorder, run: Path
+) -> None:
+    """The replay's body poses and joint values as columns on the ``robot_time`` timeline."""
+    m = world.model
     times, poses, quats, joints = recorder.times, recorder.poses, recorder.quats, recorder.joints
     if recorder.moving != moving:
         raise RenderError(f"{run}: the replay's moving bodies differ from the scene's")
@@ -294,8 +316,15 @@ def write_recording(
     names = world.robot.arm_joints
     for j, name in enumerate(names):
         rec.send_columns(f"plan/joints/{name}", indexes=[tcol], columns=rr.Scalars.columns(scalars=J[:, j]))
-    # the planned samples, action by action, and each action's tool path
+
+
+def _log_plan(rr: Any, rec: Any, files: RunFiles, result: ReplayResult, names: tuple[str, ...]) -> None:
+    """Each planned action: its start (with the replay's verdict), its commanded joint samples and
+    its tool path."""
+    import mujoco
+
     from kinotamp.replay import segments_from_dict
+    from kinotamp.world.mujoco_world import World
 
     t0 = 0.0
     fk = World(files.scene)
@@ -335,17 +364,3 @@ def write_recording(
                 static=True,
             )
         t0 = t0 + verdict.sim_seconds if not segs else t
-    if progress:
-        progress(f"replay: {len(times)} frames over {times[-1]:.1f} s")
-    rec.reset_time()
-    attempts = _log_attempts(rr, rec, tree)
-    if progress:
-        progress(f"{attempts} refinement attempts")
-    if views:
-        _log_views(rr, rec, World(files.scene), tree, 320, 240, max_view_nodes)
-        if progress:
-            progress("node views")
-    rec.flush()
-    rec.disconnect()
-    tmp.replace(path)
-    return path
