@@ -96,23 +96,8 @@ def run_trial(job: TrialJob) -> TrialResult:
     """Run ``job`` in its own process group, kill the group and every process below it at
     ``job.limit`` (the K* planner included), and return the row and the run folder."""
     with tempfile.TemporaryDirectory(prefix="kinotamp-trial-") as tmp:
-        inp, run = Path(tmp) / "in", Path(tmp) / "run"
-        inp.mkdir()
-        (inp / "domain.pddl").write_text(job.domain_pddl, encoding="utf-8")
-        (inp / "problem.pddl").write_text(job.problem_pddl, encoding="utf-8")
-        (inp / "scene.json").write_text(job.scene_json, encoding="utf-8")
-        worker_job = {
-            "method": job.method,
-            "domain_file": str(inp / "domain.pddl"),
-            "problem_file": str(inp / "problem.pddl"),
-            "scene_file": str(inp / "scene.json"),
-            "seed": job.seed,
-            "timeout": job.timeout,
-            "vlm": job.vlm,
-            "robustness": job.robustness,
-            "perturb": job.perturb,
-            "run_dir": str(run),
-        }
+        run = Path(tmp) / "run"
+        worker_job = _worker_job(job, Path(tmp) / "in", run)
         env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
         t0 = time.perf_counter()
         with _LIVE_LOCK:
@@ -139,40 +124,9 @@ def run_trial(job: TrialJob) -> TrialResult:
                 start_new_session=True,
             )
             _LIVE[proc.pid] = proc
-        try:
-            out, err = proc.communicate(json.dumps(worker_job), timeout=job.limit)
-            killed = False
-        except subprocess.TimeoutExpired:
-            kill_tree(proc.pid)
-            out, err = proc.communicate()
-            killed = True
-        finally:
-            with _LIVE_LOCK:
-                _LIVE.pop(proc.pid, None)
-            try:  # anything left in its group (refinement workers of a crashed run)
-                os.killpg(proc.pid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
+        out, err, killed = _communicate(proc, json.dumps(worker_job), job.limit)
         wall = time.perf_counter() - t0
-        lines = [ln for ln in out.splitlines() if ln.startswith("{")]
-        if killed:
-            row = {
-                "success": False,
-                "status": "killed",
-                "planning_time_s": wall,
-                "detail": f"killed after {job.limit:.0f} s (the process group and every process below it)",
-            }
-        elif proc.returncode != 0 or not lines:
-            last = (err.strip().splitlines() or ["no output"])[-1]
-            code = f"{proc.returncode}{_signal_name(proc.returncode)}"
-            row = {
-                "success": False,
-                "status": "error",
-                "planning_time_s": wall,
-                "detail": f"worker exited with code {code}: {last}"[:300],
-            }
-        else:
-            row = json.loads(lines[-1])
+        row = _worker_row(job, out, err, proc.returncode, killed, wall)
         files = (
             {str(p.relative_to(run)): p.read_bytes() for p in sorted(run.rglob("*")) if p.is_file()}
             if run.is_dir()
@@ -181,3 +135,65 @@ def run_trial(job: TrialJob) -> TrialResult:
     row.update(provenance())
     row["config_hash"] = job.config_hash
     return TrialResult(row, files, wall)
+
+
+def _worker_job(job: TrialJob, inp: Path, run: Path) -> dict:
+    """Write the trial's inputs into ``inp``; the job the worker reads (its run folder ``run``)."""
+    inp.mkdir()
+    (inp / "domain.pddl").write_text(job.domain_pddl, encoding="utf-8")
+    (inp / "problem.pddl").write_text(job.problem_pddl, encoding="utf-8")
+    (inp / "scene.json").write_text(job.scene_json, encoding="utf-8")
+    return {
+        "method": job.method,
+        "domain_file": str(inp / "domain.pddl"),
+        "problem_file": str(inp / "problem.pddl"),
+        "scene_file": str(inp / "scene.json"),
+        "seed": job.seed,
+        "timeout": job.timeout,
+        "vlm": job.vlm,
+        "robustness": job.robustness,
+        "perturb": job.perturb,
+        "run_dir": str(run),
+    }
+
+
+def _communicate(proc: subprocess.Popen, text: str, limit: float) -> tuple[str, str, bool]:
+    """Send ``text`` to the worker and wait for it at most ``limit`` s (then kill its tree); its
+    stdout, stderr and whether it was killed. Anything left in its process group is killed."""
+    try:
+        out, err = proc.communicate(text, timeout=limit)
+        killed = False
+    except subprocess.TimeoutExpired:
+        kill_tree(proc.pid)
+        out, err = proc.communicate()
+        killed = True
+    finally:
+        with _LIVE_LOCK:
+            _LIVE.pop(proc.pid, None)
+        try:  # anything left in its group (refinement workers of a crashed run)
+            os.killpg(proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+    return out, err, killed
+
+
+def _worker_row(job: TrialJob, out: str, err: str, returncode: int, killed: bool, wall: float) -> dict:
+    """The result row: the worker's last JSON line, or why there is none (killed, crashed)."""
+    lines = [ln for ln in out.splitlines() if ln.startswith("{")]
+    if killed:
+        return {
+            "success": False,
+            "status": "killed",
+            "planning_time_s": wall,
+            "detail": f"killed after {job.limit:.0f} s (the process group and every process below it)",
+        }
+    if returncode != 0 or not lines:
+        last = (err.strip().splitlines() or ["no output"])[-1]
+        code = f"{returncode}{_signal_name(returncode)}"
+        return {
+            "success": False,
+            "status": "error",
+            "planning_time_s": wall,
+            "detail": f"worker exited with code {code}: {last}"[:300],
+        }
+    return json.loads(lines[-1])
