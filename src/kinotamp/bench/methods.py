@@ -22,7 +22,7 @@ import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -367,8 +367,6 @@ def _llm3(
     """The model proposes action sequences with placement positions, and re-plans on failures."""
     from pathlib import Path
 
-    from kinotamp.guide.vlm import parse_answer
-
     cfg = vlm.resolved()
     missing = endpoint_missing(cfg)
     if missing or cfg.model is None:
@@ -400,31 +398,12 @@ def _llm3(
             area=area,
             feedback=feedback,
         )
-        t = time.perf_counter()
         calls += 1
-        try:
-            resp = client.chat.completions.create(
-                model=cfg.model, temperature=cfg.temperature, messages=[{"role": "user", "content": prompt}]
-            )
-            plan = parse_answer(resp.choices[0].message.content or "").get("plan", [])
-        except Exception as e:  # a failed or malformed answer counts as a failed round
-            r.stages["guide"] += time.perf_counter() - t
-            feedback = f"\nYour previous answer could not be used: {e}"
+        plan, error = _llm3_ask(client, cfg, r, prompt)
+        if error is not None:  # a failed or malformed answer counts as a failed round
+            feedback = f"\nYour previous answer could not be used: {error}"
             continue
-        r.stages["guide"] += time.perf_counter() - t
-        failed = None
-        for i, step in enumerate(plan):
-            action = str(step.get("action", "")).strip().lower()
-            if not r.task.has_action(action) or not r.task.action(action).applicable(state):
-                failed = f"step {i + 1} '{action}' is not applicable in the current state"
-                break
-            nxt, nsnap, v = _llm3_refine(r, snap, state, action, step.get("xy"), len(done))
-            if nxt is None:
-                failed = f"step {i + 1} '{action}' failed: {v}"
-                break
-            state, snap = nxt, nsnap
-            done.append(action)
-            steps.append((action, r.last))
+        failed, state, snap = _llm3_follow(r, plan, state, snap, done, steps)
         if failed is None and r.task.is_goal(state) and r.goal_reached(state, snap):
             return r.result(True, "solved", 0, calls - 1, len(done), calls, steps=steps)
         feedback = (
@@ -433,6 +412,43 @@ def _llm3(
         )
     status = "timeout" if r.elapsed() > timeout else "exhausted"
     return r.result(False, status, 0, max(0, calls - 1), 0, calls, feedback.strip()[:200])
+
+
+def _llm3_ask(client: Any, cfg: VLMConfig, r: _Refining, prompt: str) -> tuple[list, Exception | None]:
+    """One request to the model: the plan it answers, or the error of a failed or malformed answer
+    (the time counts as the guide's)."""
+    from kinotamp.guide.vlm import parse_answer
+
+    t = time.perf_counter()
+    try:
+        resp = client.chat.completions.create(
+            model=cfg.model, temperature=cfg.temperature, messages=[{"role": "user", "content": prompt}]
+        )
+        plan = parse_answer(resp.choices[0].message.content or "").get("plan", [])
+    except Exception as e:
+        r.stages["guide"] += time.perf_counter() - t
+        return [], e
+    r.stages["guide"] += time.perf_counter() - t
+    return plan, None
+
+
+def _llm3_follow(
+    r: _Refining, plan: list, state: frozenset[str], snap: Any, done: list[str], steps: list
+) -> tuple[str | None, frozenset[str], Any]:
+    """Refine the model's plan step by step from ``state``/``snap`` (each step's action and its
+    proposed spot) until a step is not applicable or fails; why it stopped (None when every step
+    ran) and the state reached. ``done`` and ``steps`` gain the steps that ran."""
+    for i, step in enumerate(plan):
+        action = str(step.get("action", "")).strip().lower()
+        if not r.task.has_action(action) or not r.task.action(action).applicable(state):
+            return f"step {i + 1} '{action}' is not applicable in the current state", state, snap
+        nxt, nsnap, v = _llm3_refine(r, snap, state, action, step.get("xy"), len(done))
+        if nxt is None:
+            return f"step {i + 1} '{action}' failed: {v}", state, snap
+        state, snap = nxt, nsnap
+        done.append(action)
+        steps.append((action, r.last))
+    return None, state, snap
 
 
 # m: half the side of the square around an LLM^3 answer's proposed (x, y) that a put-down on a table
