@@ -13,6 +13,7 @@ import csv
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -250,40 +251,10 @@ def plot(rows: list[dict], path: str | Path, paper: dict | None = None) -> Path:
     domains = sorted({d for (_, d, _) in s})
     fig, axes = plt.subplots(2, len(domains), figsize=(5.5 * len(domains), 7), squeeze=False)
     methods = _methods(s)
-    width = 0.12
     for j, d in enumerate(domains):
-        for k, m in enumerate(methods):
-            ns = sorted(n for (mm, dd, n) in s if mm == m and dd == d)
-            line = axes[0][j].plot(ns, [s[(m, d, n)].rate for n in ns], "o-", label=f"kinotamp {m}")[0]
-            off = (k - (len(methods) - 1) / 2) * width
-            timed = [n for n in ns if s[(m, d, n)].times]
-            for n in timed:
-                t = s[(m, d, n)].times
-                axes[1][j].plot([n + off] * len(t), t, ".", color=line.get_color(), alpha=0.3, markersize=4)
-            if timed:
-                med = [float(s[(m, d, n)].median or 0.0) for n in timed]
-                iqr = [s[(m, d, n)].iqr or (0.0, 0.0) for n in timed]
-                lo = [md - q[0] for md, q in zip(med, iqr)]
-                hi = [q[1] - md for md, q in zip(med, iqr)]
-                axes[1][j].errorbar(
-                    [n + off for n in timed],
-                    med,
-                    yerr=[lo, hi],
-                    fmt="o-",
-                    capsize=3,
-                    color=line.get_color(),
-                    label=f"kinotamp {m} (median, IQR)",
-                )
+        _plot_ours(axes, j, d, s, methods)
         if paper:
-            for pm in ("ours", "pddlstream"):
-                ns = sorted(n for (mm, dd, n) in paper if mm == pm and dd == d)
-                if ns:
-                    axes[0][j].plot(
-                        ns, [paper[(pm, d, n)][0] for n in ns], "x--", alpha=0.6, label=f"paper {pm}"
-                    )
-                    pts = [(n, paper[(pm, d, n)][1]) for n in ns if paper[(pm, d, n)][1] is not None]
-                    if pts:
-                        axes[1][j].plot(*zip(*pts), "x--", alpha=0.6, label=f"paper {pm} (mean)")
+            _plot_paper(axes, j, d, paper)
         axes[0][j].set_title(d)
         axes[0][j].set_ylabel("success rate (%)")
         axes[0][j].set_ylim(-5, 105)
@@ -304,3 +275,42 @@ def plot(rows: list[dict], path: str | Path, paper: dict | None = None) -> Path:
     plt.close(fig)
     tmp.replace(path)
     return path
+
+
+def _plot_ours(axes: Any, j: int, d: str, s: dict, methods: list[str]) -> None:
+    """Domain ``d``'s column ``j``: each method's success rate per n, its runs' times as dots and
+    their median with the interquartile range, the methods side by side."""
+    width = 0.12
+    for k, m in enumerate(methods):
+        ns = sorted(n for (mm, dd, n) in s if mm == m and dd == d)
+        line = axes[0][j].plot(ns, [s[(m, d, n)].rate for n in ns], "o-", label=f"kinotamp {m}")[0]
+        off = (k - (len(methods) - 1) / 2) * width
+        timed = [n for n in ns if s[(m, d, n)].times]
+        for n in timed:
+            t = s[(m, d, n)].times
+            axes[1][j].plot([n + off] * len(t), t, ".", color=line.get_color(), alpha=0.3, markersize=4)
+        if timed:
+            med = [float(s[(m, d, n)].median or 0.0) for n in timed]
+            iqr = [s[(m, d, n)].iqr or (0.0, 0.0) for n in timed]
+            lo = [md - q[0] for md, q in zip(med, iqr)]
+            hi = [q[1] - md for md, q in zip(med, iqr)]
+            axes[1][j].errorbar(
+                [n + off for n in timed],
+                med,
+                yerr=[lo, hi],
+                fmt="o-",
+                capsize=3,
+                color=line.get_color(),
+                label=f"kinotamp {m} (median, IQR)",
+            )
+
+
+def _plot_paper(axes: Any, j: int, d: str, paper: dict) -> None:
+    """The paper's success rates and mean times of domain ``d``, dashed, in column ``j``."""
+    for pm in ("ours", "pddlstream"):
+        ns = sorted(n for (mm, dd, n) in paper if mm == pm and dd == d)
+        if ns:
+            axes[0][j].plot(ns, [paper[(pm, d, n)][0] for n in ns], "x--", alpha=0.6, label=f"paper {pm}")
+            pts = [(n, paper[(pm, d, n)][1]) for n in ns if paper[(pm, d, n)][1] is not None]
+            if pts:
+                axes[1][j].plot(*zip(*pts), "x--", alpha=0.6, label=f"paper {pm} (mean)")
