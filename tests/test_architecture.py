@@ -166,8 +166,9 @@ def test_the_model_imports_no_other_kinotamp_package():
     assert _graph().get("model", set()) == set()
 
 
-# Files changed in parallel on another branch (the lead's): documented there, then dropped from here.
-UNDOCUMENTED_FOR_NOW = ("motion/placements.py", "motion/grasps.py", "world/scene.py", "domains/blocksworld/")
+# Files changed in parallel on another branch (the lead's): documented, typed and split there, then
+# dropped from here.
+CHANGED_IN_PARALLEL = ("motion/placements.py", "motion/grasps.py", "world/scene.py", "domains/blocksworld/")
 
 
 def _public_defs() -> list[tuple[str, int, str, ast.AST]]:
@@ -200,7 +201,7 @@ def test_every_public_function_and_class_has_a_docstring():
     missing = [
         f"{rel}:{line} {name}"
         for rel, line, name, node in _public_defs()
-        if not rel.startswith(UNDOCUMENTED_FOR_NOW) and not ast.get_docstring(node)
+        if not rel.startswith(CHANGED_IN_PARALLEL) and not ast.get_docstring(node)
     ]
     assert missing == []
 
@@ -208,7 +209,7 @@ def test_every_public_function_and_class_has_a_docstring():
 def test_every_public_function_is_typed():
     untyped = []
     for rel, line, name, node in _public_defs():
-        if rel.startswith(UNDOCUMENTED_FOR_NOW) or not isinstance(
+        if rel.startswith(CHANGED_IN_PARALLEL) or not isinstance(
             node, (ast.FunctionDef, ast.AsyncFunctionDef)
         ):
             continue
@@ -218,3 +219,20 @@ def test_every_public_function_is_typed():
         if bare or node.returns is None:
             untyped.append(f"{rel}:{line} {name} (parameters {bare}, return {node.returns is not None})")
     assert untyped == []
+
+
+MAX_FUNCTION_LINES = 60  # docs/ARCHITECTURE.md: a function has one job and fits on a screen
+
+
+def test_no_function_is_longer_than_sixty_lines():
+    long = []
+    for f in sorted(SRC.rglob("*.py")):
+        rel = f.relative_to(SRC).as_posix()
+        if rel.startswith(CHANGED_IN_PARALLEL):
+            continue
+        for node in ast.walk(ast.parse(f.read_text(), str(f))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = (node.end_lineno or node.lineno) - node.lineno + 1
+                if n > MAX_FUNCTION_LINES:
+                    long.append(f"{rel}:{node.lineno} {node.name} ({n} lines)")
+    assert long == []

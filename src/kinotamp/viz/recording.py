@@ -252,11 +252,7 @@ def write_recording(
 
     run = Path(run)
     files = load_run(run)
-    for f in ("tree.json", "graph.json"):
-        if not (run / f).is_file():
-            raise KinoTampError(f"{run / f}: missing; is {run} the output folder of 'kinotamp solve'?")
-    tree = json.loads((run / "tree.json").read_text(encoding="utf-8"))
-    graph = json.loads((run / "graph.json").read_text(encoding="utf-8"))
+    tree, graph = _tree_and_graph(run)
     path = Path(out) if out is not None else run / "run.rrd"
     tmp = path.with_name(f".{path.name}.tmp")
     rec = rr.RecordingStream("kinotamp", recording_id=f"{files.task.name}-{files.solution.get('seed', 0)}")
@@ -292,6 +288,17 @@ def write_recording(
     rec.disconnect()
     tmp.replace(path)
     return path
+
+
+def _tree_and_graph(run: Path) -> tuple[dict, dict]:
+    """``run/tree.json`` and ``run/graph.json``; a missing one is a :class:`KinoTampError` naming
+    the folder."""
+    for f in ("tree.json", "graph.json"):
+        if not (run / f).is_file():
+            raise KinoTampError(f"{run / f}: missing; is {run} the output folder of 'kinotamp solve'?")
+    tree = json.loads((run / "tree.json").read_text(encoding="utf-8"))
+    graph = json.loads((run / "graph.json").read_text(encoding="utf-8"))
+    return tree, graph
 
 
 def _log_replay(
