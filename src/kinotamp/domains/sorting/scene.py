@@ -10,6 +10,7 @@ import numpy as np
 
 from kinotamp.domains.sorting.generator import COLOURS, SortingInstance
 from kinotamp.errors import SceneError
+from kinotamp.model.atoms import Atom
 from kinotamp.world.scene import Box, Container, Scene, default_cameras, yaw_quat
 
 if TYPE_CHECKING:
@@ -76,10 +77,9 @@ def scene_from_problem(task: Task, seed: int = 0) -> Scene:
 
     items = tuple(o for o, t in task.objects.items() if t == "item")
     above = {}
-    for a in task.init:
-        p = a.strip("()").split()
-        if p[0] == "on" and len(p) == 3:
-            above[p[2]] = p[1]
+    for a in map(Atom.parse, task.init):
+        if a.pred == "on" and len(a.args) == 2:
+            above[a.args[1]] = a.args[0]
     stacks = []
     for i in items:
         if f"(on-table {i})" in task.init:
