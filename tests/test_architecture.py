@@ -27,6 +27,7 @@ ALLOWED = {
     "replay": {"model", "symbolic", "world", "motion", "domains", "search"},
     "viz": {"model", "symbolic", "world", "motion", "domains", "search", "replay"},
     "runfolder": set(),
+    "runs": {"model", "symbolic", "world", "motion", "domains", "search", "replay", "viz", "runfolder"},
     "bench": {"model", "symbolic", "world", "motion", "domains", "guide", "search", "replay", "runfolder"},
     "cli": {
         "model",
@@ -39,6 +40,7 @@ ALLOWED = {
         "replay",
         "viz",
         "runfolder",
+        "runs",
         "bench",
     },
 }
@@ -162,3 +164,75 @@ def test_reading_a_configuration_or_the_model_loads_nothing_heavy(module):
 
 def test_the_model_imports_no_other_kinotamp_package():
     assert _graph().get("model", set()) == set()
+
+
+# Files changed in parallel on another branch (the lead's): documented, typed and split there, then
+# dropped from here.
+CHANGED_IN_PARALLEL = ("motion/placements.py", "motion/grasps.py", "world/scene.py", "domains/blocksworld/")
+
+
+def _public_defs() -> list[tuple[str, int, str, ast.AST]]:
+    """(file relative to src/kinotamp, line, qualified name, node) of every public function, method
+    and class: names without a leading underscore, inside public classes, not nested in functions."""
+    out = []
+    for f in sorted(SRC.rglob("*.py")):
+        rel = f.relative_to(SRC).as_posix()
+
+        def walk(node: ast.AST, prefix: str, rel: str = rel) -> None:
+            for ch in ast.iter_child_nodes(node):
+                if isinstance(ch, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                    if ch.name.startswith("_"):
+                        continue
+                    out.append((rel, ch.lineno, prefix + ch.name, ch))
+                    if isinstance(ch, ast.ClassDef):
+                        walk(ch, prefix + ch.name + ".")
+
+        walk(ast.parse(f.read_text(), str(f)), "")
+    return out
+
+
+def test_the_public_walker_sees_the_public_functions():
+    names = {(rel, name) for rel, _, name, _ in _public_defs()}
+    assert ("cli.py", "main") in names and ("model/atoms.py", "Atom.parse") in names
+    assert not any(n.split(".")[-1].startswith("_") for _, n in names)
+
+
+def test_every_public_function_and_class_has_a_docstring():
+    missing = [
+        f"{rel}:{line} {name}"
+        for rel, line, name, node in _public_defs()
+        if not rel.startswith(CHANGED_IN_PARALLEL) and not ast.get_docstring(node)
+    ]
+    assert missing == []
+
+
+def test_every_public_function_is_typed():
+    untyped = []
+    for rel, line, name, node in _public_defs():
+        if rel.startswith(CHANGED_IN_PARALLEL) or not isinstance(
+            node, (ast.FunctionDef, ast.AsyncFunctionDef)
+        ):
+            continue
+        a = node.args
+        params = [*a.posonlyargs, *a.args, *a.kwonlyargs, *filter(None, (a.vararg, a.kwarg))]
+        bare = [p.arg for p in params if p.annotation is None and p.arg not in ("self", "cls")]
+        if bare or node.returns is None:
+            untyped.append(f"{rel}:{line} {name} (parameters {bare}, return {node.returns is not None})")
+    assert untyped == []
+
+
+MAX_FUNCTION_LINES = 60  # docs/ARCHITECTURE.md: a function has one job and fits on a screen
+
+
+def test_no_function_is_longer_than_sixty_lines():
+    long = []
+    for f in sorted(SRC.rglob("*.py")):
+        rel = f.relative_to(SRC).as_posix()
+        if rel.startswith(CHANGED_IN_PARALLEL):
+            continue
+        for node in ast.walk(ast.parse(f.read_text(), str(f))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = (node.end_lineno or node.lineno) - node.lineno + 1
+                if n > MAX_FUNCTION_LINES:
+                    long.append(f"{rel}:{node.lineno} {node.name} ({n} lines)")
+    assert long == []

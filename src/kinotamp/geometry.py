@@ -6,14 +6,16 @@ Quaternions are MuJoCo's (w, x, y, z). Nothing here holds state or draws random 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 __all__ = ["Pose", "quat_to_mat", "mat_to_quat", "rot_z", "rotation_angle"]
 
 
-def quat_to_mat(q) -> np.ndarray:
+def quat_to_mat(q: Iterable[float]) -> np.ndarray:
     """(4,) unit quaternion (w, x, y, z) -> (3, 3) rotation matrix."""
     w, x, y, z = (float(v) for v in q)
     n = math.sqrt(w * w + x * x + y * y + z * z)
@@ -50,6 +52,7 @@ def mat_to_quat(r: np.ndarray) -> np.ndarray:
 
 
 def rot_z(angle: float) -> np.ndarray:
+    """The 3x3 rotation about z by ``angle`` radians."""
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
@@ -76,24 +79,28 @@ class Pose:
         object.__setattr__(self, "rot", rot)
 
     @classmethod
-    def from_pos_quat(cls, pos, quat) -> Pose:
+    def from_pos_quat(cls, pos: npt.ArrayLike, quat: Iterable[float]) -> Pose:
+        """The pose at ``pos`` with the orientation of the quaternion ``quat`` (w, x, y, z)."""
         return cls(np.asarray(pos, float), quat_to_mat(quat))
 
     @property
     def quat(self) -> np.ndarray:
+        """The orientation as a quaternion (w, x, y, z)."""
         return mat_to_quat(self.rot)
 
     def __matmul__(self, other: Pose) -> Pose:
         return Pose(self.pos + self.rot @ other.pos, self.rot @ other.rot)
 
     def inverse(self) -> Pose:
+        """The inverse transform."""
         return Pose(-self.rot.T @ self.pos, self.rot.T)
 
-    def translated(self, offset) -> Pose:
+    def translated(self, offset: npt.ArrayLike) -> Pose:
         """The same orientation, moved by ``offset`` in world coordinates."""
         return Pose(self.pos + np.asarray(offset, float), self.rot)
 
     def to_dict(self) -> dict:
+        """The pose as JSON data: position and quaternion, rounded to 6 decimals."""
         return {
             "pos": [round(float(v), 6) for v in self.pos],
             "quat": [round(float(v), 6) for v in self.quat],

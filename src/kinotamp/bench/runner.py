@@ -16,7 +16,7 @@ import json
 import shutil
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -91,6 +91,8 @@ def default_instances_dir() -> Path:
 
 @dataclass(frozen=True, slots=True)
 class Instance:
+    """One benchmark problem: its domain, size, name, seed and PDDL files."""
+
     domain: str
     n: int
     name: str
@@ -102,6 +104,8 @@ class Instance:
 
 @dataclass(frozen=True, slots=True)
 class RunSpec:
+    """One run of the benchmark: an instance, a method, a time limit and the robustness replays."""
+
     instance: Instance
     method: str
     timeout: float
@@ -110,6 +114,7 @@ class RunSpec:
 
     @property
     def key(self) -> tuple:
+        """The run's identity in results.csv (a row with this key is not run again)."""
         return (
             self.instance.domain,
             str(self.instance.n),
@@ -119,7 +124,7 @@ class RunSpec:
         )
 
 
-def paper_instances(domain: str, ns, count: int, root: Path | None = None) -> list[Instance]:
+def paper_instances(domain: str, ns: Iterable[int], count: int, root: Path | None = None) -> list[Instance]:
     """The paper's trials for ``domain``: the first ``count`` of each n, in the paper's order."""
     root = Path(root or default_instances_dir()) / domain
     index_file = root / "index.json"
@@ -147,7 +152,7 @@ def paper_instances(domain: str, ns, count: int, root: Path | None = None) -> li
 
 
 def generated_instances(
-    domain: str, ns, count: int, folder: Path, extra_distractors: int = 0, seed_start: int = 0
+    domain: str, ns: Iterable[int], count: int, folder: Path, extra_distractors: int = 0, seed_start: int = 0
 ) -> list[Instance]:
     """Seeded fresh instances (seeds seed_start..seed_start+count-1), written under ``folder``; for
     the kitchen, ``extra_distractors`` more grey blocks at random free spots."""
@@ -186,6 +191,7 @@ def machine() -> dict:
 
 
 def read_header(csv_path: Path) -> list[str]:
+    """The header row of a CSV file (empty for an empty file)."""
     with csv_path.open(newline="") as f:
         return next(csv.reader(f), [])
 

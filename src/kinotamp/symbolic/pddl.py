@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from kinotamp.errors import PDDLError
+from kinotamp.model.atoms import Atom as GroundAtom
 
 __all__ = [
     "SUPPORTED_REQUIREMENTS",
@@ -221,6 +222,11 @@ class Atom:
     def __str__(self) -> str:
         return atom_str(self.predicate, self.args)
 
+    def ground(self, binding: Mapping[str, str] | None = None) -> GroundAtom:
+        """The ground atom with ``binding``'s objects for its variables (all of them bound)."""
+        b = binding or {}
+        return GroundAtom(self.predicate, *(b.get(a, a) for a in self.args))
+
 
 @dataclass(frozen=True, slots=True)
 class Literal:
@@ -232,6 +238,8 @@ class Literal:
 
 @dataclass(frozen=True, slots=True)
 class ActionSchema:
+    """A lifted PDDL action: typed parameters, preconditions and effects."""
+
     name: str
     parameters: tuple[tuple[str, str], ...]  # (variable, type)
     preconditions: tuple[Literal, ...]
@@ -241,6 +249,8 @@ class ActionSchema:
 
 @dataclass(frozen=True, slots=True)
 class Domain:
+    """A parsed PDDL domain."""
+
     name: str
     requirements: frozenset[str]
     types: Mapping[str, str | None]  # type -> parent (None for the root)
@@ -250,6 +260,7 @@ class Domain:
     source: str = ""
 
     def is_subtype(self, sub: str, sup: str) -> bool:
+        """True when type ``sub`` is ``sup`` or below it."""
         t: str | None = sub
         while t is not None:
             if t == sup:
@@ -260,6 +271,8 @@ class Domain:
 
 @dataclass(frozen=True, slots=True)
 class Problem:
+    """A parsed PDDL problem, checked against its domain."""
+
     name: str
     domain_name: str
     objects: Mapping[str, str]  # problem objects only, name -> type
@@ -269,14 +282,15 @@ class Problem:
 
 
 def atom_str(predicate: str, args: Iterable[str]) -> str:
+    """The text ``(predicate arg ...)`` of an atom."""
     args = tuple(args)
     return f"({predicate}{''.join(' ' + a for a in args)})"
 
 
 def parse_atom(text: str) -> tuple[str, tuple[str, ...]]:
     """``"(on b1 b2)"`` -> ``("on", ("b1", "b2"))``."""
-    parts = text.strip().strip("()").split()
-    return parts[0], tuple(parts[1:])
+    atom = GroundAtom.parse(text)
+    return atom.pred, atom.args
 
 
 # --------------------------------------------------------------------------------------------
@@ -552,23 +566,7 @@ def _formula(
             out.extend(_formula(src, dom, sub, scope, where, effect, ground_only))
         return out
     if word == "not":
-        if len(e.items) != 2:
-            raise src.error(f"'not' takes exactly one literal in {where}", e)
-        inner = _expect_list(src, e.items[1], f"a literal after 'not' in {where}")
-        if not inner.items:
-            raise src.error(
-                f"'not' of an empty list in {where}, expected a literal such as '(not (p ?x))'", inner
-            )
-        if inner.items and isinstance(inner.items[0], _Sym) and inner.items[0].text in ("and", "not"):
-            raise src.error(f"'not' of '{inner.items[0].text}' is not STRIPS in {where}", inner)
-        if not effect and ":negative-preconditions" not in dom.requirements:
-            is_eq = inner.items and isinstance(inner.items[0], _Sym) and inner.items[0].text == "="
-            if not is_eq:
-                raise src.error(
-                    f"negative literal in {where} needs ':negative-preconditions' in :requirements", e
-                )
-        (lit,) = _formula(src, dom, inner, scope, where, effect, ground_only)
-        return [Literal(lit.atom, False)]
+        return [_negation(src, dom, e, scope, where, effect, ground_only)]
     if word in _UNSUPPORTED_CONNECTIVES:
         raise src.error(
             f"'{word}' in {where} is not supported (it needs {_UNSUPPORTED_CONNECTIVES[word]}); "
@@ -580,15 +578,74 @@ def _formula(
         sym = _expect_sym(src, item, f"an argument of '{word}' in {where}")
         args.append(sym.text)
     if word == "=":
-        if effect:
-            raise src.error(f"'=' cannot appear in {where}", head)
-        if ":equality" not in dom.requirements:
-            raise src.error(f"'=' in {where} needs ':equality' in :requirements", head)
-        if len(args) != 2:
-            raise src.error(f"'=' takes 2 arguments in {where}, found {len(args)}", e)
-        for a, tok in zip(args, e.items[1:]):
-            _arg_type(src, dom, a, tok, scope, where, ground_only)
-        return [Literal(Atom("=", tuple(args)), True)]
+        return [_equality(src, dom, e, args, scope, where, effect, ground_only)]
+    return [_predicate_literal(src, dom, e, word, args, scope, where, ground_only)]
+
+
+def _negation(
+    src: _Source,
+    dom: Domain,
+    e: _List,
+    scope: Mapping[str, str],
+    where: str,
+    effect: bool,
+    ground_only: bool,
+) -> Literal:
+    """The negative literal ``(not (p ...))`` (negative preconditions need their requirement)."""
+    if len(e.items) != 2:
+        raise src.error(f"'not' takes exactly one literal in {where}", e)
+    inner = _expect_list(src, e.items[1], f"a literal after 'not' in {where}")
+    if not inner.items:
+        raise src.error(
+            f"'not' of an empty list in {where}, expected a literal such as '(not (p ?x))'", inner
+        )
+    if inner.items and isinstance(inner.items[0], _Sym) and inner.items[0].text in ("and", "not"):
+        raise src.error(f"'not' of '{inner.items[0].text}' is not STRIPS in {where}", inner)
+    if not effect and ":negative-preconditions" not in dom.requirements:
+        is_eq = inner.items and isinstance(inner.items[0], _Sym) and inner.items[0].text == "="
+        if not is_eq:
+            raise src.error(
+                f"negative literal in {where} needs ':negative-preconditions' in :requirements", e
+            )
+    (lit,) = _formula(src, dom, inner, scope, where, effect, ground_only)
+    return Literal(lit.atom, False)
+
+
+def _equality(
+    src: _Source,
+    dom: Domain,
+    e: _List,
+    args: list[str],
+    scope: Mapping[str, str],
+    where: str,
+    effect: bool,
+    ground_only: bool,
+) -> Literal:
+    """The literal ``(= a b)``: only in preconditions, with ``:equality``."""
+    head = e.items[0]
+    if effect:
+        raise src.error(f"'=' cannot appear in {where}", head)
+    if ":equality" not in dom.requirements:
+        raise src.error(f"'=' in {where} needs ':equality' in :requirements", head)
+    if len(args) != 2:
+        raise src.error(f"'=' takes 2 arguments in {where}, found {len(args)}", e)
+    for a, tok in zip(args, e.items[1:]):
+        _arg_type(src, dom, a, tok, scope, where, ground_only)
+    return Literal(Atom("=", tuple(args)), True)
+
+
+def _predicate_literal(
+    src: _Source,
+    dom: Domain,
+    e: _List,
+    word: str,
+    args: list[str],
+    scope: Mapping[str, str],
+    where: str,
+    ground_only: bool,
+) -> Literal:
+    """The positive literal of a declared predicate ``word``, its arguments type-checked."""
+    head = e.items[0]
     if word not in dom.predicates:
         known = ", ".join(sorted(dom.predicates)) or "none"
         raise src.error(f"unknown predicate '{word}' in {where}; declared predicates: {known}", head)
@@ -605,7 +662,7 @@ def _formula(
             raise src.error(
                 f"argument '{a}' of '{word}' has type '{have}', expected '{want}' in {where}", tok
             )
-    return [Literal(Atom(word, tuple(args)), True)]
+    return Literal(Atom(word, tuple(args)), True)
 
 
 def _arg_type(
@@ -735,7 +792,7 @@ def _ground_init(src: _Source, view: Domain, init: _List, universe: dict[str, st
         if fact.items and isinstance(fact.items[0], _Sym) and fact.items[0].text in ("not", "and", "="):
             raise src.error(f"'{fact.items[0].text}' is not allowed in :init; list the true atoms", fact)
         (lit,) = _formula(src, view, fact, universe, ":init", effect=True, ground_only=True)
-        atoms.add(str(lit.atom))
+        atoms.add(lit.atom.ground())
     return atoms
 
 
@@ -778,6 +835,7 @@ class GroundAction:
     delete: frozenset[str]
 
     def applicable(self, state: frozenset[str]) -> bool:
+        """True when the action's preconditions hold in ``state``."""
         return self.pre_pos <= state and not (self.pre_neg & state)
 
     def apply(self, state: frozenset[str]) -> frozenset[str]:
@@ -786,10 +844,12 @@ class GroundAction:
 
     @property
     def schema(self) -> str:
+        """The action schema's name (the first word of the action)."""
         return self.name.split(" ", 1)[0]
 
     @property
     def args(self) -> tuple[str, ...]:
+        """The action's objects (the words after the schema)."""
         return tuple(self.name.split(" ")[1:])
 
 
@@ -818,12 +878,15 @@ class Task:
         return self._by_name[normalise_action(name)]
 
     def has_action(self, name: str) -> bool:
+        """True when ``name`` (in any case and spacing) is one of the task's ground actions."""
         return normalise_action(name) in self._by_name
 
     def is_goal(self, state: frozenset[str]) -> bool:
+        """True when ``state`` satisfies the goal."""
         return self.goal_pos <= state and not (self.goal_neg & state)
 
     def applicable(self, state: frozenset[str]) -> list[GroundAction]:
+        """The ground actions applicable in ``state``."""
         return [a for a in self.actions if a.applicable(state)]
 
 
@@ -839,7 +902,7 @@ def ground(domain: Domain, problem: Problem) -> Task:
     for t in domain.types:
         by_type[t] = sorted(o for o, ot in objects.items() if domain.is_subtype(ot, t))
     fluent = {a.predicate for s in domain.actions.values() for a in (*s.add, *s.delete)}
-    static = frozenset(a for a in problem.init if a[1:].split(" ", 1)[0].rstrip(")") not in fluent)
+    static = frozenset(a for a in problem.init if GroundAtom.parse(a).pred not in fluent)
 
     candidates: list[GroundAction] = []
     for schema in domain.actions.values():
@@ -865,8 +928,8 @@ def ground(domain: Domain, problem: Problem) -> Task:
     order = {id(a): i for i, a in enumerate(candidates)}
     kept.sort(key=lambda a: order[id(a)])
 
-    goal_pos = frozenset(str(lit.atom) for lit in problem.goal if lit.positive)
-    goal_neg = frozenset(str(lit.atom) for lit in problem.goal if not lit.positive)
+    goal_pos = frozenset(lit.atom.ground() for lit in problem.goal if lit.positive)
+    goal_neg = frozenset(lit.atom.ground() for lit in problem.goal if not lit.positive)
     return Task(
         name=problem.name,
         domain_name=domain.name,
@@ -917,8 +980,8 @@ def _ground_schema(
                 yield from rec(i + 1)
         binding.pop(params[i], None)
 
-    def sub(atom: Atom, b: Mapping[str, str]) -> str:
-        return atom_str(atom.predicate, (b.get(a, a) for a in atom.args))
+    def sub(atom: Atom, b: Mapping[str, str]) -> GroundAtom:
+        return atom.ground(b)
 
     for b in rec(0):
         pre_pos = frozenset(

@@ -59,6 +59,8 @@ class ReplanQuery:
 
 @dataclass(frozen=True, slots=True)
 class GroundedPDDL:
+    """A task written as a grounded PDDL domain and problem, with its action labels."""
+
     domain: str
     problem: str
     actions: tuple[str, ...]  # index j -> the ground action that ``a<j>`` stands for
@@ -203,48 +205,56 @@ def _counted(
     return copies
 
 
+_Block = tuple[str, frozenset[str], frozenset[str]]  # (blocked action, freeing predicates, blockers)
+
+
+def _blocks(task: Task, query: ReplanQuery, never: set[str]) -> list[_Block]:
+    """Each blocked action with what frees it: a fact true at the start, required false by it,
+    made false by any action that takes away something that was in one of its places at the
+    start (not one that the plan itself put there, which would unblock it by putting a block down
+    and up again), or for ``blocked_by``, a place atom of the start naming one of its blockers."""
+    blocked = sorted(normalise_action(a) for a in query.blocked if normalise_action(a) not in never)
+    out: list[_Block] = [(b, place_predicates(task, b), frozenset()) for b in blocked]
+    if query.blocked_by:
+        places = _all_places(task)
+        out += [
+            (normalise_action(a), places, frozenset(objs))
+            for a, objs in query.blocked_by
+            if normalise_action(a) not in never
+        ]
+    return out
+
+
+def _frees(blocks: list[_Block], state: frozenset[str], a: GroundAction) -> list[int]:
+    """The blocks ``a`` lifts: it takes away a start atom of their kind (naming a blocker)."""
+    gone = a.delete & state
+    return [
+        i
+        for i, (_, ps, objs) in enumerate(blocks)
+        if any(_pred(x) in ps and (not objs or objs & set(Atom.parse(x).args)) for x in gone)
+    ]
+
+
+def _rearms(blocks: list[_Block], state: frozenset[str], a: GroundAction) -> list[int]:
+    """The blocks ``a`` sets again: it puts a blocker back where it stood at the start."""
+    back = (a.add - a.delete) & state
+    return [
+        i
+        for i, (_, ps, objs) in enumerate(blocks)
+        if objs and any(_pred(x) in ps and objs & set(Atom.parse(x).args) for x in back)
+    ]
+
+
 def grounded_pddl(task: Task, query: ReplanQuery) -> GroundedPDDL:
     """The task, grounded, from ``query.state``, with the query's actions forbidden."""
     facts = _facts(task, query.state)
     not_first = {normalise_action(a) for a in query.not_first}
     never = {normalise_action(a) for a in query.never}
     kept = [a for a in task.actions if a.name not in never]
-    # each blocked action: a fact true at the start, required false by it, made false by any
-    # action that takes away something that was in one of its places at the start (not one that
-    # the plan itself put there, which would unblock it by putting a block down and up again)
-    blocked = sorted(normalise_action(a) for a in query.blocked if normalise_action(a) not in never)
-    # (blocked action, what frees it): a deleted start atom's predicate, or a place atom naming an object
-    freed_by: list[tuple[str, frozenset[str], frozenset[str]]] = [
-        (b, place_predicates(task, b), frozenset()) for b in blocked
-    ]
-    if query.blocked_by:
-        places = _all_places(task)
-        freed_by += [
-            (normalise_action(a), places, frozenset(objs))
-            for a, objs in query.blocked_by
-            if normalise_action(a) not in never
-        ]
+    freed_by = _blocks(task, query, never)
     blocks_of: dict[str, list[int]] = {}
     for i, (b, _, _) in enumerate(freed_by):
         blocks_of.setdefault(b, []).append(i)
-
-    def frees(a: GroundAction) -> list[int]:
-        gone = a.delete & query.state
-        return [
-            i
-            for i, (_, ps, objs) in enumerate(freed_by)
-            if any(_pred(x) in ps and (not objs or objs & set(Atom.parse(x).args)) for x in gone)
-        ]
-
-    def rearms(a: GroundAction) -> list[int]:
-        # a blocker put back where it stood at the start: the action it blocked is refused again
-        back = (a.add - a.delete) & query.state
-        return [
-            i
-            for i, (_, ps, objs) in enumerate(freed_by)
-            if objs and any(_pred(x) in ps and objs & set(Atom.parse(x).args) for x in back)
-        ]
-
     levels = _capacity_levels(task, query)
     preds = " ".join(
         [f"(f{i})" for i in range(len(facts))]
@@ -257,8 +267,8 @@ def grounded_pddl(task: Task, query: ReplanQuery) -> GroundedPDDL:
             facts,
             a.name in not_first,
             blocks_of.get(a.name, []),
-            frees(a),
-            rearms(a),
+            _frees(freed_by, query.state, a),
+            _rearms(freed_by, query.state, a),
             _counted(j, a, levels),
         )
         for j, a in enumerate(kept)

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from kinotamp.errors import PlannerCrashError, PlannerTimeoutError, UnsolvableError
+from kinotamp.symbolic.pddl import normalise_action
 
 __all__ = [
     "TopKStatus",
@@ -65,6 +66,8 @@ _FD_UNSOLVED_INCOMPLETE = 12
 
 
 class TopKStatus(enum.Enum):
+    """How a top-k planning call ended."""
+
     SOLVED = "solved"  # k plans, or every plan there is when there are fewer than k
     UNSOLVABLE = "unsolvable"  # the planner proved that no plan exists
     TIMEOUT = "timeout"  # the time limit was hit; ``plans`` holds what was found before
@@ -73,6 +76,8 @@ class TopKStatus(enum.Enum):
 
 @dataclass(frozen=True, slots=True)
 class TopKResult:
+    """The plans of a top-k call, their costs, its status and time."""
+
     status: TopKStatus
     plans: tuple[tuple[str, ...], ...]
     costs: tuple[float, ...]
@@ -112,6 +117,7 @@ class TopKQuery:
         return _planner_seconds(self.timeout)
 
     def argv(self, plans_json: Path) -> list[str]:
+        """The command line that runs K* for this query, writing its plans to ``plans_json``."""
         build = _build_dir()
         seconds = self.planner_seconds
         search = (
@@ -366,11 +372,7 @@ def plan_satisficing(
     # (the driver's own compiled-in goal action, "__extra_goal_operator", is not the problem's)
     actions = tuple(
         a
-        for a in (
-            " ".join(ln.strip().strip("()").lower().split())
-            for ln in text.splitlines()
-            if ln.strip().startswith("(")
-        )
+        for a in (normalise_action(ln) for ln in text.splitlines() if ln.strip().startswith("("))
         if not a.startswith("__")
     )
     if actions:
@@ -491,6 +493,6 @@ def _read_plans(path: Path) -> tuple[tuple[tuple[str, ...], ...], tuple[float, .
         cost = p.get("cost", len(actions))
         if isinstance(cost, bool) or not isinstance(cost, (int, float)) or not 0 <= cost < math.inf:
             return (), (), f"has a plan {i} whose cost is {cost!r}"
-        plans.append(tuple(" ".join(a.strip().strip("()").lower().split()) for a in actions))
+        plans.append(tuple(normalise_action(a) for a in actions))
         costs.append(float(cost))
     return tuple(plans), tuple(costs), ""

@@ -8,9 +8,11 @@ a snapshot, never a model.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import mujoco
 import numpy as np
+import numpy.typing as npt
 
 from kinotamp.model.state import CarryRef, Snapshot
 from kinotamp.world.meshes import mesh_bounds
@@ -47,9 +49,24 @@ def _look_at_quat(pos, target) -> np.ndarray:
 
 
 def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
+    """The MuJoCo model specification of ``scene`` (robot, table, fixtures, objects, cameras) and its
+    robot."""
     spec, robot = build_robot(scene.robot)
     add_self_collision_excludes(spec, robot)
     spec.modelname = f"kinotamp-{scene.domain or 'scene'}"
+    _set_options(spec)
+    world = spec.worldbody
+    place_base(spec, robot, scene.robot_base)
+    _add_surfaces(world, scene)
+    _add_fixtures(spec, world, scene)
+    _add_objects(spec, world, scene)
+    for c in scene.cameras:
+        world.add_camera(name=c.name, pos=list(c.pos), quat=_look_at_quat(c.pos, c.lookat), fovy=c.fovy)
+    return spec, robot
+
+
+def _set_options(spec: mujoco.MjSpec) -> None:
+    """The physics (time step, elliptic cones, implicit-fast integrator) and the offscreen view."""
     opt = spec.option
     opt.timestep = TIMESTEP
     opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
@@ -61,9 +78,10 @@ def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
     spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
     spec.visual.headlight.diffuse = [0.35, 0.35, 0.35]
     spec.visual.headlight.specular = [0.0, 0.0, 0.0]
-    world = spec.worldbody
-    place_base(spec, robot, scene.robot_base)
 
+
+def _add_surfaces(world: Any, scene: Scene) -> None:
+    """The light, the floor, the table and the regions' slabs."""
     light = world.add_light(name="sun", pos=[0.3, 0, 3.0], dir=[0, 0, -1])
     light.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
     light.diffuse = [0.45, 0.45, 0.45]
@@ -100,6 +118,10 @@ def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
             conaffinity=OBJECT_GROUP | ROBOT_GROUP,
             friction=[1.0, 0.005, 0.0001],
         )
+
+
+def _add_fixtures(spec: mujoco.MjSpec, world: Any, scene: Scene) -> None:
+    """The scene's fixtures (containers' walls included) as static geoms."""
     for f in scene.all_fixtures:
         if f.shape == "box":
             world.add_geom(
@@ -122,6 +144,10 @@ def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
                 conaffinity=OBJECT_GROUP | ROBOT_GROUP,
             )
             _shape(spec, g, f)
+
+
+def _add_objects(spec: mujoco.MjSpec, world: Any, scene: Scene) -> None:
+    """The movable objects, each a free body with one frictional geom."""
     for o in scene.objects:
         b = world.add_body(name=o.name, pos=list(o.pos), quat=list(o.quat))
         b.add_freejoint(name=f"{o.name}_free")
@@ -140,9 +166,6 @@ def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
         )
         if o.shape != "box":
             _shape(spec, g, o)
-    for c in scene.cameras:
-        world.add_camera(name=c.name, pos=list(c.pos), quat=_look_at_quat(c.pos, c.lookat), fovy=c.fovy)
-    return spec, robot
 
 
 def _shape(spec: mujoco.MjSpec, g: mujoco.MjsGeom, b: Box) -> None:
@@ -209,6 +232,7 @@ class World:
         mujoco.mj_forward(self.model, self.data)
 
     def snapshot(self) -> Snapshot:
+        """The simulation state, to restore later."""
         d = self.data
         return Snapshot(
             d.time,
@@ -223,6 +247,7 @@ class World:
         )
 
     def restore(self, snap: Snapshot) -> None:
+        """Put the simulation back into the state ``snap``."""
         d = self.data
         d.time = snap.time
         d.qpos[:] = snap.qpos
@@ -236,22 +261,27 @@ class World:
         mujoco.mj_forward(self.model, self.data)
 
     def step(self, n: int = 1) -> None:
+        """Advance the physics by ``n`` steps."""
         mujoco.mj_step(self.model, self.data, nstep=n)
 
     def simulate(self, seconds: float) -> None:
+        """Advance the physics by about ``seconds`` (at least one step)."""
         self.step(max(1, int(round(seconds / self.model.opt.timestep))))
 
     # -- robot --------------------------------------------------------------------------------
 
     @property
     def arm_q(self) -> np.ndarray:
+        """The arm's joint positions."""
         return self.data.qpos[self.arm_qpos].copy()
 
-    def set_arm(self, q) -> None:
+    def set_arm(self, q: npt.ArrayLike) -> None:
+        """Set the arm's joints to ``q`` at rest (no physics step)."""
         self.data.qpos[self.arm_qpos] = q
         self.data.qvel[self.arm_dof] = 0
 
-    def command_arm(self, q) -> None:
+    def command_arm(self, q: npt.ArrayLike) -> None:
+        """Set the arm's servo targets to ``q``."""
         self.data.ctrl[self.arm_act] = q
 
     def command_gripper(self, opening: float) -> None:
@@ -261,6 +291,7 @@ class World:
 
     @property
     def finger_opening(self) -> float:
+        """The fingers' mean opening, m."""
         return float(self.data.qpos[self.finger_qpos].mean())
 
     def in_hand(self, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -281,6 +312,7 @@ class World:
         return self.data.qpos[a : a + 3].copy(), self.data.qpos[a + 3 : a + 7].copy()
 
     def object_poses(self) -> dict[str, np.ndarray]:
+        """Every object's free-joint pose (position and quaternion)."""
         return {n: self.data.qpos[a : a + 7].copy() for n, a in self.object_qpos.items()}
 
     def object_velocity(self, name: str) -> tuple[float, float]:
@@ -329,4 +361,5 @@ class World:
 
 
 def build_world(scene: Scene) -> World:
+    """A simulated world of ``scene``."""
     return World(scene)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import re
 import xml.etree.ElementTree as ET
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -47,6 +48,8 @@ WORLD_GROUP, OBJECT_GROUP, ROBOT_GROUP = 1, 2, 4
 
 @dataclass(frozen=True, slots=True)
 class HandSpec:
+    """The gripper's dimensions, grip force and finger travel."""
+
     finger_travel: float = BUILTIN_TRAVEL  # each finger's opening from closed, m
     finger_len: float = 0.055  # along the approach axis
     finger_width: float = 0.022  # across the closing direction
@@ -496,7 +499,7 @@ def build_robot(key: str | RobotFile) -> tuple[mujoco.MjSpec, RobotSpec]:
     return spec, base
 
 
-def place_base(spec: mujoco.MjSpec, robot: RobotSpec, pos) -> None:
+def place_base(spec: mujoco.MjSpec, robot: RobotSpec, pos: Iterable[float]) -> None:
     """Put the robot's base body at ``pos`` (the scene's ``robot_base``) with the file's orientation."""
     base = spec.body(robot.base_body)
     base.pos = list(pos)

@@ -4,12 +4,17 @@ spots in front of it, three walled bins (red, green, blue) beyond them."""
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from kinotamp.domains.sorting.generator import COLOURS, SortingInstance
 from kinotamp.errors import SceneError
+from kinotamp.model.atoms import Atom
 from kinotamp.world.scene import Box, Container, Scene, default_cameras, yaw_quat
+
+if TYPE_CHECKING:
+    from kinotamp.symbolic.pddl import Task
 
 __all__ = ["build_scene", "scene_from_problem", "ITEM", "BIN_X", "BIN_YS"]
 
@@ -66,16 +71,15 @@ def build_scene(inst: SortingInstance, seed: int | None = None) -> Scene:
     )
 
 
-def scene_from_problem(task, seed: int = 0) -> Scene:
+def scene_from_problem(task: Task, seed: int = 0) -> Scene:
     """x0 for a grounded sorting problem: its initial stacks (items named colour-box|cyl-index)."""
     from kinotamp.domains.sorting.generator import SortingInstance
 
     items = tuple(o for o, t in task.objects.items() if t == "item")
     above = {}
-    for a in task.init:
-        p = a.strip("()").split()
-        if p[0] == "on" and len(p) == 3:
-            above[p[2]] = p[1]
+    for a in map(Atom.parse, task.init):
+        if a.pred == "on" and len(a.args) == 2:
+            above[a.args[1]] = a.args[0]
     stacks = []
     for i in items:
         if f"(on-table {i})" in task.init:
