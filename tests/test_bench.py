@@ -265,3 +265,15 @@ def test_llm3_narrows_a_table_put_down_to_the_square_around_its_spot_and_nothing
     assert _near((0.62, -0.1))(onto) is onto
     pick = Primitive(PrimitiveKind.PICK, "b1", support="table_top")
     assert _near((0.62, -0.1))(pick) is pick
+
+
+def test_the_replanning_ablation_is_ours_with_replans_off_and_its_own_config_hash():
+    from kinotamp.bench.methods import method_config, method_config_hash
+    from kinotamp.config import VLMConfig
+
+    ours, ablated = (method_config(m, 3, 60.0, VLMConfig()) for m in ("ours", "ours-noreplan"))
+    assert ours.replans >= 1 and ablated.replans == 0
+    assert dataclasses.replace(ablated, replans=ours.replans) == ours
+    assert method_config_hash("ours", 60.0, VLMConfig()) != method_config_hash(
+        "ours-noreplan", 60.0, VLMConfig()
+    )

@@ -3,6 +3,9 @@
 - ``ours``: the hybrid state tree with the offline heuristic guide (the default planner).
 - ``ours-bfs``: the same with the paper's "w/o VLM backtrack" ablation (:class:`BFSGuide`).
 - ``ours-vlm``: the same with the VLM guide (needs an endpoint).
+- ``ours-noreplan``: ``ours`` without replanning from failure (``replans = 0``): the search keeps
+  to the state graph of K*'s top-k plans (or the one satisficing plan where K* is late), as the
+  paper's planner does; the ablation of the replanning in ``symbolic/replan.py``.
 - ``sequencing-first``: a plan-then-refine baseline after PDDLStream's adaptive algorithm: take
   the K* plans best first and refine one skeleton action by action with the same samplers,
   motion planner and simulator (each action up to K=5 refinements from the state the previous
@@ -46,8 +49,9 @@ __all__ = [
     "method_config_hash",
 ]
 
-METHODS = ("ours", "ours-bfs", "ours-vlm", "sequencing-first", "llm3")
-GUIDE = {"ours": "heuristic", "ours-bfs": "bfs", "ours-vlm": "vlm"}
+METHODS = ("ours", "ours-bfs", "ours-vlm", "ours-noreplan", "sequencing-first", "llm3")
+GUIDE = {"ours": "heuristic", "ours-bfs": "bfs", "ours-vlm": "vlm", "ours-noreplan": "heuristic"}
+REPLANS = {"ours-noreplan": 0}  # methods that change the configuration's replans (default 1)
 
 
 def needs_endpoint(method: str) -> bool:
@@ -77,7 +81,10 @@ def method_config(method: str, seed: int, timeout: float, vlm: VLMConfig) -> Pla
         raise ValueError(f"unknown method '{method}'; valid: {', '.join(METHODS)}")
     model = dataclasses.replace(vlm, api_key=None) if needs_endpoint(method) else VLMConfig()
     guide = GUIDE.get(method, "heuristic")
-    return PlannerConfig(seed=seed, timeout=timeout, workers=1, guide=guide, vlm=model)
+    cfg = PlannerConfig(seed=seed, timeout=timeout, workers=1, guide=guide, vlm=model)
+    if method in REPLANS:
+        cfg = dataclasses.replace(cfg, replans=REPLANS[method])
+    return cfg
 
 
 def method_config_hash(method: str, timeout: float, vlm: VLMConfig) -> str:
