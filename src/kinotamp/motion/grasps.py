@@ -17,8 +17,10 @@ A small random offset of the grasp point along the pads is added to both.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 
 from kinotamp.geometry import Pose
 
@@ -42,6 +44,7 @@ class Grasp:
     width: float
 
     def to_dict(self) -> dict:
+        """The grasp as JSON-ready data: object, approach, tool frame and pre-grasp, width."""
         return {
             "object": self.obj,
             "approach": self.approach,
@@ -59,7 +62,7 @@ def pre_opening(width: float, travel: float) -> float:
 def sample_grasp(
     obj: str,
     obj_pose: Pose,
-    size,
+    size: npt.ArrayLike,
     rng: np.random.Generator,
     max_width: float,
     approach: str = "top",
@@ -79,54 +82,71 @@ def sample_grasp(
         raise ValueError(f"unknown approach '{approach}'; valid: {', '.join(APPROACHES)}")
     if shape not in GRASP_SHAPES:
         raise ValueError(f"unknown shape '{shape}'; valid: {', '.join(GRASP_SHAPES)}")
-    size = np.asarray(size, float)
-    half = size / 2
+    dims = np.asarray(size, float)
     if shape == "cylinder":
-        return _cylinder_grasp(obj, obj_pose, size, rng, max_width, approach, depth, retreat, jitter)
-    if approach == "top":
-        # tool z = object -z; tool y along +-x or +-y of the object
-        options = []
-        for k in range(4):
-            axis = k % 2  # 0: close along object x, 1: along object y
-            if size[axis] <= max_width:
-                options.append(k)
-        if not options:
-            return None
-        k = int(rng.choice(options))
-        ang = k * np.pi / 2
-        y = np.array([np.cos(ang), np.sin(ang), 0.0])
-        z = np.array([0.0, 0.0, -1.0])
-        x = np.cross(y, z)
-        rot = np.stack([x, y, z], axis=1)
-        width = float(size[k % 2])
-        pos = np.array([0.0, 0.0, half[2] - depth]) + x * rng.uniform(-jitter, jitter)
-    else:
-        # tool z = inward normal of a side face; tool y along the other horizontal axis
-        options = []
-        for k in range(4):
-            other = 1 - (k % 2)
-            if size[other] <= max_width:
-                options.append(k)
-        if not options:
-            return None
-        k = int(rng.choice(options))
-        ang = k * np.pi / 2
-        n = np.array([np.cos(ang), np.sin(ang), 0.0])  # outward normal of the face approached
-        z = -n
-        x = np.array([0.0, 0.0, 1.0])
-        y = np.cross(z, x)
-        rot = np.stack([x, y, z], axis=1)
-        width = float(size[1 - (k % 2)])
-        face = half[k % 2]
-        pos = n * (face - depth) + x * rng.uniform(-jitter, jitter)
-    obj_T_tcp = Pose(pos, rot)
+        return _cylinder_grasp(obj, obj_pose, dims, rng, max_width, approach, depth, retreat, jitter)
+    sample = _box_top if approach == "top" else _box_side
+    frame = sample(dims, rng, max_width, depth, jitter)
+    if frame is None:
+        return None
+    return _grasp(obj, approach, obj_pose, frame, retreat)
+
+
+class _Frame(NamedTuple):
+    """The tool frame in the object's frame, and the object's width between the pads there."""
+
+    pos: np.ndarray
+    rot: np.ndarray
+    width: float
+
+
+def _grasp(obj: str, approach: str, obj_pose: Pose, frame: _Frame, retreat: float) -> Grasp:
+    """The grasp of ``obj`` at ``frame`` (in the object's frame), its pre-grasp ``retreat`` back."""
+    obj_T_tcp = Pose(frame.pos, frame.rot)
     tcp = obj_pose @ obj_T_tcp
     pre = tcp.translated(-tcp.rot[:, 2] * retreat)
-    return Grasp(obj, approach, tcp, pre, obj_T_tcp, width)
+    return Grasp(obj, approach, tcp, pre, obj_T_tcp, frame.width)
+
+
+def _box_top(
+    size: np.ndarray, rng: np.random.Generator, max_width: float, depth: float, jitter: float
+) -> _Frame | None:
+    """A top grasp of a box: tool z = object -z; tool y along +-x or +-y of the object (one whose
+    extent fits ``max_width``); None when neither does."""
+    options = [k for k in range(4) if size[k % 2] <= max_width]  # k % 2: close along object x or y
+    if not options:
+        return None
+    k = int(rng.choice(options))
+    ang = k * np.pi / 2
+    y = np.array([np.cos(ang), np.sin(ang), 0.0])
+    z = np.array([0.0, 0.0, -1.0])
+    x = np.cross(y, z)
+    rot = np.stack([x, y, z], axis=1)
+    pos = np.array([0.0, 0.0, size[2] / 2 - depth]) + x * rng.uniform(-jitter, jitter)
+    return _Frame(pos, rot, float(size[k % 2]))
+
+
+def _box_side(
+    size: np.ndarray, rng: np.random.Generator, max_width: float, depth: float, jitter: float
+) -> _Frame | None:
+    """A side grasp of a box: tool z = inward normal of a side face; tool y along the other
+    horizontal axis (whose extent must fit ``max_width``); None when no face allows it."""
+    options = [k for k in range(4) if size[1 - (k % 2)] <= max_width]
+    if not options:
+        return None
+    k = int(rng.choice(options))
+    ang = k * np.pi / 2
+    n = np.array([np.cos(ang), np.sin(ang), 0.0])  # outward normal of the face approached
+    z = -n
+    x = np.array([0.0, 0.0, 1.0])
+    y = np.cross(z, x)
+    rot = np.stack([x, y, z], axis=1)
+    pos = n * (size[k % 2] / 2 - depth) + x * rng.uniform(-jitter, jitter)
+    return _Frame(pos, rot, float(size[1 - (k % 2)]))
 
 
 def _cylinder_grasp(
-    obj,
+    obj: str,
     obj_pose: Pose,
     size: np.ndarray,
     rng: np.random.Generator,
@@ -153,8 +173,4 @@ def _cylinder_grasp(
         x = np.array([0.0, 0.0, 1.0])
         y = np.cross(z, x)
         pos = n * (width / 2 - depth) + x * rng.uniform(-jitter, jitter)
-    rot = np.stack([x, y, z], axis=1)
-    obj_T_tcp = Pose(pos, rot)
-    tcp = obj_pose @ obj_T_tcp
-    pre = tcp.translated(-tcp.rot[:, 2] * retreat)
-    return Grasp(obj, approach, tcp, pre, obj_T_tcp, width)
+    return _grasp(obj, approach, obj_pose, _Frame(pos, np.stack([x, y, z], axis=1), width), retreat)

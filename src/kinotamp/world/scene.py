@@ -522,54 +522,13 @@ class Scene:
 
     @classmethod
     def from_dict(cls, data: Mapping, source: str = "") -> Scene:
+        """The scene a JSON object describes (``source``: the file it came from, for messages and
+        for paths relative to it); ``SceneError`` naming the field when it is not a valid scene."""
         pre = f"{source}: " if source else ""
-        if not isinstance(data, Mapping):
-            raise SceneError(f"{pre}expected a JSON object at the top level")
-        keys = {
-            "version",
-            "domain",
-            "robot",
-            "robot_base",
-            "table",
-            "objects",
-            "fixtures",
-            "regions",
-            "cameras",
-            "containers",
-            "shelves",
-        }
-        _no_unknown(data, keys, f"{pre}scene")
-        version = data.get("version", SCENE_VERSION)
-        if not _is_number(version) or version != SCENE_VERSION:
-            raise SceneError(f"{pre}version: {_show(version)} is not supported; expected {SCENE_VERSION}")
-        for req in ("robot", "table", "objects"):
-            if req not in data:
-                raise SceneError(f"{pre}missing field '{req}'")
-        if not isinstance(data["robot"], str):
-            valid = ", ".join(robot_names())
-            raise SceneError(
-                f"{pre}robot: expected a string, one of {valid} or a robot file's path; "
-                f"got {_show(data['robot'])}"
-            )
-        if not isinstance(data.get("domain", ""), str):
-            got = _show(data["domain"])
-            raise SceneError(f"{pre}domain: expected a string (a shipped domain's name or ''), got {got}")
+        _check_header(data, pre)
         base_dir = Path(source).parent if source else Path(".")
-        table = _box(data["table"], f"{pre}table", full=False, name_default="table", shapes=False)
-        objects = tuple(
-            _box(o, f"{pre}objects[{i}]", full=True, base_dir=base_dir)
-            for i, o in enumerate(_list(data["objects"], f"{pre}objects"))
-        )
-        fixture_list = _list(data.get("fixtures", []), f"{pre}fixtures")
-        fixtures = tuple(
-            _box(o, f"{pre}fixtures[{i}]", full=False, base_dir=base_dir) for i, o in enumerate(fixture_list)
-        )
-        container_list = _list(data.get("containers", []), f"{pre}containers")
-        containers = tuple(_container(c, f"{pre}containers[{i}]") for i, c in enumerate(container_list))
-        shelves = tuple(
-            _shelf(c, f"{pre}shelves[{i}]")
-            for i, c in enumerate(_list(data.get("shelves", []), f"{pre}shelves"))
-        )
+        table, objects, fixtures = _boxes(data, pre, base_dir)
+        containers, shelves = _holders(data, pre)
         regions = tuple(
             _region(r, f"{pre}regions[{i}]")
             for i, r in enumerate(_list(data.get("regions", []), f"{pre}regions"))
@@ -581,11 +540,8 @@ class Scene:
         if "cameras" not in data:  # the four views around the table
             cameras = default_cameras(table)
         base = _vec(data.get("robot_base", [0, 0, 0]), 3, f"{pre}robot_base")
-        robot = data["robot"]
-        if is_robot_path(robot) and source and not Path(robot).is_absolute():
-            robot = str((Path(source).parent / robot).resolve())  # relative to the scene file
         return cls(
-            robot=robot,
+            robot=_robot(data["robot"], source),
             table=table,
             objects=objects,
             fixtures=fixtures,
@@ -597,6 +553,79 @@ class Scene:
             containers=containers,
             shelves=shelves,
         )
+
+
+# the top-level fields of a scene file
+_SCENE_FIELDS = frozenset(
+    {
+        "version",
+        "domain",
+        "robot",
+        "robot_base",
+        "table",
+        "objects",
+        "fixtures",
+        "regions",
+        "cameras",
+        "containers",
+        "shelves",
+    }
+)
+
+
+def _check_header(data: object, pre: str) -> None:
+    """A scene file's top level: an object of known fields, of this version, naming a robot (a
+    string), a table and objects, and a string domain if any."""
+    if not isinstance(data, Mapping):
+        raise SceneError(f"{pre}expected a JSON object at the top level")
+    _no_unknown(data, set(_SCENE_FIELDS), f"{pre}scene")
+    version = data.get("version", SCENE_VERSION)
+    if not _is_number(version) or version != SCENE_VERSION:
+        raise SceneError(f"{pre}version: {_show(version)} is not supported; expected {SCENE_VERSION}")
+    for req in ("robot", "table", "objects"):
+        if req not in data:
+            raise SceneError(f"{pre}missing field '{req}'")
+    if not isinstance(data["robot"], str):
+        valid = ", ".join(robot_names())
+        raise SceneError(
+            f"{pre}robot: expected a string, one of {valid} or a robot file's path; "
+            f"got {_show(data['robot'])}"
+        )
+    if not isinstance(data.get("domain", ""), str):
+        got = _show(data["domain"])
+        raise SceneError(f"{pre}domain: expected a string (a shipped domain's name or ''), got {got}")
+
+
+def _boxes(data: Mapping, pre: str, base_dir: Path) -> tuple[Box, tuple[Box, ...], tuple[Box, ...]]:
+    """The scene's table, objects and fixtures (mesh files relative to ``base_dir``)."""
+    table = _box(data["table"], f"{pre}table", full=False, name_default="table", shapes=False)
+    objects = tuple(
+        _box(o, f"{pre}objects[{i}]", full=True, base_dir=base_dir)
+        for i, o in enumerate(_list(data["objects"], f"{pre}objects"))
+    )
+    fixture_list = _list(data.get("fixtures", []), f"{pre}fixtures")
+    fixtures = tuple(
+        _box(o, f"{pre}fixtures[{i}]", full=False, base_dir=base_dir) for i, o in enumerate(fixture_list)
+    )
+    return table, objects, fixtures
+
+
+def _holders(data: Mapping, pre: str) -> tuple[tuple[Container, ...], tuple[Shelf, ...]]:
+    """The scene's containers and shelves."""
+    container_list = _list(data.get("containers", []), f"{pre}containers")
+    containers = tuple(_container(c, f"{pre}containers[{i}]") for i, c in enumerate(container_list))
+    shelves = tuple(
+        _shelf(c, f"{pre}shelves[{i}]") for i, c in enumerate(_list(data.get("shelves", []), f"{pre}shelves"))
+    )
+    return containers, shelves
+
+
+def _robot(robot: str, source: str) -> str:
+    """The scene's robot: a registered name, or a robot file's path (made absolute, relative to the
+    scene file ``source``)."""
+    if is_robot_path(robot) and source and not Path(robot).is_absolute():
+        return str((Path(source).parent / robot).resolve())
+    return robot
 
 
 def _no_unknown(d: Mapping, allowed: set[str], where: str) -> None:
@@ -612,13 +641,15 @@ def _list(v, where: str) -> list:
 
 
 def _box(
-    d,
+    d: object,
     where: str,
     full: bool,
     name_default: str | None = None,
     shapes: bool = True,
     base_dir: Path = Path("."),
 ) -> Box:
+    """The box ``d`` describes at ``where``; ``full``: it has a mass and a friction (a free object);
+    ``shapes``: it may be a cylinder or a mesh (file relative to ``base_dir``)."""
     if not isinstance(d, Mapping):
         raise SceneError(f"{where}: expected an object with name, size, pos, ...")
     allowed = {"name", "size", "pos", "quat", "rgba"} | ({"mass", "friction"} if full else set())
@@ -631,21 +662,8 @@ def _box(
         raise SceneError(f"{where}.shape: expected one of {', '.join(SHAPES)}, got {_show(shape)}")
     kw: dict = {"shape": shape}
     if shape == "mesh":
-        if not isinstance(d.get("mesh"), str) or not d["mesh"]:
-            got = _show(d.get("mesh"))
-            raise SceneError(f"{where}.mesh: expected the path of an OBJ or STL file, got {got}")
-        mesh = Path(d["mesh"])
-        mesh = mesh if mesh.is_absolute() else (base_dir / mesh).resolve()
-        scale = _number(d, "scale", 1.0, where)
-        lo, hi = mesh_bounds(mesh, scale, f"{where}.mesh")
-        computed = [float(v) for v in hi - lo]
-        given = _vec(d["size"], 3, f"{where}.size") if "size" in d else computed
-        if any(abs(a - b) > 5e-4 for a, b in zip(given, computed)):
-            raise SceneError(
-                f"{where}.size: {_show(d['size'])} is not the mesh's bounding box {computed}; leave it out"
-            )
-        d = {**d, "size": computed}
-        kw.update(mesh=str(mesh), scale=scale)
+        d, mesh, scale = _mesh(d, where, base_dir)
+        kw.update(mesh=mesh, scale=scale)
     elif "mesh" in d or "scale" in d:
         raise SceneError(
             f"{where}.mesh: only an object with shape 'mesh' has a mesh file (this one is a {shape})"
@@ -656,11 +674,41 @@ def _box(
     if full:
         kw["mass"] = _number(d, "mass", 0.1, where)
         kw["friction"] = _number(d, "friction", 1.0, where)
+    return _made_box(d, where, name, _box_size(d, where, shape), kw)
+
+
+def _mesh(d: Mapping, where: str, base_dir: Path) -> tuple[Mapping, str, float]:
+    """A mesh object's fields with its size set to the mesh file's bounding box (a given size must
+    match it), the file's resolved path and the scale."""
+    if not isinstance(d.get("mesh"), str) or not d["mesh"]:
+        got = _show(d.get("mesh"))
+        raise SceneError(f"{where}.mesh: expected the path of an OBJ or STL file, got {got}")
+    mesh = Path(d["mesh"])
+    mesh = mesh if mesh.is_absolute() else (base_dir / mesh).resolve()
+    scale = _number(d, "scale", 1.0, where)
+    lo, hi = mesh_bounds(mesh, scale, f"{where}.mesh")
+    computed = [float(v) for v in hi - lo]
+    given = _vec(d["size"], 3, f"{where}.size") if "size" in d else computed
+    if any(abs(a - b) > 5e-4 for a, b in zip(given, computed)):
+        raise SceneError(
+            f"{where}.size: {_show(d['size'])} is not the mesh's bounding box {computed}; leave it out"
+        )
+    return {**d, "size": computed}, str(mesh), scale
+
+
+def _box_size(d: Mapping, where: str, shape: str) -> tuple[float, ...]:
+    """``d["size"]``: three positive extents, the first two equal for a cylinder."""
     size = _vec(d["size"], 3, f"{where}.size")
     if not all(v > 0 for v in size):
         raise SceneError(f"{where}.size: must be positive, got {size}")
     if shape == "cylinder" and size[0] != size[1]:
         raise SceneError(f"{where}.size: a cylinder's size is [diameter, diameter, height], got {list(size)}")
+    return size
+
+
+def _made_box(d: Mapping, where: str, name: str, size: tuple[float, ...], kw: dict) -> Box:
+    """The box ``name`` of ``size`` at ``d``'s pose and colour; a failing check of the box itself
+    is reported at ``where``."""
     try:
         return Box(
             name=name,
