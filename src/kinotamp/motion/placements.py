@@ -18,11 +18,18 @@ between the arm and the others.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from kinotamp.geometry import Pose, rot_z
+
+if TYPE_CHECKING:
+    from kinotamp.world.mujoco_world import World
+    from kinotamp.world.scene import SupportArea
 
 __all__ = [
     "PlaceTarget",
@@ -60,6 +67,7 @@ class PlaceTarget:
     reach: tuple[float, float, float] | None = None
 
     def contains(self, x: float, y: float) -> bool:
+        """Whether the point (x, y) lies on the rectangle."""
         dx, dy = x - self.center[0], y - self.center[1]
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         return abs(c * dx + s * dy) <= self.half[0] and abs(-s * dx + c * dy) <= self.half[1]
@@ -67,6 +75,9 @@ class PlaceTarget:
 
 @dataclass(frozen=True, slots=True)
 class Placement:
+    """Putting the carried ``obj`` down on ``target``: the object's pose at release, and the tool
+    frame there and before it (``preplace``, above)."""
+
     obj: str
     target: PlaceTarget
     obj_pose: Pose  # at release
@@ -74,6 +85,7 @@ class Placement:
     preplace: Pose
 
     def to_dict(self) -> dict:
+        """The placement as JSON-ready data: object, target, object pose, tool frame, pre-place."""
         return {
             "object": self.obj,
             "on": self.target.name,
@@ -114,11 +126,11 @@ ROOM_ENOUGH = 0.18  # m from the nearest other object beyond which "spread" pref
 ROOM_TIGHT = 0.14  # m: still room for the fingers between two 8 cm blocks; far from the arm again first
 
 
-def packing_order(placements: list[Placement], others=()) -> list[Placement]:
+def packing_order(placements: list[Placement], others: Iterable[npt.ArrayLike] = ()) -> list[Placement]:
     """The sampled spots in the target's packing order (ties keep the sampled order).
 
     ``others``: (x, y) of the objects already standing around, for ``pack="spread"``."""
-    others = [np.asarray(o, float)[:2] for o in others]
+    around = [np.asarray(o, float)[:2] for o in others]
 
     def key(p: Placement) -> tuple[float, float]:
         t = p.target
@@ -126,7 +138,7 @@ def packing_order(placements: list[Placement], others=()) -> list[Placement]:
             return 0.0, 0.0
         xy = p.obj_pose.pos[:2]
         if t.pack == "spread":
-            room = min((float(np.linalg.norm(xy - o)) for o in others), default=math.inf)
+            room = min((float(np.linalg.norm(xy - o)) for o in around), default=math.inf)
             if t.reach is None:
                 return -room, 0.0
             # with room enough, the farther from the arm the better: a tower near the arm's base
@@ -147,7 +159,7 @@ def packing_order(placements: list[Placement], others=()) -> list[Placement]:
     return sorted(placements, key=key)
 
 
-def lowest_corner(pose: Pose, size) -> float:
+def lowest_corner(pose: Pose, size: npt.ArrayLike) -> float:
     """z of the lowest corner of a box of ``size`` (3,) at ``pose``."""
     half = np.asarray(size, float) / 2
     return float(pose.pos[2] - np.abs(pose.rot[2, :]) @ half)
@@ -155,7 +167,7 @@ def lowest_corner(pose: Pose, size) -> float:
 
 def sample_placement(
     obj: str,
-    size,
+    size: npt.ArrayLike,
     tcp_T_obj: Pose,
     hand_yaw: float,
     target: PlaceTarget,
@@ -208,7 +220,7 @@ def sample_placement(
     return Placement(obj, target, obj_pose, tcp, pre)
 
 
-def object_top(world, name: str) -> PlaceTarget:
+def object_top(world: World, name: str) -> PlaceTarget:
     """The top face of the free object ``name`` as it stands now."""
     from kinotamp.world.abstraction import top_z, world_yaw
 
@@ -225,14 +237,14 @@ def object_top(world, name: str) -> PlaceTarget:
     )
 
 
-def region_top(world, name: str) -> PlaceTarget:
+def region_top(world: World, name: str) -> PlaceTarget:
     """A region (sink, stove) of the world's scene."""
     r = world.scene.region(name)
     return PlaceTarget(
         "region",
         name,
         name,
-        tuple(r.center),
+        tuple(r.center),  # type: ignore[arg-type]
         (r.size[0] / 2, r.size[1] / 2),
         0.0,
         world.scene.table_top + r.height,
@@ -241,7 +253,14 @@ def region_top(world, name: str) -> PlaceTarget:
     )
 
 
-def table_area(world, center, half, clearance: float = 0.04, pack: str = "spread", reach=None) -> PlaceTarget:
+def table_area(
+    world: World,
+    center: tuple[float, float],
+    half: tuple[float, float],
+    clearance: float = 0.04,
+    pack: str = "spread",
+    reach: tuple[float, float, float] | None = None,
+) -> PlaceTarget:
     """A rectangle of the bare table top (within ``reach``, (x, y, r), of a point when given);
     objects put there keep ``clearance`` from the others and by default go as far from them as
     the samples allow, so the arm can reach down between."""
@@ -249,25 +268,27 @@ def table_area(world, center, half, clearance: float = 0.04, pack: str = "spread
         "area",
         "table",
         "table",
-        tuple(center),
-        tuple(half),
+        tuple(center),  # type: ignore[arg-type]
+        tuple(half),  # type: ignore[arg-type]
         0.0,
         world.scene.table_top,
         clearance=clearance,
         pack=pack,
-        reach=None if reach is None else tuple(reach),
+        reach=None if reach is None else tuple(reach),  # type: ignore[arg-type]
     )
 
 
-def support_area_target(area, clearance: float = 0.01, pack: str = "corner", name: str = "") -> PlaceTarget:
+def support_area_target(
+    area: SupportArea, clearance: float = 0.01, pack: str = "corner", name: str = ""
+) -> PlaceTarget:
     """A :class:`~kinotamp.world.scene.SupportArea` (inside a container, on a shelf board) as a place
     target: objects put there stand on ``area.support`` and stay inside the free floor."""
     return PlaceTarget(
         "region",
         name or area.support,
         area.support,
-        tuple(area.center),
-        tuple(area.half),
+        tuple(area.center),  # type: ignore[arg-type]
+        tuple(area.half),  # type: ignore[arg-type]
         0.0,
         area.top,
         clearance=clearance,
@@ -275,13 +296,15 @@ def support_area_target(area, clearance: float = 0.01, pack: str = "corner", nam
     )
 
 
-def container_target(world, name: str, clearance: float = 0.01, pack: str = "corner") -> PlaceTarget:
+def container_target(world: World, name: str, clearance: float = 0.01, pack: str = "corner") -> PlaceTarget:
     """The floor inside the walled container ``name`` of the world's scene."""
     scene = world.scene
     return support_area_target(scene.container(name).area(scene.table_top), clearance, pack, name)
 
 
-def shelf_target(world, name: str, level: int, clearance: float = 0.01, pack: str = "spread") -> PlaceTarget:
+def shelf_target(
+    world: World, name: str, level: int, clearance: float = 0.01, pack: str = "spread"
+) -> PlaceTarget:
     """Level ``level`` of the shelf ``name`` (0: the table under its lowest board)."""
     scene = world.scene
     return support_area_target(scene.shelf(name).area(scene.table_top, level), clearance, pack, name)

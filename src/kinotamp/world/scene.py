@@ -67,6 +67,7 @@ def default_cameras(table: Box) -> tuple[Camera, ...]:
 
 
 def yaw_quat(yaw: float) -> tuple[float, float, float, float]:
+    """The unit quaternion (w, x, y, z) of a rotation by ``yaw`` radians about z."""
     return (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
 
 
@@ -173,11 +174,13 @@ class Box:
 
     @property
     def yaw(self) -> float:
+        """The rotation about z, in radians (of an upright box: its heading)."""
         w, x, y, z = self.quat
         return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
     @property
     def upright(self) -> bool:
+        """Whether the box's z axis is the world's (it is rotated about z only)."""
         w, x, y, z = self.quat
         return abs(1 - 2 * (x * x + y * y) - 1) < 1e-3  # the box's z axis is the world's
 
@@ -204,6 +207,7 @@ class Region:
         object.__setattr__(self, "height", float(self.height))
 
     def contains(self, x: float, y: float, margin: float = 0.0) -> bool:
+        """Whether (x, y) is on the region (``margin`` in from its edges)."""
         return (
             abs(x - self.center[0]) <= self.size[0] / 2 - margin
             and abs(y - self.center[1]) <= self.size[1] / 2 - margin
@@ -244,6 +248,7 @@ class Container:
             )
 
     def parts(self, table_top: float) -> tuple[Box, ...]:
+        """The floor and the four walls as boxes, standing on a table whose top is ``table_top``."""
         (cx, cy), (sx, sy, sz), w = self.center, self.size, self.wall
         z = table_top + sz / 2
         return (
@@ -312,6 +317,8 @@ class Shelf:
         return Box(f"{self.name}_{name}", (s[0], s[1], h), (c[0], c[1], z), rgba=self.rgba)
 
     def parts(self, table_top: float) -> tuple[Box, ...]:
+        """The side panels, the back and the boards as boxes, standing on a table whose top is
+        ``table_top``."""
         _, sign, depth, width = self._frame()
         b, h = self.board, self.size[2]
         inner = width - 2 * b
@@ -341,6 +348,9 @@ class Shelf:
 
 @dataclass(frozen=True, slots=True)
 class Camera:
+    """A view of the scene: the camera's position, the point it looks at, its vertical field of view
+    in degrees."""
+
     name: str
     pos: tuple[float, float, float]
     lookat: tuple[float, float, float]
@@ -401,6 +411,7 @@ class Scene:
 
     @property
     def table_top(self) -> float:
+        """The height of the table's top face, the working surface."""
         return self.table.pos[2] + self.table.size[2] / 2
 
     def fixture_parts(self) -> tuple[Box, ...]:
@@ -415,15 +426,19 @@ class Scene:
         return (*self.fixtures, *self.fixture_parts())
 
     def container(self, name: str) -> Container:
+        """The container called ``name``; ``KeyError`` if there is none."""
         return _named(self.containers, name)
 
     def shelf(self, name: str) -> Shelf:
+        """The shelf called ``name``; ``KeyError`` if there is none."""
         return _named(self.shelves, name)
 
     def object(self, name: str) -> Box:
+        """The free object called ``name``; ``KeyError`` if there is none."""
         return _named(self.objects, name)
 
     def region(self, name: str) -> Region:
+        """The region called ``name``; ``KeyError`` if there is none."""
         return _named(self.regions, name)
 
     def validate_layout(self) -> None:
@@ -484,6 +499,8 @@ class Scene:
     # -- JSON ---------------------------------------------------------------------------------
 
     def to_dict(self) -> dict:
+        """The scene as the JSON object :meth:`from_dict` reads (defaults of a plain box left out)."""
+
         def box(b: Box, full: bool) -> dict:
             d = asdict(b)
             if not full:
@@ -515,9 +532,11 @@ class Scene:
         }
 
     def to_json(self) -> str:
+        """The scene file's text: :meth:`to_dict` as indented JSON."""
         return json.dumps(self.to_dict(), indent=1) + "\n"
 
     def write(self, path: str | Path) -> Path:
+        """Write the scene file to ``path`` atomically (all or nothing); return the path."""
         return write_text_atomic(path, self.to_json())
 
     @classmethod
@@ -833,6 +852,8 @@ def _named(items: Iterable[_T], name: str) -> _T:
 
 
 def load_scene(path: str | Path) -> Scene:
+    """The scene in the JSON file ``path``; ``SceneError`` naming the file (and the line, or the
+    field) when it cannot be read or is not a valid scene."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
