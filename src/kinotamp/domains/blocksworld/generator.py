@@ -50,6 +50,9 @@ Stacks = tuple[tuple[str, ...], ...]  # each stack bottom to top
 
 @dataclass(frozen=True, slots=True)
 class BlocksworldInstance:
+    """A Blocksworld problem of ``n`` blocks drawn with ``seed``: the blocks, and the initial and goal
+    stacks (each bottom to top)."""
+
     n: int
     seed: int
     blocks: tuple[str, ...]
@@ -58,9 +61,12 @@ class BlocksworldInstance:
 
     @property
     def name(self) -> str:
+        """The instance's name: ``blocksworld-nN-sSEED``."""
         return f"blocksworld-n{self.n}-s{self.seed}"
 
     def to_pddl(self) -> str:
+        """The PDDL problem: the initial stacks with ``arm-empty`` and ``clear`` atoms, the goal's
+        stacks in full with ``on`` and ``on-table`` atoms."""
         init = ["(arm-empty)"]
         for stack in self.init:
             init.append(f"(on-table {stack[0]})")
@@ -122,6 +128,8 @@ def _canonical(stacks: Stacks) -> frozenset[tuple[str, ...]]:
 
 
 def generate(n: int, seed: int) -> BlocksworldInstance:
+    """The seeded random instance of ``n`` blocks (``DomainError`` when ``n`` or ``seed`` is out of
+    range): 2 or 3 initial stacks, a different goal of 1 to 3 stacks."""
     if not MIN_N <= n <= MAX_N:
         raise DomainError(
             f"blocksworld needs n between {MIN_N} and {MAX_N} blocks, got n={n} (at most {MAX_N}: the "
