@@ -166,11 +166,6 @@ def test_the_model_imports_no_other_kinotamp_package():
     assert _graph().get("model", set()) == set()
 
 
-# Files changed in parallel on another branch (the lead's): documented, typed and split there, then
-# dropped from here.
-CHANGED_IN_PARALLEL = ("motion/placements.py", "motion/grasps.py", "world/scene.py", "domains/blocksworld/")
-
-
 def _public_defs() -> list[tuple[str, int, str, ast.AST]]:
     """(file relative to src/kinotamp, line, qualified name, node) of every public function, method
     and class: names without a leading underscore, inside public classes, not nested in functions."""
@@ -201,7 +196,7 @@ def test_every_public_function_and_class_has_a_docstring():
     missing = [
         f"{rel}:{line} {name}"
         for rel, line, name, node in _public_defs()
-        if not rel.startswith(CHANGED_IN_PARALLEL) and not ast.get_docstring(node)
+        if not ast.get_docstring(node)
     ]
     assert missing == []
 
@@ -209,9 +204,7 @@ def test_every_public_function_and_class_has_a_docstring():
 def test_every_public_function_is_typed():
     untyped = []
     for rel, line, name, node in _public_defs():
-        if rel.startswith(CHANGED_IN_PARALLEL) or not isinstance(
-            node, (ast.FunctionDef, ast.AsyncFunctionDef)
-        ):
+        if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
             continue
         a = node.args
         params = [*a.posonlyargs, *a.args, *a.kwonlyargs, *filter(None, (a.vararg, a.kwarg))]
@@ -228,8 +221,6 @@ def test_no_function_is_longer_than_sixty_lines():
     long = []
     for f in sorted(SRC.rglob("*.py")):
         rel = f.relative_to(SRC).as_posix()
-        if rel.startswith(CHANGED_IN_PARALLEL):
-            continue
         for node in ast.walk(ast.parse(f.read_text(), str(f))):
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 n = (node.end_lineno or node.lineno) - node.lineno + 1
