@@ -194,9 +194,7 @@ def test_the_public_walker_sees_the_public_functions():
 
 def test_every_public_function_and_class_has_a_docstring():
     missing = [
-        f"{rel}:{line} {name}"
-        for rel, line, name, node in _public_defs()
-        if not ast.get_docstring(node)
+        f"{rel}:{line} {name}" for rel, line, name, node in _public_defs() if not ast.get_docstring(node)
     ]
     assert missing == []
 
