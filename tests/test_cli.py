@@ -7,7 +7,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
-from kinotamp.cli import ExitCode, main
+from kinotamp.cli import ExitCode, build_parser, main
 
 KINOTAMP = [sys.executable, "-m", "kinotamp.cli"]
 
@@ -113,6 +113,18 @@ def test_output_into_a_file_path_is_refused(tmp_path, capsys):
 def test_help_lists_exit_codes_and_examples():
     p = run("--help")
     assert p.returncode == 0 and "exit codes:" in p.stdout and "4  unsolvable problem" in p.stdout
+
+
+def test_bench_help_names_every_method_and_the_default_is_kept(capsys, monkeypatch):
+    from kinotamp.bench.methods import METHODS
+
+    monkeypatch.setenv("COLUMNS", "400")  # one line per option, so no name is broken at a hyphen
+    assert main(["bench", "--help"]) == 0
+    (line,) = [ln for ln in capsys.readouterr().out.splitlines() if ln.strip().startswith("--methods")]
+    assert line.split("comma-separated: ")[1].strip() == ", ".join(METHODS)
+    assert "ours-noreplan" in METHODS
+    args = build_parser().parse_args(["bench", "--out", "x"])
+    assert args.methods == "ours,ours-bfs,sequencing-first"
 
 
 @pytest.mark.slow

@@ -529,10 +529,12 @@ def _add_bench_instance_options(be: argparse.ArgumentParser) -> None:
 
 def _add_bench_run_options(be: argparse.ArgumentParser) -> None:
     """How ``bench`` runs them: methods, time limit, executor, robustness replays."""
+    from kinotamp.bench.methods import METHODS
+
     be.add_argument(
         "--methods",
         default="ours,ours-bfs,sequencing-first",
-        help="comma-separated: ours, ours-bfs, ours-vlm, sequencing-first, llm3",
+        help=f"comma-separated: {', '.join(METHODS)}",
     )
     be.add_argument(
         "--timeout", type=_positive_float, default=600.0, metavar="S", help="per run (default 600)"
