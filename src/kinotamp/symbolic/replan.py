@@ -145,7 +145,8 @@ def capacity_after(
     """What a put-down that found no free pose in ``state`` says: the fixed support it puts its
     object on (a place atom naming no free object of ``objects`` besides it: the table, a region)
     holds no more than it does now, nor fewer than the goal puts there. (pattern, cap) pairs."""
-    obj = Atom.parse(f"({action})").args[0] if len(action.split()) > 1 else ""
+    args = Atom.parse(f"({action})").args
+    obj = args[0] if args else ""
     places = place_predicates(task, action)
     out = []
     for atom in sorted(task.action(action).add):
