@@ -146,10 +146,7 @@ def markdown_table(rows: list[dict], paper: dict | None = None) -> str:
     cols = sorted({(d, n) for (_, d, n) in s}, key=lambda x: (x[0], x[1]))
     domains = sorted({d for d, _ in cols})
     methods = _methods(s)
-    header = [
-        "| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |",
-        "|" + "---|" * (len(cols) + 1),
-    ]
+    header = _cell_header(cols)
     lines = [
         "Successes/runs, median planning time of the successful runs [interquartile range, s], and "
         'the failure causes (the run\'s status; "replay X": the plan failed its replay with a '
@@ -191,6 +188,14 @@ def markdown_table(rows: list[dict], paper: dict | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _cell_header(cols) -> list[str]:
+    """The header and rule of a table with one column per (domain, n) cell after the method's."""
+    return [
+        "| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |",
+        "|" + "---|" * (len(cols) + 1),
+    ]
+
+
 def _violations_table(s: dict, cols, methods) -> list[str]:
     """Refinement failures met in the search, by category, summed over a cell's runs (top three)."""
     if not any(c.violations for c in s.values()):
@@ -200,8 +205,7 @@ def _violations_table(s: dict, cols, methods) -> list[str]:
         "Refinement failures met in the search, by category, over all runs of a cell (the three "
         "most frequent).",
         "",
-        "| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |",
-        "|" + "---|" * (len(cols) + 1),
+        *_cell_header(cols),
     ]
     for m in methods:
         cells = []
@@ -226,8 +230,7 @@ def _robustness_table(rows: list[dict], cols, methods) -> list[str]:
         "Robustness: mean fraction of perturbed open-loop replays of each solved plan that still reach "
         "the goal (kinotamp bench --robustness N; relative friction and mass spreads, start-pose shifts).",
         "",
-        "| method | " + " | ".join(f"{d} n={n}" for d, n in cols) + " |",
-        "|" + "---|" * (len(cols) + 1),
+        *_cell_header(cols),
     ]
     for m in methods:
         cells = []
