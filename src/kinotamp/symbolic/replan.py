@@ -226,24 +226,25 @@ def _blocks(task: Task, query: ReplanQuery, never: set[str]) -> list[_Block]:
     return out
 
 
-def _frees(blocks: list[_Block], state: frozenset[str], a: GroundAction) -> list[int]:
-    """The blocks ``a`` lifts: it takes away a start atom of their kind (naming a blocker)."""
-    gone = a.delete & state
+def _named(blocks: list[_Block], atoms: frozenset[str], blockers_only: bool) -> list[int]:
+    """The blocks whose kind of place one of ``atoms`` is and, for a ``blocked_by`` block, that
+    name one of its blockers (a plain block matches by kind alone unless ``blockers_only``)."""
     return [
         i
         for i, (_, ps, objs) in enumerate(blocks)
-        if any(_pred(x) in ps and (not objs or objs & set(Atom.parse(x).args)) for x in gone)
+        if (objs or not blockers_only)
+        and any(_pred(x) in ps and (not objs or objs & set(Atom.parse(x).args)) for x in atoms)
     ]
+
+
+def _frees(blocks: list[_Block], state: frozenset[str], a: GroundAction) -> list[int]:
+    """The blocks ``a`` lifts: it takes away a start atom of their kind (naming a blocker)."""
+    return _named(blocks, a.delete & state, blockers_only=False)
 
 
 def _rearms(blocks: list[_Block], state: frozenset[str], a: GroundAction) -> list[int]:
     """The blocks ``a`` sets again: it puts a blocker back where it stood at the start."""
-    back = (a.add - a.delete) & state
-    return [
-        i
-        for i, (_, ps, objs) in enumerate(blocks)
-        if objs and any(_pred(x) in ps and objs & set(Atom.parse(x).args) for x in back)
-    ]
+    return _named(blocks, (a.add - a.delete) & state, blockers_only=True)
 
 
 def grounded_pddl(task: Task, query: ReplanQuery) -> GroundedPDDL:
