@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import sys
 
 import numpy as np
@@ -25,16 +26,17 @@ from kinotamp.domains.blocksworld import scene as bs
 from kinotamp.domains.registry import build_scene_for, get_binding
 from kinotamp.motion.refine import Primitive, PrimitiveKind, Refiner
 from kinotamp.world import build_world
+from kinotamp.world.scene import yaw_quat
 
 NAMES = ("red", "green", "blue", "olive", "pink", "teal", "navy", "grey")
 CODE = {"no_ik": "i", "goal_in_collision": "c", "no_motion_plan": "m", "execution_violation": "e"}
 
 
-def tower_scene(base, x: float, y: float, height: int):
+def tower_scene(base, x: float, y: float, height: int, yaw: float = 0.0):
     cube = base.objects[0]
     objs = tuple(
         dataclasses.replace(
-            cube, name=n, pos=(x, y, bs.TABLE_TOP + bs.CUBE / 2 + i * bs.CUBE), quat=(1, 0, 0, 0)
+            cube, name=n, pos=(x, y, bs.TABLE_TOP + bs.CUBE / 2 + i * bs.CUBE), quat=yaw_quat(yaw)
         )
         for i, n in enumerate(NAMES[:height])
     )
@@ -51,8 +53,10 @@ def in_put_down_area(x: float, y: float) -> bool:
     return abs(x - cx) <= hx - m + eps and abs(y - cy) <= hy - m + eps and np.hypot(x - dx, y - dy) <= r + eps
 
 
-def pick_top(x: float, y: float, height: int, tries: int, seed: int, base) -> tuple[bool, str]:
-    world = build_world(tower_scene(base, x, y, height))
+def pick_top(
+    x: float, y: float, height: int, tries: int, seed: int, base, yaw: float = 0.0
+) -> tuple[bool, str]:
+    world = build_world(tower_scene(base, x, y, height, yaw))
     refiner = Refiner(world)
     rng = np.random.default_rng(seed)
     snap = world.snapshot()
@@ -74,6 +78,9 @@ def main(argv=None) -> int:
     ap.add_argument("--step", type=float, default=0.03, help="grid step, m")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument(
+        "--yaw", type=float, default=0.0, help="the tower's yaw, degrees (the generator: -45..45)"
+    )
+    ap.add_argument(
         "--x", type=float, nargs=2, default=(0.36, 0.725), metavar=("FROM", "TO"), help="grid x range, m"
     )
     ap.add_argument(
@@ -85,11 +92,16 @@ def main(argv=None) -> int:
     base = build_scene_for("blocksworld", DOMAINS["blocksworld"].generate(3, 0))
     xs = np.arange(args.x[0], args.x[1], args.step)
     ys = np.arange(args.y[0], args.y[1], args.step + 0.01)
-    print(f"tower of {args.height}; columns x = {xs[0]:.2f} .. {xs[-1]:.2f} step {args.step}", flush=True)
+    print(
+        f"tower of {args.height} at yaw {args.yaw:g} deg; columns x = {xs[0]:.2f} .. {xs[-1]:.2f} step {args.step}",
+        flush=True,
+    )
     for y in ys:
         row = ""
         for x in xs:
-            ok, why = pick_top(float(x), float(y), args.height, args.tries, args.seed, base)
+            ok, why = pick_top(
+                float(x), float(y), args.height, args.tries, args.seed, base, math.radians(args.yaw)
+            )
             row += (
                 ("#" if ok else why or ".") if in_put_down_area(float(x), float(y)) else ("o" if ok else "-")
             )

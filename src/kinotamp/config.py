@@ -85,9 +85,11 @@ _PLANNER_RANGES: dict[str, _Range] = {
     "k": _at_least(1),
     "topk_timeout": _POSITIVE,
     "topk_wait": _POSITIVE,
+    "topk_wait_length": _at_least(0, "0 (always wait) or more"),
     "retries": _at_least(0),
     "max_backtracks": _at_least(1),
     "max_revisits": _at_least(0),
+    "max_state_nodes": _at_least(0, "0 (no limit) or more"),
     "timeout": _POSITIVE,
     "workers": _at_least(0, "0 (one per core) or more"),
     "seed": _at_least(0),
@@ -303,9 +305,17 @@ class PlannerConfig:
     # s the search waits for K* before it starts on a satisficing plan (K* then goes on in the
     # background and its plans join the graph when it finishes)
     topk_wait: float = 10.0
+    # actions: where a satisficing plan (asked for once K* has run a second) is longer than this, K*
+    # is not waited for at all (benchmarks/kstar_wait.py: K* with k=30 ends within the wait only
+    # for plans up to about 40 actions); 0: always wait
+    topk_wait_length: int = 40
     retries: int = 5  # refinement retries at a node before backtracking (the paper's K)
     max_backtracks: int = 3  # times one node may be resumed from
-    max_revisits: int = 1  # times a branch may return to a discrete state it has been in
+    max_revisits: int = 0  # times a branch may return to a discrete state it has been in
+    # nodes of the tree one discrete state may hold (goals excepted); 0: no limit. The paper's 80
+    # trials put at most 2 in one; at Blocksworld n=20 retries and backtracking put 100-1,300 nodes
+    # into one state, each refining the action that had failed there
+    max_state_nodes: int = 3
     timeout: float = 600.0  # s for the whole search
     workers: int = 0  # processes refining candidates; 0: one per core, 1: in this process
     seed: int = 0

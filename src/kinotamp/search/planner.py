@@ -353,7 +353,12 @@ class Planner:
         wait = min(config.topk_wait, budget)
         # a satisficing plan where K* has not finished within the wait: with what time is left
         first, self._topk_job = start_state_graph(
-            self.task, config.k, budget, wait, satisficing=max(0.0, min(30.0, left - wait))
+            self.task,
+            config.k,
+            budget,
+            wait,
+            satisficing=max(0.0, min(30.0, left - wait)),
+            wait_length=config.topk_wait_length or None,
         )
         return first.graph
 
@@ -384,6 +389,7 @@ class Planner:
         self.progress = progress
         self.tree = HybridTree()
         self._asked: set = set()  # (graph node, ReplanQuery) pairs already put to the replanner
+        self._state_nodes: Counter[int] = Counter()  # discrete state -> nodes of the tree in it
         # place pattern -> the most objects geometry found room for there (see _learn_capacity)
         self._capacity: dict[str, int] = {}
         self._renderer: Renderer | None = None
@@ -464,6 +470,7 @@ class Planner:
             distance=self.graph.distance[state],
             snapshot=snapshot,
         )
+        self._state_nodes[state] += 1
         return self.tree.add(node)
 
     def _notify(self, node: HybridNode, message: str) -> None:
@@ -503,9 +510,10 @@ class Planner:
         refined in: one batch with ``expansion="all"``; when lazy, nearest-to-goal first (the
         actions a guide deferred here last), ``lazy_batch`` edges of a distance level at a time
         (0: the whole level). An edge back into a discrete state this branch has already been in
-        often enough goes round a loop (stack, unstack, stack...) and is left out."""
-        seen = Counter(n.state for n in self.tree.path_to(node.id))
-        edges = [e for e in self.graph.out_edges(node.state) if seen[e.target] <= self.config.max_revisits]
+        often enough goes round a loop (stack, unstack, stack...) and is left out, and so is one into
+        a discrete state that already holds ``max_state_nodes`` nodes of the tree."""
+        closed = self._closed_states(node)
+        edges = [e for e in self.graph.out_edges(node.state) if e.target not in closed]
         if not self.config.lazy:
             return [edges] if edges else []
         far = 10**9
@@ -786,6 +794,7 @@ class Planner:
         # (the goal needs the action), only as the first step.
         refused = frozenset(a for a in tried if not any(b.feasible for b in node.attempts if b.action == a))
         here = self.graph.states[node.state]
+        tried = tried | self._loops_back(node)
         self._learn_capacity(node, here, refused)
         caps = tuple(sorted(self._capacity.items()))
         queries = [ReplanQuery(here, not_first=tried, never=refused, capacity=caps)]
@@ -802,6 +811,29 @@ class Planner:
         if caps:  # a cap learned on another branch may be too tight here: last, the plain question
             queries.append(ReplanQuery(here, not_first=tried))
         return queries
+
+    def _closed_states(self, node: HybridNode) -> set[int]:
+        """The discrete states the tree does not enter from ``node``: those its branch has been in
+        more than ``max_revisits`` times, and those holding ``max_state_nodes`` nodes already
+        (goals excepted, where a settled scene may still be missing)."""
+        cfg = self.config
+        seen = Counter(n.state for n in self.tree.path_to(node.id))
+        closed = {s for s, c in seen.items() if c > cfg.max_revisits}
+        if cfg.max_state_nodes:
+            closed |= {
+                s
+                for s, c in self._state_nodes.items()
+                if c >= cfg.max_state_nodes and not self.graph.is_goal(s)
+            }
+        return closed
+
+    def _loops_back(self, node: HybridNode) -> frozenset[str]:
+        """The actions from ``node``'s discrete state into one the tree does not enter from there
+        (:meth:`_closed_states`; they are not refined, see :meth:`_candidates`): not wanted as a new
+        plan's first step either."""
+        here = self.graph.states[node.state]
+        closed = {self.graph.states[s] for s in self._closed_states(node)}
+        return frozenset(a.name for a in self.task.actions if a.applicable(here) and a.apply(here) in closed)
 
     def _ask_replanner(
         self, node: HybridNode, queries: list[ReplanQuery]
