@@ -41,7 +41,7 @@ BAD = {
     'expansion = "greedy"': r"expansion must be one of auto, all, lazy, got 'greedy'$",
     "[seed]\nx = 1": r"seed is a table, expected a whole number \(0 or more\)$",
     "max_revisits = {a = 1}": r"max_revisits is a table, expected a whole number \(0 or more\)$",
-    "retrys = 2": r"unknown key retrys; valid: k, topk_timeout, topk_wait, topk_wait_length, retries, .*vlm$",
+    "retrys = 2": r"unknown key retrys; valid: k, topk_timeout, topk_wait, retries, .*vlm$",
     '[vlm]\ntimeout = "soon"': rf"vlm.timeout must be {NUMBER_GT_0}, got 'soon' \(a string\)$",
     "[vlm]\ntimeout = 0": r"vlm.timeout must be greater than 0 and finite, got 0$",
     "[vlm]\nretries = -1": r"vlm.retries must be 0 or more, got -1$",

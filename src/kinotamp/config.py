@@ -85,7 +85,6 @@ _PLANNER_RANGES: dict[str, _Range] = {
     "k": _at_least(1),
     "topk_timeout": _POSITIVE,
     "topk_wait": _POSITIVE,
-    "topk_wait_length": _at_least(0, "0 (always wait) or more"),
     "retries": _at_least(0),
     "max_backtracks": _at_least(1),
     "max_revisits": _at_least(0),
@@ -303,12 +302,10 @@ class PlannerConfig:
     k: int = 30  # top-k symbolic plans merged into the state graph
     topk_timeout: float = 60.0  # s for K* (a wall-clock budget it never exceeds)
     # s the search waits for K* before it starts on a satisficing plan (K* then goes on in the
-    # background and its plans join the graph when it finishes)
-    topk_wait: float = 10.0
-    # actions: where a satisficing plan (asked for once K* has run a second) is longer than this, K*
-    # is not waited for at all (benchmarks/kstar_wait.py: K* with k=30 ends within the wait only
-    # for plans up to about 40 actions); 0: always wait
-    topk_wait_length: int = 40
+    # background and its plans join the graph when it finishes). K* ends in 0.1-0.6 s on the
+    # paper's instances and, where it ends within a minute at Blocksworld n=10-20, mostly within
+    # 2.1 s (benchmarks/results/kstar-wait/); a longer wait mostly waits for a K* that times out
+    topk_wait: float = 3.0
     retries: int = 5  # refinement retries at a node before backtracking (the paper's K)
     max_backtracks: int = 3  # times one node may be resumed from
     max_revisits: int = 0  # times a branch may return to a discrete state it has been in

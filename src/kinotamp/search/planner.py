@@ -353,12 +353,7 @@ class Planner:
         wait = min(config.topk_wait, budget)
         # a satisficing plan where K* has not finished within the wait: with what time is left
         first, self._topk_job = start_state_graph(
-            self.task,
-            config.k,
-            budget,
-            wait,
-            satisficing=max(0.0, min(30.0, left - wait)),
-            wait_length=config.topk_wait_length or None,
+            self.task, config.k, budget, wait, satisficing=max(0.0, min(30.0, left - wait))
         )
         return first.graph
 

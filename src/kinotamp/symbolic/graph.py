@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import time
 from collections import deque
 from collections.abc import Iterable, Sequence
 
@@ -276,18 +275,8 @@ class GraphResult:
     topk: TopKResult
 
 
-# K* on the paper's instances finishes in 0.1-0.6 s (benchmarks/results/paper-80-before-after):
-# within this first part of its wait nothing else runs, so those instances are planned as before.
-QUICK_WAIT = 1.0
-
-
 def start_state_graph(
-    task: Task,
-    k: int = 30,
-    timeout: float = 60.0,
-    wait: float = 10.0,
-    satisficing: float = 30.0,
-    wait_length: int | None = None,
+    task: Task, k: int = 30, timeout: float = 60.0, wait: float = 10.0, satisficing: float = 30.0
 ) -> tuple[GraphResult, TopKJob | None]:
     """The anytime symbolic layer: a state graph to start the search with as soon as there is
     one, and K* still at work in the background where it has not finished yet.
@@ -297,29 +286,18 @@ def start_state_graph(
     quick). Otherwise a satisficing greedy search (up to ``satisficing`` seconds) supplies one
     plan to start with and the returned job is K*, still running at a lower CPU priority: merge its
     plans with :meth:`StateGraph.add_plan` when :meth:`TopKJob.poll` gives them, and cancel it when
-    the search ends. The greedy search starts once K* has had :data:`QUICK_WAIT` of its wait, and
-    where its plan is longer than ``wait_length`` actions (None: no bound) the rest of the wait is
-    not spent: optimal planning that far out does not finish in seconds. Raises as
-    :func:`plan_state_graph` when no plan comes at all.
+    the search ends. Raises as :func:`plan_state_graph` when no plan comes at all.
     """
     from kinotamp.symbolic.topk import plan_satisficing, start_topk
 
     job = start_topk(task.domain_file, task.problem_file, k=k, timeout=timeout)
     try:
-        start, wait = time.monotonic(), min(wait, timeout)
-        result = job.poll(wait=min(wait, QUICK_WAIT))
+        result = job.poll(wait=min(wait, timeout))
         if result is None and satisficing > 0:
             greedy = plan_satisficing(task.domain_file, task.problem_file, satisficing)
-            long = bool(greedy.plans) and wait_length is not None and len(greedy.plans[0]) > wait_length
-            if not long:
-                result = job.poll(wait=max(0.0, wait - (time.monotonic() - start)))
-            if result is None and greedy.plans:
-                why = (
-                    f"its plan has over {wait_length} actions"
-                    if long
-                    else f"K* still running after {wait:g} s"
-                )
-                greedy = dataclasses.replace(greedy, detail=f"{why}; {greedy.detail}")
+            if greedy.plans:
+                detail = f"K* still running after {wait:g} s; {greedy.detail}"
+                greedy = dataclasses.replace(greedy, detail=detail)
                 job.lower_priority()  # from now on K* takes what CPU the search leaves
                 return GraphResult(build_state_graph(task, greedy.plans), greedy), job
         if result is None:
