@@ -33,7 +33,8 @@ def row(n: int, seed: int, k: int, timeout: float, tmp: Path) -> str:
     tk = time.monotonic() - t
     glen = len(greedy.plans[0]) if greedy.plans else "-"
     klen = f"{len(kstar.plans[0])}" if kstar.plans else "-"
-    return f"| {n} | {seed} | {glen} | {tg:.1f} | {kstar.status.value} | {len(kstar.plans)} | {klen} | {tk:.1f} |"
+    cells = (n, seed, glen, f"{tg:.1f}", kstar.status.value, len(kstar.plans), klen, f"{tk:.1f}")
+    return "| " + " | ".join(map(str, cells)) + " |"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -93,7 +93,8 @@ def main(argv=None) -> int:
     xs = np.arange(args.x[0], args.x[1], args.step)
     ys = np.arange(args.y[0], args.y[1], args.step + 0.01)
     print(
-        f"tower of {args.height} at yaw {args.yaw:g} deg; columns x = {xs[0]:.2f} .. {xs[-1]:.2f} step {args.step}",
+        f"tower of {args.height} at yaw {args.yaw:g} deg; "
+        f"columns x = {xs[0]:.2f} .. {xs[-1]:.2f} step {args.step}",
         flush=True,
     )
     for y in ys:

@@ -457,3 +457,22 @@ def test_rerun_recording_holds_the_scene_the_replay_the_tree_and_the_attempts(bw
 
     span = times[f"/world/{objects[0]}"]
     assert min(span) == 0.0 and max(span) >= plan_duration(sol) - 0.05
+
+
+def test_the_planner_executes_its_trajectories_as_the_written_plan_holds_them():
+    from kinotamp.model.refinement import Segment
+    from kinotamp.motion.timing import time_parameterise
+    from kinotamp.replay import segments_from_dict
+
+    rng = np.random.default_rng(3)
+    path = np.cumsum(rng.uniform(-0.4, 0.4, (5, 7)), axis=0)
+    traj = time_parameterise(path, np.full(7, 1.2), np.full(7, 2.5), 0.004, speed=0.7)
+    seg = Segment("transit", traj, 0.0551234567, "red")
+    written = seg.as_written()
+    # the stored samples are not the exact trajectory: without this the replay would differ
+    assert not np.array_equal(written.trajectory.q, traj.q)
+    # read back by the replay, the written segment is the executed one, bit for bit
+    (back,) = segments_from_dict(json.loads(json.dumps({"segments": [written.to_dict()]})), 7, "a")
+    assert np.array_equal(back.trajectory.q, written.trajectory.q)
+    assert np.array_equal(back.trajectory.qd, written.trajectory.qd)
+    assert (back.gripper, back.carrying, back.label) == (written.gripper, "red", "transit")

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from kinotamp.errors import KinoTampError
-from kinotamp.model.refinement import Trajectory
+from kinotamp.model.refinement import Trajectory, resample
 from kinotamp.model.violations import ExecutionCause, Violation, ViolationKind
 from kinotamp.motion.execute import SETTLE_S, Segment, Watch, check_pick, check_place, run, settle
 from kinotamp.symbolic.pddl import Task
@@ -161,10 +161,8 @@ def _array(v, where: str, cols: int | None = None) -> np.ndarray:
 
 
 def trajectory_from_dict(d: dict, dof: int, where: str = "trajectory") -> Trajectory:
-    """The timed trajectory of a segment in ``solution.json``, back at its control period: cubic
-    Hermite interpolation of the stored samples (positions and velocities), which is exact for
-    the piecewise-quadratic profiles of :func:`~kinotamp.motion.timing.time_parameterise`
-    between their breakpoints."""
+    """The timed trajectory of a segment in ``solution.json``, checked, back at its control period
+    (:func:`~kinotamp.model.refinement.resample`)."""
     dt = float(_field(d, "dt", where, (int, float)))
     duration = float(_field(d, "duration", where, (int, float)))
     if not (dt > 0 and duration >= 0 and math.isfinite(duration)):
@@ -176,27 +174,9 @@ def trajectory_from_dict(d: dict, dof: int, where: str = "trajectory") -> Trajec
     qd = _array(_field(d, "qd", where), f"{where}.qd", dof)
     if not (len(t) == len(q) == len(qd) >= 1) or np.any(np.diff(t) <= 0):
         raise ReplayError(f"{where}: t, q and qd must have the same length and t must increase")
-    n = int(round(duration / dt))
-    ts = np.minimum(np.arange(n + 1) * dt, t[-1])
-    k = np.clip(np.searchsorted(t, ts, side="right") - 1, 0, max(0, len(t) - 2))
-    if len(t) == 1:
-        return Trajectory(dt, np.repeat(q[:1], n + 1, 0), np.zeros((n + 1, dof)), q[:1].copy())
-    h = (t[k + 1] - t[k])[:, None]
-    s = ((ts - t[k])[:, None] / h).clip(0.0, 1.0)
-    s2, s3 = s * s, s * s * s
-    q0, q1, v0, v1 = q[k], q[k + 1], qd[k], qd[k + 1]
-    qs = (
-        (2 * s3 - 3 * s2 + 1) * q0 + (s3 - 2 * s2 + s) * h * v0 + (-2 * s3 + 3 * s2) * q1 + (s3 - s2) * h * v1
-    )
-    vs = (
-        (6 * s2 - 6 * s) * q0
-        + (3 * s2 - 4 * s + 1) * h * v0
-        + (-6 * s2 + 6 * s) * q1
-        + (3 * s2 - 2 * s) * h * v1
-    ) / h
     wp = d.get("waypoints")
-    waypoints = _array(wp, f"{where}.waypoints", dof) if wp else qs[[0, -1]]
-    return Trajectory(dt, qs, vs, waypoints)
+    waypoints = _array(wp, f"{where}.waypoints", dof) if wp else None
+    return resample(dt, duration, t, q, qd, waypoints)
 
 
 def segments_from_dict(action: dict, dof: int, where: str) -> list[Segment]:

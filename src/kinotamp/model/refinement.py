@@ -14,7 +14,7 @@ import numpy as np
 
 from kinotamp.model.violations import Violation
 
-__all__ = ["STAGES", "Trajectory", "Segment", "Refinement"]
+__all__ = ["STAGES", "Trajectory", "Segment", "Refinement", "resample"]
 
 # the stages of a refinement that its clock splits the time into
 STAGES = ("sampling", "ik", "collision", "motion_planning", "timing", "simulation")
@@ -48,6 +48,54 @@ class Trajectory:
             "qd": np.round(self.qd[idx], 6).tolist(),
         }
 
+    def as_written(self) -> Trajectory:
+        """This trajectory as ``solution.json`` stores it and a replay reads it back
+        (:meth:`to_dict`, then :func:`resample`): what the planner executes, so that a replay of
+        the written plan repeats the planner's simulation step for step."""
+        d = self.to_dict()
+        return resample(
+            d["dt"],
+            d["duration"],
+            np.array(d["t"]),
+            np.array(d["q"]),
+            np.array(d["qd"]),
+            np.array(d["waypoints"]),
+        )
+
+
+def resample(
+    dt: float,
+    duration: float,
+    t: np.ndarray,
+    q: np.ndarray,
+    qd: np.ndarray,
+    waypoints: np.ndarray | None = None,
+) -> Trajectory:
+    """A trajectory back at its control period ``dt`` from samples at times ``t`` (positions ``q``
+    and velocities ``qd``, (N, dof)): cubic Hermite interpolation, which is exact for the
+    piecewise-quadratic profiles of :func:`~kinotamp.motion.timing.time_parameterise` between
+    their breakpoints. ``waypoints`` default to the first and last sample."""
+    dof = q.shape[1]
+    n = int(round(duration / dt))
+    ts = np.minimum(np.arange(n + 1) * dt, t[-1])
+    k = np.clip(np.searchsorted(t, ts, side="right") - 1, 0, max(0, len(t) - 2))
+    if len(t) == 1:
+        return Trajectory(dt, np.repeat(q[:1], n + 1, 0), np.zeros((n + 1, dof)), q[:1].copy())
+    h = (t[k + 1] - t[k])[:, None]
+    s = ((ts - t[k])[:, None] / h).clip(0.0, 1.0)
+    s2, s3 = s * s, s * s * s
+    q0, q1, v0, v1 = q[k], q[k + 1], qd[k], qd[k + 1]
+    qs = (
+        (2 * s3 - 3 * s2 + 1) * q0 + (s3 - 2 * s2 + s) * h * v0 + (-2 * s3 + 3 * s2) * q1 + (s3 - s2) * h * v1
+    )
+    vs = (
+        (6 * s2 - 6 * s) * q0
+        + (3 * s2 - 4 * s + 1) * h * v0
+        + (-6 * s2 + 6 * s) * q1
+        + (3 * s2 - 2 * s) * h * v1
+    ) / h
+    return Trajectory(dt, qs, vs, qs[[0, -1]] if waypoints is None or not len(waypoints) else waypoints)
+
 
 @dataclass(frozen=True, slots=True)
 class Segment:
@@ -60,6 +108,10 @@ class Segment:
     trajectory: Trajectory
     gripper: float  # finger opening commanded during the segment, m
     carrying: str | None = None  # the object that should be in the hand throughout
+
+    def as_written(self) -> Segment:
+        """This segment as ``solution.json`` stores it and a replay reads it back."""
+        return Segment(self.label, self.trajectory.as_written(), round(self.gripper, 6), self.carrying)
 
     def to_dict(self) -> dict:
         """Plain data, as in ``solution.json``'s segments."""

@@ -345,6 +345,7 @@ class Refiner:
             Segment("lift", self._timed(np.stack([q_grasp, q_lift]), slow=True), 0.0, obj),
             Segment("settle", hold(q_lift, c.settle_time, dt), 0.0, obj),
         ]
+        ref.segments = [s.as_written() for s in ref.segments]  # what solution.json will hold
         ref.motion_cost = _path_length(path) + 2 * _path_length(np.stack([q_pre, q_grasp]))
         clock.lap("timing")
         log = run(self.world, ref.segments, Watch(obj, pick_support=support))
@@ -487,6 +488,7 @@ class Refiner:
             Segment("retreat", self._timed(np.stack([q_place, q_pre]), slow=True), opening),
             Segment("settle", hold(q_pre, c.settle_time, dt), opening),
         ]
+        ref.segments = [s.as_written() for s in ref.segments]  # what solution.json will hold
         ref.motion_cost = _path_length(path) + 2 * _path_length(np.stack([q_pre, q_place]))
         clock.lap("timing")
         log = run(self.world, ref.segments, Watch(obj, place_support=target.support_geom))
