@@ -3,6 +3,7 @@ geometry refused forbidden, K* finishing in the background, and the search using
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import time
@@ -319,23 +320,35 @@ def test_a_full_table_caps_the_table_and_never_below_the_goal(six):
     assert capacity_after(six, mid, "stack b d", blocks) == []
 
 
-@pytest.mark.parametrize("revisits", [0, 1])
-def test_a_branch_does_not_go_back_into_a_state_it_has_been_in(tmp_path, revisits):
+@contextlib.contextmanager
+def _looping_planner(tmp_path, **config):
+    """A planner (not run) on the far-block scene whose graph holds a loop: pickup a, putdown a
+    brings the branch back to the start; with its root node made."""
     task, scene = _far_block_scene(tmp_path)
-    # the graph holds a loop: pickup a, putdown a brings the branch back to the start
     graph = build_state_graph(
         task, [["pickup a", "putdown a", "pickup b", "stack b d", "pickup a", "stack a b"]]
     )
-    planner = Planner(task, scene, PlannerConfig(workers=1, max_revisits=revisits), graph=graph)
+    planner = Planner(task, scene, PlannerConfig(workers=1, **config), graph=graph)
     try:
         root = planner._make_node(graph.init, planner.world.snapshot(), None, None, {})
-        held = planner._make_node(graph.out_edges(graph.init)[0].target, root.snapshot, root, "pickup a", {})
-        offered = [e.action for batch in planner._candidates(held) for e in batch]
-        back = planner._loops_back(held)
+        yield planner, root, graph.id_of(task.action("pickup a").apply(task.init))
     finally:
         planner.expander.close(abandon=True)
         if planner._topk_job is not None:
             planner._topk_job.cancel()
+
+
+def _offered(planner, node) -> list[str]:
+    """The actions the planner would refine at ``node``."""
+    return [e.action for batch in planner._candidates(node) for e in batch]
+
+
+@pytest.mark.parametrize("revisits", [0, 1])
+def test_a_branch_does_not_go_back_into_a_state_it_has_been_in(tmp_path, revisits):
+    with _looping_planner(tmp_path, max_revisits=revisits) as (planner, root, held_a):
+        held = planner._make_node(held_a, root.snapshot, root, "pickup a", {})
+        offered = _offered(planner, held)
+        back = planner._loops_back(held)
     if revisits == 0:  # neither refined nor asked of the replanner as a first step
         assert offered == [] and back == {"putdown a"}
     else:
@@ -344,20 +357,9 @@ def test_a_branch_does_not_go_back_into_a_state_it_has_been_in(tmp_path, revisit
 
 @pytest.mark.parametrize("cap", [3, 0])
 def test_a_discrete_state_holds_a_bounded_number_of_nodes(tmp_path, cap):
-    task, scene = _far_block_scene(tmp_path)
-    graph = build_state_graph(
-        task, [["pickup a", "putdown a", "pickup b", "stack b d", "pickup a", "stack a b"]]
-    )
-    planner = Planner(task, scene, PlannerConfig(workers=1, max_state_nodes=cap), graph=graph)
-    try:
-        root = planner._make_node(graph.init, planner.world.snapshot(), None, None, {})
-        held = graph.id_of(task.action("pickup a").apply(task.init))
+    with _looping_planner(tmp_path, max_state_nodes=cap) as (planner, root, held_a):
         offered = []
         for _ in range(4):  # retries at the root put a node into 'holding a' each time it is offered
-            offered.append("pickup a" in [e.action for batch in planner._candidates(root) for e in batch])
-            planner._make_node(held, root.snapshot, root, "pickup a", {})
-    finally:
-        planner.expander.close(abandon=True)
-        if planner._topk_job is not None:
-            planner._topk_job.cancel()
+            offered.append("pickup a" in _offered(planner, root))
+            planner._make_node(held_a, root.snapshot, root, "pickup a", {})
     assert offered == ([True, True, True, False] if cap == 3 else [True] * 4)
