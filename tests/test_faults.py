@@ -185,6 +185,41 @@ def test_a_signal_mid_search_keeps_the_search_so_far_and_leaves_no_process(tmp_p
     assert (out / "report.html").is_file()
 
 
+@pytest.mark.parametrize("how", ["swallowed", "turned into another error", "an error with no stop"])
+def test_a_stop_that_comes_out_of_a_library_as_something_else_still_stops_the_search(
+    tmp_path, monkeypatch, how
+):
+    # A signal handler's exception raised inside compiled code can vanish there (numpy can
+    # swallow it mid-conversion) or come out as another error (CI saw daqp's "Buffer dtype
+    # mismatch" from a SIGINT during IK). The planner polls the stop request and takes an error
+    # after one for the stop; an error with no stop asked for stays an error.
+    real = expand.ActionRefiner.run
+    asked: list[int] = []
+    jobs = [0]
+
+    def run_then_stop(self, job):  # in process (workers=1): the fourth job is where the signal comes
+        jobs[0] += 1
+        if jobs[0] == 4:
+            if how != "an error with no stop":
+                asked.append(signal.SIGINT)
+            if how != "swallowed":
+                raise ValueError("Buffer dtype mismatch, expected 'int' but got Python object")
+        return real(self, job)
+
+    monkeypatch.setattr(expand.ActionRefiner, "run", run_then_stop)
+    planner = _planner(tmp_path, n=4, workers=1, timeout=60)
+    planner.stop_requested = lambda: bool(asked)
+    if how == "an error with no stop":
+        with pytest.raises(ValueError, match="Buffer dtype"):
+            planner.run()
+        return
+    sol = planner.run()
+    assert sol.status is SolveStatus.INTERRUPTED and jobs[0] <= 5
+    assert len(sol.tree) >= 2 and sol.final_node is not None  # the tree grown before the stop is kept
+    why = sol.stats.to_dict().get("interrupted_by")
+    assert (why is None) if how == "swallowed" else ("ValueError: Buffer dtype" in why)
+
+
 def test_workers_die_with_a_solve_killed_by_sigkill(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.Popen(

@@ -767,12 +767,20 @@ class _StopOnSignals:
     """While active, SIGINT and SIGTERM raise :class:`~kinotamp.search.planner.Interrupted` in
     the main thread (the planner then stops and returns its tree). Only the first signal raises:
     later ones are noted and ignored while the partial run is written, unless the writing takes
-    more than ``_SECOND_SIGNAL_S`` seconds."""
+    more than ``_SECOND_SIGNAL_S`` seconds.
+
+    The signal is also recorded (``requested``, and :data:`_SIGNALLED` for :func:`main`): an
+    exception raised by a handler inside compiled code can be swallowed there or come out as
+    another error, so the planner polls ``requested`` and an error after a signal is the stop."""
 
     def __init__(self) -> None:
         self.signum: int | None = None
         self._first = 0.0
         self._old: dict = {}
+
+    def requested(self) -> bool:
+        """Whether a signal has come."""
+        return self.signum is not None
 
     def _handler(self, signum, frame) -> None:
         from kinotamp.search.planner import Interrupted
@@ -780,6 +788,7 @@ class _StopOnSignals:
         now = time.monotonic()
         if self.signum is None:
             self.signum, self._first = signum, now
+            _SIGNALLED[:] = [signum]
             raise Interrupted(signum)
         if now - self._first > _SECOND_SIGNAL_S:
             raise Interrupted(signum)
@@ -817,6 +826,7 @@ class _StopOnSignals:
 
 
 _SECOND_SIGNAL_S = 10.0
+_SIGNALLED: list[int] = []  # the signal a _StopOnSignals has stopped this process with, if any
 
 
 def _cmd_solve(args: argparse.Namespace) -> int:
@@ -881,8 +891,23 @@ def _search(
 
     try:
         return solve(
-            dom, prob, scene=scene, config=config, progress=_search_progress(quiet), checkpoint=checkpoint
+            dom,
+            prob,
+            scene=scene,
+            config=config,
+            progress=_search_progress(quiet),
+            checkpoint=checkpoint,
+            stop_requested=stop.requested,
         )
+    except Exception:
+        if not stop.requested():
+            raise
+        folder.discard()  # the signal came out as another error before the search began
+        print(
+            f"kinotamp: stopped by {stop.name} before the search began; nothing written to {folder.path}",
+            file=sys.stderr,
+        )
+        return None
     except KeyboardInterrupt:
         folder.discard()  # stopped before the search began: the folder keeps what it held
         print(
@@ -1234,11 +1259,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"kinotamp: error: {exc}", file=sys.stderr)
         return ExitCode.BAD_INPUT
     except KeyboardInterrupt as exc:
-        import signal
+        return _stopped(getattr(exc, "signum", None))
+    except Exception:
+        if not _SIGNALLED:
+            raise
+        return _stopped(_SIGNALLED[0])  # the signal's exception came out as another error
+    finally:
+        _SIGNALLED.clear()
 
-        term = getattr(exc, "signum", signal.SIGINT) == signal.SIGTERM
-        print(f"kinotamp: stopped by {'SIGTERM' if term else 'SIGINT'}", file=sys.stderr)
-        return ExitCode.TERMINATED if term else ExitCode.INTERRUPTED
+
+def _stopped(signum: int | None) -> int:
+    """Say that a signal stopped the command; its exit code."""
+    import signal
+
+    term = signum == signal.SIGTERM
+    print(f"kinotamp: stopped by {'SIGTERM' if term else 'SIGINT'}", file=sys.stderr)
+    return ExitCode.TERMINATED if term else ExitCode.INTERRUPTED
 
 
 def entry() -> None:

@@ -141,6 +141,7 @@ class SearchStats:
     graph_edges: int = 0
     workers: int = 1
     guide: dict = field(default_factory=dict)
+    interrupted_by: str | None = None  # the error a stop came out as, where it did not come as one
 
     @property
     def accounted(self) -> float:
@@ -169,6 +170,7 @@ class SearchStats:
             "graph_edges": self.graph_edges,
             "workers": self.workers,
             "guide": self.guide,
+            **({"interrupted_by": self.interrupted_by} if self.interrupted_by else {}),
         }
 
 
@@ -319,12 +321,14 @@ class Planner:
         started: float | None = None,
         checkpoint: Callable[[HybridTree, SearchStats], None] | None = None,
         checkpoint_every: float = 5.0,
+        stop_requested: Callable[[], bool] | None = None,
     ) -> None:
         self._topk_job: TopKJob | None = None  # K* still running in the background (see start_state_graph)
         self.t0 = time.perf_counter() if started is None else started
         self.deadline = self.t0 + config.timeout
         self.checkpoint = checkpoint
         self.checkpoint_every = checkpoint_every
+        self.stop_requested = stop_requested
         self._last_checkpoint = -1e18
         self.stats = SearchStats()
         self.clock = Stopwatch(self.stats.stages, start=self.t0)  # reading the files counts as set-up
@@ -600,6 +604,10 @@ class Planner:
         self.stats.guide = {"name": self.guide.name, **self.guide.stats.to_dict()}
         return self.stats
 
+    def _stop_asked(self) -> bool:
+        """Whether a stop was asked for from outside (see ``stop_requested``)."""
+        return self.stop_requested is not None and bool(self.stop_requested())
+
     def _maybe_checkpoint(self, force: bool = False) -> None:
         if self.checkpoint is None:
             return
@@ -621,6 +629,15 @@ class Planner:
             except KeyboardInterrupt:
                 if not len(self.tree):
                     raise
+                status, final, missing = SolveStatus.INTERRUPTED, None, []
+            except Exception as exc:
+                # A signal handler's exception raised inside a compiled library can come out as
+                # another error (numpy, for one, can swallow it mid-conversion and the caller then
+                # fails on what it got back). Once a stop was asked for, any error is taken to be
+                # the stop; without a stop request an error stays an error.
+                if not self._stop_asked() or not len(self.tree):
+                    raise
+                self.stats.interrupted_by = f"{type(exc).__name__}: {exc}"
                 status, final, missing = SolveStatus.INTERRUPTED, None, []
             if final is None and status is not SolveStatus.SOLVED:
                 best = min(
@@ -656,6 +673,8 @@ class Planner:
         while True:
             if self.time_left() <= 0:
                 return SolveStatus.TIMEOUT, None, missing
+            if self._stop_asked():  # a stop whose exception some library swallowed
+                return SolveStatus.INTERRUPTED, None, missing
             self._maybe_checkpoint()
             self._poll_topk()
             node = current
@@ -972,12 +991,16 @@ def solve(
     guide: Guide | None = None,
     checkpoint: Callable[[HybridTree, SearchStats], None] | None = None,
     checkpoint_every: float = 5.0,
+    stop_requested: Callable[[], bool] | None = None,
 ) -> Solution:
     """Plan a problem end to end: parse, K* top-k, state graph, hybrid tree search in simulation.
 
     ``scene``: a :class:`Scene`, a scene JSON file, or None to lay one out from the problem's
     initial state (shipped domains only), seeded by ``config.seed``. ``checkpoint(tree, stats)``
     is called with the search so far every ``checkpoint_every`` seconds (see :class:`Planner`).
+    ``stop_requested()`` true (a signal came) ends the search as interrupted at its next step,
+    and turns an error raised after it into the interruption: a signal's exception can come out
+    of a compiled library as another error, or not at all.
     """
     from kinotamp.world.scene import load_scene
 
@@ -999,5 +1022,6 @@ def solve(
         started=t0,
         checkpoint=checkpoint,
         checkpoint_every=checkpoint_every,
+        stop_requested=stop_requested,
     )
     return planner.run()
