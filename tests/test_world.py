@@ -66,6 +66,63 @@ def test_snapshot_restore_is_exact():
     assert world.data.time == pytest.approx(snap.time + 0.5, abs=1e-9)
 
 
+def _asleep(world) -> int:
+    return int(world.model.ntree - world.data.ntree_awake)
+
+
+def test_blocks_at_rest_fall_asleep_and_a_restored_snapshot_steps_on_exactly_as_before():
+    # MuJoCo's sleeping islands (mujoco_world.SLEEP): resting blocks leave the pipeline. A
+    # snapshot holds which trees sleep, so stepping on from a restored one is the same, bit for
+    # bit, as stepping on from where it was taken: the planner's simulation is the replay's.
+    world = build_world(build_scene_for("blocksworld", DOMAINS["blocksworld"].generate(6, 2)))
+    world.simulate(0.2)
+    assert _asleep(world) == 6  # every block; the robot is actuated and never sleeps
+    world.command_arm(np.array(world.robot.home) + 0.15)
+    world.simulate(0.2)
+    snap = world.snapshot()
+    a = world.object_dof[world.object_names[0]]
+    world.data.qvel[a : a + 3] = [0.0, 0.0, 0.5]  # wake one block and throw it up
+    world.simulate(0.6)
+    first = world.data.qpos.copy(), world.data.qvel.copy()
+    world.reset()  # somewhere else entirely: every tree awake, the arm at home
+    world.simulate(0.05)
+    world.restore(snap)
+    assert _asleep(world) == 6
+    world.data.qvel[a : a + 3] = [0.0, 0.0, 0.5]
+    world.simulate(0.6)
+    assert np.array_equal(first[0], world.data.qpos) and np.array_equal(first[1], world.data.qvel)
+
+
+def _push(sleep: bool) -> tuple[int, dict[str, float]]:
+    """Slide a block standing on the table into another (a tower); how many trees slept before,
+    and how far each block moved."""
+    import mujoco
+
+    world = build_world(build_scene_for("blocksworld", DOMAINS["blocksworld"].generate(3, 0)))
+    if not sleep:
+        world.model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+    world.simulate(0.2)
+    slept = _asleep(world)
+    names = world.object_names
+    pos = {n: world.object_pose(n)[0] for n in names}
+    low = min(p[2] for p in pos.values())
+    mover, target = [n for n in names if abs(pos[n][2] - low) < 1e-3][:2]
+    toward = pos[target][:2] - pos[mover][:2]
+    a = world.object_dof[mover]
+    world.data.qvel[a : a + 2] = 3.0 * toward / np.linalg.norm(toward)
+    world.data.qpos[world.object_qpos[mover] + 2] += 0.002  # just off the table
+    world.simulate(1.0)
+    return slept, {n: float(np.linalg.norm(world.object_pose(n)[0] - pos[n])) for n in names}
+
+
+def test_a_sleeping_tower_that_is_hit_wakes_and_moves_as_an_awake_one_would():
+    slept, moved = _push(sleep=True)
+    awake_slept, awake_moved = _push(sleep=False)
+    assert slept == 3 and awake_slept == 0
+    assert sorted(moved.values())[0] > 0.005, moved  # the whole tower was pushed, its top too
+    assert all(abs(moved[n] - awake_moved[n]) < 0.003 for n in moved), (moved, awake_moved)
+
+
 @pytest.mark.parametrize("domain", ["blocksworld", "kitchen"])
 def test_views_show_the_objects(domain):
     inst = DOMAINS[domain].generate(4, 2)

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CarryRef", "Snapshot"]
+__all__ = ["CarryRef", "SleepState", "Snapshot"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -36,3 +36,14 @@ class Snapshot:
     mocap_pos: np.ndarray
     mocap_quat: np.ndarray
     carry: CarryRef | None = None
+    sleep: SleepState | None = None  # MuJoCo's sleeping islands (None: all awake)
+
+
+@dataclass(frozen=True, slots=True)
+class SleepState:
+    """Which kinematic trees of a world are asleep: ``mjData.tree_asleep`` (negative awake,
+    counting up towards sleep; non-negative asleep, an index cycle of the trees of one island)
+    and the arrays and counts MuJoCo derives from it, in the order the world reads them."""
+
+    arrays: tuple[np.ndarray, ...]
+    counts: tuple[int, ...]

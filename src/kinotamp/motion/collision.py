@@ -90,6 +90,8 @@ class CollisionChecker:
                 g.contype, g.conaffinity = W, A | H | C
         # the pairs that touch by construction come excluded from the world's own build
         self.model = spec.compile()
+        # never stepped, so nothing would sleep; off all the same, so that every pair is checked
+        self.model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
         self.data = mujoco.MjData(self.model)
         m = self.model
         if m.nq != world.model.nq:  # pragma: no cover - the two builds share one builder

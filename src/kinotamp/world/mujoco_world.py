@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from kinotamp.model.state import CarryRef, Snapshot
+from kinotamp.model.state import CarryRef, SleepState, Snapshot
 from kinotamp.world.meshes import mesh_bounds
 from kinotamp.world.robots import (
     OBJECT_GROUP,
@@ -30,6 +30,22 @@ from kinotamp.world.scene import Box, Scene
 __all__ = ["CarryRef", "Snapshot", "World", "build_world", "build_spec", "TIMESTEP"]
 
 TIMESTEP = 0.002
+# MuJoCo's sleeping islands: a kinematic tree at rest (every velocity under
+# ``opt.sleep_tolerance``, 1 mm/s, for mjMINAWAKE steps) leaves the pipeline until something
+# awake touches it, its qpos is written, or its velocity is set. Blocks standing in stacks are
+# most of a large scene's contacts, so this is what makes a step cheap in a large scene (n=20 at
+# rest: 111 -> 27 us a step; replaying a 106-action plan: 38 -> 12 s; `benchmarks/sleep_speed.py`).
+# The robot is actuated, so it never sleeps.
+SLEEP = True
+_SLEEP_ARRAYS = (
+    "tree_asleep",
+    "tree_awake",
+    "body_awake",
+    "body_awake_ind",
+    "parent_awake_ind",
+    "dof_awake_ind",
+)
+_SLEEP_COUNTS = ("ntree_awake", "nbody_awake", "nparent_awake", "nv_awake")
 
 
 def _look_at_quat(pos, target) -> np.ndarray:
@@ -72,6 +88,8 @@ def _set_options(spec: mujoco.MjSpec) -> None:
     opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     opt.impratio = 10.0
     opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    if SLEEP:
+        opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
     spec.visual.quality.offsamples = 0
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
@@ -211,6 +229,7 @@ class World:
         )
         self.arm_limits = m.jnt_range[[m.joint(j).id for j in self.robot.arm_joints]].copy()
         self.reset()
+        self._all_awake = self._get_sleep()  # after a reset every tree is awake
 
     def _under(self, body: int, root: int) -> bool:
         while body > 0:
@@ -244,6 +263,7 @@ class World:
             d.mocap_pos.copy(),
             d.mocap_quat.copy(),
             self.carry,
+            self._get_sleep(),
         )
 
     def restore(self, snap: Snapshot) -> None:
@@ -258,7 +278,30 @@ class World:
         d.mocap_pos[:] = snap.mocap_pos
         d.mocap_quat[:] = snap.mocap_quat
         self.carry = snap.carry
+        if snap.sleep is not None:
+            # Every tree awake for one forward pass, so that the kinematics of all of them are
+            # those of the restored qpos (a sleeping tree's are not recomputed), then the sleep
+            # state of the snapshot, so that stepping on is what it was from the snapshot.
+            self._set_sleep(self._all_awake)
+            mujoco.mj_forward(self.model, self.data)
+            self._set_sleep(snap.sleep)
         mujoco.mj_forward(self.model, self.data)
+
+    def _get_sleep(self) -> SleepState:
+        """MuJoCo's sleep state: ``tree_asleep`` and what ``mj_updateSleep`` derives from it
+        (written back together, or the engine finds contacts of geoms it thinks asleep)."""
+        d = self.data
+        return SleepState(
+            tuple(getattr(d, k).copy() for k in _SLEEP_ARRAYS),
+            tuple(int(getattr(d, k)) for k in _SLEEP_COUNTS),
+        )
+
+    def _set_sleep(self, s: SleepState) -> None:
+        d = self.data
+        for k, v in zip(_SLEEP_ARRAYS, s.arrays, strict=True):
+            getattr(d, k)[:] = v
+        for k, n in zip(_SLEEP_COUNTS, s.counts, strict=True):
+            setattr(d, k, n)
 
     def step(self, n: int = 1) -> None:
         """Advance the physics by ``n`` steps."""
