@@ -233,6 +233,9 @@ def test_the_search_replans_past_an_action_that_geometry_refuses(tmp_path, repla
     assert sol.stats.replans >= 1 and sol.stats.graph_extensions
     node = sol.tree[sol.stats.graph_extensions[0]["node"]]
     assert node.replans and "stack a c" in node.replans[0]["forbidden_first"]
+    asked = node.replans[0]["asked"]  # every question put there, the last one answered
+    assert asked and asked[-1]["status"] == "solved" and all(a["seconds"] >= 0 for a in asked)
+    assert sum(len(r.get("asked", [])) for n in sol.tree.nodes for r in n.replans) == sol.stats.replans
     assert any("graph extended here" in note for note in node.notes)
     assert json.loads(sol.tree.to_json())["nodes"][node.id]["replans"]
 

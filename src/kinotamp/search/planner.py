@@ -866,6 +866,14 @@ class Planner:
             result = replan(self.task, q, min(self.config.replan_timeout, self.time_left() / 4))
             self.clock.lap("symbolic")
             self.stats.replans += 1
+            if node.replans:  # every question put, in order: its kind, the answer and its time
+                node.replans[-1].setdefault("asked", []).append(
+                    {
+                        "query": _query_kind(q),
+                        "status": result.status.value,
+                        "seconds": round(result.seconds, 3),
+                    }
+                )
             if result.plans and result.plans[0]:
                 break
         return None if result is None else (q, result)
@@ -980,6 +988,17 @@ def _nearest_child(children: list[HybridNode]) -> int:
 def _deepest_node(candidates: list[HybridNode]) -> int:
     """The guide's fallback backtrack target: the deepest candidate (the newest among equals)."""
     return max(candidates, key=lambda n: (n.depth, -n.id)).id
+
+
+def _query_kind(q: ReplanQuery) -> str:
+    """What a replanning question forbids: never, blocked_by, blocked, first (with or without capacity)."""
+    if q.never:
+        return "never"
+    if q.blocked_by:
+        return "blocked_by"
+    if q.blocked:
+        return "blocked"
+    return "first" if q.capacity else "first, no capacity"
 
 
 def solve(
