@@ -1,6 +1,7 @@
 """How long K* (k plans, optimal, lmcut) takes against the length of a satisficing plan, per
-generated Blocksworld instance: the evidence for ``topk_wait_length``, the plan length past which
-the search does not wait for K* at all.
+generated Blocksworld instance: the evidence for ``topk_wait`` (how long the search waits for K*
+before it starts on the satisficing plan) and against a rule on the plan's length, which was
+tried and dropped (the length does not tell a K* that ends from one that times out).
 
 For each n and seed it runs the satisficing search (the plan the search would start on) and K*
 with ``--k`` plans and ``--timeout`` seconds, one after the other, and prints one row:
