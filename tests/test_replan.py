@@ -85,56 +85,6 @@ def test_the_grounded_encoding_is_propositional_pddl(six):
     assert ":parameters ()" in g.domain and "?" not in g.domain
 
 
-@pytest.mark.parametrize(
-    "query",
-    [
-        {},
-        {"never": ("putdown a", "putdown b")},
-        {"capacity": (("(on-table ?)", 3),)},
-        {"capacity": (("(on-table ?)", 2),)},  # the goal puts three there: no plan
-        {"blocked_by": (("unstack f e", ("c",)),), "not_first": ("unstack f e",)},
-    ],
-)
-def test_the_sas_task_is_the_grounded_pddl_as_the_translator_reads_it(six, tmp_path, query):
-    # replanning hands the grounded task to Fast Downward's search in its SAS form, without the
-    # translator; through the translator, the grounded PDDL must give the same verdict, and both
-    # plans must be plans of the original task that keep to the query
-    from kinotamp.symbolic.topk import plan_sas, plan_satisficing
-
-    q = ReplanQuery(
-        six.init,
-        not_first=frozenset(query.get("not_first", ())),
-        never=frozenset(query.get("never", ())),
-        blocked_by=tuple((a, frozenset(o)) for a, o in query.get("blocked_by", ())),
-        capacity=query.get("capacity", ()),
-    )
-    g = grounded_pddl(six, q)
-    (tmp_path / "d.pddl").write_text(g.domain)
-    (tmp_path / "p.pddl").write_text(g.problem)
-    # (invariant synthesis off, as it is for a propositional task: it takes seconds over counters)
-    via_pddl = plan_satisficing(
-        tmp_path / "d.pddl", tmp_path / "p.pddl", 20, ("--invariant-generation-max-candidates", "0")
-    )
-    via_sas = plan_sas(g.sas, 20)
-    assert via_sas.status is via_pddl.status
-    assert via_sas.status is (
-        TopKStatus.UNSOLVABLE if query.get("capacity") == (("(on-table ?)", 2),) else TopKStatus.SOLVED
-    )
-    for res in (via_pddl, via_sas):
-        if res.plans:
-            from kinotamp.symbolic.replan import _name
-
-            plan = [_name(g.actions, a) for a in res.plans[0]]
-            assert six.is_goal(_run(six, plan))
-            assert plan[0] not in q.not_first and not set(plan) & q.never
-            cap = dict(q.capacity).get("(on-table ?)")
-            if cap is not None:
-                state = six.init
-                for a in plan:
-                    state = six.action(a).apply(state)
-                    assert _on_table(state) <= cap, plan
-
-
 def test_graph_extensions_record_where_and_why(six):
     g = build_state_graph(six, [replan(six, ReplanQuery(six.init), 20).plans[0]])
     mid = g.id_of(_run(six, g.plans[0][:2]))

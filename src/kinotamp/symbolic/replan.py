@@ -10,20 +10,18 @@ Downward's greedy search with FF, :data:`~kinotamp.symbolic.topk.GREEDY_SEARCH`)
 *grounded* copy of the task written as propositional PDDL: every fact becomes a 0-ary predicate
 ``f<i>`` and every ground action a parameterless action ``a<j>``. That makes any reached state a
 valid initial state and any set of ground actions easy to forbid, for every domain kinotamp can
-ground, without editing the user's lifted domain. The same task is written in Fast Downward's SAS
-format (:func:`_sas`) and handed to its search binary directly: the translator adds nothing to a
-propositional task and cost 0.3 s a call (30 replanning calls of Blocksworld n=20: 30.3 s through
-the translator, 5.6 s straight to the search, with plans as long in all). The PDDL stays, to read
-and to check the SAS against (``tests/test_replan.py``).
+ground, without editing the user's lifted domain.
 """
 
 from __future__ import annotations
 
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 from kinotamp.model.atoms import Atom
 from kinotamp.symbolic.pddl import GroundAction, Task, normalise_action
-from kinotamp.symbolic.topk import TopKResult, TopKStatus, plan_sas
+from kinotamp.symbolic.topk import TopKResult, TopKStatus, plan_satisficing
 
 __all__ = [
     "ReplanQuery",
@@ -66,7 +64,6 @@ class GroundedPDDL:
     domain: str
     problem: str
     actions: tuple[str, ...]  # index j -> the ground action that ``a<j>`` stands for
-    sas: str = ""  # the same task as Fast Downward's translator would hand it to its search
 
 
 def _facts(task: Task, state: frozenset[str]) -> dict[str, int]:
@@ -100,10 +97,7 @@ def _all_places(task: Task) -> frozenset[str]:
     return frozenset(p for name in firsts.values() for p in place_predicates(task, name))
 
 
-_Op = tuple[str, tuple[str, ...], tuple[str, ...]]  # (name, precondition literals, effect literals)
-
-
-def _action_ops(
+def _action_text(
     act: GroundAction,
     facts: dict[str, int],
     not_first: bool,
@@ -111,8 +105,7 @@ def _action_ops(
     frees: list[int],
     rearms: list[int],
     copies: list[tuple[str, list[str], list[str]]],
-) -> list[_Op]:
-    """The parameterless actions that stand for ground action ``act``: one per counted copy."""
+) -> str:
     pre = [f"(f{facts[p]})" for p in sorted(act.pre_pos)]
     pre += [f"(not (f{facts[p]}))" for p in sorted(act.pre_neg)]
     if not_first:
@@ -125,48 +118,11 @@ def _action_ops(
     eff.append(f"(not ({_START}))")
     eff += [f"(not (kt-blocked{b}))" for b in frees if b not in rearms]
     eff += [f"(kt-blocked{b})" for b in rearms]
-    return [(name, (*pre, *more_pre), (*eff, *more_eff)) for name, more_pre, more_eff in copies]
-
-
-def _action_text(op: _Op) -> str:
-    name, pre, eff = op
-    return (
-        f"  (:action {name}\n    :parameters ()\n    :precondition (and {' '.join(pre)})\n"
-        f"    :effect (and {' '.join(eff)}))\n"
+    return "".join(
+        f"  (:action {name}\n    :parameters ()\n    :precondition (and {' '.join(pre + more_pre)})\n"
+        f"    :effect (and {' '.join(eff + more_eff)}))\n"
+        for name, more_pre, more_eff in copies
     )
-
-
-def _literal(lit: str) -> tuple[str, bool]:
-    """("(p)", True) or ("(p)", False) for a literal "(p)" or "(not (p))"."""
-    return (lit[5:-1], False) if lit.startswith("(not ") else (lit, True)
-
-
-def _sas(preds: list[str], init: list[str], goal: list[str], ops: list[_Op]) -> str:
-    """The grounded task in Fast Downward's SAS format (what its translator would write for it):
-    one binary variable per 0-ary predicate, value 0 true and 1 false, unit costs. The translator
-    adds nothing a propositional task needs (invariant synthesis is off for it anyway), and
-    skipping it saves about 0.3 s a call (Blocksworld n=20: 0.27 s of Python per call)."""
-    var = {p: i for i, p in enumerate(preds)}
-    out = ["begin_version", "3", "end_version", "begin_metric", "0", "end_metric", str(len(preds))]
-    for i, p in enumerate(preds):
-        out += ["begin_variable", f"var{i}", "-1", "2", f"Atom {p[1:-1]}()", f"NegatedAtom {p[1:-1]}()"]
-        out.append("end_variable")
-    true = set(init)
-    out += ["0", "begin_state", *("0" if p in true else "1" for p in preds), "end_state"]
-    goals = [_literal(x) for x in goal]
-    out += ["begin_goal", str(len(goals)), *(f"{var[a]} {0 if v else 1}" for a, v in goals), "end_goal"]
-    out.append(str(len(ops)))
-    for name, pre, eff in ops:
-        need = {var[a]: 0 if v else 1 for a, v in map(_literal, pre)}
-        sets = {var[a]: 0 if v else 1 for a, v in map(_literal, eff)}  # a later literal wins
-        sets = {x: v for x, v in sets.items() if need.get(x) != v}  # one that changes nothing: a prevail
-        prevail = [(x, v) for x, v in sorted(need.items()) if x not in sets]
-        out += ["begin_operator", name, str(len(prevail)), *(f"{x} {v}" for x, v in prevail)]
-        out.append(str(len(sets)))
-        out += [f"0 {x} {need.get(x, -1)} {v}" for x, v in sorted(sets.items())]
-        out += ["1", "end_operator"]
-    out.append("0")  # no axioms
-    return "\n".join(out) + "\n"
 
 
 def matches(atom: str, pattern: str) -> bool:
@@ -302,16 +258,13 @@ def grounded_pddl(task: Task, query: ReplanQuery) -> GroundedPDDL:
     for i, (b, _, _) in enumerate(freed_by):
         blocks_of.setdefault(b, []).append(i)
     levels = _capacity_levels(task, query)
-    preds = (
-        [f"({_START})"]
-        + [f"(f{i})" for i in range(len(facts))]
+    preds = " ".join(
+        [f"(f{i})" for i in range(len(facts))]
         + [f"(kt-blocked{i})" for i in range(len(freed_by))]
         + [f"(kt-count{c}-{k})" for c, (_, _, _, top) in enumerate(levels) for k in range(top + 1)]
     )
-    ops = [
-        op
-        for j, a in enumerate(kept)
-        for op in _action_ops(
+    actions = "".join(
+        _action_text(
             a,
             facts,
             a.name in not_first,
@@ -320,24 +273,27 @@ def grounded_pddl(task: Task, query: ReplanQuery) -> GroundedPDDL:
             _rearms(freed_by, query.state, a),
             _counted(j, a, levels),
         )
-    ]
+        for j, a in enumerate(kept)
+    )
     domain = (
         "(define (domain kt-grounded)\n  (:requirements :strips :negative-preconditions)\n"
-        f"  (:predicates {' '.join(preds)})\n{''.join(map(_action_text, ops))})\n"
+        f"  (:predicates ({_START}) {preds})\n{actions})\n"
     )
-    init = [
-        f"({_START})",
-        *(f"(f{facts[p]})" for p in sorted(query.state)),
-        *(f"(kt-blocked{i})" for i in range(len(freed_by))),
-        *(f"(kt-count{c}-{count})" for c, (_, count, _, _) in enumerate(levels)),
-    ]
+    init = " ".join(
+        [
+            f"({_START})",
+            *(f"(f{facts[p]})" for p in sorted(query.state)),
+            *(f"(kt-blocked{i})" for i in range(len(freed_by))),
+            *(f"(kt-count{c}-{count})" for c, (_, count, _, _) in enumerate(levels)),
+        ]
+    )
     goal = [f"(f{facts[p]})" for p in sorted(task.goal_pos)]
     goal += [f"(not (f{facts[p]}))" for p in sorted(task.goal_neg)]
     problem = (
         "(define (problem kt-replan)\n  (:domain kt-grounded)\n"
-        f"  (:init {' '.join(init)})\n  (:goal (and {' '.join(goal)})))\n"
+        f"  (:init {init})\n  (:goal (and {' '.join(goal)})))\n"
     )
-    return GroundedPDDL(domain, problem, tuple(a.name for a in kept), _sas(preds, init, goal, ops))
+    return GroundedPDDL(domain, problem, tuple(a.name for a in kept))
 
 
 def replan(task: Task, query: ReplanQuery, timeout: float) -> TopKResult:
@@ -349,8 +305,13 @@ def replan(task: Task, query: ReplanQuery, timeout: float) -> TopKResult:
     if task.is_goal(query.state):
         return TopKResult(TopKStatus.SOLVED, ((),), (0.0,), 0.0, "the state already satisfies the goal")
     g = grounded_pddl(task, query)
-    # straight to the search: the translator would add nothing to a propositional task
-    result = plan_sas(g.sas, timeout)
+    with tempfile.TemporaryDirectory(prefix="kinotamp-replan-") as tmp:
+        dom, prob = Path(tmp) / "domain.pddl", Path(tmp) / "problem.pddl"
+        dom.write_text(g.domain, encoding="utf-8")
+        prob.write_text(g.problem, encoding="utf-8")
+        # Invariant synthesis (mutex groups) over thousands of 0-ary predicates takes the
+        # translator ~10 s at Blocksworld n=16 and finds nothing a propositional task needs.
+        result = plan_satisficing(dom, prob, timeout, ("--invariant-generation-max-candidates", "0"))
     if not result.plans:
         return result
     plan = tuple(_name(g.actions, a) for a in result.plans[0])

@@ -26,7 +26,6 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from kinotamp.errors import PlannerCrashError, PlannerTimeoutError, UnsolvableError
 from kinotamp.symbolic.pddl import normalise_action
@@ -199,16 +198,13 @@ def _build_dir() -> Path:
     return build
 
 
-def _run_group(
-    argv: list[str], cwd: str, deadline: float, stdin: Any = None
-) -> tuple[int, bytes, bytes, bool]:
+def _run_group(argv: list[str], cwd: str, deadline: float) -> tuple[int, bytes, bytes, bool]:
     """Run ``argv`` in ``cwd`` as its own process group until it ends or ``deadline``
     (``time.monotonic()``); the whole group is killed in every exit path. Returns (exit code,
     stdout, stderr, killed at the deadline); raises ``OSError`` if it cannot start."""
     proc = subprocess.Popen(
         argv,
         cwd=cwd,
-        stdin=stdin,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         start_new_session=True,  # its own process group, so that all of it can be ended
@@ -372,37 +368,7 @@ def plan_satisficing(
         except OSError as exc:
             return TopKResult(TopKStatus.CRASHED, (), (), 0.0, f"cannot start the planner: {exc}")
         text = plan_file.read_text(encoding="utf-8", errors="replace") if plan_file.is_file() else ""
-    return _greedy_result(text, code, out, killed, time.monotonic() - start, timeout)
-
-
-def plan_sas(sas: str, timeout: float = 30.0) -> TopKResult:
-    """:func:`plan_satisficing` for a task already in Fast Downward's SAS format (the translator's
-    output): its search binary alone, the same budget, clean-up guarantees and result."""
-    start = time.monotonic()
-    deadline = start + timeout - _slack(timeout)
-    with tempfile.TemporaryDirectory(prefix="kinotamp-sas-") as tmp:
-        # (kstar-planner's search writes its plan under found_plans/ of its working directory)
-        task, plan_file = Path(tmp) / "output.sas", Path(tmp) / "found_plans" / "sas_plan"
-        task.write_text(sas, encoding="utf-8")
-        plan_file.parent.mkdir()
-        argv = [
-            str(_build_dir() / "downward"),
-            "--search",
-            GREEDY_SEARCH,
-            "--internal-plan-file",
-            plan_file.name,
-        ]
-        try:
-            with task.open("rb") as stdin:
-                code, out, _, killed = _run_group(argv, tmp, deadline, stdin=stdin)
-        except OSError as exc:
-            return TopKResult(TopKStatus.CRASHED, (), (), 0.0, f"cannot start the planner: {exc}")
-        text = plan_file.read_text(encoding="utf-8", errors="replace") if plan_file.is_file() else ""
-    return _greedy_result(text, code, out, killed, time.monotonic() - start, timeout)
-
-
-def _greedy_result(text: str, code: int, out: bytes, killed: bool, took: float, timeout: float) -> TopKResult:
-    """The result of one greedy search from its plan file's ``text``, exit code and log."""
+    took = time.monotonic() - start
     # (the driver's own compiled-in goal action, "__extra_goal_operator", is not the problem's)
     actions = tuple(
         a
