@@ -899,17 +899,11 @@ def _search(
             checkpoint=checkpoint,
             stop_requested=stop.requested,
         )
-    except Exception:
-        if not stop.requested():
+    except (KeyboardInterrupt, Exception) as exc:
+        # a signal before the search began, or one that came out of a library as another error
+        if not isinstance(exc, KeyboardInterrupt) and not stop.requested():
             raise
-        folder.discard()  # the signal came out as another error before the search began
-        print(
-            f"kinotamp: stopped by {stop.name} before the search began; nothing written to {folder.path}",
-            file=sys.stderr,
-        )
-        return None
-    except KeyboardInterrupt:
-        folder.discard()  # stopped before the search began: the folder keeps what it held
+        folder.discard()  # the folder keeps what it held
         print(
             f"kinotamp: stopped by {stop.name} before the search began; nothing written to {folder.path}",
             file=sys.stderr,
