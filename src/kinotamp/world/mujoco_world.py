@@ -263,7 +263,7 @@ class World:
             d.mocap_pos.copy(),
             d.mocap_quat.copy(),
             self.carry,
-            self._get_sleep(),
+            self._get_sleep() if self.model.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_SLEEP) else None,
         )
 
     def restore(self, snap: Snapshot) -> None:
