@@ -1,9 +1,10 @@
 """Joint-space motion planning with OMPL's RRT-Connect and a MuJoCo validity checker.
 
 An :class:`RRTQuery` is built first (start, goal, bounds, budgets, seed), then run with
-:func:`plan_path`. Both the search and the path simplification stop after a budget of collision
-checks rather than of seconds, so the same seed gives the same path on a fast or a busy machine;
-a wall-clock cap (``time_limit``) only guards against a runaway query. OMPL checks motions at
+:func:`plan_path`. The search stops after a budget of collision checks rather than of seconds, so
+the same seed gives the same path on a fast or a busy machine; a wall-clock cap (``time_limit``)
+only guards against a runaway query. The path is then shortened by :func:`_shorten`, whose steps
+are bounded by the path's length in states. OMPL checks motions at
 ``resolution`` of the space's extent; the simplified path is then checked again, edge by edge,
 at ``edge_step`` radians per joint by the same checker, so a returned path never grazes an
 obstacle between OMPL's samples.
@@ -41,7 +42,6 @@ class RRTQuery:
     seed: int
     time_limit: float = 5.0  # s, a safety cap only
     max_checks: int = 20000  # collision checks RRT-Connect may spend
-    simplify_checks: int = 1500  # and the shortcutting after it
     step_range: float = 0.5  # RRT-Connect's extension length, rad
     resolution: float = 0.004  # OMPL's motion-check resolution, as a fraction of the extent
     edge_step: float = 0.01  # the final re-check, rad per joint
@@ -160,12 +160,27 @@ def _rrt_connect(
         solved = setup.solve(budget(query.max_checks))
         if not (solved and setup.haveExactSolutionPath()):
             return None
-        setup.simplifySolution(budget(query.simplify_checks))
         p = setup.getSolutionPath()
+        _shorten(og.PathSimplifier(si), p)
         return np.array([[p.getState(k)[i] for i in range(dof)] for k in range(p.getStateCount())])
     finally:
         setup.clear()
         del setup, planner, si, space, bounds, a, b
+
+
+def _shorten(simplifier: Any, path: Any) -> None:
+    """Shorten an RRT-Connect path in place: drop the vertices it can go straight past, cut
+    across between points inside its segments, and drop vertices once more.
+
+    OMPL's full ``simplify`` (these steps, repeated, then B-spline smoothing, with a check budget
+    it looks at only between steps) spent 5.4 times more collision checks than these three on the
+    same 70 paths of a Blocksworld n=20 search (113.5k against 20.9k; RRT-Connect itself spent
+    about a fifth of what it did), and its paths took 5 % longer to execute: the timing stops at
+    every corner, and smoothing adds corners (benchmarks/path_shortening.py,
+    benchmarks/results/path-shortening/)."""
+    simplifier.reduceVertices(path)
+    simplifier.partialShortcutPath(path)
+    simplifier.reduceVertices(path)
 
 
 def _validity(checker: CollisionChecker, start: np.ndarray, escape: float):
