@@ -3,8 +3,8 @@
 For each spot of a grid it builds a scene with one tower of ``--height`` blocks there and tries
 the real pick (grasp sampling, IK, collision checks, RRT-Connect, execution in MuJoCo) up to
 ``--tries`` times. Inside the region where put-down places a block's centre
-(``domains/blocksworld/binding.toml``: putdown's area within REACH_DISK, chosen from these maps; the
-generator's stack spots keep to the part of it from x = 0.40, ``scene.REACH``), ``#`` is a
+(``domains/blocksworld/binding.toml``: putdown's area and reach, chosen from these maps; the
+generator's stack spots: ``scene.REACH``, and past 12 blocks ``scene.REACH_LARGE``), ``#`` is a
 spot where a pick succeeded and a letter one where none did, saying why the last try failed
 (i: no IK, c: goal in collision, m: no motion plan, e: execution). Outside it, ``o`` is a spot
 where a pick succeeded and ``-`` one where none did.

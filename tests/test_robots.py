@@ -69,7 +69,8 @@ _ARRAYS = (
     "exclude_signature",
 )
 _BEFORE = {
-    "blocksworld": "57b8dba6e70b57484119a55138cf49ab6734a12ef6c356d51ac8807b1bd1a1f6",
+    # the PR2 with its right arm down at its side (robot file pr2.toml), no longer tucked
+    "blocksworld": "b7ce83c9b1438b4fc5ff1d6f069b1b54ec92891cbadbcf4755bf3b446c475890",
     "kitchen": "4a2dfc9e993ea4d411b44b9c591418026928dd997c7b72d8408acf260df6c59e",
 }
 

@@ -193,7 +193,7 @@ def _robot_collisions(spec: mujoco.MjSpec, moving_root: str) -> None:
     """Every robot geom is a physical body: it collides with the world, the objects and (for body
     pairs that do not touch by construction, see :func:`self_collision_excludes`) the robot
     itself. The bodies under ``moving_root`` are gravity-compensated (a real arm's controller does
-    that); the fixed parts (base, torso, a tucked arm) are welded to the world and so never collide
+    that); the fixed parts (base, torso, the other arm) are welded to the world and so never collide
     with the table or with each other."""
     moving: set[str] = set()
 

@@ -17,19 +17,27 @@ CUBE = 0.08  # the paper's blocks
 TABLE_TOP = 0.71
 # Its near edge at x = 0.30 so that the paper's layouts (blocks from x = 0.35) stand on it.
 TABLE = Box("table", size=(0.75, 1.1, 0.05), pos=(0.675, 0.25, TABLE_TOP - 0.025))
-# Where the left arm reaches the top of a six-block tower from above (x forward, y to the robot's
-# left), measured by benchmarks/reach_map.py: a rectangle, and in it a disk about a point behind
-# the left shoulder. Beyond x = 0.63 near y = 0.1 the shoulder meets the tucked right arm; at the
-# far corners the arm is too short.
+# Where the generator puts the stacks of instances up to generator.LARGE_N blocks: where the left
+# arm reached the top of a six-block tower from above (x forward, y to the robot's left) with the
+# right arm tucked (benchmarks/reach_map.py): a rectangle, and in it a disk about a point behind
+# the left shoulder. (With the right arm now down at the robot's side the arm reaches further;
+# these instances keep the layouts they had.)
 REACH = ((0.40, 0.66), (0.10, 0.60))
 REACH_DISK = (-0.05, 0.34, 0.70)
-# Past generator.LARGE_N blocks no tower is taller than four, and the arm reaches a little further
-# over lower towers (benchmarks/reach_map.py --height 3 --step 0.05 --x 0.34 0.86 --y -0.25 0.85:
-# picks succeed out to x = 0.74 at y = 0.35, 0.64 at y = 0.11 and at 0.59, 0.59 at y = 0.65):
-# stacks may stand in this area, which keeps inside all of those.
-REACH_LARGE = ((0.38, 0.66), (0.08, 0.62))
-REACH_DISK_LARGE = (-0.05, 0.34, 0.72)
+# Past generator.LARGE_N blocks no tower is taller than four, and the stacks stand further apart
+# in a larger area: with the PR2's right arm down at its side (robot file pr2.toml) the left arm
+# reaches the top of a four-block tower at any yaw from y = -0.22 to 0.58
+# (benchmarks/reach_map.py --height 4 --yaw 45 --step 0.04 --x 0.36 0.78 --y -0.22 0.74: out to
+# x = 0.60 at y = -0.22, 0.68 at y = -0.12 and 0.64 at y = 0.58). This area keeps inside that, and
+# off its edges, where benchmarks/initial_picks.py found more bottom blocks the arm could not pick
+# past neighbouring towers (9 against 7 at n=14-20, tuning seeds 500-509, with y to -0.12 and 0.60).
+REACH_LARGE = ((0.38, 0.62), (-0.08, 0.56))
+REACH_DISK_LARGE = (-0.05, 0.24, 0.74)
 MIN_GAP = 0.16  # centre to centre between stacks
+# past generator.LARGE_N: towers 0.12 m apart face to face leave the arm room to pass between them
+# (at 0.16, a neighbouring tower against the upper arm or forearm refused most of the bottom-block
+# picks that failed, benchmarks/results/initial-picks/)
+MIN_GAP_LARGE = 0.20
 
 COLOUR_RGBA = {
     "red": (0.85, 0.1, 0.1, 1),
@@ -84,11 +92,11 @@ def _spot(rng: np.random.Generator, large: bool) -> tuple[float, float]:
 
 def _spots(rng: np.random.Generator, k: int, large: bool = False) -> list[tuple[float, float]]:
     for _ in range(2000):
-        if large:  # one spot at a time, each at MIN_GAP from those before (6-7 stacks fit so)
+        if large:  # one spot at a time, each at MIN_GAP_LARGE from those before
             pts: list[tuple[float, float]] = []
             for _ in range(200 * k):
                 p = _spot(rng, large)
-                if all(math.dist(p, q) >= MIN_GAP for q in pts):
+                if all(math.dist(p, q) >= MIN_GAP_LARGE for q in pts):
                     pts.append(p)
                     if len(pts) == k:
                         return pts
@@ -97,7 +105,8 @@ def _spots(rng: np.random.Generator, k: int, large: bool = False) -> list[tuple[
         if all(math.dist(p, q) >= MIN_GAP for i, p in enumerate(pts) for q in pts[i + 1 :]):
             return pts
     reach = (REACH_LARGE, REACH_DISK_LARGE) if large else (REACH, REACH_DISK)
-    raise SceneError(f"cannot place {k} stacks {MIN_GAP} m apart within reach {reach[0]}, {reach[1]}")
+    gap = MIN_GAP_LARGE if large else MIN_GAP
+    raise SceneError(f"cannot place {k} stacks {gap} m apart within reach {reach[0]}, {reach[1]}")
 
 
 def _rgba(name: str) -> tuple[float, float, float, float]:
