@@ -335,11 +335,17 @@ def test_a_model_decision_is_bounded_by_the_time_left(tmp_path):
     planner = _planner(tmp_path, workers=1)
     planner.run()
     tree = planner.tree
+    stuck, candidates = tree[len(tree) - 1], [tree[0], tree[1]]
+    # the views are rendered (and cached) before the clock starts: the first render starts an EGL
+    # context, which took up to a second; the bound is on the model calls
+    for n in (stuck, *candidates):
+        planner.ctx.views(n)
+    planner.ctx.goal_views()
     with ScriptedVLM(["timeout", "timeout", "timeout"], delay=4) as srv:
         guide = VLMGuide(VLMConfig(base_url=srv.url, model="m", timeout=60, retries=2))
         planner.ctx.deadline = time.perf_counter() + 1.5
         t = time.perf_counter()
-        choice = guide.choose_backtrack(planner.ctx, tree[len(tree) - 1], [tree[0], tree[1]], [])
+        choice = guide.choose_backtrack(planner.ctx, stuck, candidates, [])
         took = time.perf_counter() - t
     assert choice.fallback and took < 1.5 + 1.0, took
     assert any("time is up" in e for e in guide.stats.errors)

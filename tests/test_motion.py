@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 from pathlib import Path
 
@@ -317,6 +318,20 @@ def test_reach_map_picks_a_tall_tower_inside_the_put_down_area_and_not_beyond_th
     assert reach_map.pick_top(0.60, 0.45, 6, 3, 1, base) == (True, "")
     ok, why = reach_map.pick_top(0.72, 0.60, 6, 2, 1, base)
     assert not ok and why in "icme"
+
+
+def test_with_the_right_arm_at_its_side_the_left_arm_reaches_across_the_front_of_the_pr2():
+    """The put-down area reaches in front of the torso (y < 0.10), where the tucked right arm
+    refused the left arm: a tower of four there is picked, and put-down may place a block there."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import reach_map
+    finally:
+        sys.path.pop(0)
+    base = build_scene_for("blocksworld", DOMAINS["blocksworld"].generate(3, 0))
+    assert reach_map.in_put_down_area(0.50, -0.08)
+    assert reach_map.pick_top(0.50, -0.08, 4, 3, 1, base, yaw=math.radians(45)) == (True, "")
+    assert reach_map.pick_top(0.62, 0.04, 1, 3, 1, base) == (True, "")
 
 
 @pytest.mark.parametrize("domain", ["blocksworld", "kitchen"])
