@@ -91,21 +91,21 @@ def _spot(rng: np.random.Generator, large: bool) -> tuple[float, float]:
 
 
 def _spots(rng: np.random.Generator, k: int, large: bool = False) -> list[tuple[float, float]]:
+    gap = MIN_GAP_LARGE if large else MIN_GAP
     for _ in range(2000):
-        if large:  # one spot at a time, each at MIN_GAP_LARGE from those before
+        if large:  # one spot at a time, each at the gap from those before
             pts: list[tuple[float, float]] = []
             for _ in range(200 * k):
                 p = _spot(rng, large)
-                if all(math.dist(p, q) >= MIN_GAP_LARGE for q in pts):
+                if all(math.dist(p, q) >= gap for q in pts):
                     pts.append(p)
                     if len(pts) == k:
                         return pts
             continue
         pts = [_spot(rng, large) for _ in range(k)]
-        if all(math.dist(p, q) >= MIN_GAP for i, p in enumerate(pts) for q in pts[i + 1 :]):
+        if all(math.dist(p, q) >= gap for i, p in enumerate(pts) for q in pts[i + 1 :]):
             return pts
     reach = (REACH_LARGE, REACH_DISK_LARGE) if large else (REACH, REACH_DISK)
-    gap = MIN_GAP_LARGE if large else MIN_GAP
     raise SceneError(f"cannot place {k} stacks {gap} m apart within reach {reach[0]}, {reach[1]}")
 
 
