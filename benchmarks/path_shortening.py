@@ -54,7 +54,7 @@ def main() -> None:
     ap.add_argument("--json", help="also write the sums here")
     args = ap.parse_args()
 
-    speed = MotionConfig().speed
+    motion = MotionConfig()
     sums: dict[str, np.ndarray] = {}
     current: dict[str, Any] = {}
     planner_shorten = rrt._shorten
@@ -74,7 +74,9 @@ def main() -> None:
             fn(simplifier, p)
             seconds = time.perf_counter() - t0
             q = np.array([[p.getState(k)[i] for i in range(dof)] for k in range(p.getStateCount())])
-            run = time_parameterise(q, np.array(robot.vel_limits), np.array(robot.acc_limits), 0.004, speed)
+            run = time_parameterise(
+                q, np.array(robot.vel_limits), np.array(robot.acc_limits), motion.control_dt, motion.speed
+            )
             row = np.array([1, checker.checks - c0, seconds, p.length(), p.getStateCount(), run.duration])
             sums[name] = sums.get(name, 0) + row
         planner_shorten(simplifier, path)
