@@ -186,6 +186,13 @@ def test_the_crashes_the_fuzzing_found_are_pddl_errors():
         parse_problem(dom, text=head + " (:init ()) (:goal (clear a)))", name="p")
     with pytest.raises(PDDLError, match=r"^p:1:\d+: 'not' of an empty list in :goal, expected"):
         parse_problem(dom, text=head + " (:init) (:goal (not ())))", name="p")
+    with pytest.raises(PDDLError, match=r"^p:1:\d+: empty atom '\(\)' inside 'and' in :goal, expected"):
+        parse_problem(dom, text=head + " (:init (clear a)) (:goal (and (clear a) ())))", name="p")
+    for empty in ("()", "(and)", "(and (and))"):
+        with pytest.raises(PDDLError, match=r"^p:1:\d+: the :goal is empty, expected at least one literal"):
+            parse_problem(dom, text=head + f" (:init (clear a)) (:goal {empty}))", name="p")
+    with pytest.raises(PDDLError, match=r"^d:1:\d+: empty atom '\(\)' inside 'and' in"):
+        parse_domain(text="(define (domain d) (:predicates (p)) (:action a :effect (and (p) ())))", name="d")
     deep = "(define (domain d) (:predicates (p)) (:action a :precondition " + "(and " * 3000 + ")" * 3002
     with pytest.raises(PDDLError, match=r"nested more than \d+ deep"):
         parse_domain(text=deep, name="d")

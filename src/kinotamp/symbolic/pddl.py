@@ -563,6 +563,10 @@ def _formula(
     if word == "and":
         out: list[Literal] = []
         for sub in e.items[1:]:
+            if isinstance(sub, _List) and not sub.items:
+                raise src.error(
+                    f"empty atom '()' inside 'and' in {where}, expected a literal such as '(on a b)'", sub
+                )
             out.extend(_formula(src, dom, sub, scope, where, effect, ground_only))
         return out
     if word == "not":
@@ -815,6 +819,10 @@ def parse_problem(
     universe = {**domain.constants, **secs.objects}
     init = _ground_init(src, view, secs.init, universe) if secs.init is not None else set()
     goal = _formula(src, view, secs.goal, universe, ":goal", effect=False, ground_only=True)
+    if not goal:
+        raise src.error(
+            "the :goal is empty, expected at least one literal such as '(:goal (on a b))'", secs.goal
+        )
     if any(lit.atom.predicate == "=" for lit in goal):
         raise src.error("'=' in :goal compares two fixed objects; remove it", secs.goal)
     return Problem(pname, secs.domain_name, secs.objects, frozenset(init), tuple(goal), src.name)

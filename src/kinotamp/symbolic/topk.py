@@ -449,12 +449,23 @@ def _classify(
             seconds,
             f"exit code {code} says the problem has no plan, but it wrote {len(plans)} plans",
         )
-    tail = (stderr.strip() or stdout.strip()).splitlines()[-3:]
+    tail = _last_lines(stderr.strip() or stdout.strip())
     if code == _FD_UNSOLVED_INCOMPLETE:
         why = "the search stopped without a plan and without a proof that none exists"
         detail = f"exit code {code}: {why}: " + " | ".join(tail)
         return TopKResult(TopKStatus.CRASHED, (), (), seconds, detail)
     return TopKResult(TopKStatus.CRASHED, plans, costs, seconds, f"exit code {code}: " + " | ".join(tail))
+
+
+def _last_lines(text: str) -> list[str]:
+    """What a failed K* run said last: its last three lines, or only the exception of a Python
+    traceback (the driver passes the translator's output on as one ``b'...'`` line)."""
+    lines = [ln for ln in text.replace("\\n", "\n").splitlines() if ln.strip()]
+    if any("Traceback (most recent call last)" in ln for ln in lines):
+        errors = [ln.strip().rstrip("'") for ln in lines if re.match(r"\s*\w+(Error|Exception)\b", ln)]
+        if errors:
+            return [f"the translator raised {errors[-1]}"]
+    return lines[-3:]
 
 
 def _search_exit_code(stdout: str) -> int | None:
