@@ -294,6 +294,9 @@ def test_a_satisficing_plan_when_optimal_top_k_runs_out_of_time(tmp_path):
 def test_a_translator_traceback_is_reported_as_its_exception_not_as_the_whole_trace():
     from kinotamp.symbolic.topk import _last_lines
 
-    trace = "b'Traceback (most recent call last):\\n  File \"t.py\", line 1\\n    tag = alist[0]\\nIndexError: list index out of range\\n'"
+    trace = (
+        'b\'Traceback (most recent call last):\\n  File "t.py", line 1\\n    tag = alist[0]'
+        "\\nIndexError: list index out of range\\n'"
+    )
     assert _last_lines(trace) == ["the translator raised IndexError: list index out of range"]
     assert _last_lines("one\ntwo\n\nthree\nfour") == ["two", "three", "four"]
