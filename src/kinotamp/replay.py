@@ -277,7 +277,8 @@ def _watch_and_check(binding, action: str, world: World):
 
     prim = binding.primitive(action, world)
     if prim.kind is PrimitiveKind.PICK:
-        return Watch(prim.obj, pick_support=prim.support), lambda log: check_pick(world, log, prim.obj)
+        support = world.support_geom(prim.support, prim.obj) if prim.support else None
+        return Watch(prim.obj, pick_support=support), lambda log: check_pick(world, log, prim.obj)
     if prim.kind is PrimitiveKind.PLACE:
         t = prim.target
         return (

@@ -214,6 +214,25 @@ class Binding:
                     atoms.add(Atom(p.name, *args))
         return frozenset(atoms)
 
+    def impossible_actions(self, task: Task) -> dict[str, str]:
+        """The ground actions of ``task`` that no motion can carry out, with why: a pick or a place
+        whose object is also its support or its target (``drop-on-item can can``, possible in a
+        domain without ``(not (= ?x ?y))``)."""
+        out: dict[str, str] = {}
+        for a in task.actions:
+            act = Atom.parse(a.name)
+            b = self.actions.get(act.pred)
+            if b is None or b.function or b.obj is None or b.primitive not in ("pick", "place"):
+                continue
+            other = b.support if b.primitive == "pick" else b.target
+            if isinstance(other, int) and act.args[other] == act.args[b.obj]:
+                role = "support" if b.primitive == "pick" else "target"
+                out[a.name] = (
+                    f"its object {act.args[b.obj]} is also its {role}: a body cannot be "
+                    f"{'picked off' if role == 'support' else 'placed on'} itself"
+                )
+        return out
+
     def primitive(self, action: str, world: World) -> Primitive:
         """The motion primitive of a ground action."""
         from kinotamp.motion.placements import object_top, region_top, table_area

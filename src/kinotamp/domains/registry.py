@@ -249,38 +249,68 @@ def _spec_of(domain) -> DomainSpec:
 
 def check_scene_against(scene: Scene, task: Task, domain: str | DomainSpec | None = None) -> None:
     """The scene's free objects are exactly the task's movable objects (those its binding does not
-    declare tables, regions, containers or fixtures)."""
+    declare tables, regions, containers or fixtures), and every region, container and fixture the
+    binding names for the task is in the scene under the binding's name."""
     if domain is not None:
-        spec = _spec_of(domain)
+        spec: DomainSpec | None = _spec_of(domain)
     else:
         try:
             spec = domain_for_pddl(task.domain_name, scene.domain)
         except DomainError:  # no binding (a scene only rendered): every PDDL object is a scene object
             spec = None
+    where = scene.source or "scene"
     movable = spec.binding.movable(task.objects) if spec is not None else list(task.objects)
     have = {o.name for o in scene.objects}
     missing = sorted(set(movable) - have)
     if missing:
+        hint = _binding_typo_hint(spec, task, missing) if spec is not None else ""
         raise SceneError(
-            f"{scene.source or 'scene'}: objects: the problem names {', '.join(missing)}, "
-            "which the scene lacks"
+            hint or f"{where}: objects: the problem names {', '.join(missing)}, which the scene lacks"
         )
     extra = sorted(have - set(movable))
     if extra:
-        raise SceneError(
-            f"{scene.source or 'scene'}: objects: {', '.join(extra)} is not an object of the problem"
-        )
-    regions = {r.name for r in scene.regions}
-    for o, kind in spec.binding.kinds.items() if spec is not None else ():
-        assert spec is not None  # the loop runs only over a spec's binding
-        if kind == "regions" and o in task.objects and spec.binding.scene_names[o] not in regions:
-            listing = ", ".join(sorted(regions)) or "none"
-            name = spec.binding.scene_names[o]
-            where = f"{scene.source or 'scene'}: regions"
+        raise SceneError(f"{where}: objects: {', '.join(extra)} is not an object of the problem")
+    if spec is not None:
+        _check_bound_parts(scene, task, spec)
+
+
+# the scene's parts of each binding kind (tables are the scene's one table)
+_SCENE_PARTS = {"regions": "regions", "containers": "containers", "fixtures": "fixtures"}
+
+
+def _check_bound_parts(scene: Scene, task: Task, spec: DomainSpec) -> None:
+    """Every region, container and fixture of the task that the binding declares is in the scene."""
+    b = spec.binding
+    for o, kind in b.kinds.items():
+        field = _SCENE_PARTS.get(kind)
+        if field is None or o not in task.objects:
+            continue
+        names = sorted(x.name for x in getattr(scene, field))
+        name = b.scene_names[o]
+        if name not in names:
+            singular = field[:-1]
             raise SceneError(
-                f"{where}: the binding's region '{name}' (PDDL object {o}) is not in the scene; "
-                f"its regions: {listing}"
+                f"{scene.source or 'scene'}: {field}: the binding's {singular} '{name}' (PDDL object {o}, "
+                f"{b.file} objects.{kind}) is not in the scene; its {field}: {', '.join(names) or 'none'}"
             )
+
+
+def _binding_typo_hint(spec: DomainSpec, task: Task, missing: list[str]) -> str:
+    """When the binding declares names the task lacks (``left_bin``) and the scene lacks task
+    objects the binding does not declare (``left-bin``), the binding is the likely culprit: say so."""
+    import difflib
+
+    b = spec.binding
+    stray = {o: k for o, k in b.kinds.items() if o not in task.objects and k != "tables"}
+    for o in missing:
+        close = difflib.get_close_matches(o, list(stray), n=1, cutoff=0.75)
+        if close:
+            return (
+                f"{b.file}: objects.{stray[close[0]]}: '{close[0]}' is not an object of the problem "
+                f"{task.problem_file or ''} (did you mean '{o}'? the problem names {o}, which the "
+                "binding does not declare and the scene lacks)"
+            )
+    return ""
 
 
 def domain_for_pddl(pddl_name: str, scene_domain: str | None = None) -> DomainSpec:

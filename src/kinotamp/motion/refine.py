@@ -257,6 +257,8 @@ class Refiner:
         self.checker.sync()
         pos, quat = w.object_pose(obj)
         samples = self._grasp_samples(obj, Pose.from_pos_quat(pos, quat), rng, approaches)
+        if support:  # a container or a shelf names the part the object stands on
+            support = self.world.support_geom(support, obj)
         allow = ((obj, support),) if support else ()
 
         def lift(q_grasp: np.ndarray, q_pre: np.ndarray, payload: dict) -> Contact | None:

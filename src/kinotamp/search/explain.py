@@ -89,6 +89,7 @@ def explain(tree: dict, graph: dict, stats: dict, scene: dict, status: str) -> d
         "explored": explored,
         "symbolic": symbolic,
         "suggestions": _suggestions(status, top, tally, explored),
+        "refused": [{"action": a, "why": w} for a, w in sorted(stats.get("refused_actions", {}).items())],
     }
 
 
@@ -243,5 +244,10 @@ def explanation_lines(why: dict) -> list[str]:
             f"symbolic layer: {sym['plans']} plans from the start, {sym['replans']} replanning calls, "
             f"{sym['extensions']} graph extensions"
         )
+    refused = why.get("refused") or []
+    if refused:
+        first = refused[0]
+        more = f" (and {len(refused) - 1} more like it)" if len(refused) > 1 else ""
+        out.append(f"refused before planning, never tried: '{first['action']}': {first['why']}{more}")
     out += [f"try: {s}" for s in why["suggestions"]]
     return out

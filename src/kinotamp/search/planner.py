@@ -142,6 +142,7 @@ class SearchStats:
     workers: int = 1
     guide: dict = field(default_factory=dict)
     interrupted_by: str | None = None  # the error a stop came out as, where it did not come as one
+    refused_actions: dict[str, str] = field(default_factory=dict)  # taken out before planning: why
 
     @property
     def accounted(self) -> float:
@@ -171,6 +172,7 @@ class SearchStats:
             "workers": self.workers,
             "guide": self.guide,
             **({"interrupted_by": self.interrupted_by} if self.interrupted_by else {}),
+            **({"refused_actions": dict(self.refused_actions)} if self.refused_actions else {}),
         }
 
 
@@ -336,6 +338,9 @@ class Planner:
         self.domain = domain_for_pddl(task.domain_name, scene.domain)
         self.binding = get_binding(self.domain, task)
         check_scene_against(scene, task, self.domain)
+        # refused before any sampling: ground actions no motion can carry out (a body on itself)
+        self.task = task = task.without(self.binding.impossible_actions(task))
+        self.stats.refused_actions = dict(task.refused)
         self.clock.lap("setup")
         if graph is None:
             graph = self._start_topk()

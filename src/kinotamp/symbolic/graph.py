@@ -262,6 +262,8 @@ def _add_new_plans(graph: StateGraph, plans: Iterable[Sequence[str]], label: str
         if key in seen:
             continue
         seen.add(key)
+        if any(a in graph.task.refused for a in key):  # it needs an action that cannot be done
+            continue
         new_edges += graph.add_plan(key, label=f"{label}plan {i}")
         merged += 1
     return merged, new_edges

@@ -10,6 +10,7 @@ action changes) stay in the states, so a state is the full set of true atoms.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -876,10 +877,20 @@ class Task:
     domain_file: str = ""
     problem_file: str = ""
     _by_name: dict[str, GroundAction] = field(default_factory=dict, repr=False, compare=False)
+    # ground actions taken out before planning because they cannot be carried out (name -> why)
+    refused: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not self._by_name:
             self._by_name.update({a.name: a for a in self.actions})
+
+    def without(self, refused: Mapping[str, str]) -> Task:
+        """This task less the ground actions ``refused`` names (name -> why), which it remembers in
+        :attr:`refused`; plans that use one are left out of the state graph."""
+        if not refused:
+            return self
+        kept = tuple(a for a in self.actions if a.name not in refused)
+        return dataclasses.replace(self, actions=kept, _by_name={}, refused={**self.refused, **refused})
 
     def action(self, name: str) -> GroundAction:
         """The ground action called ``name`` (e.g. ``"stack b1 b2"``); ``KeyError`` if none."""

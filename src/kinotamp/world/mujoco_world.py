@@ -389,6 +389,26 @@ class World:
                 out.add(int(c.geom1))
         return out
 
+    def support_geom(self, support: str, obj: str) -> str:
+        """The geom that ``support`` names for ``obj`` standing on it: ``support`` itself when it is a
+        geom (the table, an object), else the part of the holder of that name (a container's floor, a
+        shelf's board) that ``obj`` touches now, or the holder's first part when it touches none.
+        ``KeyError`` naming the valid supports when there is no such geom or holder."""
+        m = self.model
+        if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, support) >= 0:
+            return support
+        parts = [m.geom(i).name for i in range(m.ngeom) if m.geom(i).name.startswith(f"{support}_")]
+        if not parts:
+            holders = sorted({c.name for c in (*self.scene.containers, *self.scene.shelves)})
+            raise KeyError(
+                f"'{support}' is no geom or holder of the scene; holders: {', '.join(holders) or 'none'}"
+            )
+        touching = self.contacts_of(self.object_geom[obj]) if obj in self.object_geom else set()
+        for name in parts:
+            if m.geom(name).id in touching:
+                return name
+        return parts[0]
+
     def held_objects(self) -> list[str]:
         """Objects that both finger pads touch."""
         left = self.contacts_of(self.pad_geoms[0])
