@@ -399,7 +399,7 @@ class World:
             return support
         parts = [m.geom(i).name for i in range(m.ngeom) if m.geom(i).name.startswith(f"{support}_")]
         if not parts:
-            holders = sorted({c.name for c in (*self.scene.containers, *self.scene.shelves)})
+            holders = sorted({c.name for c in self.scene.containers} | {c.name for c in self.scene.shelves})
             raise KeyError(
                 f"'{support}' is no geom or holder of the scene; holders: {', '.join(holders) or 'none'}"
             )
