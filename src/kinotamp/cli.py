@@ -32,6 +32,7 @@ import json
 import sys
 import tempfile
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -42,6 +43,7 @@ from kinotamp.errors import (
     DomainError,
     GuideError,
     KinoTampError,
+    KinoTampWarning,
     PDDLError,
     PlanError,
     PlannerCrashError,
@@ -274,7 +276,8 @@ def _add_scene(sub: argparse._SubParsersAction) -> None:
         description="Write DIR/scene.json, DIR/domain.pddl, DIR/problem.pddl, the four views "
         "DIR/views/{front,top,left,right}.png and their composite DIR/views.png.",
         epilog="examples:\n  kinotamp scene kitchen --n 3 --seed 0 --out out/k3\n"
-        "  kinotamp scene --scene out/k3/scene.json --problem out/k3/problem.pddl --out out/k3b\n\n",
+        "  kinotamp scene --scene out/k3/scene.json --problem out/k3/problem.pddl --out out/k3b\n"
+        "  kinotamp scene --scene my/scene.json --problem my/problem.pddl --domain-dir my --out out/my\n\n",
     )
     _add_domain_argument(sc, optional=True)
     sc.add_argument("--n", type=_positive_int, help="the instance's size")
@@ -290,6 +293,12 @@ def _add_scene(sub: argparse._SubParsersAction) -> None:
         type=Path,
         metavar="FILE",
         help="its domain (default: the shipped one named by the scene)",
+    )
+    sc.add_argument(
+        "--domain-dir",
+        type=Path,
+        metavar="DIR",
+        help="its domain folder (domain.pddl and binding.toml), instead of the scene's 'domain'",
     )
     sc.add_argument("--width", type=_positive_int, default=320)
     sc.add_argument("--height", type=_positive_int, default=240)
@@ -677,36 +686,47 @@ def _cmd_graph(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
+def _given_scene(args: argparse.Namespace):
+    """``scene --scene FILE --problem FILE [--domain-dir DIR | --domain-file FILE]``: the scene,
+    checked against its problem, and the domain and problem texts to write beside it."""
+    from kinotamp.domains import DomainSpec, get_domain, load_domain_dir
+    from kinotamp.domains.registry import check_scene_against
+    from kinotamp.symbolic.pddl import load_task
+    from kinotamp.world import load_scene
+
+    if args.domain or args.n:
+        raise _BadOutput("give either DOMAIN --n N or --scene FILE --problem FILE, not both")
+    if args.problem is None:
+        raise _BadOutput("--scene needs --problem FILE (the problem the scene belongs to)")
+    if args.domain_dir is not None and args.domain_file is not None:
+        raise _BadOutput("give --domain-dir DIR or --domain-file FILE, not both")
+    scene = load_scene(args.scene)
+    spec: DomainSpec | None = None
+    if args.domain_dir is not None:
+        spec = load_domain_dir(args.domain_dir)
+        scene = spec.stamp(scene)
+    else:
+        spec = get_domain(scene.domain) if scene.domain else None
+    domain_file = args.domain_file
+    if domain_file is None:
+        if spec is None:
+            raise _BadOutput(f"{args.scene}: the scene names no domain; give --domain-dir or --domain-file")
+        domain_file = Path(spec.binding.pddl_file)
+    task = load_task(domain_file, args.problem)
+    check_scene_against(scene, task, spec)
+    return scene, domain_file.read_text(encoding="utf-8"), args.problem.read_text(encoding="utf-8")
+
+
 def _cmd_scene(args: argparse.Namespace) -> int:
     from kinotamp.domains import get_domain
-    from kinotamp.domains.registry import build_scene_for, check_scene_against
-    from kinotamp.symbolic.pddl import load_task
-    from kinotamp.world import build_world, load_scene
+    from kinotamp.domains.registry import build_scene_for
+    from kinotamp.world import build_world
     from kinotamp.world.render import VIEWS, Renderer, composite, save_png
 
     if args.out.exists() and not args.out.is_dir():
         raise _BadOutput(f"{args.out}: exists and is not a folder")
     if args.scene is not None:
-        if args.domain or args.n:
-            raise _BadOutput("give either DOMAIN --n N or --scene FILE --problem FILE, not both")
-        if args.problem is None:
-            raise _BadOutput("--scene needs --problem FILE (the problem the scene belongs to)")
-        scene = load_scene(args.scene)
-        spec = get_domain(scene.domain) if scene.domain else None
-        if spec is not None and args.domain_file is None:
-            args.domain_file = Path(spec.binding.pddl_file)
-        if args.domain_file is None and spec is None:
-            raise _BadOutput(f"{args.scene}: the scene names no domain; give --domain-file")
-        domain_text = args.domain_file.read_text() if args.domain_file else spec.domain_text()  # type: ignore[union-attr]
-        problem_text = args.problem.read_text()
-        if args.domain_file is not None:
-            task = load_task(args.domain_file, args.problem)
-        else:
-            with tempfile.TemporaryDirectory(prefix="kinotamp-") as tmp:
-                shipped = Path(tmp) / "domain.pddl"
-                shipped.write_text(domain_text, encoding="utf-8")
-                task = load_task(shipped, args.problem)
-        check_scene_against(scene, task)
+        scene, domain_text, problem_text = _given_scene(args)
     else:
         if args.domain is None or args.n is None:
             raise _BadOutput("give DOMAIN --n N, or --scene FILE --problem FILE")
@@ -1225,6 +1245,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # argparse prints its own usage message
         return ExitCode.OK if exc.code == 0 else ExitCode.USAGE
     args.argv = ["kinotamp", *argv] if argv is not None else list(sys.argv)
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", KinoTampWarning)
+        warnings.showwarning = _show_warning
+        return _run(args)
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A :class:`KinoTampWarning` as one line on stderr; any other warning as Python shows it."""
+    if issubclass(category, KinoTampWarning):
+        print(f"kinotamp: warning: {message}", file=sys.stderr)
+    else:
+        print(warnings.formatwarning(message, category, filename, lineno, line), end="", file=sys.stderr)
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The chosen command, its errors mapped to the documented exit codes."""
     try:
         return int(args.func(args))
     except (

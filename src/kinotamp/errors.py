@@ -23,6 +23,7 @@ __all__ = [
     "RenderError",
     "ConfigError",
     "GuideError",
+    "KinoTampWarning",
 ]
 
 
@@ -100,3 +101,7 @@ class ConfigError(KinoTampError):
 
 class GuideError(KinoTampError):
     """A guide that cannot run as configured (e.g. a model guide with no endpoint)."""
+
+
+class KinoTampWarning(UserWarning):
+    """Something kinotamp went on with but a user should know (the CLI prints it on stderr)."""

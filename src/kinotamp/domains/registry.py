@@ -28,6 +28,7 @@ __all__ = [
     "register",
     "build_scene_for",
     "check_scene_against",
+    "robot_mismatch",
     "get_binding",
     "domain_for_pddl",
     "scene_for_task",
@@ -276,6 +277,23 @@ def check_scene_against(scene: Scene, task: Task, domain: str | DomainSpec | Non
 
 # the scene's parts of each binding kind (tables are the scene's one table)
 _SCENE_PARTS = {"regions": "regions", "containers": "containers", "fixtures": "fixtures"}
+
+
+def robot_mismatch(scene: Scene, domain: str | DomainSpec) -> str | None:
+    """What to tell a user whose scene names another robot than the domain's binding (the scene's
+    robot is the one planned with), or None when they agree. A robot file counts by its ``name``."""
+    from kinotamp.world.robot_file import load_robot_file
+    from kinotamp.world.robot_registry import is_robot_path
+
+    b = _spec_of(domain).binding
+    robot = scene.robot
+    name = load_robot_file(robot).name if is_robot_path(robot) else robot
+    if name == b.robot:
+        return None
+    return (
+        f"{scene.source or 'scene'}: robot '{scene.robot}' is not the binding's robot '{b.robot}' "
+        f"({b.file} domain.robot); planning with the scene's robot, '{name}'"
+    )
 
 
 def _check_bound_parts(scene: Scene, task: Task, spec: DomainSpec) -> None:

@@ -12,6 +12,12 @@ The hand approaches along its tool frame's +z axis and closes along the tool fra
   any horizontal direction, closing across its diameter.
 
 A small random offset of the grasp point along the pads is added to both.
+
+Small objects: given the hand's measurements (:class:`HandFit`), a top grasp goes no deeper than
+keeps the fingertips ``FLOOR_GAP`` above the object's bottom (the support), and a side grasp no
+lower than keeps the hand ``FLOOR_GAP`` above it, gripping the object's upper part instead; an
+object too small for the pads to hold ``MIN_GRIP`` of it that way gets no grasp of that family.
+Objects tall enough are grasped exactly as without the measurements.
 """
 
 from __future__ import annotations
@@ -24,11 +30,49 @@ import numpy.typing as npt
 
 from kinotamp.geometry import Pose
 
-__all__ = ["Grasp", "APPROACHES", "GRASP_SHAPES", "sample_grasp", "pre_opening"]
+__all__ = [
+    "Grasp",
+    "HandFit",
+    "APPROACHES",
+    "GRASP_SHAPES",
+    "FLOOR_GAP",
+    "MIN_GRIP",
+    "sample_grasp",
+    "pre_opening",
+]
 
 APPROACHES = ("top", "side")  # the grasp families, by name
 GRASP_SHAPES = ("box", "cylinder", "mesh")  # a mesh is grasped through its bounding box
 CLEARANCE = 0.015  # each pad stays this far from the object until the hand closes
+FLOOR_GAP = 0.008  # the hand stays this far above the bottom of the object it grasps (its support)
+MIN_GRIP = 0.01  # the pads hold at least this much of the object's height
+
+
+SIDE_PITCH = np.radians(40.0)  # the most a side grasp's approach dips below the horizontal
+_UP = np.array([0.0, 0.0, 1.0])
+
+
+class _Side(NamedTuple):
+    """How a side grasp stands: the tool frame's lift above the object's middle (m) and the dip of
+    its approach below the horizontal (rad)."""
+
+    lift: float = 0.0
+    pitch: float = 0.0
+
+
+class HandFit(NamedTuple):
+    """The hand's measurements in its tool frame that decide how low it may grasp, m: how far the
+    pads reach past the tool frame along the approach (``pad_reach``) and back from it
+    (``pad_back``, negative), the pads' half-extent along the tool x axis (``pad_half_x``) and the
+    whole hand's (``hand_half_x``: a side grasp has tool x vertical), and how far ahead the palm
+    reaches and its half-extent along x (``palm_front``, ``palm_half_x``)."""
+
+    pad_reach: float
+    pad_back: float
+    pad_half_x: float
+    hand_half_x: float
+    palm_front: float = -1.0  # how far ahead the palm (the hand less its fingers) reaches; < 0
+    palm_half_x: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,26 +114,104 @@ def sample_grasp(
     retreat: float = 0.08,
     jitter: float = 0.005,
     shape: str = "box",
+    hand: HandFit | None = None,
 ) -> Grasp | None:
     """One random grasp of an object of bounding box ``size`` (3,) at ``obj_pose``; None when no
-    face pair of the box (or the cylinder's diameter) fits ``max_width`` for this approach.
+    face pair of the box (or the cylinder's diameter) fits ``max_width`` for this approach, or
+    when the object is too short for ``hand`` to grasp it this way (see the module docstring).
 
     ``depth``: how far below the top face (top grasp) or into the side face (side grasp) the tool
     frame goes; ``retreat``: the pre-grasp stands this far back along the approach axis; ``shape``:
-    one of :data:`GRASP_SHAPES`.
+    one of :data:`GRASP_SHAPES`; ``hand``: the hand's measurements (None: grasp as if the object
+    were tall enough).
     """
     if approach not in APPROACHES:
         raise ValueError(f"unknown approach '{approach}'; valid: {', '.join(APPROACHES)}")
     if shape not in GRASP_SHAPES:
         raise ValueError(f"unknown shape '{shape}'; valid: {', '.join(GRASP_SHAPES)}")
     dims = np.asarray(size, float)
+    pitch = _side_pitch(dims[2], depth, hand, rng) if approach == "side" else 0.0
+    fit = _fit(dims[2], approach, depth, hand, pitch)
+    if fit is None:
+        return None
+    if approach == "top":
+        depth, side = fit, _Side()
+    else:
+        side = _Side(lift=fit, pitch=pitch)
     if shape == "cylinder":
-        return _cylinder_grasp(obj, obj_pose, dims, rng, max_width, approach, depth, retreat, jitter)
-    sample = _box_top if approach == "top" else _box_side
-    frame = sample(dims, rng, max_width, depth, jitter)
+        return _cylinder_grasp(obj, obj_pose, dims, rng, max_width, approach, depth, retreat, jitter, side)
+    frame = (
+        _box_top(dims, rng, max_width, depth, jitter)
+        if approach == "top"
+        else _box_side(dims, rng, max_width, depth, jitter, side)
+    )
     if frame is None:
         return None
     return _grasp(obj, approach, obj_pose, frame, retreat)
+
+
+def _fit(height: float, approach: str, depth: float, hand: HandFit | None, pitch: float) -> float | None:
+    """The depth below the top face of a top grasp, or the lift of the tool frame above the middle
+    of the object of a side grasp whose approach dips ``pitch`` rad below the horizontal, for an
+    object ``height`` tall: the hand stays :data:`FLOOR_GAP` above the object's bottom. None when
+    the pads would then hold less than :data:`MIN_GRIP` of its height."""
+    if hand is None:
+        return depth if approach == "top" else 0.0
+    if approach == "top":
+        d = min(depth, height - hand.pad_reach - FLOOR_GAP)
+        held = min(hand.pad_reach, height - d) - max(hand.pad_back, -d)
+        return d if held >= MIN_GRIP else None
+    # a point (x, z) of the tool frame stands x cos(pitch) - z sin(pitch) above the tool frame: the
+    # palm and the fingers behind the pads (z <= pad_back), then the pads (pad_back <= z <= reach)
+    c, s = np.cos(pitch), np.sin(pitch)
+    palm_low = -hand.hand_half_x * c - hand.pad_back * s
+    pad_low, pad_high = -hand.pad_half_x * c - hand.pad_reach * s, hand.pad_half_x * c - hand.pad_back * s
+    z = max(height / 2, FLOOR_GAP - min(palm_low, pad_low))  # the tool frame above the bottom
+    held = min(height, z + pad_high) - max(0.0, z + pad_low)
+    return float(z - height / 2) if held >= MIN_GRIP else None
+
+
+def _side_pitch(height: float, depth: float, hand: HandFit | None, rng: np.random.Generator) -> float:
+    """How far a side grasp's approach dips below the horizontal: 0 for an object tall enough to be
+    grasped at its middle (or without the hand's measurements); for a shorter one, which the hand
+    grasps near its top, a random dip that lifts the wrist and forearm behind the hand off the
+    support, up to :data:`SIDE_PITCH`, among the dips that let the pads hold it with the palm kept
+    out of it."""
+    if hand is None:
+        return 0.0
+    level = _fit(height, "side", depth, hand, 0.0)
+    if level is not None and level <= 0.0:
+        return 0.0
+    ok = []
+    for pitch in np.linspace(0.0, SIDE_PITCH, 9):
+        lift = _fit(height, "side", depth, hand, float(pitch))
+        if lift is not None and _palm_clear(height, depth, hand, float(pitch), height / 2 + lift):
+            ok.append(float(pitch))
+    return float(rng.uniform(min(ok), max(ok))) if ok else 0.0
+
+
+def _palm_clear(height: float, depth: float, hand: HandFit, pitch: float, z: float) -> bool:
+    """Whether the front of the palm stays out of an object ``height`` tall whose near face is
+    ``depth`` in front of the tool frame, the tool frame standing ``z`` above the object's bottom
+    and the approach dipping ``pitch`` rad (2 mm to spare)."""
+    c, s = np.cos(pitch), np.sin(pitch)
+    for x in np.linspace(-hand.palm_half_x, hand.palm_half_x, 9):
+        ahead = x * s + hand.palm_front * c  # along the approach's horizontal part
+        above = z + x * c - hand.palm_front * s
+        if ahead > -depth - 0.002 and above < height + 0.002:
+            return False
+    return True
+
+
+def _side_rot(n: np.ndarray, pitch: float) -> np.ndarray:
+    """The tool frame of a side grasp coming in along -n (horizontal, outward from the object),
+    dipping ``pitch`` rad below the horizontal: z the approach, x up (tilted back by the pitch),
+    y = z x x horizontal, the closing direction."""
+    up = np.array([0.0, 0.0, 1.0])
+    c, s = np.cos(pitch), np.sin(pitch)
+    z = -c * n - s * up
+    x = c * up - s * n
+    return np.stack([x, np.cross(z, x), z], axis=1)
 
 
 class _Frame(NamedTuple):
@@ -127,21 +249,24 @@ def _box_top(
 
 
 def _box_side(
-    size: np.ndarray, rng: np.random.Generator, max_width: float, depth: float, jitter: float
+    size: np.ndarray,
+    rng: np.random.Generator,
+    max_width: float,
+    depth: float,
+    jitter: float,
+    side: _Side = _Side(),
 ) -> _Frame | None:
-    """A side grasp of a box: tool z = inward normal of a side face; tool y along the other
-    horizontal axis (whose extent must fit ``max_width``); None when no face allows it."""
+    """A side grasp of a box: tool z = inward normal of a side face (dipping ``side.pitch``); tool y
+    along the other horizontal axis (whose extent must fit ``max_width``); None when no face allows
+    it."""
     options = [k for k in range(4) if size[1 - (k % 2)] <= max_width]
     if not options:
         return None
     k = int(rng.choice(options))
     ang = k * np.pi / 2
     n = np.array([np.cos(ang), np.sin(ang), 0.0])  # outward normal of the face approached
-    z = -n
-    x = np.array([0.0, 0.0, 1.0])
-    y = np.cross(z, x)
-    rot = np.stack([x, y, z], axis=1)
-    pos = n * (size[k % 2] / 2 - depth) + x * rng.uniform(-jitter, jitter)
+    rot = _side_rot(n, side.pitch)
+    pos = n * (size[k % 2] / 2 - depth) + _UP * (side.lift + rng.uniform(-jitter, jitter))
     return _Frame(pos, rot, float(size[1 - (k % 2)]))
 
 
@@ -155,6 +280,7 @@ def _cylinder_grasp(
     depth: float,
     retreat: float,
     jitter: float,
+    side: _Side = _Side(),
 ) -> Grasp | None:
     """A grasp of an upright cylinder (diameter ``size[0]``, height ``size[2]``): any roll (top)
     or any horizontal direction (side) closes across the diameter."""
@@ -169,8 +295,7 @@ def _cylinder_grasp(
         pos = np.array([0.0, 0.0, size[2] / 2 - depth]) + x * rng.uniform(-jitter, jitter)
     else:
         n = np.array([np.cos(ang), np.sin(ang), 0.0])  # outward direction the hand comes from
-        z = -n
-        x = np.array([0.0, 0.0, 1.0])
-        y = np.cross(z, x)
-        pos = n * (width / 2 - depth) + x * rng.uniform(-jitter, jitter)
+        rot = _side_rot(n, side.pitch)
+        pos = n * (width / 2 - depth) + _UP * (side.lift + rng.uniform(-jitter, jitter))
+        return _grasp(obj, approach, obj_pose, _Frame(pos, rot, width), retreat)
     return _grasp(obj, approach, obj_pose, _Frame(pos, np.stack([x, y, z], axis=1), width), retreat)

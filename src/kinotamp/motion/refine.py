@@ -22,7 +22,7 @@ from kinotamp.model.refinement import STAGES, Refinement, Segment
 from kinotamp.model.violations import Violation, ViolationKind
 from kinotamp.motion.collision import Carry, CollisionChecker, Contact
 from kinotamp.motion.execute import Watch, check_pick, check_place, run
-from kinotamp.motion.grasps import Grasp, pre_opening, sample_grasp
+from kinotamp.motion.grasps import Grasp, HandFit, pre_opening, sample_grasp
 from kinotamp.motion.ik import IKSolver
 from kinotamp.motion.placements import (
     Placement,
@@ -291,11 +291,26 @@ class Refiner:
         size = w.object_size(obj)
         shape = w.object_shape(obj)
         max_width = 2 * (self.travel - 0.005)
+        hand = self._hand_fit()
         for _ in range(c.goal_samples):
             approach = str(rng.choice(approaches))
-            g = sample_grasp(obj, obj_pose, size, rng, max_width, approach, retreat=c.retreat, shape=shape)
+            g = sample_grasp(
+                obj, obj_pose, size, rng, max_width, approach, retreat=c.retreat, shape=shape, hand=hand
+            )
             if g is not None:
                 yield g.tcp, g.pregrasp, {"grasp": g, "opening": pre_opening(g.width, self.travel)}
+
+    def _hand_fit(self) -> HandFit:
+        """The hand's measurements that decide how low it may grasp (from the world's model)."""
+        ext = self.world.hand_extent()
+        return HandFit(
+            pad_reach=float(ext.pads[1][2]),
+            pad_back=float(ext.pads[0][2]),
+            pad_half_x=float(max(-ext.pads[0][0], ext.pads[1][0])),
+            hand_half_x=float(max(-ext.hand[0][0], ext.hand[1][0])),
+            palm_front=float(ext.palm[1][2]),
+            palm_half_x=float(max(-ext.palm[0][0], ext.palm[1][0])),
+        )
 
     def _lift_contact(
         self,

@@ -20,6 +20,7 @@ An optional ``checkpoint(tree, stats)`` callback is called with the search so fa
 from __future__ import annotations
 
 import time
+import warnings
 from collections import Counter, defaultdict
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -34,9 +35,10 @@ from kinotamp.domains.registry import (
     domain_for_pddl,
     get_binding,
     goal_scene_for_task,
+    robot_mismatch,
     scene_for_task,
 )
-from kinotamp.errors import PlannerTimeoutError, SceneError
+from kinotamp.errors import KinoTampWarning, PlannerTimeoutError, SceneError
 from kinotamp.model import (
     STAGES,
     Atom,
@@ -143,6 +145,7 @@ class SearchStats:
     guide: dict = field(default_factory=dict)
     interrupted_by: str | None = None  # the error a stop came out as, where it did not come as one
     refused_actions: dict[str, str] = field(default_factory=dict)  # taken out before planning: why
+    warnings: list[str] = field(default_factory=list)  # what the search went on despite
 
     @property
     def accounted(self) -> float:
@@ -173,6 +176,7 @@ class SearchStats:
             "guide": self.guide,
             **({"interrupted_by": self.interrupted_by} if self.interrupted_by else {}),
             **({"refused_actions": dict(self.refused_actions)} if self.refused_actions else {}),
+            **({"warnings": list(self.warnings)} if self.warnings else {}),
         }
 
 
@@ -338,6 +342,10 @@ class Planner:
         self.domain = domain_for_pddl(task.domain_name, scene.domain)
         self.binding = get_binding(self.domain, task)
         check_scene_against(scene, task, self.domain)
+        mismatch = robot_mismatch(scene, self.domain)
+        if mismatch:
+            self.stats.warnings.append(mismatch)
+            warnings.warn(mismatch, KinoTampWarning, stacklevel=2)
         # refused before any sampling: ground actions no motion can carry out (a body on itself)
         self.task = task = task.without(self.binding.impossible_actions(task))
         self.stats.refused_actions = dict(task.refused)

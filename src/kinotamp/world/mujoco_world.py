@@ -8,6 +8,7 @@ a snapshot, never a model.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import mujoco
@@ -27,7 +28,7 @@ from kinotamp.world.robots import (
 )
 from kinotamp.world.scene import Box, Scene
 
-__all__ = ["CarryRef", "Snapshot", "World", "build_world", "build_spec", "TIMESTEP"]
+__all__ = ["CarryRef", "HandExtent", "Snapshot", "World", "build_world", "build_spec", "TIMESTEP"]
 
 TIMESTEP = 0.002
 # MuJoCo's sleeping islands: a kinematic tree at rest (every velocity under
@@ -201,6 +202,32 @@ def _shape(spec: mujoco.MjSpec, g: mujoco.MjsGeom, b: Box) -> None:
     g.pos = list(np.asarray(g.pos) - (lo + hi) / 2)
 
 
+@dataclass(frozen=True, slots=True)
+class HandExtent:
+    """Axis-aligned boxes, in the tool frame, around the finger pads, the whole hand and its palm:
+    each a (lo, hi) pair of (3,) corners, m. ``pads[1][2]`` is how far the fingertips reach past
+    the tool frame along the approach."""
+
+    pads: tuple[np.ndarray, np.ndarray]
+    hand: tuple[np.ndarray, np.ndarray]
+    palm: tuple[np.ndarray, np.ndarray]  # the hand less its fingers (the bodies the finger joints move)
+
+
+def _box_in_frame(m, d, geoms: list[int], site: int) -> tuple[np.ndarray, np.ndarray]:
+    """The (lo, hi) corners, in the frame of ``site``, of the box around the geoms' bounding boxes
+    (``geom_aabb``: centre and half-extents in each geom's frame) at the kinematics in ``d``."""
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+    r_site, p_site = d.site_xmat[site].reshape(3, 3), d.site_xpos[site]
+    pts = []
+    for g in geoms:
+        c, h = m.geom_aabb[g, :3], m.geom_aabb[g, 3:]
+        local = c + signs * h
+        world = d.geom_xpos[g] + local @ d.geom_xmat[g].reshape(3, 3).T
+        pts.append((world - p_site) @ r_site)
+    allp = np.concatenate(pts)
+    return allp.min(axis=0), allp.max(axis=0)
+
+
 class World:
     """A compiled scene and its simulation state, with helpers for the planner."""
 
@@ -228,6 +255,7 @@ class World:
             i for i in range(m.nbody) if self._under(i, m.body(self.robot.hand_body).id)
         )
         self.arm_limits = m.jnt_range[[m.joint(j).id for j in self.robot.arm_joints]].copy()
+        self._hand_extent: HandExtent | None = None
         self.reset()
         self._all_awake = self._get_sleep()  # after a reset every tree is awake
 
@@ -388,6 +416,25 @@ class World:
             elif c.geom2 == geom:
                 out.add(int(c.geom1))
         return out
+
+    def hand_extent(self) -> HandExtent:
+        """The hand's bounding boxes in its tool frame (``tcp``: +z the approach, y the closing
+        direction), measured once from the compiled model with the fingers closed: the two pads'
+        and the whole hand's (every geom on the hand's bodies)."""
+        if self._hand_extent is None:
+            m = self.model
+            d = mujoco.MjData(m)
+            d.qpos[:] = self.data.qpos
+            d.qpos[self.finger_qpos] = 0.0
+            mujoco.mj_kinematics(m, d)
+            pads = _box_in_frame(m, d, list(self.pad_geoms), self.tcp)
+            hand = [g for g in range(m.ngeom) if m.geom_bodyid[g] in self.hand_bodies]
+            fingers = {int(m.jnt_bodyid[m.joint(j).id]) for j in self.robot.finger_joints}
+            palm = [g for g in hand if not any(self._under(int(m.geom_bodyid[g]), f) for f in fingers)]
+            self._hand_extent = HandExtent(
+                pads, _box_in_frame(m, d, hand, self.tcp), _box_in_frame(m, d, palm or hand, self.tcp)
+            )
+        return self._hand_extent
 
     def support_geom(self, support: str, obj: str) -> str:
         """The geom that ``support`` names for ``obj`` standing on it: ``support`` itself when it is a

@@ -567,7 +567,7 @@ class Scene:
             regions=regions,
             cameras=cameras,
             robot_base=base,  # type: ignore[arg-type]
-            domain=data.get("domain", ""),
+            domain=_domain_ref(data.get("domain", ""), source),
             source=source,
             containers=containers,
             shelves=shelves,
@@ -637,6 +637,15 @@ def _holders(data: Mapping, pre: str) -> tuple[tuple[Container, ...], tuple[Shel
         _shelf(c, f"{pre}shelves[{i}]") for i, c in enumerate(_list(data.get("shelves", []), f"{pre}shelves"))
     )
     return containers, shelves
+
+
+def _domain_ref(domain: str, source: str) -> str:
+    """The scene's domain: a catalogue name as written, or a domain folder's path (anything with a
+    ``/`` or starting with ``.``), made absolute relative to the scene file ``source``."""
+    is_path = "/" in domain or domain.startswith(".")
+    if is_path and source and not Path(domain).is_absolute():
+        return str((Path(source).parent / domain).resolve())
+    return domain
 
 
 def _robot(robot: str, source: str) -> str:
