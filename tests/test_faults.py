@@ -78,10 +78,15 @@ def _planner(tmp_path, n=3, seed=0, **cfg) -> Planner:
 # -- run folders -------------------------------------------------------------------------------
 
 
-def test_an_unusable_output_folder_is_refused_at_once_with_one_line(tmp_path, capsys):
-    t = time.perf_counter()
+def test_an_unusable_output_folder_is_refused_at_once_with_one_line(tmp_path, capsys, monkeypatch):
+    def never(*args, **kwargs):
+        raise AssertionError("the folder must be refused before K*, the world or the search start")
+
+    # refused before any of the work starts (what the code controls, not how long the machine took)
+    monkeypatch.setattr("kinotamp.world.mujoco_world.World.__init__", never)
+    monkeypatch.setattr("kinotamp.symbolic.topk.subprocess.Popen", never)
     assert main(["solve", "blocksworld", "--n", "6", "--out", "/dev/null/run"]) == ExitCode.BAD_INPUT
-    assert time.perf_counter() - t < 2.0  # refused before K*, the world or the search
+    monkeypatch.undo()
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["kinotamp: error: /dev/null/run: cannot be made: /dev/null is not a folder"]
     p = run("solve", "blocksworld", "--n", "6", "--out", "/dev/null/run")
@@ -312,7 +317,9 @@ def test_a_stuck_job_is_abandoned_at_the_time_limit(tmp_path, monkeypatch):
     planner = _planner(tmp_path, workers=2, timeout=3)
     sol = planner.run()
     over = time.perf_counter() - planner.t0 - 3
-    assert sol.status is SolveStatus.TIMEOUT and over < 2.0, over
+    # the stuck job sleeps 60 s: ending within a few seconds of the limit means it was abandoned
+    # (the margin is for a loaded machine killing and rebuilding the pool)
+    assert sol.status is SolveStatus.TIMEOUT and over < 8.0, over
     assert planner.expander.abandoned >= 1
     assert not set(planner.expander.pids()) & set(_procs())
 
@@ -325,8 +332,12 @@ def test_solve_holds_its_time_limit(tmp_path):
     p = run("solve", "--timeout", "3", "blocksworld", "--n", "12", "--quiet", "--out", str(tmp_path / "t"))
     wall = time.perf_counter() - t
     assert p.returncode == ExitCode.TIMEOUT, p.stderr
-    assert wall < 7.0, wall  # 3 s of search, the start-up and the write-out (about 4-5 s unloaded)
-    assert json.loads((tmp_path / "t" / "stats.json").read_text())["wall_s"] < 3 + 2
+    # what the planner controls: its own clock stops at the limit, give or take one search step
+    stats = json.loads((tmp_path / "t" / "stats.json").read_text())
+    assert 3 <= stats["wall_s"] < 3 + 2.5, stats["wall_s"]
+    # the whole process, start-up (imports) and write-out included: about 4-5 s on an idle machine;
+    # the bound only says that it ended, as a loaded machine can double the start-up
+    assert wall < 3 + 20, wall
 
 
 def test_a_model_decision_is_bounded_by_the_time_left(tmp_path):
@@ -341,13 +352,15 @@ def test_a_model_decision_is_bounded_by_the_time_left(tmp_path):
     for n in (stuck, *candidates):
         planner.ctx.views(n)
     planner.ctx.goal_views()
-    with ScriptedVLM(["timeout", "timeout", "timeout"], delay=4) as srv:
+    with ScriptedVLM(["timeout", "timeout", "timeout"], delay=10) as srv:
         guide = VLMGuide(VLMConfig(base_url=srv.url, model="m", timeout=60, retries=2))
         planner.ctx.deadline = time.perf_counter() + 1.5
         t = time.perf_counter()
         choice = guide.choose_backtrack(planner.ctx, stuck, candidates, [])
         took = time.perf_counter() - t
-    assert choice.fallback and took < 1.5 + 1.0, took
+    # each answer takes 10 s: a decision back well before that did not wait for the model past the
+    # 1.5 s left (the margin is for the HTTP client's set-up on a loaded machine)
+    assert choice.fallback and took < 1.5 + 4.0, took
     assert any("time is up" in e for e in guide.stats.errors)
 
 

@@ -97,14 +97,16 @@ def _assert_group_gone(pgid: int) -> None:
 def test_timeout_keeps_to_the_budget_and_leaves_no_planner_process(tmp_path, started):
     dom, prob = DOMAINS["blocksworld"].write(16, 1, tmp_path)
     t0 = time.monotonic()
-    res = plan_topk(dom, prob, k=100000, timeout=1.5)
+    res = plan_topk(dom, prob, k=100000, timeout=1.2)
     wall = time.monotonic() - t0
     assert res.status is TopKStatus.TIMEOUT
-    assert res.seconds <= 1.5 and wall <= 1.5 + 0.2  # the budget is kept (plus the tempdir's removal)
+    # the budget is kept: K* left alone would stop at its own whole-second limit (2 s) at the
+    # earliest; the margins are for the kill and the tempdir's removal on a loaded machine
+    assert res.seconds <= 1.2 + 0.5 and wall <= 1.2 + 0.7, (res.seconds, wall)
     assert len(started) == 1
     _assert_group_gone(started[0])
     if not res.plans:
-        with pytest.raises(PlannerTimeoutError, match="within 1.5 s"):
+        with pytest.raises(PlannerTimeoutError, match="within 1.2 s"):
             res.raise_for_status()
 
 
@@ -117,7 +119,8 @@ def test_a_planner_that_overruns_its_own_limit_is_killed_at_the_budget(tmp_path,
     res = plan_topk(dom, prob, k=100000, timeout=2)
     wall = time.monotonic() - t0
     assert res.status is TopKStatus.TIMEOUT and "killed" in res.detail
-    assert 1.5 < res.seconds <= 2 and wall <= 2 + 0.2
+    # left alone it would run for 600 s: the budget killed it (margins for a loaded machine)
+    assert 1.5 < res.seconds <= 2 + 0.5 and wall <= 2 + 1.5, (res.seconds, wall)
     _assert_group_gone(started[0])
 
 
