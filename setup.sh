@@ -9,7 +9,7 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -e '.[test,ray]'
+.venv/bin/python -m pip install --quiet -e '.[test,ray,docs]'
 if [ "${1:-}" != "--no-demo" ]; then
   .venv/bin/kinotamp solve blocksworld --report --out out/example
 fi
