@@ -1,5 +1,5 @@
-"""The README's "Your own domain" walkthrough, run exactly as written: its files and commands are
-read out of the README, so the two cannot drift apart."""
+"""The "Your own domain" walkthrough of docs/domains.md (the README points to it), run exactly as
+written: its files and commands are read out of the page, so the two cannot drift apart."""
 
 from __future__ import annotations
 
@@ -12,18 +12,18 @@ from pathlib import Path
 
 import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+PAGE = Path(__file__).resolve().parents[1] / "docs" / "domains.md"
 
 
 def _section() -> str:
-    text = README.read_text(encoding="utf-8")
-    m = re.search(r"^## Your own domain\n(.*?)^## ", text, re.S | re.M)
-    assert m, "README.md has no '## Your own domain' section"
+    text = PAGE.read_text(encoding="utf-8")
+    m = re.search(r"^## Your own domain\n(.*?)(?=^## |\Z)", text, re.S | re.M)
+    assert m, "docs/domains.md has no '## Your own domain' section"
     return m.group(1)
 
 
 def walkthrough() -> tuple[dict[str, str], list[list[str]]]:
-    """The files (path -> text) and the commands (argument lists) of the README section."""
+    """The files (path -> text) and the commands (argument lists) of the walkthrough."""
     sec = _section()
     files = {
         m.group(1): m.group(2) for m in re.finditer(r"<!-- file: (\S+) -->\n```\w*\n(.*?)```", sec, re.S)

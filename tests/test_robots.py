@@ -337,9 +337,9 @@ def test_robot_files_parse_without_mujoco():
     assert "mujoco" in sys.modules  # (imported above by the builder; the parser itself does not need it)
 
 
-def test_the_readme_robot_listing_is_what_kinotamp_robots_prints(capsys):
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    block = readme.split("`kinotamp robots` lists them:\n\n```\n", 1)[1].split("```", 1)[0]
+def test_the_documented_robot_listing_is_what_kinotamp_robots_prints(capsys):
+    page = (Path(__file__).resolve().parents[1] / "docs" / "robots.md").read_text()
+    block = page.split("`kinotamp robots` lists them:\n\n```\n", 1)[1].split("```", 1)[0]
     assert main(["robots"]) == 0
     assert capsys.readouterr().out == block
 
