@@ -252,6 +252,11 @@ def test_a_relative_scene_domain_resolves_against_the_scene_file(tmp_path, monke
     scene = load_scene(d / "scene.json")
     assert scene.domain == str(d.resolve())
     check_scene_against(scene, load_task(d / "domain.pddl", d / "problem.pddl"))
+    # a bare folder name beside the scene file is that folder; a catalogue name stays a name
+    (tmp_path / "beside.json").write_text(json.dumps(_scene(domain="tidy")), encoding="utf-8")
+    assert load_scene(tmp_path / "beside.json").domain == str(d.resolve())
+    (tmp_path / "shipped.json").write_text(json.dumps(_scene(domain="sorting")), encoding="utf-8")
+    assert load_scene(tmp_path / "shipped.json").domain == "sorting"
 
 
 @pytest.mark.slow

@@ -640,11 +640,14 @@ def _holders(data: Mapping, pre: str) -> tuple[tuple[Container, ...], tuple[Shel
 
 
 def _domain_ref(domain: str, source: str) -> str:
-    """The scene's domain: a catalogue name as written, or a domain folder's path (anything with a
-    ``/`` or starting with ``.``), made absolute relative to the scene file ``source``."""
-    is_path = "/" in domain or domain.startswith(".")
-    if is_path and source and not Path(domain).is_absolute():
-        return str((Path(source).parent / domain).resolve())
+    """The scene's domain: a domain folder's path (anything with a ``/`` or starting with ``.``, or
+    the name of a folder with a ``binding.toml`` beside the scene file), made absolute relative to
+    the scene file ``source``; else a catalogue name, as written."""
+    if not domain or not source or Path(domain).is_absolute():
+        return domain
+    beside = Path(source).parent / domain
+    if "/" in domain or domain.startswith(".") or (beside / "binding.toml").is_file():
+        return str(beside.resolve())
     return domain
 
 
