@@ -71,6 +71,9 @@ PACKS = ("spread", "corner", "none", "tight")
 KINDS = ("tables", "regions", "containers", "fixtures")
 
 
+_PLACE_TESTS = ("rests-on", "inside", "in-region")  # tests saying an object stands somewhere
+
+
 def _show(v) -> str:
     t = repr(v)
     return t if len(t) <= 60 else t[:57] + "..."
@@ -147,6 +150,7 @@ class Binding:
     pred_types: Mapping[str, tuple[str, ...]]
     type_parents: Mapping[str, str | None]
     object_types: Mapping[str, str] = field(default_factory=dict)  # the task's, once bound
+    goal: frozenset[str] = frozenset()  # the task's goal atoms, once bound
 
     # -- what the planner asks ----------------------------------------------------------------
 
@@ -162,7 +166,21 @@ class Binding:
 
     def for_task(self, task: Task) -> Binding:
         """This binding with the task's object types (to enumerate only well-typed atoms)."""
-        return replace(self, object_types=dict(task.objects))
+        return replace(self, object_types=dict(task.objects), goal=frozenset(task.goal_pos))
+
+    def incoming(self, place: str) -> tuple[str, ...]:
+        """The objects the goal puts on, in or into the region or container ``place`` (PDDL name):
+        the first argument of each goal atom whose predicate is bound to ``rests-on``, ``inside``
+        or ``in-region`` with ``place`` as its second."""
+        out = []
+        for text in sorted(self.goal):
+            atom = Atom.parse(text)
+            p = self.predicates.get(atom.pred)
+            if p is None or p.test not in _PLACE_TESTS or len(atom.args) != 2:
+                continue
+            if atom.args[1] == place:
+                out.append(atom.args[0])
+        return tuple(out)
 
     def hook(self, name: str) -> Callable | None:
         """The binding's hook ``name`` (generator, scene builder, ...) resolved to a function; None if
@@ -186,7 +204,11 @@ class Binding:
 
     def _candidates(self, role: str, world) -> list[str]:
         objs = list(world.object_names)
-        by = {k: [o for o, kk in self.kinds.items() if kk == k] for k in KINDS}
+        known = {**self.constant_types, **self.object_types} if self.object_types else None
+        # the task's own regions, containers, tables and fixtures (a binding may name more)
+        by = {
+            k: [o for o, kk in self.kinds.items() if kk == k and (known is None or o in known)] for k in KINDS
+        }
         if role == "object":
             return objs
         if role == "region":
@@ -273,8 +295,7 @@ class Binding:
             target = table_area(world, *area, reach=b.reach, **opts)
         elif kind == "regions":
             target = region_top(world, self.scene_names[on])
-            if opts:
-                target = replace(target, **opts)
+            target = replace(target, **opts, incoming=self.incoming(on))
         elif kind == "containers":
             from kinotamp.motion.placements import container_target
 
@@ -284,6 +305,8 @@ class Binding:
             target = container_target(world, self.scene_names[on], **opts)
             if tight:
                 target = _tight_window(world, target, self.scene_names[on], obj)
+            else:
+                target = replace(target, incoming=self.incoming(on))
         else:
             target = object_top(world, on)
         return Primitive(PrimitiveKind.PLACE, obj, target=target, approaches=b.grasp)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -35,6 +35,8 @@ __all__ = [
     "PlaceTarget",
     "Placement",
     "sample_placement",
+    "place_headings",
+    "held_footprint",
     "lowest_corner",
     "packing_order",
     "heading",
@@ -65,6 +67,10 @@ class PlaceTarget:
     # (x, y, r): the placed object's centre also stays within r of (x, y), the part of the
     # rectangle an arm reaches; None: the whole rectangle
     reach: tuple[float, float, float] | None = None
+    # the other objects the goal puts here: a spot is taken only where they still fit
+    # (kinotamp.motion.layout); empty: each spot on its own
+    incoming: tuple[str, ...] = ()
+    wall: float = 0.0  # how high the walls stand above the surface (a container's), m
 
     def contains(self, x: float, y: float) -> bool:
         """Whether the point (x, y) lies on the rectangle."""
@@ -177,6 +183,7 @@ def sample_placement(
     jitter: float = 0.0,
     yaw_jitter: float = 0.05,
     hand: str = "top",
+    yaw: float | None = None,
 ) -> Placement | None:
     """One random placement of the carried ``obj`` on ``target``; None when it cannot fit.
 
@@ -184,17 +191,14 @@ def sample_placement(
     middle; 0 uses the whole face less the object's footprint. ``hand``: how the object is held,
     "top" (the hand points down; ``hand_yaw`` is the heading of its x axis) or "side" (the hand is
     horizontal with its x axis up; ``hand_yaw`` is the heading of its approach axis, see
-    :func:`hand_heading`)."""
+    :func:`hand_heading`); ``yaw``: one of :func:`place_headings` to use (default: one at random)."""
     size = np.asarray(size, float)
     down = HAND_DOWN if hand == "top" else HAND_SIDE
-    # the object's heading for a hand heading of 0, then the hand headings that square it up
     offset = heading((Pose(np.zeros(3), down) @ tcp_T_obj).rot)
-    options = [
-        a
-        for a in (target.yaw + k * math.pi / 2 - offset for k in range(-4, 5))
-        if abs(_wrap(a - hand_yaw)) <= math.pi / 2 + 1e-9
-    ]
-    yaw = float(options[int(rng.integers(len(options)))]) + rng.uniform(-yaw_jitter, yaw_jitter)
+    if yaw is None:
+        options = place_headings(tcp_T_obj, hand_yaw, target, hand)
+        yaw = float(options[int(rng.integers(len(options)))])
+    yaw = yaw + rng.uniform(-yaw_jitter, yaw_jitter)
     obj_yaw = yaw + offset - target.yaw
     c_, s_ = abs(math.cos(obj_yaw)), abs(math.sin(obj_yaw))
     fx = (c_ * size[0] + s_ * size[1]) / 2  # footprint half-extents in the target's frame
@@ -218,6 +222,37 @@ def sample_placement(
     tcp = Pose(shift, tcp_rot)
     pre = tcp.translated([0.0, 0.0, retreat])
     return Placement(obj, target, obj_pose, tcp, pre)
+
+
+def place_headings(tcp_T_obj: Pose, hand_yaw: float, target: PlaceTarget, hand: str = "top") -> list[float]:
+    """The hand headings that put the carried object down squared with ``target`` (the quarter
+    turns within 90 degrees of the hand's heading ``hand_yaw``; see :func:`sample_placement`)."""
+    down = HAND_DOWN if hand == "top" else HAND_SIDE
+    # the object's heading for a hand heading of 0, then the hand headings that square it up
+    offset = heading((Pose(np.zeros(3), down) @ tcp_T_obj).rot)
+    return [
+        a
+        for a in (target.yaw + k * math.pi / 2 - offset for k in range(-4, 5))
+        if abs(_wrap(a - hand_yaw)) <= math.pi / 2 + 1e-9
+    ]
+
+
+def held_footprint(
+    size: npt.ArrayLike, tcp_T_obj: Pose, yaw: float, target: PlaceTarget, hand: str, pad_reach: float
+) -> tuple[float, float, bool, float]:
+    """The carried object put down with the hand at heading ``yaw``: its full extents along the
+    target's axes, whether the hand closes along the target's x axis, and how high above the
+    surface the pads' tips are then (0 for a side hold, whose pads come in from the side)."""
+    size = np.asarray(size, float)
+    down = HAND_DOWN if hand == "top" else HAND_SIDE
+    tcp_rot = rot_z(yaw) @ down
+    obj = Pose(np.zeros(3), tcp_rot) @ tcp_T_obj
+    rel = yaw + heading((Pose(np.zeros(3), down) @ tcp_T_obj).rot) - target.yaw
+    c, s = abs(math.cos(rel)), abs(math.sin(rel))
+    ex, ey = c * size[0] + s * size[1], s * size[0] + c * size[1]
+    closing = rot_z(-target.yaw) @ tcp_rot[:, 1]
+    tips = max(0.0, -pad_reach - lowest_corner(obj, size)) if hand == "top" else 0.0
+    return float(ex), float(ey), bool(abs(closing[0]) > abs(closing[1])), float(tips)
 
 
 def object_top(world: World, name: str) -> PlaceTarget:
@@ -299,7 +334,9 @@ def support_area_target(
 def container_target(world: World, name: str, clearance: float = 0.01, pack: str = "corner") -> PlaceTarget:
     """The floor inside the walled container ``name`` of the world's scene."""
     scene = world.scene
-    return support_area_target(scene.container(name).area(scene.table_top), clearance, pack, name)
+    c = scene.container(name)
+    target = support_area_target(c.area(scene.table_top), clearance, pack, name)
+    return replace(target, wall=c.size[2] - c.floor)
 
 
 def shelf_target(

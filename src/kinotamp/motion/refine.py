@@ -9,9 +9,10 @@ and leave the world in the state the primitive ends in; each returns a :class:`R
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
@@ -22,15 +23,18 @@ from kinotamp.model.refinement import STAGES, Refinement, Segment
 from kinotamp.model.violations import Violation, ViolationKind
 from kinotamp.motion.collision import Carry, CollisionChecker, Contact
 from kinotamp.motion.execute import Watch, check_pick, check_place, run
-from kinotamp.motion.grasps import Grasp, HandFit, pre_opening, sample_grasp
+from kinotamp.motion.grasps import CLEARANCE, Grasp, HandFit, pre_opening, sample_grasp
 from kinotamp.motion.ik import IKSolver
+from kinotamp.motion.layout import Footprint, HandBand, Slot, future_footprints, layout_of, plan_slots
 from kinotamp.motion.placements import (
     Placement,
     PlaceTarget,
     hand_heading,
     hand_pose_kind,
     heading,
+    held_footprint,
     packing_order,
+    place_headings,
     sample_placement,
 )
 from kinotamp.motion.rrt import RRTQuery, plan_path
@@ -300,6 +304,95 @@ class Refiner:
             if g is not None:
                 yield g.tcp, g.pregrasp, {"grasp": g, "opening": pre_opening(g.width, self.travel)}
 
+    def _slotted_samples(
+        self,
+        obj: str,
+        carry: Carry,
+        hand_yaw: float,
+        held: str,
+        target: PlaceTarget,
+        rng: np.random.Generator,
+        ref: Refinement,
+        blocked: Counter,
+    ) -> list[tuple[Pose, Pose, dict]] | None:
+        """Spots for ``obj`` on a target the goal puts other objects on too, each one that leaves
+        them room (:mod:`kinotamp.motion.layout`), nearest a corner first; None when the target
+        has no such objects or the arrangement is not known (then each spot is sampled on its own).
+        ``ref.params["layout"]`` says what the arrangement found."""
+        if not target.incoming or target.kind == "object":
+            return None
+        ext = self.world.hand_extent()
+        reach = float(ext.pads[1][2])
+        band = HandBand(CLEARANCE + float(ext.pads[1][1]), float(max(-ext.pads[0][0], ext.pads[1][0])))
+        layout = layout_of(self.world, target, obj, band)
+        future = future_footprints(self.world, target, obj, reach)
+        if not future:
+            return None
+        size = self.world.object_size(obj)
+        yaws = sorted(
+            place_headings(carry.tcp_T_obj, hand_yaw, target, held), key=lambda a: abs(a - hand_yaw)
+        )
+        options: dict[Footprint, float] = {}
+        for a in yaws:
+            ex, ey, close_x, tips = held_footprint(size, carry.tcp_T_obj, a, target, held, reach)
+            options.setdefault(Footprint(ex, ey, close_x, float(size[2]), tips), a)
+        slots = plan_slots(layout, list(options), future, most=self.config.goal_samples)
+        ref.params["layout"] = {
+            "incoming": [n for n in target.incoming if n != obj],
+            "standing": len(layout.standing),
+            "slots": None if slots is None else len(slots),
+        }
+        if slots is None:
+            return None
+        return self._slot_placements(obj, carry, target, slots, options, held, rng, blocked)
+
+    def _slot_placements(
+        self,
+        obj: str,
+        carry: Carry,
+        target: PlaceTarget,
+        slots: list[Slot],
+        options: dict[Footprint, float],
+        held: str,
+        rng: np.random.Generator,
+        blocked: Counter,
+    ) -> list[tuple[Pose, Pose, dict]]:
+        """Placements at ``slots`` (a few millimetres of jitter each), the ones with room."""
+        c, w = self.config, self.world
+        size = w.object_size(obj)
+        co, so = math.cos(target.yaw), math.sin(target.yaw)
+        out = []
+        for slot in slots:
+            x = target.center[0] + co * slot.x - so * slot.y
+            y = target.center[1] + so * slot.x + co * slot.y
+            window = replace(
+                target, center=(x, y), half=(slot.foot.sx / 2 + 0.002, slot.foot.sy / 2 + 0.002), reach=None
+            )
+            for _ in range(3):
+                pl = sample_placement(
+                    obj,
+                    size,
+                    carry.tcp_T_obj,
+                    options[slot.foot],
+                    window,
+                    rng,
+                    retreat=c.retreat,
+                    hand=held,
+                    yaw=options[slot.foot],
+                    yaw_jitter=0.01,
+                )
+                if pl is None:
+                    continue
+                hit = self.checker.object_contact(
+                    obj, pl.obj_pose, target.clearance - 0.003, allow=(target.support_geom,)
+                )
+                if hit is not None:
+                    blocked[hit.b] += 1
+                    continue
+                out.append((pl.tcp, pl.preplace, {"placement": replace(pl, target=target)}))
+                break
+        return out
+
     def _hand_fit(self) -> HandFit:
         """The hand's measurements that decide how low it may grasp (from the world's model)."""
         ext = self.world.hand_extent()
@@ -446,6 +539,10 @@ class Refiner:
         size = w.object_size(obj)
         held = hand_pose_kind(hand_rot)
         hand_yaw = heading(hand_rot) if held == "top" else hand_heading(hand_rot)
+        slotted = self._slotted_samples(obj, carry, hand_yaw, held, target, rng, ref, blocked)
+        if slotted is not None:
+            yield from slotted
+            return
         free = []
         for _ in range(c.spot_samples):
             pl = sample_placement(

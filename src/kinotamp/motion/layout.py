@@ -1,0 +1,254 @@
+"""Arrangements of a crowded support: where the object in the hand goes so that the objects the
+goal will still put there fit too.
+
+A bin, a tray, a region or a table area that several objects go to fills up in the order the
+plan puts them there. Sampling each spot on its own (corner first, or as far from the others as
+possible) may put the first objects where the later ones no longer fit, and only backtracking
+finds that out. Here a spot for the object in the hand is taken only where an arrangement of the
+objects still to come exists: each of them a footprint standing on the floor with
+``clearance`` to the others and to the walls, and the footprint of the open hand that puts it
+there (the object widened by the open pads along the closing direction) clear of every object
+already standing, in the order of the arrangement. The search is a depth-first search over
+bottom-left candidate positions (each object against the floor's edges or against an object
+already in the arrangement), largest object first; it stops after a fixed number of checks and
+then answers that it does not know.
+
+Everything is in the support's own frame (x, y along its edges, its centre at the origin) and
+axis-aligned: objects are squared with the support, as :func:`~kinotamp.motion.placements.
+sample_placement` puts them.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from kinotamp.motion.placements import PlaceTarget
+    from kinotamp.world.mujoco_world import World
+
+__all__ = ["Footprint", "HandBand", "Slot", "Layout", "plan_slots", "layout_of", "future_footprints"]
+
+MARGIN = 0.003  # the collision check's margin around every robot geom
+
+
+@dataclass(frozen=True, slots=True)
+class Footprint:
+    """An object's extents on the support (full, m, along the support's x and y) and whether the
+    hand closes along x (else along y) to put it there."""
+
+    sx: float
+    sy: float
+    close_x: bool
+    top: float = 1.0  # its height above the floor, m
+    tips: float = 0.0  # how high above the floor the pads' tips are when it is put down, m
+
+    def turns(self) -> tuple[Footprint, ...]:
+        """The ways an object of this footprint may stand and be held when its grasp is not known
+        yet: either way round, closed along either axis."""
+        opts = {
+            Footprint(a, b, c, self.top, self.tips)
+            for (a, b) in ((self.sx, self.sy), (self.sy, self.sx))
+            for c in (True, False)
+        }
+        return tuple(sorted(opts, key=lambda f: (f.sx, f.sy, f.close_x)))
+
+
+@dataclass(frozen=True, slots=True)
+class HandBand:
+    """How far the open hand reaches past an object it puts down: ``pad_out`` beyond each side
+    along the closing direction (the pads' opening clearance and their thickness), and the pads'
+    half-width across it."""
+
+    pad_out: float
+    pad_half_width: float
+
+
+@dataclass(frozen=True, slots=True)
+class Slot:
+    """A spot for the object in the hand: its centre (support frame) and its footprint."""
+
+    x: float
+    y: float
+    foot: Footprint
+
+
+@dataclass(frozen=True, slots=True)
+class _Box:
+    cx: float
+    cy: float
+    hx: float
+    hy: float
+    top: float = 1.0
+
+    def overlaps(self, o: _Box, gap: float = 0.0) -> bool:
+        return (
+            abs(self.cx - o.cx) < self.hx + o.hx + gap - 1e-9
+            and abs(self.cy - o.cy) < self.hy + o.hy + gap - 1e-9
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class Layout:
+    """One support to arrange: its free floor's half-extents, the clearance kept between objects and
+    from the walls, the hand's band, the walls' height above the floor (0: none, the hand may
+    reach past the edges), and the objects standing there already (their body boxes in the support
+    frame: centre, half-extents and height above the floor)."""
+
+    half: tuple[float, float]
+    clearance: float
+    hand: HandBand
+    wall: float = 0.0
+    standing: tuple[tuple[float, float, float, float, float], ...] = ()
+    budget: int = 20000  # position checks before the search gives up
+
+    def _hand_box(self, x: float, y: float, f: Footprint) -> _Box:
+        out, across = self.hand.pad_out + MARGIN, self.hand.pad_half_width + MARGIN
+        if f.close_x:
+            return _Box(x, y, f.sx / 2 + out, max(f.sy / 2, across))
+        return _Box(x, y, max(f.sx / 2, across), f.sy / 2 + out)
+
+    def fits(self, x: float, y: float, f: Footprint, bodies: Sequence[_Box]) -> bool:
+        """Whether an object of footprint ``f`` can be put at (x, y) among ``bodies``."""
+        body = _Box(x, y, f.sx / 2, f.sy / 2)
+        hand = self._hand_box(x, y, f)
+        hx, hy = self.half
+        c = self.clearance
+        if abs(x) + body.hx + c > hx + 1e-9 or abs(y) + body.hy + c > hy + 1e-9:
+            return False
+        low = f.tips < self.wall + MARGIN  # the pads go down between the walls
+        if low and (abs(x) + hand.hx > hx + 1e-9 or abs(y) + hand.hy > hy + 1e-9):
+            return False
+        for b in bodies:
+            if body.overlaps(b, c) or (f.tips < b.top + MARGIN and hand.overlaps(b, MARGIN)):
+                return False
+        return True
+
+    def candidates(self, f: Footprint, bodies: Sequence[_Box]) -> Iterator[tuple[float, float]]:
+        """Bottom-left positions for footprint ``f``: against the floor's edges or the bodies, the
+        ones nearest a corner first."""
+        hand = self._hand_box(0.0, 0.0, f)
+        low = f.tips < self.wall + MARGIN
+        need_x = max(f.sx / 2 + self.clearance, hand.hx if low else 0.0)
+        need_y = max(f.sy / 2 + self.clearance, hand.hy if low else 0.0)
+        xs = {-self.half[0] + need_x, self.half[0] - need_x}
+        ys = {-self.half[1] + need_y, self.half[1] - need_y}
+        gx, gy = max(f.sx / 2 + self.clearance, hand.hx), max(f.sy / 2 + self.clearance, hand.hy)
+        for b in bodies:
+            xs |= {b.cx + b.hx + gx, b.cx - b.hx - gx, b.cx}
+            ys |= {b.cy + b.hy + gy, b.cy - b.hy - gy, b.cy}
+        pts = sorted(
+            itertools.product(xs, ys),
+            key=lambda p: (round(min(self.half[0] - abs(p[0]), self.half[1] - abs(p[1])), 6), p),
+        )
+        yield from pts
+
+    def arrange(self, future: Sequence[Footprint], bodies: list[_Box], left: list[int]) -> bool | None:
+        """Whether every footprint of ``future`` (largest first) fits among ``bodies`` in some order
+        of positions; None when the budget ran out first."""
+        if not future:
+            return True
+        f, rest = future[0], future[1:]
+        for turn in f.turns():
+            for x, y in self.candidates(turn, bodies):
+                left[0] -= 1
+                if left[0] < 0:
+                    return None
+                if not self.fits(x, y, turn, bodies):
+                    continue
+                got = self.arrange(rest, [*bodies, _Box(x, y, turn.sx / 2, turn.sy / 2, turn.top)], left)
+                if got is None or got:
+                    return got
+        return False
+
+
+def plan_slots(
+    layout: Layout, held: Sequence[Footprint], future: Sequence[Footprint], most: int = 4
+) -> list[Slot] | None:
+    """Up to ``most`` spots for the object in the hand (held as one of ``held``), each leaving
+    room for every footprint of ``future``, nearest a corner first; an empty list when no spot
+    does (the support is full for what the goal still puts there); None when the search ran out
+    of its budget before it knew."""
+    bodies = [_Box(*b) for b in layout.standing]
+    order = sorted(future, key=lambda f: -f.sx * f.sy)
+    left = [layout.budget]
+    out: list[Slot] = []
+    unknown = False
+    per_hold = max(1, most // max(1, len(held)))
+    for f in held:
+        found = 0
+        for x, y in layout.candidates(f, bodies):
+            left[0] -= 1
+            if left[0] < 0:
+                return out or None
+            if not layout.fits(x, y, f, bodies):
+                continue
+            got = layout.arrange(order, [*bodies, _Box(x, y, f.sx / 2, f.sy / 2, f.top)], left)
+            unknown |= got is None
+            if got:
+                out.append(Slot(x, y, f))
+                found += 1
+                if found >= per_hold:
+                    break
+    out.sort(key=lambda s: min(layout.half[0] - abs(s.x), layout.half[1] - abs(s.y)))
+    if not out and unknown:
+        return None
+    return out[:most]
+
+
+def _in_frame(target: PlaceTarget, x: float, y: float) -> tuple[float, float]:
+    """World (x, y) in the target's frame."""
+    dx, dy = x - target.center[0], y - target.center[1]
+    c, s = math.cos(target.yaw), math.sin(target.yaw)
+    return c * dx + s * dy, -s * dx + c * dy
+
+
+def _extents(sx: float, sy: float, yaw: float) -> tuple[float, float]:
+    """Full extents along a frame's axes of a box ``sx`` x ``sy`` turned by ``yaw`` in it."""
+    c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
+    return c * sx + s * sy, s * sx + c * sy
+
+
+def layout_of(world: World, target: PlaceTarget, obj: str, hand: HandBand) -> Layout:
+    """The layout problem of ``target`` as the world stands, the carried ``obj`` left out: the
+    objects standing on it (their centre over it, their bottom within 2 cm of its surface)."""
+    from kinotamp.world.abstraction import world_yaw
+
+    standing = []
+    for name in world.object_names:
+        if name == obj:
+            continue
+        pos, _ = world.object_pose(name)
+        size = world.object_size(name)
+        bottom = float(pos[2] - size[2] / 2)
+        if not target.contains(float(pos[0]), float(pos[1])) or abs(bottom - target.top) > 0.02:
+            continue
+        x, y = _in_frame(target, float(pos[0]), float(pos[1]))
+        ex, ey = _extents(float(size[0]), float(size[1]), world_yaw(world, name) - target.yaw)
+        standing.append((x, y, ex / 2, ey / 2, float(pos[2] + size[2] / 2 - target.top)))
+    half = (float(target.half[0]), float(target.half[1]))
+    return Layout(half, target.clearance, hand, target.wall, tuple(standing))
+
+
+def future_footprints(world: World, target: PlaceTarget, obj: str, pad_reach: float) -> list[Footprint]:
+    """The footprints of the objects the goal still puts on ``target`` (its ``incoming``), those
+    standing on it now and the carried ``obj`` left out, each held by a default top grasp (its
+    pads' tips as high above the floor as :func:`~kinotamp.motion.grasps.sample_grasp` leaves
+    them)."""
+    from kinotamp.motion.grasps import FLOOR_GAP
+
+    out = []
+    for name in target.incoming:
+        if name == obj or name not in world.object_sizes:
+            continue
+        pos, _ = world.object_pose(name)
+        size = world.object_size(name)
+        if target.contains(float(pos[0]), float(pos[1])) and abs(pos[2] - size[2] / 2 - target.top) < 0.02:
+            continue
+        h = float(size[2])
+        depth = min(0.022, h - pad_reach - FLOOR_GAP)
+        out.append(Footprint(float(size[0]), float(size[1]), True, h, max(0.0, h - depth - pad_reach)))
+    return out
