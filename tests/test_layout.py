@@ -103,3 +103,32 @@ def test_a_bin_exactly_as_large_as_its_items_need_is_filled_without_backtracking
     stats = json.loads((out / "stats.json").read_text())
     assert stats["backtracks"] == 0, stats["backtracks"]
     assert json.loads((out / "replay.json").read_text())["ok"] is True
+
+
+@pytest.mark.slow
+def test_a_bin_too_small_for_what_the_goal_puts_there_is_named_full(tmp_path, capsys):
+    items = [
+        {"name": f"red-box{i}", "size": [0.05, 0.05, 0.06], "pos": [x, y, 0.03], "mass": 0.1}
+        for i, (x, y) in enumerate([(0.2, 0.15), (0.3, 0.18), (0.2, -0.15), (0.3, -0.18), (0.25, 0.0)])
+    ]
+    scene = {
+        "version": 1,
+        "domain": "sorting",
+        "robot": "ur5",
+        "table": {"name": "table", "size": [1.1, 1.3, 0.05], "pos": [0.3, 0.0, -0.025]},
+        "objects": items,
+        "containers": [{"name": "redbin", "center": [0.5, 0.0], "size": [0.195, 0.195, 0.04]}],
+    }
+    five = PROBLEM.replace("red-box3 - item", "red-box3 red-box4 - item")
+    five = five.replace("(clear red-box3))", "(clear red-box3) (on-table red-box4) (clear red-box4))")
+    five = five.replace("(in red-box3 redbin))", "(in red-box3 redbin) (in red-box4 redbin))")
+    (tmp_path / "scene.json").write_text(json.dumps(scene), encoding="utf-8")
+    (tmp_path / "problem.pddl").write_text(five, encoding="utf-8")
+    out = tmp_path / "run"
+    args = ["solve", "--domain-file", str(SORTING), "--problem-file", str(tmp_path / "problem.pddl")]
+    args += ["--scene", str(tmp_path / "scene.json"), "--workers", "1", "--timeout", "15", "--out", str(out)]
+    assert main(args) != 0
+    tree = json.loads((out / "tree.json").read_text())
+    details = [e["violation"]["detail"] for n in tree["nodes"] for e in n["edges"] if e.get("violation")]
+    full = [d for d in details if d.startswith("redbin cannot hold red-box")]
+    assert full and "together, as the goal asks" in full[0]

@@ -103,7 +103,8 @@ class Layout:
     hand: HandBand
     wall: float = 0.0
     standing: tuple[tuple[float, float, float, float, float], ...] = ()
-    budget: int = 20000  # position checks before the search gives up
+    budget: int = 40000  # position checks before the search gives up (about 0.3 s)
+    names: tuple[str, ...] = ()  # the objects standing there, for messages
 
     def _hand_box(self, x: float, y: float, f: Footprint) -> _Box:
         out, across = self.hand.pad_out + MARGIN, self.hand.pad_half_width + MARGIN
@@ -146,20 +147,31 @@ class Layout:
         )
         yield from pts
 
-    def arrange(self, future: Sequence[Footprint], bodies: list[_Box], left: list[int]) -> bool | None:
+    def arrange(
+        self,
+        future: Sequence[Footprint],
+        bodies: list[_Box],
+        left: list[int],
+        after: tuple[float, float] | None = None,
+    ) -> bool | None:
         """Whether every footprint of ``future`` (largest first) fits among ``bodies`` in some order
-        of positions; None when the budget ran out first."""
+        of positions; None when the budget ran out first. Objects of the same size are
+        interchangeable, so each goes only after (``after``: in x, then y) the one before it."""
         if not future:
             return True
         f, rest = future[0], future[1:]
+        twin = bool(rest) and sorted((rest[0].sx, rest[0].sy)) == sorted((f.sx, f.sy))
         for turn in f.turns():
             for x, y in self.candidates(turn, bodies):
                 left[0] -= 1
                 if left[0] < 0:
                     return None
+                if after is not None and (round(x, 6), round(y, 6)) <= after:
+                    continue
                 if not self.fits(x, y, turn, bodies):
                     continue
-                got = self.arrange(rest, [*bodies, _Box(x, y, turn.sx / 2, turn.sy / 2, turn.top)], left)
+                box = _Box(x, y, turn.sx / 2, turn.sy / 2, turn.top)
+                got = self.arrange(rest, [*bodies, box], left, (round(x, 6), round(y, 6)) if twin else None)
                 if got is None or got:
                     return got
         return False
@@ -174,6 +186,11 @@ def plan_slots(
     of its budget before it knew."""
     bodies = [_Box(*b) for b in layout.standing]
     order = sorted(future, key=lambda f: -f.sx * f.sy)
+    dims = sorted((held[0].sx, held[0].sy)) if held else None
+    if held and future and all(sorted((f.sx, f.sy)) == dims for f in future):
+        # all of one size: first whether they fit at all, which the twins' order proves quickly
+        if layout.arrange([held[0], *order], bodies, [layout.budget]) is False:
+            return []
     left = [layout.budget]
     out: list[Slot] = []
     unknown = False
@@ -217,7 +234,7 @@ def layout_of(world: World, target: PlaceTarget, obj: str, hand: HandBand) -> La
     objects standing on it (their centre over it, their bottom within 2 cm of its surface)."""
     from kinotamp.world.abstraction import world_yaw
 
-    standing = []
+    standing, names = [], []
     for name in world.object_names:
         if name == obj:
             continue
@@ -229,8 +246,9 @@ def layout_of(world: World, target: PlaceTarget, obj: str, hand: HandBand) -> La
         x, y = _in_frame(target, float(pos[0]), float(pos[1]))
         ex, ey = _extents(float(size[0]), float(size[1]), world_yaw(world, name) - target.yaw)
         standing.append((x, y, ex / 2, ey / 2, float(pos[2] + size[2] / 2 - target.top)))
+        names.append(name)
     half = (float(target.half[0]), float(target.half[1]))
-    return Layout(half, target.clearance, hand, target.wall, tuple(standing))
+    return Layout(half, target.clearance, hand, target.wall, tuple(standing), names=tuple(names))
 
 
 def future_footprints(world: World, target: PlaceTarget, obj: str, pad_reach: float) -> list[Footprint]:

@@ -338,8 +338,8 @@ class Refiner:
             options.setdefault(Footprint(ex, ey, close_x, float(size[2]), tips), a)
         slots = plan_slots(layout, list(options), future, most=self.config.goal_samples)
         ref.params["layout"] = {
-            "incoming": [n for n in target.incoming if n != obj],
-            "standing": len(layout.standing),
+            "incoming": [n for n in target.incoming if n != obj and n not in layout.names],
+            "standing_names": list(layout.names),
             "slots": None if slots is None else len(slots),
         }
         if slots is None:
@@ -511,7 +511,7 @@ class Refiner:
             lambda payload: (carry, None),
         )
         if isinstance(got, Violation):
-            ref.violation = _blocked_spot(got, obj, target, blocked)
+            ref.violation = _full_target(_blocked_spot(got, obj, target, blocked), obj, target, ref)
             return ref
         path, q_place, q_pre, payload = got
         pl: Placement = payload["placement"]
@@ -614,6 +614,26 @@ class Refiner:
 def _pick_hand(payload: dict) -> tuple[None, float]:
     """The hand of a pick's transit and approach: open to the pre-grasp width, carrying nothing."""
     return None, payload["opening"]
+
+
+def _full_target(got: Violation, obj: str, target: PlaceTarget, ref: Refinement) -> Violation:
+    """A place's failure on a target with no arrangement left for what the goal still puts there,
+    said as such: what stands there, and what would not fit."""
+    lay = ref.params.get("layout")
+    if not lay or lay.get("slots") != 0:
+        return got
+    coming = ", ".join(lay["incoming"])
+    if lay["standing_names"]:
+        head = (
+            f"{target.name} is full for {obj} after {', '.join(lay['standing_names'])}: no arrangement "
+            f"leaves room for {obj} and {coming} (the open hand included)"
+        )
+    else:
+        head = (
+            f"{target.name} cannot hold {obj} and {coming} together, as the goal asks: no arrangement "
+            "of them leaves room for the open hand"
+        )
+    return Violation(got.kind, f"{head}; {got.detail}", (obj, target.name, *lay["standing_names"]))
 
 
 def _blocked_spot(got: Violation, obj: str, target: PlaceTarget, blocked: Counter) -> Violation:
