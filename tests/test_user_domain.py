@@ -370,3 +370,42 @@ def test_every_shipped_hand_picks_a_4cm_cube_by_friction(robot, approach):
         ok += bool(ref.ok and world.held_objects() == ["cube"] and lifted)
         world.restore(snap)
     assert ok >= 2, ref.violation
+
+
+def test_a_container_the_binding_forgot_to_declare_is_blamed_on_the_binding(tmp_path, capsys):
+    d = _folder(
+        tmp_path,
+        binding=BINDING.replace('containers = ["left-bin", "right-bin"]', 'containers = ["right-bin"]'),
+    )
+    assert main(_solve_args(d, tmp_path / "run")) == 3
+    err = capsys.readouterr().err.strip()
+    assert (
+        "binding.toml: objects.containers: the problem's left-bin is the scene's container 'left-bin'" in err
+    )
+
+
+def test_a_table_mapped_to_a_name_the_scene_lacks_is_exit_3(tmp_path, capsys):
+    domain = DOMAIN.replace(
+        "(:types item bin)", "(:types item bin surface)\n  (:constants counter - surface)"
+    )
+    d = _folder(
+        tmp_path, binding=BINDING.replace("[objects]\n", '[objects]\ntables = { counter = "bench" }\n')
+    )
+    (d / "domain.pddl").write_text(domain, encoding="utf-8")
+    assert main(_solve_args(d, tmp_path / "run")) == 3
+    err = capsys.readouterr().err.strip()
+    assert "objects.tables: counter stands for the scene's table 'bench'" in err and "is 'table'" in err
+
+
+def test_a_negative_goal_is_exit_3_naming_the_problem(tmp_path, capsys):
+    d = _folder(tmp_path)
+    (d / "domain.pddl").write_text(
+        DOMAIN.replace(":strips :typing", ":strips :typing :negative-preconditions")
+    )
+    (d / "problem.pddl").write_text(
+        PROBLEM.replace("(stacked yellow-can red-cube))", "(not (at-table yellow-can)))"), encoding="utf-8"
+    )
+    assert main(_solve_args(d, tmp_path / "run")) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "problem.pddl: negative goal literals are not supported" in err[0]
+    assert "(not (at-table yellow-can))" in err[0]

@@ -265,6 +265,7 @@ def check_scene_against(scene: Scene, task: Task, domain: str | DomainSpec | Non
     missing = sorted(set(movable) - have)
     if missing:
         hint = _binding_typo_hint(spec, task, missing) if spec is not None else ""
+        hint = hint or (_undeclared_part_hint(scene, spec, missing) if spec is not None else "")
         raise SceneError(
             hint or f"{where}: objects: the problem names {', '.join(missing)}, which the scene lacks"
         )
@@ -300,6 +301,12 @@ def _check_bound_parts(scene: Scene, task: Task, spec: DomainSpec) -> None:
     """Every region, container and fixture of the task that the binding declares is in the scene."""
     b = spec.binding
     for o, kind in b.kinds.items():
+        named = b.scene_names.get(o, o)  # a table listed by its PDDL name is the scene's one table
+        if kind == "tables" and o in task.objects and named != o and named != scene.table.name:
+            raise SceneError(
+                f"{b.file}: objects.tables: {o} stands for the scene's table '{named}', "
+                f"but the table of {scene.source or 'the scene'} is '{scene.table.name}'"
+            )
         field = _SCENE_PARTS.get(kind)
         if field is None or o not in task.objects:
             continue
@@ -311,6 +318,23 @@ def _check_bound_parts(scene: Scene, task: Task, spec: DomainSpec) -> None:
                 f"{scene.source or 'scene'}: {field}: the binding's {singular} '{name}' (PDDL object {o}, "
                 f"{b.file} objects.{kind}) is not in the scene; its {field}: {', '.join(names) or 'none'}"
             )
+
+
+def _undeclared_part_hint(scene: Scene, spec: DomainSpec, missing: list[str]) -> str:
+    """When a problem object the scene lacks as a free object is the name of one of the scene's
+    containers, regions, fixtures or its table, the binding forgot to declare it: say where."""
+    parts = {c.name: "containers" for c in scene.containers}
+    parts |= {r.name: "regions" for r in scene.regions}
+    parts |= {f.name: "fixtures" for f in scene.fixtures}
+    parts[scene.table.name] = "tables"
+    for o in missing:
+        if o in parts:
+            return (
+                f"{spec.binding.file}: objects.{parts[o]}: the problem's {o} is the scene's "
+                f"{parts[o][:-1]} '{o}', but the binding does not declare it there (add it to "
+                f"objects.{parts[o]}; every PDDL object not declared there must be a free object)"
+            )
+    return ""
 
 
 def _binding_typo_hint(spec: DomainSpec, task: Task, missing: list[str]) -> str:

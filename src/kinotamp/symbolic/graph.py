@@ -13,7 +13,7 @@ import math
 from collections import deque
 from collections.abc import Iterable, Sequence
 
-from kinotamp.errors import PlanError
+from kinotamp.errors import PDDLError, PlanError
 from kinotamp.symbolic.pddl import Task, normalise_action
 from kinotamp.symbolic.topk import TopKJob, TopKResult, plan_topk
 
@@ -277,6 +277,18 @@ class GraphResult:
     topk: TopKResult
 
 
+def check_plannable(task: Task) -> None:
+    """Refuse, as bad input naming the problem file, what the symbolic planner cannot take: a
+    negative goal literal (K*'s translator stops on one)."""
+    if task.goal_neg:
+        atoms = " ".join(f"(not {a})" for a in sorted(task.goal_neg))
+        raise PDDLError(
+            f"negative goal literals are not supported by the symbolic planner (K*): {atoms}; "
+            "state the goal with positive atoms only (e.g. where the object should be instead)",
+            task.problem_file or None,
+        )
+
+
 def start_state_graph(
     task: Task, k: int = 30, timeout: float = 60.0, wait: float = 10.0, satisficing: float = 30.0
 ) -> tuple[GraphResult, TopKJob | None]:
@@ -290,6 +302,7 @@ def start_state_graph(
     plans with :meth:`StateGraph.add_plan` when :meth:`TopKJob.poll` gives them, and cancel it when
     the search ends. Raises as :func:`plan_state_graph` when no plan comes at all.
     """
+    check_plannable(task)
     from kinotamp.symbolic.topk import plan_satisficing, start_topk
 
     job = start_topk(task.domain_file, task.problem_file, k=k, timeout=timeout)
@@ -337,6 +350,7 @@ def plan_state_graph(
     :class:`PlannerCrashError` when no plan came back; a timeout after some plans were found keeps
     those plans.
     """
+    check_plannable(task)
     result = plan_topk(task.domain_file, task.problem_file, k=k, timeout=timeout)
     result = _greedy_if_timed_out(task, result, satisficing).raise_for_status()
     return GraphResult(build_state_graph(task, result.plans), result)
