@@ -409,3 +409,29 @@ def test_a_negative_goal_is_exit_3_naming_the_problem(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "problem.pddl: negative goal literals are not supported" in err[0]
     assert "(not (at-table yellow-can))" in err[0]
+
+
+def test_the_failure_analysis_names_a_wall_that_blocked_a_pick():
+    from kinotamp.search.explain import explain, explanation_lines
+
+    edge = {
+        "action": "grab-from-bin c1 crate",
+        "violation": {
+            "kind": "goal_in_collision",
+            "detail": "goal configuration in collision: palm touches crate_wall_s",
+            "objects": ["palm", "crate_wall_s"],
+        },
+    }
+    node = {
+        "edges": [edge] * 5,
+        "discrete_state": {"graph_node": 0},
+        "continuous_state": {"objects": {"c1": [0.4, 0.2, 0.03]}},
+        "distance_to_goal": 3,
+    }
+    why = explain(
+        {"nodes": [node]}, {"nodes": [{}]}, {}, {"table": {"name": "table", "pos": [0, 0, 0]}}, "exhausted"
+    )
+    lines = explanation_lines(why)
+    assert "most often against crate_wall_s;" in why["summary"]
+    assert any("palm against crate_wall_s x5" in ln for ln in lines)
+    assert why["failures"][0]["against"][0]["at"] is None

@@ -20,9 +20,15 @@ from typing import Any
 
 from kinotamp.model.atoms import Atom
 
-__all__ = ["explain", "explanation_lines"]
+__all__ = ["explain", "explanation_lines", "at_text"]
 
 ROBOT_HINTS = ("link", "pad_", "palm", "finger", "gripper", "shoulder", "elbow", "wrist", "forearm", "arm")
+
+
+def at_text(at: list[float] | None) -> str:
+    """`` at (x, y)`` for a blocking object's position (world frame, m), or nothing for a wall, a
+    fixture or the table, whose place the tree does not record."""
+    return f" at ({at[0]:.2f}, {at[1]:.2f})" if at else ""
 
 
 def _is_robot(name: str) -> bool:
@@ -124,9 +130,10 @@ def _tally(nodes: list[dict], scene: dict) -> _Tally:
             handled = args[0] if args else ""
             objs = [o for o in v.get("objects", []) if o and o != handled]
             for o in objs:
-                if not _is_robot(o) and o in pos:
+                if not _is_robot(o):  # a free object (where it stood), a wall, a fixture, the table
                     t.blockers[a][o] += 1
-                    t.where.setdefault((a, o), pos[o])
+                    if o in pos:
+                        t.where.setdefault((a, o), pos[o])
                     for r in objs:
                         if _is_robot(r):
                             t.robot_parts[(a, o)][r] += 1
@@ -142,9 +149,14 @@ def _failures(t: _Tally) -> list[dict[str, Any]]:
         against = []
         for o, c in t.blockers[a].most_common(3):
             part = t.robot_parts[(a, o)].most_common(1)
-            x, y = t.where[(a, o)]
+            at = t.where.get((a, o))
             against.append(
-                {"object": o, "times": c, "at": [x, y], "robot_part": part[0][0] if part else None}
+                {
+                    "object": o,
+                    "times": c,
+                    "at": list(at) if at else None,
+                    "robot_part": part[0][0] if part else None,
+                }
             )
         failures.append(
             {
@@ -175,7 +187,7 @@ def _suggestions(status: str, top: dict | None, t: _Tally, explored: dict) -> li
                 f"more room where '{verb}' puts things (a larger put-down area in the domain's binding, "
                 "or fewer objects there)"
             )
-        else:
+        elif top["against"]:
             suggestions.append(
                 "the blocking objects named above are in the way: a plan that moves them first "
                 "(more plans: -k, or a longer --timeout)"
@@ -197,11 +209,7 @@ def _summary(status: str, top: dict | None, explored: dict, n_graph: int) -> str
     """One line: the status, the most frequent failure and what it ran into, how much was reached."""
     if top is not None:
         ag = top["against"][0] if top["against"] else None
-        blame = (
-            ""
-            if ag is None
-            else f", most often against {ag['object']} at ({ag['at'][0]:.2f}, {ag['at'][1]:.2f})"
-        )
+        blame = "" if ag is None else f", most often against {ag['object']}{at_text(ag['at'])}"
         summary = (
             f"{status}: '{top['action']}' failed {top['failed']} times "
             f"({', '.join(f'{k} x{c}' for k, c in list(top['kinds'].items())[:2])}){blame}; the tree reached "
@@ -231,7 +239,7 @@ def explanation_lines(why: dict) -> list[str]:
         if f["against"]:
             ag = f["against"][0]
             part = f"{ag['robot_part']} against " if ag["robot_part"] else "against "
-            line += f"; {part}{ag['object']} at ({ag['at'][0]:.2f}, {ag['at'][1]:.2f}) x{ag['times']}"
+            line += f"; {part}{ag['object']}{at_text(ag['at'])} x{ag['times']}"
         out.append(line)
     ex = why["explored"]
     out.append(

@@ -178,12 +178,17 @@ def _stage_bar(stages: dict) -> str:
     return f'<div class="bar" id="stagebar">{"".join(parts)}</div>'
 
 
+def _at(at: list[float] | None) -> str:
+    """`` at (x, y)`` of a blocking object, or nothing where its place is not recorded (a wall)."""
+    return f" at ({at[0]:.2f}, {at[1]:.2f})" if at else ""
+
+
 def _why_section(why: dict) -> str:
     rows = []
     for f in why["failures"]:
         against = "; ".join(
-            f"{(a['robot_part'] + ' against ') if a['robot_part'] else ''}{a['object']} at "
-            f"({a['at'][0]:.2f}, {a['at'][1]:.2f}) x{a['times']}"
+            f"{(a['robot_part'] + ' against ') if a['robot_part'] else ''}{a['object']}{_at(a['at'])} "
+            f"x{a['times']}"
             for a in f["against"]
         )
         kinds = ", ".join(f"{k} x{c}" for k, c in f["kinds"].items())
