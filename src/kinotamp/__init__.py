@@ -29,9 +29,9 @@ __version__ = "0.1.0"
 # The planner's public entry points, imported on first use (they load MuJoCo, OMPL and mink).
 _LAZY = {
     "solve": "kinotamp.search.planner",
-    "Solution": "kinotamp.search.planner",
-    "SearchStats": "kinotamp.search.planner",
-    "SolveStatus": "kinotamp.search.planner",
+    "Solution": "kinotamp.search.solution",
+    "SearchStats": "kinotamp.search.solution",
+    "SolveStatus": "kinotamp.search.solution",
     "PlannerConfig": "kinotamp.config",
     "VLMConfig": "kinotamp.config",
     "MotionConfig": "kinotamp.config",

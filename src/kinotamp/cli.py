@@ -764,7 +764,7 @@ def _solve_config(args: argparse.Namespace):
 
 
 class _StopOnSignals:
-    """While active, SIGINT and SIGTERM raise :class:`~kinotamp.search.planner.Interrupted` in
+    """While active, SIGINT and SIGTERM raise :class:`~kinotamp.search.solution.Interrupted` in
     the main thread (the planner then stops and returns its tree). Only the first signal raises:
     later ones are noted and ignored while the partial run is written, unless the writing takes
     more than ``_SECOND_SIGNAL_S`` seconds.
@@ -783,7 +783,7 @@ class _StopOnSignals:
         return self.signum is not None
 
     def _handler(self, signum, frame) -> None:
-        from kinotamp.search.planner import Interrupted
+        from kinotamp.search.solution import Interrupted
 
         now = time.monotonic()
         if self.signum is None:

@@ -300,7 +300,7 @@ def replay(
     (for videos and recordings). With ``stop_at_violation`` the replay ends at the first violation
     (the rest of the plan would start from a state it was not planned for)."""
     from kinotamp.domains.registry import domain_for_pddl, get_binding
-    from kinotamp.search.planner import goal_missing
+    from kinotamp.search.solution import goal_missing
 
     check_solution(solution, scene, task)
     binding = get_binding(domain_for_pddl(task.domain_name, scene.domain), task)

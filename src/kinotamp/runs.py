@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from kinotamp.config import PlannerConfig
     from kinotamp.domains.registry import DomainSpec, Instance
     from kinotamp.replay import ReplayResult
-    from kinotamp.search.planner import Solution
+    from kinotamp.search.solution import Solution
     from kinotamp.viz.recording import PoseRecorder
     from kinotamp.viz.video import FrameRecorder
     from kinotamp.world.scene import Scene

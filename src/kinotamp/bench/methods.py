@@ -237,7 +237,7 @@ class _Refining:
     def solution(self, steps: list) -> dict:
         """The ``solution.json`` document of the plan ``steps`` ((action, Refinement) pairs), in the
         planner's format, so that a baseline's plan is replayed like the planner's."""
-        from kinotamp.search.planner import solution_document
+        from kinotamp.search.solution import solution_document
 
         return solution_document(
             self.task,
@@ -250,7 +250,7 @@ class _Refining:
         )
 
     def goal_reached(self, state, snapshot) -> bool:
-        from kinotamp.search.planner import goal_missing
+        from kinotamp.search.solution import goal_missing
 
         return not goal_missing(self.task, self.binding, self.world, snapshot, state)
 

@@ -5,7 +5,8 @@ The tree itself and what a guide is live in :mod:`kinotamp.model`, which this pa
 """
 
 from kinotamp.search.expand import ActionRefiner, LocalExpander, PoolExpander, RefineJob, RefineOutcome
-from kinotamp.search.planner import Planner, PlanStep, Progress, SearchStats, Solution, SolveStatus, solve
+from kinotamp.search.planner import Planner, solve
+from kinotamp.search.solution import PlanStep, Progress, SearchStats, Solution, SolveStatus
 
 __all__ = [
     "ActionRefiner",

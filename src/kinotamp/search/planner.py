@@ -15,55 +15,49 @@ left, each batch of refinement jobs the time left (a job still running then is a
 worker process ended), and a guide the deadline (``GuideContext.deadline``) for its model calls.
 An optional ``checkpoint(tree, stats)`` callback is called with the search so far every
 ``checkpoint_every`` seconds, between expansions.
+
+This module is the loop and its set-up; the planner's bookkeeping (nodes, counts, progress,
+checkpoints, views) is :mod:`kinotamp.search.bookkeeping`, its replanning from failure
+:mod:`kinotamp.search.replanning`, and what it returns :mod:`kinotamp.search.solution`.
 """
 
 from __future__ import annotations
 
 import time
-from collections import Counter, defaultdict
-from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
-from enum import Enum
+from collections import Counter
+from collections.abc import Callable
 from functools import partial
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from kinotamp.config import PlannerConfig
 from kinotamp.domains.registry import (
     check_scene_against,
     domain_for_pddl,
     get_binding,
-    goal_scene_for_task,
     scene_for_task,
 )
 from kinotamp.errors import PlannerTimeoutError, SceneError
-from kinotamp.model import (
-    STAGES,
-    Atom,
-    Attempt,
-    Choice,
-    Guide,
-    GuideContext,
-    HybridNode,
-    HybridTree,
-    Refinement,
-    ViolationKind,
-)
+from kinotamp.model import Choice, Guide, GuideContext, HybridNode, HybridTree
 from kinotamp.search.expand import RefineJob, job_seed, make_expander
+from kinotamp.search.replanning import Replanning
+from kinotamp.search.solution import (
+    Interrupted,
+    PlanStep,
+    Progress,
+    SearchStats,
+    Solution,
+    SolveStatus,
+    goal_missing,
+    solution_document,
+)
 from kinotamp.stopwatch import Stopwatch
-from kinotamp.symbolic.graph import StateGraph, merge_plans, start_state_graph
+from kinotamp.symbolic.graph import StateGraph, start_state_graph
 from kinotamp.symbolic.pddl import Task, load_task
 from kinotamp.world.abstraction import disagreement
 from kinotamp.world.mujoco_world import World
 from kinotamp.world.scene import Scene
 
-if TYPE_CHECKING:
-    from kinotamp.domains.binding import Binding
-    from kinotamp.model import Snapshot
-    from kinotamp.symbolic.replan import ReplanQuery
-    from kinotamp.symbolic.topk import TopKJob, TopKResult
-    from kinotamp.world.render import Renderer
-
+# The solution's types are defined in kinotamp.search.solution and importable from here too.
 __all__ = [
     "SolveStatus",
     "PlanStep",
@@ -77,210 +71,6 @@ __all__ = [
     "solution_document",
     "Interrupted",
 ]
-
-MAIN_STAGES = ("setup", "symbolic", *STAGES, "guide", "render", "bookkeeping")
-
-
-class SolveStatus(str, Enum):
-    """How a search ended."""
-
-    SOLVED = "solved"
-    TIMEOUT = "timeout"  # the time limit came first
-    EXHAUSTED = "exhausted"  # no node could be resumed any more
-    INTERRUPTED = "interrupted"  # stopped from outside (SIGINT, SIGTERM); the tree is what was grown
-
-
-class Interrupted(KeyboardInterrupt):
-    """A stop asked for from outside the search, e.g. raised by a signal handler; ``signum``
-    names the signal. The planner treats it like ``KeyboardInterrupt``: it stops and returns."""
-
-    def __init__(self, signum: int = 2) -> None:
-        super().__init__(f"signal {signum}")
-        self.signum = signum
-
-
-@dataclass(slots=True)
-class PlanStep:
-    """One action of a solution: the tree node it leads to and its refinement."""
-
-    index: int
-    action: str
-    node: int  # the tree node it leads to
-    refinement: Refinement
-
-    def to_dict(self) -> dict:
-        """The step as JSON data for solution.json (continuous parameters and timed trajectories)."""
-        r = self.refinement
-        return {
-            "index": self.index,
-            "action": self.action,
-            "node": f"h{self.node}",
-            **r.to_dict(trajectories=True),
-        }
-
-
-@dataclass(slots=True)
-class SearchStats:
-    """Counts and times of one search (stats.json)."""
-
-    wall: float = 0.0
-    stages: dict[str, float] = field(default_factory=lambda: dict.fromkeys(MAIN_STAGES, 0.0))
-    refinement_cpu: dict[str, float] = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
-    nodes: int = 0
-    expansions: int = 0
-    refinements: int = 0
-    feasible_refinements: int = 0
-    retries: int = 0
-    backtracks: int = 0
-    replans: int = 0  # symbolic replanning calls from reached states
-    graph_extensions: list[dict] = field(default_factory=list)
-    violations: dict[str, int] = field(default_factory=lambda: {k.value: 0 for k in ViolationKind})
-    sim_seconds: float = 0.0
-    plans: int = 0
-    graph_nodes: int = 0
-    graph_edges: int = 0
-    workers: int = 1
-    guide: dict = field(default_factory=dict)
-    interrupted_by: str | None = None  # the error a stop came out as, where it did not come as one
-
-    @property
-    def accounted(self) -> float:
-        """The fraction of the wall time the stages account for."""
-        return sum(self.stages.values()) / self.wall if self.wall > 0 else 1.0
-
-    def to_dict(self) -> dict:
-        """The stats as JSON data."""
-        return {
-            "wall_s": round(self.wall, 4),
-            "stages_s": {k: round(v, 4) for k, v in self.stages.items()},
-            "accounted_fraction": round(self.accounted, 4),
-            "refinement_cpu_s": {k: round(v, 4) for k, v in self.refinement_cpu.items()},
-            "nodes": self.nodes,
-            "expansions": self.expansions,
-            "refinements": self.refinements,
-            "feasible_refinements": self.feasible_refinements,
-            "retries": self.retries,
-            "backtracks": self.backtracks,
-            "replans": self.replans,
-            "graph_extensions": list(self.graph_extensions),
-            "violations": dict(self.violations),
-            "simulated_s": round(self.sim_seconds, 3),
-            "plans": self.plans,
-            "graph_nodes": self.graph_nodes,
-            "graph_edges": self.graph_edges,
-            "workers": self.workers,
-            "guide": self.guide,
-            **({"interrupted_by": self.interrupted_by} if self.interrupted_by else {}),
-        }
-
-
-@dataclass(slots=True)
-class Solution:
-    """What a search returns: status, plan steps, tree, stats and the inputs it used."""
-
-    status: SolveStatus
-    steps: list[PlanStep]
-    tree: HybridTree
-    stats: SearchStats
-    final_node: int | None
-    goal_missing: list[str]  # goal atoms the final simulated state lacks (empty when solved)
-    task: Task
-    scene: Scene
-    graph: StateGraph
-    config: PlannerConfig
-
-    @property
-    def solved(self) -> bool:
-        """True when the search reached the goal."""
-        return self.status is SolveStatus.SOLVED
-
-    @property
-    def actions(self) -> list[str]:
-        """The plan's ground actions in order."""
-        return [s.action for s in self.steps]
-
-    def to_dict(self) -> dict:
-        """``solution.json``: every action with its continuous parameters, timed joint
-        trajectories and gripper commands, ready for a robot executor."""
-        final = None if self.final_node is None else self.tree[self.final_node]
-        return solution_document(
-            self.task,
-            self.scene,
-            self.config,
-            self.status.value,
-            [(s.action, s.refinement, s.node) for s in self.steps],
-            None if final is None else final.to_dict()["continuous_state"],
-            self.goal_missing,
-        )
-
-
-def solution_document(
-    task: Task,
-    scene: Scene,
-    config: PlannerConfig,
-    status: str,
-    steps: Iterable[tuple],
-    final_state: Snapshot | None,
-    missing: Iterable[str],
-) -> dict:
-    """The ``solution.json`` document: ``steps`` are (action, Refinement[, tree node]) tuples."""
-    robot = scene.robot
-    actions = []
-    for i, step in enumerate(steps):
-        action, ref = step[0], step[1]
-        node = {"node": f"h{step[2]}"} if len(step) > 2 else {}
-        actions.append({"index": i, "action": action, **node, **ref.to_dict(trajectories=True)})
-    return {
-        "format": "kinotamp-solution/1",
-        "status": status,
-        "domain": task.domain_name,
-        "problem": task.name,
-        "robot": robot,
-        "arm_joints": list(_arm_joints(robot)),
-        "gripper": "finger opening per finger, m (0 closes with a bounded force)",
-        "control_dt": config.motion.control_dt,
-        "seed": config.seed,
-        "actions": actions,
-        "final_state": final_state,
-        "goal_missing": missing,
-    }
-
-
-def _arm_joints(robot: str) -> tuple[str, ...]:
-    from kinotamp.world.robots import robot_spec
-
-    return robot_spec(robot).arm_joints
-
-
-@dataclass(frozen=True, slots=True)
-class Progress:
-    """One progress report of a running search."""
-
-    elapsed: float
-    nodes: int
-    depth: int
-    distance: int | None
-    backtracks: int
-    message: str
-
-
-def goal_missing(
-    task: Task, binding: Binding, world: World, snapshot: Snapshot | None, atoms: frozenset[str]
-) -> list[str]:
-    """Goal atoms that the simulated state ``snapshot`` (for geometric predicates) or the discrete
-    state ``atoms`` (for the others) does not satisfy; empty when the goal holds."""
-    assert snapshot is not None  # a node of this search, not one read from JSON
-    world.restore(snapshot)
-    observed = binding.abstract(world)
-    geometric = set(binding.GEOMETRIC)
-
-    def holds(atom: str) -> bool:
-        pred = Atom.parse(atom).pred
-        return atom in (observed if pred in geometric else atoms)
-
-    missing = [a for a in sorted(task.goal_pos) if not holds(a)]
-    missing += [f"(not {a})" for a in sorted(task.goal_neg) if holds(a)]
-    return missing
 
 
 def make_guide(config: PlannerConfig) -> Guide:
@@ -305,7 +95,7 @@ def make_guide(config: PlannerConfig) -> Guide:
     return VLMGuide(config.vlm)
 
 
-class Planner:
+class Planner(Replanning):
     """One search, set up (task, graph, world, guide, workers) before it runs."""
 
     def __init__(
@@ -323,7 +113,7 @@ class Planner:
         checkpoint_every: float = 5.0,
         stop_requested: Callable[[], bool] | None = None,
     ) -> None:
-        self._topk_job: TopKJob | None = None  # K* still running in the background (see start_state_graph)
+        self._topk_job = None  # K* still running in the background (see start_state_graph)
         self.t0 = time.perf_counter() if started is None else started
         self.deadline = self.t0 + config.timeout
         self.checkpoint = checkpoint
@@ -387,13 +177,13 @@ class Planner:
         self.guide = guide if guide is not None else make_guide(config)
         self.progress = progress
         self.tree = HybridTree()
-        self._asked: set = set()  # (graph node, ReplanQuery) pairs already put to the replanner
-        self._state_nodes: Counter[int] = Counter()  # discrete state -> nodes of the tree in it
+        self._asked = set()  # (graph node, ReplanQuery) pairs already put to the replanner
+        self._state_nodes = Counter()  # discrete state -> nodes of the tree in it
         # place pattern -> the most objects geometry found room for there (see _learn_capacity)
-        self._capacity: dict[str, int] = {}
-        self._renderer: Renderer | None = None
-        self._views: dict[int, dict] = {}
-        self._goal_views: dict | None = None
+        self._capacity = {}
+        self._renderer = None
+        self._views = {}
+        self._goal_views = None
         self.ctx = GuideContext(
             self.tree,
             graph,
@@ -410,80 +200,7 @@ class Planner:
         self.stats.workers = config.worker_count if config.worker_count > 1 else 1
         self.clock.lap("setup")
 
-    def time_left(self) -> float:
-        """Seconds left before the search's deadline (negative once past it)."""
-        return self.deadline - time.perf_counter()
-
-    # -- views ----------------------------------------------------------------------------------
-
-    def _render(self, snapshot) -> dict:
-        from kinotamp.world.render import Renderer
-
-        renderer = self._renderer
-        if renderer is None:
-            v = self.config.vlm
-            renderer = self._renderer = Renderer(self.world, v.image_width, v.image_height)
-        self.world.restore(snapshot)
-        return renderer.views()
-
-    def _node_views(self, node: HybridNode) -> dict:
-        if node.id not in self._views:
-            t = time.perf_counter()
-            self._views[node.id] = self._render(node.snapshot)
-            self.stats.stages["render"] += time.perf_counter() - t
-            self.stats.stages["guide"] -= time.perf_counter() - t  # rendered while the guide waits
-        return self._views[node.id]
-
-    def _goal_scene_views(self):
-        if self._goal_views is None:
-            from kinotamp.world.render import Renderer
-
-            t = time.perf_counter()
-            gs = goal_scene_for_task(self.domain, self.task, self.scene)
-            if gs is None:
-                return None
-            w = World(gs)
-            v = self.config.vlm
-            with Renderer(w, v.image_width, v.image_height) as r:
-                self._goal_views = r.views()
-            self.stats.stages["render"] += time.perf_counter() - t
-            self.stats.stages["guide"] -= time.perf_counter() - t
-        return self._goal_views
-
     # -- the search -----------------------------------------------------------------------------
-
-    def _make_node(self, state: int, snapshot, parent: HybridNode | None, action: str | None, params: dict):
-        w = self.world
-        w.restore(snapshot)
-        node = HybridNode(
-            id=len(self.tree),
-            state=state,
-            atoms=self.graph.states[state],
-            objects={n: w.object_poses()[n].tolist() for n in w.object_names},
-            robot=w.arm_q.tolist(),
-            gripper=w.finger_opening,
-            parent=None if parent is None else parent.id,
-            action=action,
-            params=params,
-            depth=0 if parent is None else parent.depth + 1,
-            distance=self.graph.distance[state],
-            snapshot=snapshot,
-        )
-        self._state_nodes[state] += 1
-        return self.tree.add(node)
-
-    def _notify(self, node: HybridNode, message: str) -> None:
-        if self.progress is not None:
-            self.progress(
-                Progress(
-                    time.perf_counter() - self.t0,
-                    len(self.tree),
-                    node.depth,
-                    node.distance,
-                    self.stats.backtracks,
-                    message,
-                )
-            )
 
     def goal_missing(self, node: HybridNode) -> list[str]:
         """The goal atoms ``node``'s simulated and discrete states do not satisfy."""
@@ -563,60 +280,10 @@ class Planner:
         self.clock.lap("bookkeeping")
         outcomes = self.expander.run(jobs, self.deadline)
         wall = self.clock.lap("simulation")  # provisional: split over the motion stages below
-        self.stats.stages["simulation"] -= wall
-        cpu: defaultdict[str, float] = defaultdict(float)
-        for o in outcomes:
-            for k, v in o.refinement.times.items():
-                cpu[k] += v
-        total = sum(cpu.values()) or 1.0
-        for k in STAGES:
-            self.stats.refinement_cpu[k] += cpu[k]
-            self.stats.stages[k] += wall * cpu[k] / total
-        children = []
-        for o in outcomes:
-            ref = o.refinement
-            self.stats.refinements += 1
-            self.stats.sim_seconds += ref.sim_seconds
-            att = Attempt(
-                o.job.action,
-                o.job.target_state,
-                o.job.round,
-                ref.params,
-                ref.violation,
-                motion_cost=ref.motion_cost,
-                sim_seconds=ref.sim_seconds,
-            )
-            node.attempts.append(att)
-            if ref.ok:
-                self.stats.feasible_refinements += 1
-                child = self._make_node(o.job.target_state, o.snapshot, node, o.job.action, ref.params)
-                child.refinement = ref
-                att.child = child.id
-                children.append(child)
-            elif ref.violation is not None:
-                self.stats.violations[ref.violation.kind.value] += 1
+        self._charge_motion_stages(outcomes, wall)
+        children = self._record_outcomes(node, outcomes)
         self.clock.lap("bookkeeping")
         return children
-
-    def _stats_now(self) -> SearchStats:
-        self.stats.nodes = len(self.tree)
-        self.stats.wall = time.perf_counter() - self.t0
-        self.stats.guide = {"name": self.guide.name, **self.guide.stats.to_dict()}
-        return self.stats
-
-    def _stop_asked(self) -> bool:
-        """Whether a stop was asked for from outside (see ``stop_requested``)."""
-        return self.stop_requested is not None and bool(self.stop_requested())
-
-    def _maybe_checkpoint(self, force: bool = False) -> None:
-        if self.checkpoint is None:
-            return
-        now = time.perf_counter()
-        if force or now - self._last_checkpoint >= self.checkpoint_every:
-            self.clock.lap("bookkeeping")
-            self.checkpoint(self.tree, self._stats_now())
-            self._last_checkpoint = time.perf_counter()
-            self.clock.lap("bookkeeping")
 
     def run(self) -> Solution:
         """Run the search to its end (solved, exhausted, out of time, interrupted); the solution."""
@@ -760,217 +427,6 @@ class Planner:
         self._notify(back, f"backtrack from {node.name} to {back.name}: {choice.reason}")
         return back
 
-    # -- replanning from failure ---------------------------------------------------------------
-
-    def _replan_from(self, node: HybridNode, why: str) -> bool:
-        """Ask the symbolic layer for a plan from ``node``'s discrete state whose first action is
-        none of those tried from there; merge it into the graph. True when it added an edge at
-        ``node`` (the node is then resumable); at most ``config.replans`` times per node."""
-        cfg = self.config
-        left = self.time_left()
-        if len(node.replans) >= cfg.replans or self.graph.is_goal(node.state) or left < 1.0:
-            return False
-        tried = frozenset(a.action for a in node.attempts)
-        queries = self._replan_queries(node, tried)
-        node.replans.append({"why": why})  # counts towards the limit even where nothing is asked
-        asked = self._ask_replanner(node, queries)
-        if asked is None:
-            return False
-        q, result = asked
-        record = node.replans[-1]
-        record.update(
-            {
-                "forbidden_first": sorted(q.not_first),
-                "forbidden": sorted(q.never),
-                "blocked": sorted(q.blocked),
-                "blocked_by": {a: sorted(o) for a, o in q.blocked_by},
-                "capacity": dict(q.capacity),
-                "status": result.status.value,
-                "seconds": round(result.seconds, 3),
-                "plan_length": len(result.plans[0]) if result.plans else 0,
-            }
-        )
-        if not result.plans or not result.plans[0]:
-            node.notes.append(
-                f"replanning from here found no plan avoiding {len(tried)} tried actions "
-                f"({result.status.value}: {result.detail})"
-            )
-            return False
-        return self._extend_graph_at(node, why, result.plans[0], result.seconds, record)
-
-    def _replan_queries(self, node: HybridNode, tried: frozenset[str]) -> list[ReplanQuery]:
-        """The replanning queries from ``node``, strictest first."""
-        from kinotamp.symbolic.replan import ReplanQuery
-
-        # What geometry refused here (tried, never refined): first asked to be avoided everywhere in
-        # the new plan, since forbidding it only as the first step invites a detour that comes
-        # straight back to it (stack b c, unstack b c, the same put-down); where that leaves no plan
-        # (the goal needs the action), only as the first step.
-        refused = frozenset(a for a in tried if not any(b.feasible for b in node.attempts if b.action == a))
-        here = self.graph.states[node.state]
-        tried = tried | self._loops_back(node)
-        self._learn_capacity(node, here, refused)
-        caps = tuple(sorted(self._capacity.items()))
-        queries = [ReplanQuery(here, not_first=tried, never=refused, capacity=caps)]
-        if refused:
-            # refused while the objects they ran into stand where they stood (where the failures
-            # name any), or until something is taken from where they put things; then first only
-            blockers = self._blockers(node, refused)
-            if blockers:
-                queries.append(ReplanQuery(here, not_first=tried, blocked_by=blockers, capacity=caps))
-            queries += [
-                ReplanQuery(here, not_first=tried, blocked=refused, capacity=caps),
-                ReplanQuery(here, not_first=tried, capacity=caps),
-            ]
-        if caps:  # a cap learned on another branch may be too tight here: last, the plain question
-            queries.append(ReplanQuery(here, not_first=tried))
-        return queries
-
-    def _closed_states(self, node: HybridNode) -> set[int]:
-        """The discrete states the tree does not enter from ``node``: those its branch has been in
-        more than ``max_revisits`` times, and those holding ``max_state_nodes`` nodes already
-        (goals excepted, where a settled scene may still be missing)."""
-        cfg = self.config
-        seen = Counter(n.state for n in self.tree.path_to(node.id))
-        closed = {s for s, c in seen.items() if c > cfg.max_revisits}
-        if cfg.max_state_nodes:
-            closed |= {
-                s
-                for s, c in self._state_nodes.items()
-                if c >= cfg.max_state_nodes and not self.graph.is_goal(s)
-            }
-        return closed
-
-    def _loops_back(self, node: HybridNode) -> frozenset[str]:
-        """The actions from ``node``'s discrete state into one the tree does not enter from there
-        (:meth:`_closed_states`; they are not refined, see :meth:`_candidates`): not wanted as a new
-        plan's first step either."""
-        here = self.graph.states[node.state]
-        closed = {self.graph.states[s] for s in self._closed_states(node)}
-        return frozenset(a.name for a in self.task.actions if a.applicable(here) and a.apply(here) in closed)
-
-    def _ask_replanner(
-        self, node: HybridNode, queries: list[ReplanQuery]
-    ) -> tuple[ReplanQuery, TopKResult] | None:
-        """Put the queries not yet asked at ``node`` to the replanner until one gives a plan; the
-        last query looked at and the last result, or None when none was asked."""
-        from kinotamp.symbolic.replan import replan
-
-        result = None
-        q = queries[-1]
-        for q in queries:
-            if (node.state, q) in self._asked or self.time_left() < 1.0:
-                continue
-            self._asked.add((node.state, q))
-            self.clock.lap("bookkeeping")
-            result = replan(self.task, q, min(self.config.replan_timeout, self.time_left() / 4))
-            self.clock.lap("symbolic")
-            self.stats.replans += 1
-            if node.replans:  # every question put, in order: its kind, the answer and its time
-                node.replans[-1].setdefault("asked", []).append(
-                    {
-                        "query": _query_kind(q),
-                        "status": result.status.value,
-                        "seconds": round(result.seconds, 3),
-                    }
-                )
-            if result.plans and result.plans[0]:
-                break
-        return None if result is None else (q, result)
-
-    def _extend_graph_at(
-        self, node: HybridNode, why: str, plan: Sequence[str], seconds: float, record: dict
-    ) -> bool:
-        """Merge a replanned ``plan`` from ``node`` into the graph; True (``node`` made resumable)
-        when that gave ``node`` a new out-edge."""
-        before = len(self.graph.out_edges(node.state))
-        ext = self.graph.extend(node.state, plan, f"{why} at {node.name}", seconds)
-        self.stats.graph_extensions.append({"node": node.id, **ext.to_dict()})
-        record.update(new_edges=ext.new_edges, new_states=ext.new_states, first=plan[0])
-        self._graph_grew()
-        if len(self.graph.out_edges(node.state)) == before:
-            return False
-        node.notes.append(
-            f"graph extended here ({why}): a {len(plan)}-action plan starting "
-            f"'{plan[0]}', {ext.new_states} new states, {ext.new_edges} new edges"
-        )
-        node.exhausted, node.rounds = False, 0
-        node.backtracked_to = min(node.backtracked_to, self.config.max_backtracks - 1)
-        self._notify(node, f"replanned from {node.name}: {len(plan)} actions, first '{plan[0]}'")
-        return True
-
-    def _learn_capacity(self, node: HybridNode, state: frozenset[str], refused: frozenset[str]) -> None:
-        """Remember, per place pattern, the fewest objects a fixed support held where putting one
-        more there found no free pose in most tries (:func:`~kinotamp.symbolic.replan.capacity_after`)."""
-        from kinotamp.symbolic.replan import capacity_after
-
-        names = frozenset(self.world.object_names)
-        for a in sorted(refused):
-            fails = [t.violation.kind for t in node.attempts if t.action == a and t.violation is not None]
-            if not fails or 2 * fails.count(ViolationKind.NO_GOAL_SAMPLE) < len(fails):
-                continue
-            for pattern, cap in capacity_after(self.task, state, a, names):
-                self._capacity[pattern] = min(cap, self._capacity.get(pattern, cap))
-
-    def _blockers(self, node: HybridNode, refused: frozenset[str]) -> tuple[tuple[str, frozenset[str]], ...]:
-        """For each refused action, the scene objects its failures at ``node`` ran into (not the
-        object it handles)."""
-        names = set(self.world.object_names)
-        out = []
-        for a in sorted(refused):
-            handled = set(Atom.parse(a).args[:1])
-            hit = {
-                o
-                for t in node.attempts
-                if t.action == a and t.violation is not None
-                for o in t.violation.objects
-                if o in names and o not in handled
-            }
-            if hit:
-                out.append((a, frozenset(hit)))
-        return tuple(out)
-
-    def _poll_topk(self) -> None:
-        """Merge K*'s plans into the graph once it finishes in the background."""
-        job = self._topk_job
-        if job is None:
-            return
-        result = job.poll()
-        if result is None:
-            return
-        self._topk_job = None
-        if result.plans:
-            self.clock.lap("bookkeeping")
-            merge_plans(self.graph, result.plans, "K* finished in the background", result.seconds)
-            self.clock.lap("symbolic")
-            self.stats.plans = len(self.graph.plans)
-            self.stats.graph_extensions.append({"node": 0, **self.graph.extensions[-1].to_dict()})
-            self._graph_grew()
-            self._notify(self.tree.root, f"K* finished: {len(result.plans)} plans join the graph")
-
-    def _graph_grew(self) -> None:
-        self.stats.graph_nodes, self.stats.graph_edges = len(self.graph), len(self.graph.edges)
-        for n in self.tree.nodes:  # new plans may bring nodes closer to the goal
-            n.distance = self.graph.distance[n.state]
-
-    def _replan_anywhere(self) -> HybridNode | None:
-        """With the whole tree exhausted: replan from the reached nodes nearest the goal (deepest
-        first among equals) until one gains an edge; that node, or None."""
-        order = sorted(
-            (
-                n
-                for n in self.tree.nodes
-                if len(n.replans) < self.config.replans and not self.graph.is_goal(n.state)
-            ),
-            key=lambda n: (10**6 if n.distance is None else n.distance, -n.depth, n.id),
-        )
-        for n in order:
-            if self.time_left() < 1.0:
-                return None
-            if self._replan_from(n, "the whole tree was exhausted"):
-                return n
-        return None
-
     def _ask(self, call, fallback) -> Choice:
         self.clock.lap("bookkeeping")
         choice = call()
@@ -988,17 +444,6 @@ def _nearest_child(children: list[HybridNode]) -> int:
 def _deepest_node(candidates: list[HybridNode]) -> int:
     """The guide's fallback backtrack target: the deepest candidate (the newest among equals)."""
     return max(candidates, key=lambda n: (n.depth, -n.id)).id
-
-
-def _query_kind(q: ReplanQuery) -> str:
-    """What a replanning question forbids: never, blocked_by, blocked, first (with or without capacity)."""
-    if q.never:
-        return "never"
-    if q.blocked_by:
-        return "blocked_by"
-    if q.blocked:
-        return "blocked"
-    return "first" if q.capacity else "first, no capacity"
 
 
 def solve(
