@@ -22,7 +22,7 @@ from pathlib import Path
 from kinotamp.bench.methods import run_method
 from kinotamp.config import VLMConfig
 from kinotamp.domains.registry import get_domain, load_domain_dir
-from kinotamp.replay import replay
+from kinotamp.search.replay import replay
 from kinotamp.symbolic.pddl import load_task
 
 

@@ -34,7 +34,7 @@ def idle_step_us(n: int, seed: int, steps: int) -> float:
 
 def replay_s(run: Path) -> tuple[float, bool, float]:
     """(wall seconds, replay ok, robot seconds) of one replay of ``run``'s plan."""
-    from kinotamp.replay import load_run, replay
+    from kinotamp.search.replay import load_run, replay
 
     files = load_run(run)
     t = time.perf_counter()

@@ -23,26 +23,11 @@ ALLOWED = {
     "motion": {"model", "world"},
     "domains": {"model", "world", "motion", "symbolic"},
     "guide": {"model", "world"},
-    "search": {"model", "symbolic", "world", "motion", "domains", "guide"},
-    "replay": {"model", "symbolic", "world", "motion", "domains", "search"},
-    "viz": {"model", "symbolic", "world", "motion", "domains", "search", "replay"},
-    "runfolder": set(),
-    "runs": {"model", "symbolic", "world", "motion", "domains", "search", "replay", "viz", "runfolder"},
-    "bench": {"model", "symbolic", "world", "motion", "domains", "guide", "search", "replay", "runfolder"},
-    "cli": {
-        "model",
-        "symbolic",
-        "world",
-        "motion",
-        "domains",
-        "guide",
-        "search",
-        "replay",
-        "viz",
-        "runfolder",
-        "runs",
-        "bench",
-    },
+    "search": {"model", "symbolic", "world", "motion", "domains", "guide"},  # replay.py included
+    "viz": {"model", "symbolic", "world", "motion", "domains", "search"},
+    "run": {"model", "symbolic", "world", "motion", "domains", "search", "viz"},
+    "bench": {"model", "symbolic", "world", "motion", "domains", "guide", "search", "run"},
+    "cli": {"model", "symbolic", "world", "motion", "domains", "guide", "search", "viz", "run", "bench"},
 }
 
 HEAVY = ("mujoco", "mink", "ompl", "kstar_planner", "openai", "matplotlib", "imageio", "rerun", "PIL")

@@ -161,7 +161,7 @@ def test_no_code_outside_a_domain_folder_names_a_domain():
         "search/bookkeeping.py",
         "search/solution.py",
         "search/expand.py",
-        "replay.py",
+        "search/replay.py",
         "bench/runner.py",
         "bench/methods.py",
     ):

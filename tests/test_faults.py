@@ -20,7 +20,7 @@ from kinotamp.config import PlannerConfig, VLMConfig
 from kinotamp.domains import DOMAINS
 from kinotamp.domains.registry import build_scene_for
 from kinotamp.model.violations import ViolationKind
-from kinotamp.runfolder import RunFolder, RunFolderError
+from kinotamp.run.folder import RunFolder, RunFolderError
 from kinotamp.search import expand
 from kinotamp.search.planner import Planner, SolveStatus
 from kinotamp.symbolic.pddl import load_task

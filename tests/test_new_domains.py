@@ -66,8 +66,8 @@ def test_initial_scene_agrees_with_the_problem(name, tmp_path):
 @pytest.mark.parametrize(("name", "n"), [("packing", 3), ("sorting", 4)])
 def test_new_domains_solve_and_replay(name, n, tmp_path):
     from kinotamp.config import PlannerConfig
-    from kinotamp.replay import replay
     from kinotamp.search.planner import solve
+    from kinotamp.search.replay import replay
 
     spec = get_domain(name)
     inst = spec.generate(n, 1)

@@ -21,6 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
         "kinotamp.motion",
         "kinotamp.search",
         "kinotamp.guide",
+        "kinotamp.run",
     ],
 )
 def test_all_resolves(module):

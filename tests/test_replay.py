@@ -45,13 +45,13 @@ def bw_run(tmp_path_factory):
 
 
 def _files(run):
-    from kinotamp.replay import load_run
+    from kinotamp.search.replay import load_run
 
     return load_run(run)
 
 
 def _replay(files, solution=None, scene=None):
-    from kinotamp.replay import replay
+    from kinotamp.search.replay import replay
 
     return replay(scene or files.scene, files.task, solution or files.solution)
 
@@ -177,7 +177,7 @@ def test_replay_of_a_solved_plan_passes_and_prints_a_line_per_action(bw_run):
 
 @pytest.mark.slow
 def test_replay_under_perturbation_reports_a_fraction(bw_run):
-    from kinotamp.replay import Perturbation, robustness
+    from kinotamp.search.replay import Perturbation, robustness
 
     files = _files(bw_run)
     rob = robustness(files.scene, files.task, files.solution, Perturbation(), trials=3, seed=0)
@@ -250,7 +250,7 @@ def _detour(files, action: int, label: str, via, carry=None):
     along that path (with the hand as executed: the segment's opening, the carried object)."""
     from kinotamp.motion.collision import CollisionChecker
     from kinotamp.motion.timing import time_parameterise
-    from kinotamp.replay import segments_from_dict
+    from kinotamp.search.replay import segments_from_dict
     from kinotamp.world.mujoco_world import World
 
     sol = copy.deepcopy(files.solution)
@@ -267,7 +267,7 @@ def _detour(files, action: int, label: str, via, carry=None):
 
 def _replay_prefix(files, k: int):
     """The world after replaying the first ``k`` actions (and a settle)."""
-    from kinotamp.replay import replay
+    from kinotamp.search.replay import replay
 
     got = {}
     sol = dict(files.solution, actions=files.solution["actions"][:k])
@@ -462,7 +462,7 @@ def test_rerun_recording_holds_the_scene_the_replay_the_tree_and_the_attempts(bw
 def test_the_planner_executes_its_trajectories_as_the_written_plan_holds_them():
     from kinotamp.model.refinement import Segment
     from kinotamp.motion.timing import time_parameterise
-    from kinotamp.replay import segments_from_dict
+    from kinotamp.search.replay import segments_from_dict
 
     rng = np.random.default_rng(3)
     path = np.cumsum(rng.uniform(-0.4, 0.4, (5, 7)), axis=0)

@@ -94,7 +94,7 @@ def test_plan_video_has_one_frame_per_interval_and_matches_the_first_and_last_vi
     final = np.asarray(Image.open(run_dir / "final" / "front.png").convert("RGB"), float)
     assert np.abs(frames[-1].astype(float) - final).mean() < 6
     # every frame is the continuous replay's state at its time, not a re-posed tree state
-    from kinotamp.replay import load_run, replay
+    from kinotamp.search.replay import load_run, replay
     from kinotamp.world.render import Renderer
 
     files = load_run(run_dir)

@@ -19,7 +19,7 @@ Exit codes (also in ``kinotamp --help`` and the README):
 ====  =====================================================================
 
 ``kinotamp solve`` checks its output folder before any work, writes into a staging folder beside
-it and moves the whole run into place at the end (:mod:`kinotamp.runfolder`); during the search
+it and moves the whole run into place at the end (:mod:`kinotamp.run.folder`); during the search
 it checkpoints ``tree.json`` and ``stats.json`` there, and a run stopped by a signal is written
 out with the status ``interrupted``.
 """
@@ -51,7 +51,7 @@ from kinotamp.errors import (
     UnsolvableError,
 )
 from kinotamp.fileio import write_text_atomic
-from kinotamp.replay import ReplayError
+from kinotamp.search.replay import ReplayError
 
 if TYPE_CHECKING:
     from kinotamp.bench.executors import Executor
@@ -830,8 +830,8 @@ _SIGNALLED: list[int] = []  # the signal a _StopOnSignals has stopped this proce
 
 
 def _cmd_solve(args: argparse.Namespace) -> int:
-    from kinotamp.runfolder import RunFolder
-    from kinotamp.runs import replay_run, resolve_source, write_extras, write_manifest, write_results
+    from kinotamp.run.folder import RunFolder
+    from kinotamp.run.solve import replay_run, resolve_source, write_extras, write_manifest, write_results
 
     source = resolve_source(
         args.domain, args.n, args.seed, args.domain_dir, args.domain_file, args.problem_file, args.scene
@@ -987,7 +987,7 @@ def _cmd_rerun(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from kinotamp.replay import Perturbation, load_run, replay, robustness
+    from kinotamp.search.replay import Perturbation, load_run, replay, robustness
 
     perturb = Perturbation.parse(args.perturb) if args.perturb else None
     files = load_run(args.run)
@@ -1079,7 +1079,7 @@ def _cmd_domains(args: argparse.Namespace) -> int:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     from kinotamp.bench.runner import RunSpec, check_results_file, default_instances_dir, run_benchmark
-    from kinotamp.replay import Perturbation
+    from kinotamp.search.replay import Perturbation
 
     paper_csv = args.paper or (args.instances_dir or default_instances_dir()) / "table1.csv"
     if args.words:

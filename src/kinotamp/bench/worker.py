@@ -111,7 +111,7 @@ def judge(res: MethodResult, scene: Scene, job: dict, run: Path | None = None) -
     (``replay_ok``, and the first violation's category in ``replay_violation``; the verdict in
     ``run/replay.json``), and with ``job["robustness"]`` = N, the fraction of N perturbed replays
     that reach the goal (``run/robustness.json``)."""
-    from kinotamp.replay import Perturbation, replay, robustness
+    from kinotamp.search.replay import Perturbation, replay, robustness
     from kinotamp.symbolic.pddl import load_task
 
     out: dict = {"replay_ok": "", "replay_violation": "", "replay_s": "", "robustness": ""}

@@ -1,4 +1,5 @@
-"""The hybrid state tree search: node expansion and the planner (``kinotamp.solve``).
+"""The hybrid state tree search: node expansion and the planner (``kinotamp.solve``), and the
+replay of a solution in a fresh world (:mod:`kinotamp.search.replay`).
 
 The tree itself and what a guide is live in :mod:`kinotamp.model`, which this package and
 :mod:`kinotamp.guide` both import.

@@ -4,7 +4,7 @@ Open it with ``rerun DIR/run.rrd`` on a desktop, or drop it into Rerun's web vie
 
 - ``world/<body>/<geom>``: the robot's and the objects' meshes and boxes (static), and under
   ``world/<body>`` each moving body's pose over the timeline ``robot_time`` (seconds), from the one
-  continuous open-loop replay of ``solution.json`` in a fresh world (:func:`kinotamp.replay.replay`);
+  continuous open-loop replay of ``solution.json`` in a fresh world (:func:`kinotamp.search.replay.replay`);
 - ``plan/joints/<joint>``: the arm's joint positions over ``robot_time`` as executed in the replay,
   ``plan/commanded/<joint>`` the planned trajectory samples, ``plan/action`` a text line at the start
   of every action, ``plan/tcp_path/<i>`` the tool's path of every action in 3-D;
@@ -29,7 +29,7 @@ import numpy as np
 from kinotamp.errors import KinoTampError, RenderError
 
 if TYPE_CHECKING:
-    from kinotamp.replay import ReplayResult, RunFiles
+    from kinotamp.search.replay import ReplayResult, RunFiles
     from kinotamp.world.mujoco_world import World
 
 __all__ = ["write_recording", "PoseRecorder", "FRAME_DT"]
@@ -242,12 +242,12 @@ def write_recording(
 ) -> Path:
     """Write ``run/run.rrd`` (or ``out``) for a finished run folder; returns its path. With
     ``recorder`` and ``result`` (a :class:`PoseRecorder` that watched a replay already run, and
-    that replay's :class:`~kinotamp.replay.ReplayResult`) no second replay is run."""
+    that replay's :class:`~kinotamp.search.replay.ReplayResult`) no second replay is run."""
     try:
         import rerun as rr
     except ImportError:  # pragma: no cover - a declared dependency
         raise RenderError("rerun-sdk is not installed; run 'pip install -e .' in the project") from None
-    from kinotamp.replay import load_run, replay
+    from kinotamp.search.replay import load_run, replay
     from kinotamp.world.mujoco_world import World
 
     run = Path(run)
@@ -330,7 +330,7 @@ def _log_plan(rr: Any, rec: Any, files: RunFiles, result: ReplayResult, names: t
     its tool path."""
     import mujoco
 
-    from kinotamp.replay import segments_from_dict
+    from kinotamp.search.replay import segments_from_dict
     from kinotamp.world.mujoco_world import World
 
     t0 = 0.0

@@ -1,6 +1,6 @@
 """``plan.mp4``: the plan as one continuous replay in the simulator, from one camera, at real time.
 
-The frames come from :func:`kinotamp.replay.replay`: a fresh world built from ``scene.json``
+The frames come from :func:`kinotamp.search.replay.replay`: a fresh world built from ``scene.json``
 executes ``solution.json`` open loop from the initial state (nothing is re-posed between actions),
 and a frame is taken every 1/fps seconds of robot time: a plan whose motions last T seconds gives
 floor(T * fps) + 1 frames, the first at the initial state, the last when the motion ends. Written
@@ -70,7 +70,7 @@ class FrameRecorder:
 
 
 def _frames(run: Path, camera: str, fps: float, width: int, height: int):
-    from kinotamp.replay import load_run, replay
+    from kinotamp.search.replay import load_run, replay
 
     files = load_run(run)
     scene, sol = files.scene, files.solution

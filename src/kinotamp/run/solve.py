@@ -7,7 +7,7 @@ scene the planner reads), :func:`write_manifest`, the search itself
 (:func:`kinotamp.search.planner.solve`), :func:`write_results` (``solution.json``, ``tree.json``,
 ``graph.json``, ``stats.json``, the inputs and the final views), :func:`replay_run`
 (``replay.json``, the plan re-executed in a fresh world) and :func:`write_extras` (``report.html``,
-the plan video, ``run.rrd``). Each writes into a :class:`~kinotamp.runfolder.RunFolder`'s staging
+the plan video, ``run.rrd``). Each writes into a :class:`~kinotamp.run.folder.RunFolder`'s staging
 folder; nothing here prints.
 """
 
@@ -22,12 +22,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from kinotamp.errors import KinoTampError
-from kinotamp.runfolder import RunFolder, manifest
+from kinotamp.run.folder import RunFolder, manifest
 
 if TYPE_CHECKING:
     from kinotamp.config import PlannerConfig
     from kinotamp.domains.registry import DomainSpec, Instance
-    from kinotamp.replay import ReplayResult
+    from kinotamp.search.replay import ReplayResult
     from kinotamp.search.solution import Solution
     from kinotamp.viz.recording import PoseRecorder
     from kinotamp.viz.video import FrameRecorder
@@ -219,7 +219,7 @@ class RunReplay:
 def replay_run(folder: RunFolder, video: bool = False, recording: bool = False) -> RunReplay:
     """Replay the plan the staging folder holds (one replay: the verdict, and when asked for the
     video's frames and the recording's poses) and write ``replay.json``."""
-    from kinotamp.replay import load_run, replay
+    from kinotamp.search.replay import load_run, replay
 
     files = load_run(folder.staging)
     observers: list[Callable[[Any, float], None]] = []
