@@ -126,6 +126,9 @@ class Planner(Replanning):
         self.domain = domain_for_pddl(task.domain_name, scene.domain)
         self.binding = get_binding(self.domain, task)
         check_scene_against(scene, task, self.domain)
+        # refused before any sampling: ground actions no motion can carry out (a body on itself)
+        self.task = task = task.without(self.binding.impossible_actions(task))
+        self.stats.refused_actions = dict(task.refused)
         self.clock.lap("setup")
         if graph is None:
             graph = self._start_topk()

@@ -98,6 +98,7 @@ class SearchStats:
     workers: int = 1
     guide: dict = field(default_factory=dict)
     interrupted_by: str | None = None  # the error a stop came out as, where it did not come as one
+    refused_actions: dict[str, str] = field(default_factory=dict)  # taken out before planning: why
 
     @property
     def accounted(self) -> float:
@@ -127,6 +128,7 @@ class SearchStats:
             "workers": self.workers,
             "guide": self.guide,
             **({"interrupted_by": self.interrupted_by} if self.interrupted_by else {}),
+            **({"refused_actions": dict(self.refused_actions)} if self.refused_actions else {}),
         }
 
 

@@ -10,6 +10,7 @@ action changes) stay in the states, so a state is the full set of true atoms.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -563,6 +564,10 @@ def _formula(
     if word == "and":
         out: list[Literal] = []
         for sub in e.items[1:]:
+            if isinstance(sub, _List) and not sub.items:
+                raise src.error(
+                    f"empty atom '()' inside 'and' in {where}, expected a literal such as '(on a b)'", sub
+                )
             out.extend(_formula(src, dom, sub, scope, where, effect, ground_only))
         return out
     if word == "not":
@@ -815,6 +820,10 @@ def parse_problem(
     universe = {**domain.constants, **secs.objects}
     init = _ground_init(src, view, secs.init, universe) if secs.init is not None else set()
     goal = _formula(src, view, secs.goal, universe, ":goal", effect=False, ground_only=True)
+    if not goal:
+        raise src.error(
+            "the :goal is empty, expected at least one literal such as '(:goal (on a b))'", secs.goal
+        )
     if any(lit.atom.predicate == "=" for lit in goal):
         raise src.error("'=' in :goal compares two fixed objects; remove it", secs.goal)
     return Problem(pname, secs.domain_name, secs.objects, frozenset(init), tuple(goal), src.name)
@@ -868,10 +877,20 @@ class Task:
     domain_file: str = ""
     problem_file: str = ""
     _by_name: dict[str, GroundAction] = field(default_factory=dict, repr=False, compare=False)
+    # ground actions taken out before planning because they cannot be carried out (name -> why)
+    refused: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not self._by_name:
             self._by_name.update({a.name: a for a in self.actions})
+
+    def without(self, refused: Mapping[str, str]) -> Task:
+        """This task less the ground actions ``refused`` names (name -> why), which it remembers in
+        :attr:`refused`; plans that use one are left out of the state graph."""
+        if not refused:
+            return self
+        kept = tuple(a for a in self.actions if a.name not in refused)
+        return dataclasses.replace(self, actions=kept, _by_name={}, refused={**self.refused, **refused})
 
     def action(self, name: str) -> GroundAction:
         """The ground action called ``name`` (e.g. ``"stack b1 b2"``); ``KeyError`` if none."""
