@@ -24,6 +24,7 @@ checkpoints, views) is :mod:`kinotamp.search.bookkeeping`, its replanning from f
 from __future__ import annotations
 
 import time
+import warnings
 from collections import Counter
 from collections.abc import Callable
 from functools import partial
@@ -34,9 +35,10 @@ from kinotamp.domains.registry import (
     check_scene_against,
     domain_for_pddl,
     get_binding,
+    robot_mismatch,
     scene_for_task,
 )
-from kinotamp.errors import PlannerTimeoutError, SceneError
+from kinotamp.errors import KinoTampWarning, PlannerTimeoutError, SceneError
 from kinotamp.model import Choice, Guide, GuideContext, HybridNode, HybridTree
 from kinotamp.search.expand import RefineJob, job_seed, make_expander
 from kinotamp.search.replanning import Replanning
@@ -126,6 +128,10 @@ class Planner(Replanning):
         self.domain = domain_for_pddl(task.domain_name, scene.domain)
         self.binding = get_binding(self.domain, task)
         check_scene_against(scene, task, self.domain)
+        mismatch = robot_mismatch(scene, self.domain)
+        if mismatch:
+            self.stats.warnings.append(mismatch)
+            warnings.warn(mismatch, KinoTampWarning, stacklevel=2)
         # refused before any sampling: ground actions no motion can carry out (a body on itself)
         self.task = task = task.without(self.binding.impossible_actions(task))
         self.stats.refused_actions = dict(task.refused)

@@ -99,6 +99,7 @@ class SearchStats:
     guide: dict = field(default_factory=dict)
     interrupted_by: str | None = None  # the error a stop came out as, where it did not come as one
     refused_actions: dict[str, str] = field(default_factory=dict)  # taken out before planning: why
+    warnings: list[str] = field(default_factory=list)  # what the search went on despite
 
     @property
     def accounted(self) -> float:
@@ -129,6 +130,7 @@ class SearchStats:
             "guide": self.guide,
             **({"interrupted_by": self.interrupted_by} if self.interrupted_by else {}),
             **({"refused_actions": dict(self.refused_actions)} if self.refused_actions else {}),
+            **({"warnings": list(self.warnings)} if self.warnings else {}),
         }
 
 
