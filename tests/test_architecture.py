@@ -173,7 +173,7 @@ def _public_defs() -> list[tuple[str, int, str, ast.AST]]:
 
 def test_the_public_walker_sees_the_public_functions():
     names = {(rel, name) for rel, _, name, _ in _public_defs()}
-    assert ("cli.py", "main") in names and ("model/atoms.py", "Atom.parse") in names
+    assert ("cli/dispatch.py", "main") in names and ("model/atoms.py", "Atom.parse") in names
     assert not any(n.split(".")[-1].startswith("_") for _, n in names)
 
 

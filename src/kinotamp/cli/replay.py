@@ -1,0 +1,87 @@
+"""``kinotamp replay``: a finished run's plan re-executed open loop in a fresh world (the simulator
+as the judge), and with ``--perturb`` its robustness under random perturbations."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from kinotamp.cli.common import ExitCode, add_run_argument, add_seed, positive_int, subcommand, write_text
+
+__all__ = ["add_replay"]
+
+
+def add_replay(sub: argparse._SubParsersAction) -> None:
+    """``kinotamp replay``."""
+    rl = subcommand(
+        sub,
+        "replay",
+        _cmd_replay,
+        help="re-execute a run's plan open loop in a fresh simulated world: the simulator as the judge",
+        description="Build a fresh world from DIR/scene.json and re-execute DIR/solution.json open loop from "
+        "the initial state (the arm's servos from the timed joint samples, the fingers from each segment's "
+        "opening), watching every physics step for unplanned contacts, slip, knocked objects and tracking "
+        "errors; check each action's symbolic effect, let the final scene settle for 1 s and check the goal. "
+        "One line per action and a verdict; exit 0 only when the goal holds and nothing was violated. With "
+        "--perturb, replay TRIALS times under random perturbations and report the fraction that still reach "
+        "the goal.",
+        epilog="examples:\n  kinotamp replay out/example\n"
+        "  kinotamp replay out/example --perturb friction=0.2,mass=0.3,pose=0.002 --trials 20 --seed 0\n\n",
+    )
+    add_run_argument(rl)
+    rl.add_argument(
+        "--perturb",
+        metavar="SPEC",
+        nargs="?",
+        const="friction=0.2,mass=0.3,pose=0.002",
+        help="relative friction and mass spreads and the start-position shift in metres "
+        "(default when given alone: friction=0.2,mass=0.3,pose=0.002)",
+    )
+    rl.add_argument("--trials", type=positive_int, default=20, help="perturbed replays (default 20)")
+    add_seed(rl, "seed of the perturbations")
+    rl.add_argument("--json", type=Path, metavar="FILE", help="write the verdict as JSON")
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from kinotamp.search.replay import Perturbation, load_run, replay, robustness
+
+    perturb = Perturbation.parse(args.perturb) if args.perturb else None
+    files = load_run(args.run)
+    res = replay(files.scene, files.task, files.solution)
+    for a in res.actions:
+        mark = "ok" if a.ok else "FAILED"
+        print(
+            f"{a.index + 1:3d}  {a.action:<32s} {mark:6s} {a.sim_seconds:5.2f} s"
+            + ("" if a.ok else f"  {a.violation}")
+        )
+    if res.completed:
+        print(f"settle      {'ok' if res.settle is None else res.settle}")
+        print(f"goal        {'holds' if not res.goal_missing else 'missing ' + ' '.join(res.goal_missing)}")
+    verdict = "PASSED" if res.ok else "FAILED"
+    print(
+        f"verdict     {verdict}: {len(res.actions)} of {len(files.solution['actions'])} actions, "
+        f"{res.sim_seconds:.1f} s of robot time"
+    )
+    doc = {"replay": res.to_dict()}
+    if perturb is not None:
+
+        def progress(k: int, r) -> None:
+            print(
+                f"perturbed   {k}/{args.trials} {'goal' if r.goal_reached else 'missed'}",
+                file=sys.stderr,
+                flush=True,
+            )
+
+        rob = robustness(files.scene, files.task, files.solution, perturb, args.trials, args.seed, progress)
+        causes = ", ".join(f"{k} {v}" for k, v in sorted(rob.failures.items())) or "none"
+        print(
+            f"robustness  {rob.goal_reached}/{rob.trials} reach the goal ({rob.fraction:.0%}) under "
+            f"{perturb}, "
+            f"seed {args.seed}; {rob.clean} with no violation; first violations: {causes}"
+        )
+        doc["robustness"] = rob.to_dict()
+    if args.json:
+        write_text(args.json, json.dumps(doc, indent=1))
+    return ExitCode.OK if res.ok else ExitCode.REPLAY_FAILED

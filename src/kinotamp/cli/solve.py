@@ -1,0 +1,299 @@
+"""``kinotamp solve``: its options, the planner configuration they make, the search run into a run
+folder (checked before any work, checkpointed, moved into place whole) and the lines it prints."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from kinotamp.cli.common import (
+    ExitCode,
+    add_domain_argument,
+    add_seed,
+    add_vlm_endpoint,
+    nonneg_int,
+    positive_float,
+    positive_int,
+    subcommand,
+)
+from kinotamp.cli.signals import StopOnSignals
+
+__all__ = ["add_solve"]
+
+
+def add_solve(sub: argparse._SubParsersAction) -> None:
+    """``kinotamp solve``: the problem, the search, the model endpoint and the output options."""
+    so = subcommand(
+        sub,
+        "solve",
+        _cmd_solve,
+        help="plan a problem end to end in simulation",
+        description="Plan with the hybrid state tree: K* top-k plans, the state graph, and every action "
+        "refined (grasp/placement sampling, IK, RRT-Connect, timing) and executed in MuJoCo. Writes "
+        "DIR/solution.json (actions, continuous parameters, timed joint trajectories, gripper commands), "
+        "DIR/tree.json, DIR/stats.json, DIR/final.png and DIR/final/*.png, and the inputs (domain.pddl, "
+        "problem.pddl, scene.json). With only a DOMAIN it solves a small default instance.",
+        epilog="examples:\n  kinotamp solve blocksworld\n"
+        "  kinotamp solve kitchen --n 3 --seed 2 --guide bfs --out out/k3\n"
+        "  kinotamp solve --domain-file d.pddl --problem-file p.pddl --scene scene.json --out out/mine\n\n",
+    )
+    _add_problem_options(so)
+    _add_search_options(so)
+    add_vlm_endpoint(so, helped=True)
+    so.add_argument("--vlm-cache", type=Path, metavar="DIR", help="cache model requests and answers here")
+    so.add_argument("--vlm-replay", action="store_true", help="answer only from the cache")
+    _add_output_options(so)
+
+
+def _add_problem_options(so: argparse.ArgumentParser) -> None:
+    """What ``solve`` plans: a DOMAIN's instance, a domain folder, or PDDL files and a scene."""
+    add_domain_argument(so, optional=True)
+    so.add_argument("--n", type=positive_int, help="the instance's size (default: the domain's default_n)")
+    add_seed(so, "instance and planner seed")
+    so.add_argument(
+        "--domain-dir",
+        type=Path,
+        metavar="DIR",
+        help="your own domain folder: domain.pddl and binding.toml (with --problem-file, or alone for "
+        "its generator's default instance)",
+    )
+    so.add_argument(
+        "--domain-file", type=Path, metavar="FILE", help="your own PDDL domain (with --problem-file)"
+    )
+    so.add_argument("--problem-file", type=Path, metavar="FILE", help="your own problem")
+    so.add_argument(
+        "--scene", type=Path, metavar="FILE", help="its scene.json (default: laid out from the problem)"
+    )
+
+
+def _add_search_options(so: argparse.ArgumentParser) -> None:
+    """The planner options of ``solve`` (each overrides ``--config``, itself one of them)."""
+    from kinotamp.config import guide_names
+
+    so.add_argument(
+        "--guide",
+        choices=guide_names(),
+        help="successor/backtrack guide: heuristic (default), bfs, vlm, or an installed one",
+    )
+    so.add_argument("--timeout", type=positive_float, metavar="S", help="search time limit (default 600)")
+    so.add_argument(
+        "--workers",
+        type=nonneg_int,
+        metavar="N",
+        help="refinement processes (default: one per core; 1: none)",
+    )
+    so.add_argument("-k", type=positive_int, help="top-k plans (default 30)")
+    so.add_argument(
+        "--retries", type=nonneg_int, metavar="K", help="retries at a node before backtracking (default 5)"
+    )
+    so.add_argument(
+        "--expansion",
+        choices=("auto", "all", "lazy"),
+        help="refine every candidate action of a node (all, as the paper) or the nearest-to-goal "
+        "ones first (lazy); default auto: lazy with the heuristic guide, all otherwise",
+    )
+    so.add_argument(
+        "--config", type=Path, metavar="FILE", help="a TOML planner configuration (options override it)"
+    )
+
+
+def _add_output_options(so: argparse.ArgumentParser) -> None:
+    """Where ``solve`` writes and what else it makes (report, recording, replay)."""
+    so.add_argument("--out", type=Path, metavar="DIR", help="output folder (default out/solve-DOMAIN-nN-sS)")
+    so.add_argument("--quiet", action="store_true", help="no progress lines")
+    so.add_argument("--report", action="store_true", help="also write DIR/report.html and DIR/plan.mp4")
+    so.add_argument(
+        "--rerun",
+        action="store_true",
+        help="also write DIR/run.rrd, a Rerun recording (open with 'rerun DIR/run.rrd')",
+    )
+    so.add_argument(
+        "--no-replay",
+        action="store_true",
+        help="skip the replay of the plan in a fresh world (by default a solved plan is replayed and "
+        "only counts when the replay passes)",
+    )
+
+
+def _solve_config(args: argparse.Namespace):
+    import dataclasses
+
+    from kinotamp.config import PlannerConfig
+
+    cfg = PlannerConfig.from_toml(args.config) if args.config else PlannerConfig()
+    over = {"seed": args.seed}
+    for opt, field in (
+        ("guide", "guide"),
+        ("timeout", "timeout"),
+        ("workers", "workers"),
+        ("k", "k"),
+        ("retries", "retries"),
+        ("expansion", "expansion"),
+    ):
+        if getattr(args, opt) is not None:
+            over[field] = getattr(args, opt)
+    vlm = {}
+    if args.vlm_base_url:
+        vlm["base_url"] = args.vlm_base_url
+    if args.vlm_model:
+        vlm["model"] = args.vlm_model
+    if args.vlm_cache:
+        vlm["cache_dir"] = str(args.vlm_cache)
+    if args.vlm_replay:
+        vlm["replay_only"] = True
+    if vlm:
+        over["vlm"] = dataclasses.replace(cfg.vlm, **vlm)
+    return dataclasses.replace(cfg, **over)
+
+
+def _cmd_solve(args: argparse.Namespace) -> int:
+    from kinotamp.run.folder import RunFolder
+    from kinotamp.run.solve import replay_run, resolve_source, write_extras, write_manifest, write_results
+
+    source = resolve_source(
+        args.domain, args.n, args.seed, args.domain_dir, args.domain_file, args.problem_file, args.scene
+    )
+    config = _solve_config(args)
+    with tempfile.TemporaryDirectory(prefix="kinotamp-") as tmp:
+        default_out = source.default_out()
+        folder = RunFolder(args.out or default_out)  # checked (and its staging folder made) before any work
+        with folder, StopOnSignals() as stop:
+            dom, prob, scene = source.materialise(tmp, config.seed)
+            write_manifest(folder, getattr(args, "argv", sys.argv), config)
+            start = time.perf_counter()
+            sol = _search(folder, stop, dom, prob, scene, config, args.quiet)
+            if sol is None:
+                return stop.exit_code
+            seconds = time.perf_counter() - start
+            interrupted = sol.status.value == "interrupted"
+            why = write_results(folder, sol, dom, prob, stop.name if interrupted else None)
+            _print_solve_summary(sol, seconds, why)
+            wrote = (
+                f"wrote       {folder.path}/solution.json, tree.json, stats.json, graph.json, manifest.json"
+            )
+            if interrupted:
+                folder.commit()
+                print(wrote)
+                print(
+                    f"kinotamp: stopped by {stop.name}; the search so far is in {folder.path}",
+                    file=sys.stderr,
+                )
+                return stop.exit_code
+            replayed = None
+            if sol.solved and not args.no_replay:
+                replayed = replay_run(folder, video=args.report, recording=args.rerun)
+                _print_replay_line(replayed.result)
+            made = write_extras(folder, args.report, args.rerun, replayed, _report_progress(args.quiet))
+            folder.commit()
+        print(wrote + ", final.png" + (", replay.json" if replayed is not None else ""))
+        if made:
+            print(f"wrote       {' and '.join(str(folder.path / m.name) for m in made)}")
+    if replayed is not None and not replayed.result.ok:
+        return ExitCode.REPLAY_FAILED
+    if sol.solved:
+        return ExitCode.OK
+    return ExitCode.TIMEOUT if sol.status.value == "timeout" else ExitCode.NOT_SOLVED
+
+
+def _search(
+    folder: Any, stop: StopOnSignals, dom: Path, prob: Path, scene: Any, config: Any, quiet: bool
+) -> Any:
+    """Run the search, checkpointing into ``folder``; None (the folder discarded, a note on
+    stderr) when a signal stopped it before the search began."""
+    from kinotamp.search.planner import solve
+
+    def checkpoint(tree: Any, stats: Any) -> None:
+        doc = {"status": "running", **stats.to_dict()}
+        folder.checkpoint(tree.to_json(), json.dumps(doc, indent=1))
+
+    try:
+        return solve(
+            dom,
+            prob,
+            scene=scene,
+            config=config,
+            progress=_search_progress(quiet),
+            checkpoint=checkpoint,
+            stop_requested=stop.requested,
+        )
+    except (KeyboardInterrupt, Exception) as exc:
+        # a signal before the search began, or one that came out of a library as another error
+        if not isinstance(exc, KeyboardInterrupt) and not stop.requested():
+            raise
+        folder.discard()  # the folder keeps what it held
+        print(
+            f"kinotamp: stopped by {stop.name} before the search began; nothing written to {folder.path}",
+            file=sys.stderr,
+        )
+        return None
+
+
+def _search_progress(quiet: bool) -> Callable[[Any], None]:
+    """The search's progress: one line on stderr per report, unless quiet."""
+
+    def progress(p: Any) -> None:
+        if not quiet:
+            dist = "?" if p.distance is None else p.distance
+            print(
+                f"[{p.elapsed:6.1f} s] nodes {p.nodes:4d}  depth {p.depth:3d}  to goal {dist:>3}  "
+                f"backtracks {p.backtracks:3d}  {p.message}",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    return progress
+
+
+def _report_progress(quiet: bool) -> Callable[[int, int], None]:
+    """The report's rendering progress: every 25th node and the last on stderr, unless quiet."""
+
+    def progress(done: int, total: int) -> None:
+        if not quiet and (done == total or done % 25 == 0):
+            print(f"report      rendered {done}/{total} nodes", file=sys.stderr, flush=True)
+
+    return progress
+
+
+def _print_solve_summary(sol: Any, seconds: float, why: dict | None) -> None:
+    """The lines ``solve`` prints about a finished search: problem, status, plan, search, time."""
+    from kinotamp.search.explain import explanation_lines
+
+    st = sol.stats
+    missing = "" if sol.solved else f" (goal atoms missing: {' '.join(sol.goal_missing)})"
+    print(f"problem     {sol.task.name} ({sol.scene.robot}, {len(sol.scene.objects)} objects)")
+    print(f"status      {sol.status.value}" + missing)
+    robot_s = sum(s.refinement.sim_seconds for s in sol.steps)
+    print(f"plan        {len(sol.steps)} actions, {robot_s:.1f} s of robot motion")
+    print(
+        f"search      {st.nodes} nodes, {st.refinements} refinements ({st.feasible_refinements} "
+        f"feasible), {st.retries} retries, {st.backtracks} backtracks"
+    )
+    if st.replans or st.graph_extensions:
+        print(
+            f"symbolic    {st.plans} plans from the start, {st.replans} replanning calls, "
+            f"{len(st.graph_extensions)} graph extensions ({st.graph_nodes} states)"
+        )
+    bad = ", ".join(f"{k} {v}" for k, v in st.violations.items() if v) or "none"
+    print(f"violations  {bad}")
+    print(
+        f"seconds     {seconds:.1f} (simulation {st.stages['simulation']:.1f}, motion planning "
+        f"{st.stages['motion_planning']:.1f}, symbolic {st.stages['symbolic']:.1f})"
+    )
+    if why is not None:
+        for i, line in enumerate(explanation_lines(why)):
+            print(f"{'why' if i == 0 else '':<12}{line}")
+
+
+def _print_replay_line(res: Any) -> None:
+    """The ``replay`` line of ``solve``: ok or FAILED, actions, robot time, the violation."""
+    v = res.violation
+    print(
+        f"replay      {'ok' if res.ok else 'FAILED'}: {len(res.actions)} actions, "
+        f"{res.sim_seconds:.1f} s of robot time in a fresh world" + ("" if v is None else f"; {v}")
+    )
