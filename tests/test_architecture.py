@@ -5,6 +5,7 @@ heavy."""
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -26,7 +27,7 @@ ALLOWED = {
     "search": {"model", "symbolic", "world", "motion", "domains", "guide"},  # replay.py included
     "viz": {"model", "symbolic", "world", "motion", "domains", "search"},
     "run": {"model", "symbolic", "world", "motion", "domains", "search", "viz"},
-    "bench": {"model", "symbolic", "world", "motion", "domains", "guide", "search", "run"},
+    "bench": {"model", "symbolic", "world", "motion", "domains", "guide", "search"},
     "cli": {"model", "symbolic", "world", "motion", "domains", "guide", "search", "viz", "run", "bench"},
 }
 
@@ -112,6 +113,21 @@ def test_every_package_imports_only_the_layers_below_it():
         elif b not in ALLOWED.get(a, set()):
             wrong.append(f"{mod}:{line} imports {target}")
     assert wrong == []
+
+
+def test_the_architecture_page_has_this_table_of_layers():
+    """docs/ARCHITECTURE.md's table says what each package may import: the same as ALLOWED."""
+    page = (SRC.parents[1] / "docs" / "ARCHITECTURE.md").read_text()
+    table = {}
+    for row in re.findall(r"^\| \[`([a-z_]+)/?`\]\(.*\| ([^|]+) \|$", page, flags=re.M):
+        name, allowed = row
+        if allowed.startswith("nothing"):
+            table[name] = set()
+        elif allowed == "everything":
+            table[name] = set(ALLOWED) - {name}
+        else:
+            table[name] = {re.sub(r" \(.*\)$", "", a.strip()) for a in allowed.split(",")}
+    assert table == ALLOWED
 
 
 def test_the_table_of_layers_covers_every_package():
