@@ -23,7 +23,6 @@ it and moves the whole run into place at the end (:mod:`kinotamp.run.folder`); d
 it checkpoints ``tree.json`` and ``stats.json`` there, and a run stopped by a signal is written
 out with the status ``interrupted``.
 
-
 One module per command or group of commands: :mod:`~kinotamp.cli.problem` (generate, graph,
 scene), :mod:`~kinotamp.cli.solve`, :mod:`~kinotamp.cli.replay`, :mod:`~kinotamp.cli.bench`,
 :mod:`~kinotamp.cli.report` (report, render-plan, rerun), :mod:`~kinotamp.cli.catalogue` (domains,
