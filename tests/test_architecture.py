@@ -5,6 +5,7 @@ heavy."""
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -23,26 +24,11 @@ ALLOWED = {
     "motion": {"model", "world"},
     "domains": {"model", "world", "motion", "symbolic"},
     "guide": {"model", "world"},
-    "search": {"model", "symbolic", "world", "motion", "domains", "guide"},
-    "replay": {"model", "symbolic", "world", "motion", "domains", "search"},
-    "viz": {"model", "symbolic", "world", "motion", "domains", "search", "replay"},
-    "runfolder": set(),
-    "runs": {"model", "symbolic", "world", "motion", "domains", "search", "replay", "viz", "runfolder"},
-    "bench": {"model", "symbolic", "world", "motion", "domains", "guide", "search", "replay", "runfolder"},
-    "cli": {
-        "model",
-        "symbolic",
-        "world",
-        "motion",
-        "domains",
-        "guide",
-        "search",
-        "replay",
-        "viz",
-        "runfolder",
-        "runs",
-        "bench",
-    },
+    "search": {"model", "symbolic", "world", "motion", "domains", "guide"},  # replay.py included
+    "viz": {"model", "symbolic", "world", "motion", "domains", "search"},
+    "run": {"model", "symbolic", "world", "motion", "domains", "search", "viz"},
+    "bench": {"model", "symbolic", "world", "motion", "domains", "guide", "search"},
+    "cli": {"model", "symbolic", "world", "motion", "domains", "guide", "search", "viz", "run", "bench"},
 }
 
 HEAVY = ("mujoco", "mink", "ompl", "kstar_planner", "openai", "matplotlib", "imageio", "rerun", "PIL")
@@ -129,6 +115,21 @@ def test_every_package_imports_only_the_layers_below_it():
     assert wrong == []
 
 
+def test_the_architecture_page_has_this_table_of_layers():
+    """docs/ARCHITECTURE.md's table says what each package may import: the same as ALLOWED."""
+    page = (SRC.parents[1] / "docs" / "ARCHITECTURE.md").read_text()
+    table = {}
+    for row in re.findall(r"^\| \[`([a-z_]+)/?`\]\(.*\| ([^|]+) \|$", page, flags=re.M):
+        name, allowed = row
+        if allowed.startswith("nothing"):
+            table[name] = set()
+        elif allowed == "everything":
+            table[name] = set(ALLOWED) - {name}
+        else:
+            table[name] = {re.sub(r" \(.*\)$", "", a.strip()) for a in allowed.split(",")}
+    assert table == ALLOWED
+
+
 def test_the_table_of_layers_covers_every_package():
     units = {
         p.stem if p.is_file() else p.name
@@ -188,7 +189,7 @@ def _public_defs() -> list[tuple[str, int, str, ast.AST]]:
 
 def test_the_public_walker_sees_the_public_functions():
     names = {(rel, name) for rel, _, name, _ in _public_defs()}
-    assert ("cli.py", "main") in names and ("model/atoms.py", "Atom.parse") in names
+    assert ("cli/dispatch.py", "main") in names and ("model/atoms.py", "Atom.parse") in names
     assert not any(n.split(".")[-1].startswith("_") for _, n in names)
 
 

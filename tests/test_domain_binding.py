@@ -157,8 +157,11 @@ def test_no_code_outside_a_domain_folder_names_a_domain():
         "domains/binding.py",
         "world/scene.py",
         "search/planner.py",
+        "search/replanning.py",
+        "search/bookkeeping.py",
+        "search/solution.py",
         "search/expand.py",
-        "replay.py",
+        "search/replay.py",
         "bench/runner.py",
         "bench/methods.py",
     ):
