@@ -85,6 +85,9 @@ def test_tiny_protocol_writes_rows_a_table_and_a_plot_and_resumes(tmp_path):
     rep = run("report", str(ours))
     assert rep.returncode == ExitCode.OK, rep.stderr
     assert (ours / "report.html").stat().st_size > 1000
+    assert f"run         {ours}: solved, " in rep.stdout and rep.stdout.rstrip().endswith("report.html")
+    rep = run("report", str(ours))  # the same page again: said so
+    assert rep.stdout.rstrip().endswith("report.html (unchanged)"), rep.stdout
     again = run(*args)
     assert again.returncode == ExitCode.OK and "0 run now, 4 already in" in again.stdout
     with (out / "results.csv").open(newline="") as f:

@@ -4,7 +4,9 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+from pathlib import Path
 
 from kinotamp.cli.common import ExitCode, add_run_argument, positive_float, subcommand
 
@@ -65,10 +67,31 @@ def add_rerun(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
+    import hashlib
+
     from kinotamp.viz.html import write_report
 
-    print(f"wrote       {write_report(args.run)}")
+    def digest(p: Path) -> str:
+        return hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else ""
+
+    before = digest(Path(args.run) / "report.html")
+    print("report      writing the page (the run's views are rendered first)", file=sys.stderr, flush=True)
+    path = write_report(args.run)
+    print(f"run         {args.run}: {_run_status(Path(args.run))}")
+    print(f"wrote       {path}{' (unchanged)' if before and digest(path) == before else ''}")
     return ExitCode.OK
+
+
+def _run_status(run: Path) -> str:
+    """The run's status and plan length, as its solution.json says them."""
+    try:
+        sol = json.loads((run / "solution.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return "no solution.json"
+    n = len(sol.get("actions", []))
+    missing = len(sol.get("goal_missing", []))
+    tail = f", {missing} goal atoms missing" if missing else ""
+    return f"{sol.get('status', 'unknown')}, {n} actions{tail}"
 
 
 def _cmd_render_plan(args: argparse.Namespace) -> int:

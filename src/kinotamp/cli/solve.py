@@ -86,11 +86,11 @@ def _add_search_options(so: argparse.ArgumentParser) -> None:
         "--workers",
         type=nonneg_int,
         metavar="N",
-        help="refinement processes (default: one per core; 1: none)",
+        help="refinement processes (default: one per core; 1: refine in this process)",
     )
     so.add_argument("-k", type=positive_int, help="top-k plans (default 30)")
     so.add_argument(
-        "--retries", type=nonneg_int, metavar="K", help="retries at a node before backtracking (default 5)"
+        "--retries", type=nonneg_int, metavar="N", help="retries at a node before backtracking (default 5)"
     )
     so.add_argument(
         "--expansion",
@@ -187,8 +187,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
                 return stop.exit_code
             replayed = None
             if sol.solved and not args.no_replay:
+                _stage(args.quiet, f"replaying the {len(sol.steps)} actions in a fresh world")
                 replayed = replay_run(folder, video=args.report, recording=args.rerun)
                 _print_replay_line(replayed.result)
+            if args.report or args.rerun:
+                _stage(args.quiet, "writing " + " and ".join(n for n, on in _EXTRAS if getattr(args, on)))
             made = write_extras(folder, args.report, args.rerun, replayed, _report_progress(args.quiet))
             folder.commit()
         print(wrote + ", final.png" + (", replay.json" if replayed is not None else ""))
@@ -248,6 +251,15 @@ def _search_progress(quiet: bool) -> Callable[[Any], None]:
             )
 
     return progress
+
+
+_EXTRAS = (("report.html and plan.mp4", "report"), ("run.rrd", "rerun"))
+
+
+def _stage(quiet: bool, what: str) -> None:
+    """A line on stderr as a long step after the search starts (unless quiet)."""
+    if not quiet:
+        print(f"{'after':<12}{what}", file=sys.stderr, flush=True)
 
 
 def _report_progress(quiet: bool) -> Callable[[int, int], None]:
