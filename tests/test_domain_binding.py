@@ -155,7 +155,11 @@ def test_no_code_outside_a_domain_folder_names_a_domain():
     for f in (
         "domains/registry.py",
         "domains/binding.py",
-        "world/scene.py",
+        "world/scene/__init__.py",
+        "world/scene/parts.py",
+        "world/scene/description.py",
+        "world/scene/fields.py",
+        "world/scene/layout.py",
         "search/planner.py",
         "search/replanning.py",
         "search/bookkeeping.py",

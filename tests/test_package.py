@@ -18,6 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
         "kinotamp.symbolic",
         "kinotamp.domains",
         "kinotamp.world",
+        "kinotamp.world.scene",
         "kinotamp.motion",
         "kinotamp.search",
         "kinotamp.guide",
