@@ -154,7 +154,12 @@ def test_no_code_outside_a_domain_folder_names_a_domain():
     offenders = []
     for f in (
         "domains/registry.py",
-        "domains/binding.py",
+        "domains/binding/__init__.py",
+        "domains/binding/values.py",
+        "domains/binding/reading.py",
+        "domains/binding/geometric.py",
+        "domains/binding/primitives.py",
+        "domains/binding/functions.py",
         "world/scene/__init__.py",
         "world/scene/parts.py",
         "world/scene/description.py",

@@ -17,6 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
         "kinotamp",
         "kinotamp.symbolic",
         "kinotamp.domains",
+        "kinotamp.domains.binding",
         "kinotamp.world",
         "kinotamp.world.scene",
         "kinotamp.motion",
