@@ -21,6 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
         "kinotamp.world",
         "kinotamp.world.scene",
         "kinotamp.motion",
+        "kinotamp.motion.refine",
         "kinotamp.search",
         "kinotamp.guide",
         "kinotamp.run",

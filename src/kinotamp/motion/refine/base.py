@@ -1,0 +1,192 @@
+"""The machinery a pick and a place share (:class:`RefinerBase`): goal samples through IK and
+collision checks, RRT-Connect to the first goal configuration it can reach, timing; why goal
+samples were refused (:class:`GoalFailures`)."""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from kinotamp.config import MotionConfig
+from kinotamp.model.refinement import Refinement
+from kinotamp.model.violations import Violation, ViolationKind
+from kinotamp.motion.collision import CollisionChecker
+from kinotamp.motion.ik import IKSolver
+from kinotamp.motion.rrt import RRTQuery, plan_path
+from kinotamp.motion.timing import time_parameterise
+from kinotamp.stopwatch import Stopwatch
+from kinotamp.world.mujoco_world import World
+
+__all__ = ["PICK_CLEARANCE", "GoalFailures", "RefinerBase", "path_length"]
+
+PICK_CLEARANCE = 0.01  # m the transit to a grasp keeps from the object to be grasped
+
+
+def path_length(path: np.ndarray) -> float:
+    """The length of a joint-space path: the sum of its steps' absolute joint changes."""
+    return float(np.abs(np.diff(path, axis=0)).sum()) if len(path) > 1 else 0.0
+
+
+@dataclass(slots=True)
+class GoalFailures:
+    """Why goal samples of one refinement were refused: counts by kind and the first of each."""
+
+    counts: Counter[ViolationKind] = field(default_factory=Counter)
+    examples: dict[ViolationKind, Violation] = field(default_factory=dict)
+
+    def add(self, v: Violation) -> None:
+        """Count one refused sample."""
+        self.counts[v.kind] += 1
+        self.examples.setdefault(v.kind, v)
+
+    def summary(self) -> Violation | None:
+        """One violation for them all (a collision if any sample collided, else no IK), or None."""
+        if not self.counts:
+            return None
+        kind = (
+            ViolationKind.GOAL_IN_COLLISION
+            if ViolationKind.GOAL_IN_COLLISION in self.counts
+            else ViolationKind.NO_IK
+        )
+        v = self.examples[kind]
+        n = sum(self.counts.values())
+        counts = ", ".join(f"{k.label} x{c}" for k, c in self.counts.items())
+        return Violation(kind, f"{v.detail} [{n} samples: {counts}]", v.objects)
+
+
+class RefinerBase:
+    """What a pick and a place share: the world's collision checker and IK solver, the IK and
+    collision checks of goal samples, RRT-Connect to the first reachable goal, and timing."""
+
+    def __init__(self, world: World, config: MotionConfig = MotionConfig()) -> None:
+        self.world = world
+        self.config = config
+        self.checker = CollisionChecker(world)
+        self.ik = IKSolver(world)
+        self.vel = np.array(world.robot.vel_limits)
+        self.acc = np.array(world.robot.acc_limits)
+        self.travel = world.robot.finger_travel
+
+    def _timed(self, path, slow: bool = False):
+        c = self.config
+        return time_parameterise(path, self.vel, self.acc, c.control_dt, c.slow if slow else c.speed)
+
+    def _goal_configs(
+        self,
+        samples,
+        seed_q,
+        rng,
+        ref: Refinement,
+        clock: Stopwatch,
+        failures: GoalFailures,
+        carry=None,
+        allow=(),
+        after=None,
+    ):
+        """IK and collision checks of (pose, pre-pose, payload) samples, in order; yields the
+        (q_goal, q_pre, payload) that pass, and adds why the others failed to ``failures``.
+        ``after(q_goal, q_pre, payload)`` checks what follows the goal (the lift, the back-off) and
+        returns the offending contact or None."""
+        for pose, pre, payload in samples:
+            clock.lap("sampling")
+            r_pre = self.ik.solve(pre, seed_q, rng, self.config.ik_restarts)
+            r_goal = self.ik.solve(pose, r_pre.q, rng, 1) if r_pre.converged else None
+            clock.lap("ik")
+            if r_goal is None or not r_goal.converged:
+                which = "pre-pose" if r_goal is None else "pose"
+                err = r_pre.pos_error if r_goal is None else r_goal.pos_error
+                failures.add(
+                    Violation(
+                        ViolationKind.NO_IK,
+                        f"no IK solution for the {which} at "
+                        f"{np.round((pre if r_goal is None else pose).pos, 3).tolist()} "
+                        f"(closest {err * 100:.1f} cm away)",
+                        (ref.obj,),
+                    )
+                )
+                continue
+            hit = self._goal_contact(r_goal.q, r_pre.q, payload, carry, allow, after)
+            clock.lap("collision")
+            for _ in range(self.config.ik_collision_restarts):
+                if hit is None:
+                    break
+                # another arm posture for the same pose may be free (elbow up, shoulder turned)
+                r_pre2 = self.ik.solve(pre, rng.uniform(self.ik.limits[:, 0], self.ik.limits[:, 1]), rng, 0)
+                r_goal2 = self.ik.solve(pose, r_pre2.q, rng, 0) if r_pre2.converged else None
+                clock.lap("ik")
+                if r_goal2 is None or not r_goal2.converged:
+                    continue
+                hit2 = self._goal_contact(r_goal2.q, r_pre2.q, payload, carry, allow, after)
+                clock.lap("collision")
+                if hit2 is None:
+                    r_goal, r_pre, hit = r_goal2, r_pre2, None
+            if hit is not None:
+                failures.add(
+                    Violation(
+                        ViolationKind.GOAL_IN_COLLISION,
+                        f"at the {ref.primitive} pose for {ref.obj}: {hit}",
+                        tuple(x for x in (ref.obj, hit.a, hit.b) if x),
+                    )
+                )
+                continue
+            yield r_goal.q, r_pre.q, payload
+        ref.params.setdefault("goal_failures", {k.value: v for k, v in failures.counts.items()})
+
+    def _goal_contact(self, q_goal, q_pre, payload, carry, allow, after):
+        self.checker.set_query(carry, None if carry else payload.get("opening"), allow)
+        hit = self.checker.contact(q_goal) or self.checker.contact(q_pre)
+        if hit is None:
+            hit = self.checker.segment_contact(q_pre, q_goal)
+        if hit is None and after is not None:
+            hit = after(q_goal, q_pre, payload)
+        return hit
+
+    def _plan(
+        self,
+        start,
+        goals,
+        failures: GoalFailures,
+        ref: Refinement,
+        clock: Stopwatch,
+        seed: int,
+        hand,
+        keep_clear: str | None = None,
+    ):
+        """RRT-Connect from ``start`` to the first goal configuration it can reach. ``hand(payload)``
+        gives the (carried object, finger opening) of the goal's motion exactly as it will be
+        executed: the same value the segment is then built with. The path keeps
+        ``PICK_CLEARANCE`` from the object ``keep_clear`` (the one about to be grasped: the hand
+        sweeping past it at speed must not brush it). Without a path: why, as a violation (the
+        goal ``failures`` when no goal configuration was left to plan to)."""
+        last = None
+        for k, (q_goal, q_pre, payload) in enumerate(goals):
+            if k >= self.config.rrt_goals:
+                break
+            carry, opening = hand(payload)
+            self.checker.sync()
+            self.checker.set_query(carry, opening, clear=(keep_clear, PICK_CLEARANCE) if keep_clear else None)
+            res = plan_path(
+                RRTQuery(start, q_pre, self.world.arm_limits, seed + k, max_checks=self.config.rrt_checks),
+                self.checker,
+            )
+            clock.lap("motion_planning")
+            if res.path is not None:
+                return res.path, q_goal, q_pre, payload
+            last = res
+        if last is not None:
+            return Violation(
+                ViolationKind.NO_MOTION_PLAN,
+                f"to the {ref.primitive} of {ref.obj}: {last.reason}",
+                tuple(
+                    x
+                    for x in (ref.obj, *(() if last.contact is None else (last.contact.a, last.contact.b)))
+                    if x
+                ),
+            )
+        return failures.summary() or Violation(
+            ViolationKind.NO_GOAL_SAMPLE,
+            f"no {ref.primitive} pose for {ref.obj} could be sampled",
+            (ref.obj,),
+        )

@@ -1,0 +1,157 @@
+"""A pick refined (:class:`PickRefiner`): sampled grasps, each with its lift checked, the transit
+planned to the first reachable one, then transit, approach, grasp, lift and settle executed in the
+simulator."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from kinotamp.geometry import Pose
+from kinotamp.model.refinement import Refinement, Segment
+from kinotamp.model.violations import Violation
+from kinotamp.motion.collision import Carry, Contact
+from kinotamp.motion.execute import Watch, check_pick, run
+from kinotamp.motion.grasps import Grasp, HandFit, pre_opening, sample_grasp
+from kinotamp.motion.refine.base import GoalFailures, RefinerBase, path_length
+from kinotamp.motion.timing import hold
+from kinotamp.stopwatch import Stopwatch
+
+__all__ = ["PickRefiner"]
+
+
+class PickRefiner(RefinerBase):
+    """Refines picks (:meth:`pick`) in one world."""
+
+    def pick(
+        self,
+        obj: str,
+        rng: np.random.Generator,
+        support: str | None = None,
+        approaches: tuple[str, ...] = ("top",),
+    ) -> Refinement:
+        """Grasp ``obj`` (standing on the geom ``support``) and lift it by the retreat distance."""
+        w = self.world
+        ref = Refinement("pick", obj)
+        clock = Stopwatch(ref.times)
+        self.checker.sync()
+        pos, quat = w.object_pose(obj)
+        samples = self._grasp_samples(obj, Pose.from_pos_quat(pos, quat), rng, approaches)
+        if support:  # a container or a shelf names the part the object stands on
+            support = self.world.support_geom(support, obj)
+        allow = ((obj, support),) if support else ()
+
+        def lift(q_grasp: np.ndarray, q_pre: np.ndarray, payload: dict) -> Contact | None:
+            return self._lift_contact(obj, allow, rng, q_grasp, q_pre, payload)
+
+        start = w.arm_q
+        failures = GoalFailures()
+        got = self._plan(
+            start,
+            self._goal_configs(samples, start, rng, ref, clock, failures, after=lift),
+            failures,
+            ref,
+            clock,
+            int(rng.integers(1 << 30)),
+            _pick_hand,
+            keep_clear=obj,
+        )
+        if isinstance(got, Violation):
+            ref.violation = got
+            return ref
+        self._execute_pick(ref, clock, support, *got)
+        return ref
+
+    def _grasp_samples(
+        self, obj: str, obj_pose: Pose, rng: np.random.Generator, approaches: tuple[str, ...]
+    ) -> Iterator[tuple[Pose, Pose, dict]]:
+        """Sampled grasps of ``obj``: (grasp pose, pre-grasp pose, payload with the grasp and the
+        pre-grasp opening), up to ``goal_samples`` tries."""
+        c, w = self.config, self.world
+        size = w.object_size(obj)
+        shape = w.object_shape(obj)
+        max_width = 2 * (self.travel - 0.005)
+        hand = self._hand_fit()
+        for _ in range(c.goal_samples):
+            approach = str(rng.choice(approaches))
+            g = sample_grasp(
+                obj, obj_pose, size, rng, max_width, approach, retreat=c.retreat, shape=shape, hand=hand
+            )
+            if g is not None:
+                yield g.tcp, g.pregrasp, {"grasp": g, "opening": pre_opening(g.width, self.travel)}
+
+    def _hand_fit(self) -> HandFit:
+        """The hand's measurements that decide how low it may grasp (from the world's model)."""
+        ext = self.world.hand_extent()
+        return HandFit(
+            pad_reach=float(ext.pads[1][2]),
+            pad_back=float(ext.pads[0][2]),
+            pad_half_x=float(max(-ext.pads[0][0], ext.pads[1][0])),
+            hand_half_x=float(max(-ext.hand[0][0], ext.hand[1][0])),
+            palm_front=float(ext.palm[1][2]),
+            palm_half_x=float(max(-ext.palm[0][0], ext.palm[1][0])),
+        )
+
+    def _lift_contact(
+        self,
+        obj: str,
+        allow: tuple[tuple[str, str], ...],
+        rng: np.random.Generator,
+        q_grasp: np.ndarray,
+        q_pre: np.ndarray,
+        payload: dict,
+    ) -> Contact | None:
+        """The first contact of the lift from ``q_grasp`` carrying ``obj`` (off its support: that
+        contact is expected); the lift's end goes into ``payload["q_lift"]``."""
+        c = self.config
+        g = payload["grasp"]
+        q_up = q_pre
+        if g.approach == "side":  # a side grasp lifts straight up, not back along the approach
+            up = self.ik.solve(g.tcp.translated([0.0, 0.0, c.retreat]), q_grasp, rng, 1)
+            if not up.converged:
+                return Contact(obj, "the lift (no IK solution above the grasp)", 0.0)
+            q_up = up.q
+        payload["q_lift"] = q_up
+        self.checker.set_query(Carry(obj, g.obj_T_tcp.inverse(), g.width / 2), allow=allow)
+        return self.checker.segment_contact(q_grasp, q_up)
+
+    def _execute_pick(
+        self,
+        ref: Refinement,
+        clock: Stopwatch,
+        support: str | None,
+        path: np.ndarray,
+        q_grasp: np.ndarray,
+        q_pre: np.ndarray,
+        payload: dict,
+    ) -> None:
+        """Time the transit, approach, grasp, lift and settle, run them in the simulator and record
+        the outcome in ``ref``."""
+        c, obj = self.config, ref.obj
+        grasp: Grasp = payload["grasp"]
+        _, opening = _pick_hand(payload)
+        ref.params.update(
+            grasp=grasp.to_dict(), q_pregrasp=q_pre.round(6).tolist(), q_grasp=q_grasp.round(6).tolist()
+        )
+        dt = c.control_dt
+        q_lift = payload["q_lift"]
+        ref.segments = [
+            Segment("transit", self._timed(path), opening),
+            Segment("approach", self._timed(np.stack([q_pre, q_grasp]), slow=True), opening),
+            Segment("grasp", hold(q_grasp, c.close_time, dt), 0.0),
+            Segment("lift", self._timed(np.stack([q_grasp, q_lift]), slow=True), 0.0, obj),
+            Segment("settle", hold(q_lift, c.settle_time, dt), 0.0, obj),
+        ]
+        ref.segments = [s.as_written() for s in ref.segments]  # what solution.json will hold
+        ref.motion_cost = path_length(path) + 2 * path_length(np.stack([q_pre, q_grasp]))
+        clock.lap("timing")
+        log = run(self.world, ref.segments, Watch(obj, pick_support=support))
+        ref.sim_seconds = log.sim_seconds
+        ref.violation = check_pick(self.world, log, obj)
+        clock.lap("simulation")
+
+
+def _pick_hand(payload: dict) -> tuple[None, float]:
+    """The hand of a pick's transit and approach: open to the pre-grasp width, carrying nothing."""
+    return None, payload["opening"]
