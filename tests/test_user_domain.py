@@ -274,6 +274,11 @@ def test_kinotamp_scene_takes_a_domain_dir(tmp_path, capsys):
     (d / "scene.json").write_text(json.dumps(bad), encoding="utf-8")
     assert main([*args, "--domain-dir", str(d), "--out", str(tmp_path / "c")]) == 3
     assert "the binding's container 'left-bin'" in capsys.readouterr().err
+    other = _scene(robot="panda")
+    del other["domain"]
+    (d / "scene.json").write_text(json.dumps(other), encoding="utf-8")
+    assert main([*args, "--domain-dir", str(d), "--out", str(tmp_path / "d")]) == 0
+    assert "kinotamp: warning: " in capsys.readouterr().err  # the scene's robot is not the binding's
 
 
 # -- small objects ------------------------------------------------------------------------------

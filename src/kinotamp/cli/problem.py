@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import time
+import warnings
 from pathlib import Path
 
 from kinotamp.cli.common import (
@@ -151,7 +152,8 @@ def _given_scene(args: argparse.Namespace):
     """``scene --scene FILE --problem FILE [--domain-dir DIR | --domain-file FILE]``: the scene,
     checked against its problem, and the domain and problem texts to write beside it."""
     from kinotamp.domains import DomainSpec, get_domain, load_domain_dir
-    from kinotamp.domains.registry import check_scene_against
+    from kinotamp.domains.registry import check_scene_against, robot_mismatch
+    from kinotamp.errors import KinoTampWarning
     from kinotamp.symbolic.pddl import load_task
     from kinotamp.world import load_scene
 
@@ -175,6 +177,9 @@ def _given_scene(args: argparse.Namespace):
         domain_file = Path(spec.binding.pddl_file)
     task = load_task(domain_file, args.problem)
     check_scene_against(scene, task, spec)
+    mismatch = robot_mismatch(scene, spec) if spec is not None else None
+    if mismatch:
+        warnings.warn(mismatch, KinoTampWarning, stacklevel=2)
     return scene, domain_file.read_text(encoding="utf-8"), args.problem.read_text(encoding="utf-8")
 
 
