@@ -37,6 +37,8 @@ __all__ = [
     "GRASP_SHAPES",
     "FLOOR_GAP",
     "MIN_GRIP",
+    "TOP_DEPTH",
+    "top_depth",
     "sample_grasp",
     "pre_opening",
 ]
@@ -46,6 +48,14 @@ GRASP_SHAPES = ("box", "cylinder", "mesh")  # a mesh is grasped through its boun
 CLEARANCE = 0.015  # each pad stays this far from the object until the hand closes
 FLOOR_GAP = 0.008  # the hand stays this far above the bottom of the object it grasps (its support)
 MIN_GRIP = 0.01  # the pads hold at least this much of the object's height
+TOP_DEPTH = 0.022  # how far below an object's top face a top grasp puts the tool frame, at most
+
+
+def top_depth(height: float, pad_reach: float, depth: float = TOP_DEPTH) -> float:
+    """How far below the top face of an object ``height`` tall a top grasp puts the tool frame:
+    ``depth``, or less where the pads (reaching ``pad_reach`` past it) would come within
+    :data:`FLOOR_GAP` of the object's bottom."""
+    return min(depth, height - pad_reach - FLOOR_GAP)
 
 
 SIDE_PITCH = np.radians(40.0)  # the most a side grasp's approach dips below the horizontal
@@ -110,7 +120,7 @@ def sample_grasp(
     rng: np.random.Generator,
     max_width: float,
     approach: str = "top",
-    depth: float = 0.022,
+    depth: float = TOP_DEPTH,
     retreat: float = 0.08,
     jitter: float = 0.005,
     shape: str = "box",
@@ -158,7 +168,7 @@ def _fit(height: float, approach: str, depth: float, hand: HandFit | None, pitch
     if hand is None:
         return depth if approach == "top" else 0.0
     if approach == "top":
-        d = min(depth, height - hand.pad_reach - FLOOR_GAP)
+        d = top_depth(height, hand.pad_reach, depth)
         held = min(hand.pad_reach, height - d) - max(hand.pad_back, -d)
         return d if held >= MIN_GRIP else None
     # a point (x, z) of the tool frame stands x cos(pitch) - z sin(pitch) above the tool frame: the

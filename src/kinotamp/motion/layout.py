@@ -21,7 +21,6 @@ sample_placement` puts them.
 from __future__ import annotations
 
 import itertools
-import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -216,35 +215,28 @@ def plan_slots(
     return out[:most]
 
 
-def _in_frame(target: PlaceTarget, x: float, y: float) -> tuple[float, float]:
-    """World (x, y) in the target's frame."""
-    dx, dy = x - target.center[0], y - target.center[1]
-    c, s = math.cos(target.yaw), math.sin(target.yaw)
-    return c * dx + s * dy, -s * dx + c * dy
-
-
-def _extents(sx: float, sy: float, yaw: float) -> tuple[float, float]:
-    """Full extents along a frame's axes of a box ``sx`` x ``sy`` turned by ``yaw`` in it."""
-    c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
-    return c * sx + s * sy, s * sx + c * sy
+def _stands_on(world: World, target: PlaceTarget, name: str) -> bool:
+    """Whether object ``name`` stands on ``target``: its centre over it, its bottom within 2 cm of
+    its surface."""
+    pos, _ = world.object_pose(name)
+    bottom = float(pos[2] - world.object_size(name)[2] / 2)
+    return target.contains(float(pos[0]), float(pos[1])) and abs(bottom - target.top) <= 0.02
 
 
 def layout_of(world: World, target: PlaceTarget, obj: str, hand: HandBand) -> Layout:
     """The layout problem of ``target`` as the world stands, the carried ``obj`` left out: the
     objects standing on it (their centre over it, their bottom within 2 cm of its surface)."""
+    from kinotamp.motion.placements import turned_extents
     from kinotamp.world.abstraction import world_yaw
 
     standing, names = [], []
     for name in world.object_names:
-        if name == obj:
+        if name == obj or not _stands_on(world, target, name):
             continue
         pos, _ = world.object_pose(name)
         size = world.object_size(name)
-        bottom = float(pos[2] - size[2] / 2)
-        if not target.contains(float(pos[0]), float(pos[1])) or abs(bottom - target.top) > 0.02:
-            continue
-        x, y = _in_frame(target, float(pos[0]), float(pos[1]))
-        ex, ey = _extents(float(size[0]), float(size[1]), world_yaw(world, name) - target.yaw)
+        x, y = target.local(float(pos[0]), float(pos[1]))
+        ex, ey = turned_extents(float(size[0]), float(size[1]), world_yaw(world, name) - target.yaw)
         standing.append((x, y, ex / 2, ey / 2, float(pos[2] + size[2] / 2 - target.top)))
         names.append(name)
     half = (float(target.half[0]), float(target.half[1]))
@@ -256,17 +248,14 @@ def future_footprints(world: World, target: PlaceTarget, obj: str, pad_reach: fl
     standing on it now and the carried ``obj`` left out, each held by a default top grasp (its
     pads' tips as high above the floor as :func:`~kinotamp.motion.grasps.sample_grasp` leaves
     them)."""
-    from kinotamp.motion.grasps import FLOOR_GAP
+    from kinotamp.motion.grasps import top_depth
 
     out = []
     for name in target.incoming:
-        if name == obj or name not in world.object_sizes:
+        if name == obj or name not in world.object_sizes or _stands_on(world, target, name):
             continue
-        pos, _ = world.object_pose(name)
         size = world.object_size(name)
-        if target.contains(float(pos[0]), float(pos[1])) and abs(pos[2] - size[2] / 2 - target.top) < 0.02:
-            continue
         h = float(size[2])
-        depth = min(0.022, h - pad_reach - FLOOR_GAP)
-        out.append(Footprint(float(size[0]), float(size[1]), True, h, max(0.0, h - depth - pad_reach)))
+        tips = max(0.0, h - top_depth(h, pad_reach) - pad_reach)
+        out.append(Footprint(float(size[0]), float(size[1]), True, h, tips))
     return out

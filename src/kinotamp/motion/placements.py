@@ -37,6 +37,7 @@ __all__ = [
     "sample_placement",
     "place_headings",
     "held_footprint",
+    "turned_extents",
     "lowest_corner",
     "packing_order",
     "heading",
@@ -74,9 +75,25 @@ class PlaceTarget:
 
     def contains(self, x: float, y: float) -> bool:
         """Whether the point (x, y) lies on the rectangle."""
+        lx, ly = self.local(x, y)
+        return abs(lx) <= self.half[0] and abs(ly) <= self.half[1]
+
+    def local(self, x: float, y: float) -> tuple[float, float]:
+        """World (x, y) in the rectangle's frame (its centre the origin, its edges the axes)."""
         dx, dy = x - self.center[0], y - self.center[1]
         c, s = math.cos(self.yaw), math.sin(self.yaw)
-        return abs(c * dx + s * dy) <= self.half[0] and abs(-s * dx + c * dy) <= self.half[1]
+        return c * dx + s * dy, -s * dx + c * dy
+
+    def world(self, x: float, y: float) -> tuple[float, float]:
+        """A point (x, y) of the rectangle's frame in the world (the inverse of :meth:`local`)."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return self.center[0] + c * x - s * y, self.center[1] + s * x + c * y
+
+
+def turned_extents(sx: float, sy: float, yaw: float) -> tuple[float, float]:
+    """Full extents along a frame's axes of a box ``sx`` x ``sy`` turned by ``yaw`` in that frame."""
+    c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
+    return c * sx + s * sy, s * sx + c * sy
 
 
 @dataclass(frozen=True, slots=True)
@@ -200,9 +217,8 @@ def sample_placement(
         yaw = float(options[int(rng.integers(len(options)))])
     yaw = yaw + rng.uniform(-yaw_jitter, yaw_jitter)
     obj_yaw = yaw + offset - target.yaw
-    c_, s_ = abs(math.cos(obj_yaw)), abs(math.sin(obj_yaw))
-    fx = (c_ * size[0] + s_ * size[1]) / 2  # footprint half-extents in the target's frame
-    fy = (s_ * size[0] + c_ * size[1]) / 2
+    ex, ey = turned_extents(size[0], size[1], obj_yaw)
+    fx, fy = ex / 2, ey / 2  # footprint half-extents in the target's frame
     if target.kind == "object":
         hx = hy = jitter
     else:
@@ -248,8 +264,7 @@ def held_footprint(
     tcp_rot = rot_z(yaw) @ down
     obj = Pose(np.zeros(3), tcp_rot) @ tcp_T_obj
     rel = yaw + heading((Pose(np.zeros(3), down) @ tcp_T_obj).rot) - target.yaw
-    c, s = abs(math.cos(rel)), abs(math.sin(rel))
-    ex, ey = c * size[0] + s * size[1], s * size[0] + c * size[1]
+    ex, ey = turned_extents(size[0], size[1], rel)
     closing = rot_z(-target.yaw) @ tcp_rot[:, 1]
     tips = max(0.0, -pad_reach - lowest_corner(obj, size)) if hand == "top" else 0.0
     return float(ex), float(ey), bool(abs(closing[0]) > abs(closing[1])), float(tips)

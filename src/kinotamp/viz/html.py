@@ -178,16 +178,13 @@ def _stage_bar(stages: dict) -> str:
     return f'<div class="bar" id="stagebar">{"".join(parts)}</div>'
 
 
-def _at(at: list[float] | None) -> str:
-    """`` at (x, y)`` of a blocking object, or nothing where its place is not recorded (a wall)."""
-    return f" at ({at[0]:.2f}, {at[1]:.2f})" if at else ""
-
-
 def _why_section(why: dict) -> str:
+    from kinotamp.search.explain import at_text
+
     rows = []
     for f in why["failures"]:
         against = "; ".join(
-            f"{(a['robot_part'] + ' against ') if a['robot_part'] else ''}{a['object']}{_at(a['at'])} "
+            f"{(a['robot_part'] + ' against ') if a['robot_part'] else ''}{a['object']}{at_text(a['at'])} "
             f"x{a['times']}"
             for a in f["against"]
         )

@@ -5,7 +5,6 @@ and settle executed in the simulator; a failure says what blocked or filled the 
 
 from __future__ import annotations
 
-import math
 from collections import Counter
 from collections.abc import Iterator
 from dataclasses import replace
@@ -196,11 +195,9 @@ class PlaceRefiner(RefinerBase):
         """Placements at ``slots`` (a few millimetres of jitter each), the ones with room."""
         c, w = self.config, self.world
         size = w.object_size(obj)
-        co, so = math.cos(target.yaw), math.sin(target.yaw)
         out = []
         for slot in slots:
-            x = target.center[0] + co * slot.x - so * slot.y
-            y = target.center[1] + so * slot.x + co * slot.y
+            x, y = target.world(slot.x, slot.y)
             window = replace(
                 target, center=(x, y), half=(slot.foot.sx / 2 + 0.002, slot.foot.sy / 2 + 0.002), reach=None
             )
