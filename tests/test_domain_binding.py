@@ -71,7 +71,7 @@ def test_the_walkthrough_binding_reads(tmp_path):
         (
             'primitive = "pick"',
             'primitive = "grab"',
-            r"actions.pick.primitive: unknown primitive 'grab'; valid: pick, place, none",
+            r"actions.pick.primitive: unknown primitive 'grab'; valid: pick, place, push, open, close, none",
         ),
         (
             'on = "?r"',

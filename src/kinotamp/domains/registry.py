@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Protocol
 from kinotamp.domains.binding import BINDING_FILE, Binding, read_binding
 from kinotamp.errors import DomainError, SceneError
 from kinotamp.fileio import write_text_atomic
+from kinotamp.model.atoms import Atom
 
 if TYPE_CHECKING:
     from kinotamp.symbolic.pddl import Task
@@ -273,11 +274,17 @@ def check_scene_against(scene: Scene, task: Task, domain: str | DomainSpec | Non
     if extra:
         raise SceneError(f"{where}: objects: {', '.join(extra)} is not an object of the problem")
     if spec is not None:
+        _check_articulated(scene, task, spec)  # first: a binding that opens a non-drawer is the culprit
         _check_bound_parts(scene, task, spec)
 
 
 # the scene's parts of each binding kind (tables are the scene's one table)
-_SCENE_PARTS = {"regions": "regions", "containers": "containers", "fixtures": "fixtures"}
+_SCENE_PARTS = {
+    "regions": "regions",
+    "containers": "containers",
+    "drawers": "drawers",
+    "fixtures": "fixtures",
+}
 
 
 def robot_mismatch(scene: Scene, domain: str | DomainSpec) -> str | None:
@@ -317,6 +324,53 @@ def _check_bound_parts(scene: Scene, task: Task, spec: DomainSpec) -> None:
             raise SceneError(
                 f"{scene.source or 'scene'}: {field}: the binding's {singular} '{name}' (PDDL object {o}, "
                 f"{b.file} objects.{kind}) is not in the scene; its {field}: {', '.join(names) or 'none'}"
+            )
+
+
+def _check_articulated(scene: Scene, task: Task, spec: DomainSpec) -> None:
+    """Every drawer an open or a close of the task moves is a declared drawer of the scene, and the
+    joint value the binding moves it to is in its slide's range and past its threshold; every push
+    goes to a table."""
+    b = spec.binding
+    for a in task.actions:
+        act = Atom.parse(a.name)
+        ab = b.actions.get(act.pred)
+        where = f"{b.file}: actions.{act.pred}"
+        if ab is not None and ab.primitive == "push" and isinstance(ab.target, int):
+            on = act.args[ab.target]
+            flat = {r.name for r in scene.regions if r.height <= 0}
+            if b.kinds.get(on) != "tables" and not (
+                b.kinds.get(on) == "regions" and b.scene_names[on] in flat
+            ):
+                raise DomainError(
+                    f"{where}.on: '{on}' (of the ground action '{a.name}') is neither a table nor a flat "
+                    "region (height 0): a push slides its object along the table, to an area of it or "
+                    "into a region marked on it"
+                )
+        if ab is None or ab.primitive not in ("open", "close") or ab.fixture is None:
+            continue
+        o = act.args[ab.fixture]
+        if b.kinds.get(o) != "drawers":
+            declared = ", ".join(x for x, k in b.kinds.items() if k == "drawers") or "none"
+            raise DomainError(
+                f"{where}.fixture: '{o}' (of the ground action '{a.name}') is not a drawer with a "
+                f"slide joint; {ab.primitive} moves the drawers of objects.drawers ({declared})"
+            )
+        if ab.to is None or b.scene_names[o] not in {x.name for x in scene.drawers}:
+            continue  # (a drawer the scene lacks: _check_bound_parts says so)
+        d = scene.drawer(b.scene_names[o])
+        bad = (
+            not 0 <= ab.to <= d.travel
+            or (ab.primitive == "open" and ab.to < d.open_at)
+            or (ab.primitive == "close" and ab.to > d.closed_at)
+        )
+        if bad:
+            opening = ab.primitive == "open"
+            need = f"at least open_at {d.open_at:g}" if opening else f"at most closed_at {d.closed_at:g}"
+            raise DomainError(
+                f"{where}.to: {ab.to:g} is not a value drawer '{d.name}' can be "
+                f"{'opened' if opening else 'closed'} to: its slide runs 0..{d.travel:g} and "
+                f"{'an open' if opening else 'a close'} must end {need}"
             )
 
 

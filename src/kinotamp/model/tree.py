@@ -72,7 +72,8 @@ class Attempt:
 @dataclass(slots=True)
 class HybridNode:
     """A node h = (s, x) of the hybrid tree: its discrete state (a state graph node and its atoms),
-    its continuous state (object poses, arm joints, finger opening, and the simulator snapshot),
+    its continuous state (object poses, arm joints, finger opening, drawers' joints, and the
+    simulator snapshot),
     the action that led here, and the refinements tried from here."""
 
     id: int
@@ -81,6 +82,7 @@ class HybridNode:
     objects: dict[str, list[float]]  # name -> [x, y, z, qw, qx, qy, qz]
     robot: list[float]  # arm joint angles
     gripper: float  # finger opening, m
+    fixtures: dict[str, float] = field(default_factory=dict)  # drawer -> its slide joint, m out
     parent: int | None = None
     action: str | None = None  # the action from the parent
     params: dict = field(default_factory=dict)  # its sampled continuous parameters
@@ -119,6 +121,11 @@ class HybridNode:
                 "objects": {k: [round(float(x), 5) for x in v] for k, v in self.objects.items()},
                 "robot": [round(float(x), 5) for x in self.robot],
                 "gripper": round(float(self.gripper), 5),
+                **(
+                    {"fixtures": {k: round(float(v), 5) for k, v in self.fixtures.items()}}
+                    if self.fixtures
+                    else {}
+                ),
             },
             "action": self.action,
             "params": self.params,
@@ -144,6 +151,7 @@ class HybridNode:
             objects={k: list(v) for k, v in cs["objects"].items()},
             robot=list(cs["robot"]),
             gripper=cs["gripper"],
+            fixtures=dict(cs.get("fixtures", {})),
             parent=d["parent"],
             action=d["action"],
             params=d.get("params", {}),

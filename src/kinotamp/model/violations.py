@@ -46,6 +46,7 @@ class ExecutionCause(str, Enum):
     SLIP = "slip"  # the carried object moved in the hand, or fell out of it
     GRASP_FAILED = "grasp_failed"  # the fingers closed but do not hold the object
     RELEASE_FAILED = "release_failed"  # stayed in the hand, moved after release, or tipped over
+    FIXTURE_SHORT = "fixture_short"  # a drawer (door, knob) ended short of its open or closed threshold
     TRACKING = "tracking"  # the arm left its trajectory or exceeded a joint speed limit
     INCONSISTENT = "inconsistent"  # the simulated state disagrees with the symbolic effect
     UNSETTLED = "unsettled"  # the final scene did not come to rest

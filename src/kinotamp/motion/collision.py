@@ -86,6 +86,8 @@ class CollisionChecker:
                 g.contype, g.conaffinity, g.margin = H | S, W | OB | S, ROBOT_MARGIN
             elif body in moving_bodies:
                 g.contype, g.conaffinity, g.margin = A | S, W | OB | C | S, ROBOT_MARGIN
+            elif g.contype == 0:  # a region marked on the table: nothing collides with it
+                continue
             else:  # table, regions, fixtures, floor, and the robot's fixed parts
                 g.contype, g.conaffinity = W, A | H | C
         # the pairs that touch by construction come excluded from the world's own build

@@ -103,7 +103,7 @@ CLEARANCE_SPEED = 4.0
 GRIP_EVERY = 5  # control periods between two measurements of the grip's friction usage (20 ms)
 SETTLE_S = 1.0  # s a final scene is left to settle before a goal is checked (search and replay)
 # segments in which the finger pads may touch the handled object (the settle of a carry, too)
-PAD_SEGMENTS = frozenset({"grasp", "lift", "transfer", "descend", "release"})
+PAD_SEGMENTS = frozenset({"grasp", "lift", "transfer", "descend", "release", "pull", "push"})
 
 # geom classes of the contact monitor
 _PASSIVE, _PAD, _ROBOT, _HANDLED, _PICK_SUPPORT, _PLACE_SUPPORT = range(6)
@@ -117,6 +117,9 @@ class Watch:
     pick_support: str | None = None  # the geom it is lifted off (contact allowed in the lift)
     place_support: str | None = None  # the geom it is put down on (contact allowed in the descent)
     slip_tol: float = SLIP_TOL  # m the carried object may slip in the hand
+    # open, close: the drawer whose handle is grasped; what stands in it rides along
+    fixture: str | None = None
+    push: bool = False  # the robot pushes ``obj`` (no grasp): any robot geom may touch it in the "push"
 
 
 @dataclass(slots=True)
@@ -158,12 +161,14 @@ class _Monitor:
                 cls[m.geom(name).id] = c
         if watch.obj is not None:
             cls[world.object_geom[watch.obj]] = _HANDLED
+        if watch.fixture is not None:
+            cls[world.handle_geom[watch.fixture]] = _HANDLED
         self.cls = cls  # _PASSIVE is 0: a contact of two passive geoms has class codes (0, 0)
         others = [n for n in world.object_names if n != watch.obj]
         self.other_names = others
         self.other_idx = np.array([world.object_qpos[n] + k for n in others for k in range(3)], int)
         self.other_flat = world.data.qpos[self.other_idx].copy()
-        self.other_start = self.other_flat.reshape(-1, 3)
+        self._riders(world, watch.fixture)
         a = world.arm_qpos  # a slice (a view, no copy) where the arm's joints are contiguous, as usual
         self.arm_qpos = (
             slice(int(a[0]), int(a[-1]) + 1) if np.array_equal(a, np.arange(a[0], a[-1] + 1)) else a
@@ -192,6 +197,24 @@ class _Monitor:
             self.clear_after = -math.inf  # no pair can be nearer than the smallest so far before this time
             self.clear_carry: str | None = None
 
+    def _riders(self, world: World, drawer: str | None) -> None:
+        """The objects standing in the drawer being moved: they are to move with it (each row of
+        ``other_idx`` shifts by the drawer's travel times ``ride_dir``)."""
+        self.drawer_adr, self.drawer_q0 = -1, 0.0
+        self.ride = np.zeros(len(self.other_idx))
+        if drawer is None:
+            return
+        from kinotamp.world.abstraction import rests_in_drawer
+
+        held = world.held_objects()
+        u = np.array([*world.scene.drawer(drawer).u, 0.0])
+        for k, n in enumerate(self.other_names):
+            if rests_in_drawer(world, n, drawer, held):
+                self.ride[3 * k : 3 * k + 3] = u
+        if self.ride.any():
+            self.drawer_adr = world.drawer_qpos[drawer]
+            self.drawer_q0 = float(world.data.qpos[self.drawer_adr])
+
     def segment(self, seg: Segment | None) -> None:
         """Which contacts are unplanned during ``seg`` (None: a final settle)."""
         lut = np.zeros((6, 6), bool)
@@ -202,6 +225,9 @@ class _Monitor:
         pads_ok = seg is not None and (seg.label in PAD_SEGMENTS or (seg.label == "settle" and carrying))
         if pads_ok:
             lut[_PAD, _HANDLED] = lut[_HANDLED, _PAD] = False
+        if self.watch.push and seg is not None and seg.label == "push":
+            for a in robot:
+                lut[a, _HANDLED] = lut[_HANDLED, a] = False
         if seg is not None and carrying:
             for other in (_PASSIVE, _PICK_SUPPORT, _PLACE_SUPPORT):
                 lut[_HANDLED, other] = lut[other, _HANDLED] = True
@@ -308,7 +334,7 @@ class _Monitor:
         straight from the constraint forces, vectorised."""
         w = self.world
         ref, d = w.carry, w.data
-        if ref is None or d.ncon == 0:
+        if ref is None or d.ncon == 0 or ref.name not in w.object_geom:  # (a drawer's handle: not measured)
             return
         con = d.contact
         g = con.geom
@@ -340,7 +366,7 @@ class _Monitor:
         so far (bounding spheres first: only the pairs that could be nearer are measured)."""
         w = self.world
         m, d = w.model, w.data
-        carry = w.carry.name if w.carry is not None else None
+        carry = w.carry.name if w.carry is not None and w.carry.name in w.object_geom else None
         if d.time < self.clear_after and carry == self.clear_carry:
             return
         self.clear_carry = carry
@@ -371,11 +397,14 @@ class _Monitor:
         """An object not handled that moved more than ``DISTURB_TOL``."""
         d, peaks = self.world.data, self.log.peaks
         if len(self.other_idx):
-            shift = np.abs(d.qpos[self.other_idx] - self.other_flat).max()
+            ref = self.other_flat
+            if self.drawer_adr >= 0:  # what stands in the moving drawer is to move with it
+                ref = ref + (float(d.qpos[self.drawer_adr]) - self.drawer_q0) * self.ride
+            shift = np.abs(d.qpos[self.other_idx] - ref).max()
             if shift > peaks["disturbance"]:
                 peaks["disturbance"] = float(shift)  # the largest displacement along an axis
             if shift > DISTURB_TOL / 1.7320508:  # some object may have moved DISTURB_TOL: measure each
-                moved = np.sqrt(((d.qpos[self.other_idx].reshape(-1, 3) - self.other_start) ** 2).sum(1))
+                moved = np.sqrt(((d.qpos[self.other_idx] - ref).reshape(-1, 3) ** 2).sum(1))
                 k = int(np.argmax(moved))
                 dist = float(moved[k])
                 if dist > DISTURB_TOL:

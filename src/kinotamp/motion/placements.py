@@ -45,6 +45,7 @@ __all__ = [
     "hand_heading",
     "support_area_target",
     "container_target",
+    "drawer_target",
     "shelf_target",
 ]
 
@@ -293,7 +294,7 @@ def region_top(world: World, name: str) -> PlaceTarget:
     return PlaceTarget(
         "region",
         name,
-        name,
+        name if r.height > 0 else "table",  # a marking: things stand on the table in it
         tuple(r.center),  # type: ignore[arg-type]
         (r.size[0] / 2, r.size[1] / 2),
         0.0,
@@ -352,6 +353,15 @@ def container_target(world: World, name: str, clearance: float = 0.01, pack: str
     c = scene.container(name)
     target = support_area_target(c.area(scene.table_top), clearance, pack, name)
     return replace(target, wall=c.size[2] - c.floor)
+
+
+def drawer_target(world: World, name: str, clearance: float = 0.01, pack: str = "spread") -> PlaceTarget:
+    """The part of the drawer ``name``'s floor that stands out of its cabinet now (where a hand from
+    above can put things), walled by the drawer's own low walls."""
+    scene = world.scene
+    d = scene.drawer(name)
+    area = d.area(scene.table_top, world.drawer_q(name), exposed=True)
+    return replace(support_area_target(area, clearance, pack, name), wall=d.wall)
 
 
 def shelf_target(

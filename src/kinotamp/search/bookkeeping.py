@@ -108,6 +108,7 @@ class Bookkeeping:
             objects={n: w.object_poses()[n].tolist() for n in w.object_names},
             robot=w.arm_q.tolist(),
             gripper=w.finger_opening,
+            fixtures=w.drawer_positions(),
             parent=None if parent is None else parent.id,
             action=action,
             params=params,

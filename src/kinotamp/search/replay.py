@@ -287,7 +287,7 @@ def check_solution(sol: dict, scene: Scene, task: Task, where: str = "solution.j
     problem = sol.get("problem")
     if problem is not None and problem != task.name:
         raise ReplayError(f"{where}: field 'problem' is '{problem}' but problem.pddl is '{task.name}'")
-    names = {o.name for o in scene.objects}
+    names = {o.name for o in scene.objects} | {d.name for d in scene.drawers}
     actions = _field(sol, "actions", where, list)
     for i, a in enumerate(actions):
         w = f"{where}: actions[{i}]"
@@ -326,6 +326,23 @@ def action_watch(
         return (
             Watch(prim.obj, place_support=t.support_geom, slip_tol=slip_tol),
             lambda log: check_place(world, log, prim.obj, t.name),
+        )
+    if prim.kind is PrimitiveKind.PUSH:
+        from kinotamp.motion.refine.push import check_push
+
+        t = prim.target
+        assert t is not None  # a push primitive always has its target
+        return (
+            Watch(prim.obj, pick_support="table", place_support=t.support_geom, slip_tol=slip_tol, push=True),
+            lambda log: check_push(world, log, prim.obj),
+        )
+    if prim.kind in (PrimitiveKind.OPEN, PrimitiveKind.CLOSE):
+        from kinotamp.motion.refine.articulate import check_articulate
+
+        opening = prim.kind is PrimitiveKind.OPEN
+        return (
+            Watch(fixture=prim.obj, slip_tol=slip_tol),
+            lambda log: check_articulate(world, log, prim.obj, opening),
         )
     return Watch(), lambda log: log.violation
 

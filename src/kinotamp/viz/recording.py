@@ -8,7 +8,8 @@ Open it with ``rerun DIR/run.rrd`` on a desktop, or drop it into Rerun's web vie
   world (:func:`kinotamp.search.replay.replay`); a body with nothing to draw is left out;
 - ``plan/joints/<joint>``: the arm's joint positions over ``robot_time`` as executed in the replay,
   ``plan/commanded/<joint>`` the planned trajectory samples, ``plan/gripper/opening`` and
-  ``plan/gripper/commanded`` the finger opening executed and commanded, ``plan/action`` a text line
+  ``plan/gripper/commanded`` the finger opening executed and commanded, ``plan/fixtures/<drawer>``
+  each drawer's slide joint (m out) as executed, ``plan/action`` a text line
   at the start of every action, ``plan/tcp_path/<i>`` the tool's path of every action in 3-D (a
   colour per action, no label);
 - ``tree`` and ``graph``: the hybrid tree (each node named ``h<k>``, labelled with the action that
@@ -250,6 +251,7 @@ class PoseRecorder:
         self.quats: list[np.ndarray] = []
         self.joints: list[np.ndarray] = []
         self.gripper: list[float] = []
+        self.fixtures: list[dict[str, float]] = []  # every drawer's slide joint, m out
 
     def on_step(self, w: World, t: float) -> None:
         """Record the moving bodies' poses and the arm's joints at time ``t``, every ``FRAME_DT``."""
@@ -263,6 +265,7 @@ class PoseRecorder:
         self.quats.append(w.data.xquat[self.moving].copy())
         self.joints.append(w.arm_q)
         self.gripper.append(w.finger_opening)
+        self.fixtures.append(w.drawer_positions())
 
 
 def write_recording(
@@ -422,6 +425,12 @@ def _log_replay(
             "plan/gripper/opening",
             indexes=[tcol],
             columns=rr.Scalars.columns(scalars=np.asarray(recorder.gripper)),
+        )
+    for name in recorder.fixtures[0] if recorder.fixtures else ():
+        rec.send_columns(
+            f"plan/fixtures/{name}",
+            indexes=[tcol],
+            columns=rr.Scalars.columns(scalars=np.asarray([f[name] for f in recorder.fixtures])),
         )
 
 

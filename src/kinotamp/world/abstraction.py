@@ -8,7 +8,10 @@ Tolerances:
 - ``Z_TOL`` = 1 cm: an object *rests on* a surface when its bottom face is within 1 cm of the
   surface's top and it is not tilted by more than ``TILT_TOL`` = 0.2 rad (about 11 degrees);
 - ``XY_MARGIN`` = 0 cm: its centre lies inside the supporting face (object, region or table);
-- an object is *held* when both finger pads touch it.
+- an object is *held* when both finger pads touch it;
+- an object is *in a drawer* when it stands upright on the drawer's floor (bottom within
+  ``Z_TOL``) with its centre inside the drawer's walls at the drawer's joint value now; a drawer is
+  *open* when its slide joint is at least its ``open_at``, *closed* when at most its ``closed_at``.
 """
 
 from __future__ import annotations
@@ -29,6 +32,9 @@ __all__ = [
     "rests_on_object",
     "rests_on_table",
     "rests_in_region",
+    "rests_in_drawer",
+    "drawer_open",
+    "drawer_closed",
     "held_objects",
     "world_yaw",
     "disagreement",
@@ -108,6 +114,28 @@ def rests_in_region(world: World, a: str, region: str, held: Iterable[str] = ())
         return False
     pos, _ = world.object_pose(a)
     return r.contains(float(pos[0]), float(pos[1]), XY_MARGIN)
+
+
+def rests_in_drawer(world: World, a: str, drawer: str, held: Iterable[str] = ()) -> bool:
+    """``a`` stands on the drawer's floor, its centre inside the drawer's walls where it is now."""
+    if a in held or not _upright(world, a):
+        return False
+    d = world.scene.drawer(drawer)
+    q = world.drawer_q(drawer)
+    if abs(bottom_z(world, a) - d.area(world.scene.table_top, q).top) > Z_TOL:
+        return False
+    pos, _ = world.object_pose(a)
+    return d.contains(float(pos[0]), float(pos[1]), q)
+
+
+def drawer_open(world: World, drawer: str) -> bool:
+    """The drawer is out by at least its ``open_at``."""
+    return world.drawer_q(drawer) >= world.scene.drawer(drawer).open_at
+
+
+def drawer_closed(world: World, drawer: str) -> bool:
+    """The drawer is in to within its ``closed_at``."""
+    return world.drawer_q(drawer) <= world.scene.drawer(drawer).closed_at
 
 
 def disagreement(observed: Iterable[str], symbolic: Iterable[str], predicates: Iterable[str]) -> list[str]:

@@ -76,6 +76,7 @@ def build_spec(scene: Scene) -> tuple[mujoco.MjSpec, RobotSpec]:
     place_base(spec, robot, scene.robot_base)
     _add_surfaces(world, scene)
     _add_fixtures(spec, world, scene)
+    _add_drawers(world, scene)
     _add_objects(spec, world, scene)
     for c in scene.cameras:
         world.add_camera(name=c.name, pos=list(c.pos), quat=_look_at_quat(c.pos, c.lookat), fovy=c.fovy)
@@ -126,6 +127,17 @@ def _add_surfaces(world: Any, scene: Scene) -> None:
         friction=[1.0, 0.005, 0.0001],
     )
     for r in scene.regions:
+        if r.height <= 0:  # a marking on the table top: drawn, never touched
+            world.add_geom(
+                name=r.name,
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[r.size[0] / 2, r.size[1] / 2, 0.0002],
+                pos=[r.center[0], r.center[1], scene.table_top + 0.0002],
+                rgba=list(r.rgba),
+                contype=0,
+                conaffinity=MARK_GROUP,  # a bit no geom's contype has: never in contact
+            )
+            continue
         # A thin slab whose top is the region's surface; objects stand on it.
         world.add_geom(
             name=r.name,
@@ -163,6 +175,47 @@ def _add_fixtures(spec: mujoco.MjSpec, world: Any, scene: Scene) -> None:
                 conaffinity=OBJECT_GROUP | ROBOT_GROUP,
             )
             _shape(spec, g, f)
+
+
+MARK_GROUP = 128  # the collision bit of a region marked on the table (height 0): kept, never touched
+DRAWER_DAMPING = 8.0  # N s/m on a drawer's slide: it stops within a few mm once let go
+DRAWER_FRICTION = 0.5  # N of dry friction in the slide: at rest it stays where it was left
+DRAWER_MASS = 0.6  # kg of a drawer (its floor, panel and walls together)
+
+
+def _add_drawers(world: Any, scene: Scene) -> None:
+    """Each drawer as a body on a slide joint ``{name}_slide`` along its front's direction (the
+    cabinet's panels are fixtures); its boxes are the scene's at the closed position, so joint value
+    q is q metres out. Contact groups are the fixtures': objects and the robot touch it."""
+    top = scene.table_top
+    for dr in scene.drawers:
+        parts = dr.drawer_parts(top, 0.0)
+        floor = parts[0]
+        body = world.add_body(name=dr.name, pos=list(floor.pos))
+        ux, uy = dr.u
+        body.add_joint(
+            name=f"{dr.name}_slide",
+            type=mujoco.mjtJoint.mjJNT_SLIDE,
+            axis=[ux, uy, 0.0],
+            range=[0.0, dr.travel],
+            damping=DRAWER_DAMPING,
+            frictionloss=DRAWER_FRICTION,
+            armature=0.05,
+        )
+        vol = sum(p.size[0] * p.size[1] * p.size[2] for p in parts)
+        for p in parts:
+            body.add_geom(
+                name=p.name,
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[x / 2 for x in p.size],
+                pos=[a - b for a, b in zip(p.pos, floor.pos)],
+                rgba=list(p.rgba),
+                mass=DRAWER_MASS * p.size[0] * p.size[1] * p.size[2] / vol,
+                friction=[1.0, 0.005, 0.0001],
+                condim=4 if p.name.endswith(("_handle", "_floor")) else 3,
+                contype=WORLD_GROUP,
+                conaffinity=OBJECT_GROUP | ROBOT_GROUP,
+            )
 
 
 def _add_objects(spec: mujoco.MjSpec, world: Any, scene: Scene) -> None:
@@ -255,6 +308,11 @@ class World:
             i for i in range(m.nbody) if self._under(i, m.body(self.robot.hand_body).id)
         )
         self.arm_limits = m.jnt_range[[m.joint(j).id for j in self.robot.arm_joints]].copy()
+        self.drawer_names = tuple(d.name for d in scene.drawers)
+        self.drawer_qpos = {n: int(m.jnt_qposadr[m.joint(f"{n}_slide").id]) for n in self.drawer_names}
+        self.drawer_dof = {n: int(m.jnt_dofadr[m.joint(f"{n}_slide").id]) for n in self.drawer_names}
+        self.drawer_body = {n: m.body(n).id for n in self.drawer_names}
+        self.handle_geom = {n: m.geom(f"{n}_handle").id for n in self.drawer_names}
         self._hand_extent: HandExtent | None = None
         self.reset()
         self._all_awake = self._get_sleep()  # after a reset every tree is awake
@@ -276,6 +334,8 @@ class World:
         self.data.ctrl[self.arm_act] = self.robot.home
         self.data.ctrl[self.grip_act] = self.model.actuator_ctrlrange[self.grip_act][1]
         self.data.qpos[self.finger_qpos] = self.model.actuator_ctrlrange[self.grip_act][1]
+        for d in self.scene.drawers:
+            self.data.qpos[self.drawer_qpos[d.name]] = d.opening
         mujoco.mj_forward(self.model, self.data)
 
     def snapshot(self) -> Snapshot:
@@ -371,9 +431,9 @@ class World:
         return float(self.data.qpos[self.finger_qpos].mean())
 
     def in_hand(self, name: str) -> tuple[np.ndarray, np.ndarray]:
-        """Position (3,) and rotation (3, 3) of object ``name`` in the tool frame, now."""
+        """Position (3,) and rotation (3, 3) of object (or drawer) ``name`` in the tool frame, now."""
         p, r = self.tcp_pose()
-        b = self.object_body[name]
+        b = self.object_body[name] if name in self.object_body else self.drawer_body[name]
         return r.T @ (self.data.xpos[b] - p), r.T @ self.data.xmat[b].reshape(3, 3)
 
     def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
@@ -401,6 +461,21 @@ class World:
         """A geom's name, or its body's where the geom has none (a robot link's mesh)."""
         g = self.model.geom(geom)
         return g.name or self.model.body(self.model.geom_bodyid[geom]).name
+
+    def drawer_q(self, name: str) -> float:
+        """How far the drawer ``name`` is out, m (its slide joint's value)."""
+        return float(self.data.qpos[self.drawer_qpos[name]])
+
+    def drawer_positions(self) -> dict[str, float]:
+        """Every drawer's joint value, m."""
+        return {n: float(self.data.qpos[a]) for n, a in self.drawer_qpos.items()}
+
+    def set_drawer(self, name: str, q: float) -> None:
+        """Put the drawer ``name`` at joint value ``q`` at rest (no physics step; objects in it stay
+        where they are)."""
+        self.data.qpos[self.drawer_qpos[name]] = q
+        self.data.qvel[self.drawer_dof[name]] = 0.0
+        self.wake_all()
 
     def object_size(self, name: str) -> np.ndarray:
         """Full extents (3,) of the object's bounding box in its own frame."""
@@ -443,15 +518,22 @@ class World:
 
     def support_geom(self, support: str, obj: str) -> str:
         """The geom that ``support`` names for ``obj`` standing on it: ``support`` itself when it is a
-        geom (the table, an object), else the part of the holder of that name (a container's floor, a
-        shelf's board) that ``obj`` touches now, or the holder's first part when it touches none.
+        geom (the table, an object), a drawer's floor for a drawer, else the part of the holder of that
+        name (a container's floor, a shelf's board) that ``obj`` touches now, or the holder's first
+        part when it touches none.
         ``KeyError`` naming the valid supports when there is no such geom or holder."""
         m = self.model
         if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, support) >= 0:
             return support
+        if support in self.drawer_body:  # what is in a drawer stands on its floor
+            return f"{support}_floor"
         parts = [m.geom(i).name for i in range(m.ngeom) if m.geom(i).name.startswith(f"{support}_")]
         if not parts:
-            holders = sorted({c.name for c in self.scene.containers} | {c.name for c in self.scene.shelves})
+            holders = sorted(
+                {c.name for c in self.scene.containers}
+                | {c.name for c in self.scene.shelves}
+                | {d.name for d in self.scene.drawers}
+            )
             raise KeyError(
                 f"'{support}' is no geom or holder of the scene; holders: {', '.join(holders) or 'none'}"
             )
@@ -462,10 +544,11 @@ class World:
         return parts[0]
 
     def held_objects(self) -> list[str]:
-        """Objects that both finger pads touch."""
+        """Objects that both finger pads touch, then the drawers whose handle both pads touch."""
         left = self.contacts_of(self.pad_geoms[0])
         right = self.contacts_of(self.pad_geoms[1])
-        return [n for n, g in self.object_geom.items() if g in left and g in right]
+        held = [n for n, g in self.object_geom.items() if g in left and g in right]
+        return held + [n for n, g in self.handle_geom.items() if g in left and g in right]
 
     def tilt(self, name: str) -> float:
         """Angle in radians between the object's z axis and the world's."""

@@ -17,7 +17,8 @@ __all__ = ["TESTS", "TEST_OPTIONS", "TestContext"]
 
 # Geometric tests: name -> the roles of its arguments, in the predicate's argument order.
 # "object": a scene object; "support": a scene object, region, container or the table;
-# "region"; "container"; "place": any of the above or a fixture (for near).
+# "region"; "container" (a walled container or a drawer); "drawer"; "place": any of the above or a
+# fixture (for near).
 TESTS: dict[str, tuple[str, ...]] = {
     "rests-on": ("object", "support"),  # on an object's top, a region, in a container, or the table
     "on-object": ("object", "object"),
@@ -29,6 +30,8 @@ TESTS: dict[str, tuple[str, ...]] = {
     "clear": ("object",),
     "upright": ("object",),
     "near": ("object", "place"),
+    "open": ("drawer",),  # its slide joint at least its open_at
+    "closed": ("drawer",),  # at most its closed_at
 }
 TEST_OPTIONS = {"near": {"distance": 0.1}}
 
@@ -65,6 +68,11 @@ class TestContext:
             return args[0] not in held and not any(self.on_object(x, args[0]) for x in w.object_names)
         if t == "upright":
             return w.tilt(args[0]) <= geo.TILT_TOL
+        if t in ("open", "closed"):
+            if self.b.kinds.get(args[0]) != "drawers":
+                return False
+            name = self.b.scene_names[args[0]]
+            return geo.drawer_open(w, name) if t == "open" else geo.drawer_closed(w, name)
         if t in ("rests-on", "in-region", "inside"):
             kind = self.b.kinds.get(args[1])
             if kind == "tables":
@@ -73,6 +81,8 @@ class TestContext:
                 return geo.rests_in_region(w, args[0], self.b.scene_names[args[1]], held)
             if kind == "containers":
                 return self.in_container(args[0], self.b.scene_names[args[1]])
+            if kind == "drawers":
+                return geo.rests_in_drawer(w, args[0], self.b.scene_names[args[1]], self.held)
             if kind is None:
                 return self.on_object(args[0], args[1])
             return False

@@ -106,6 +106,8 @@ ACTION_KEYS = (
     "clearance",
     "pack",
     "function",
+    "fixture",
+    "to",
 )
 
 
@@ -294,12 +296,13 @@ def _read_action(r: _Reader, dom: Domain, aname: str, spec: object) -> ActionBin
     assert not isinstance(obj, str)  # without table_ok: a parameter index or None
     support = _action_param(r, spec, "support", True, where, params, aname)
     target = _action_param(r, spec, "on", True, where, params, aname)
-    if prim in ("pick", "place") and obj is None:
+    if prim in ("pick", "place", "push") and obj is None:
         raise r.err(
             f"{where}.object", f"missing: which parameter is the object moved; valid: {', '.join(params)}"
         )
-    if prim == "place" and target is None:
+    if prim in ("place", "push") and target is None:
         raise r.err(f"{where}.on", f"missing: where the object goes; valid: {', '.join(params)} or 'table'")
+    fixture, to = _articulation(r, spec, prim, where, params, aname)
     grasp = spec.get("grasp", ["top"])
     if isinstance(grasp, str):
         grasp = [grasp]
@@ -324,7 +327,27 @@ def _read_action(r: _Reader, dom: Domain, aname: str, spec: object) -> ActionBin
         None if clearance is None else float(clearance),
         pack,
         fn,
+        fixture,
+        to,
     )
+
+
+def _articulation(
+    r: _Reader, spec: Mapping, prim: str, where: str, params: list[str], aname: str
+) -> tuple[int | None, float | None]:
+    """An open's or a close's ``fixture`` (the drawer's parameter index) and ``to`` (m, or None)."""
+    fixture = _action_param(r, spec, "fixture", False, where, params, aname)
+    assert not isinstance(fixture, str)  # without table_ok: a parameter index or None
+    if prim in ("open", "close") and fixture is None:
+        raise r.err(
+            f"{where}.fixture", f"missing: which parameter is the drawer it moves; valid: {', '.join(params)}"
+        )
+    to = spec.get("to")
+    if to is not None and (not isinstance(to, (int, float)) or isinstance(to, bool) or to < 0):
+        raise r.err(
+            f"{where}.to", f"expected the joint value to move the drawer to, m (0 or more), got {_show(to)}"
+        )
+    return fixture, None if to is None else float(to)
 
 
 def _action_param(

@@ -32,10 +32,10 @@ __all__ = [
 
 BINDING_FILE = "binding.toml"
 
-PRIMITIVES = ("pick", "place", "none")
+PRIMITIVES = ("pick", "place", "push", "open", "close", "none")
 GRASPS = ("top", "side")
 PACKS = ("spread", "corner", "none", "tight")
-KINDS = ("tables", "regions", "containers", "fixtures")
+KINDS = ("tables", "regions", "containers", "drawers", "fixtures")
 
 
 _PLACE_TESTS = ("rests-on", "inside", "in-region")  # tests saying an object stands somewhere
@@ -66,6 +66,8 @@ class ActionBinding:
     clearance: float | None = None
     pack: str | None = None
     function: str = ""  # a custom primitive "module:function" (action args, world) -> Primitive
+    fixture: int | None = None  # open, close: parameter index of the drawer
+    to: float | None = None  # open, close: the joint value to move it to, m out (None: the default)
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,8 +84,8 @@ class Binding:
     hooks: Mapping[str, str]  # generator, scene_builder, scene_from_problem, goal_scene, clutter
     default_n: int | None
     n_range: tuple[int, int] | None
-    kinds: Mapping[str, str]  # PDDL object -> "tables" | "regions" | "containers" | "fixtures"
-    scene_names: Mapping[str, str]  # PDDL object -> scene name (regions, containers, fixtures)
+    kinds: Mapping[str, str]  # PDDL object -> "tables" | "regions" | "containers" | "drawers" | "fixtures"
+    scene_names: Mapping[str, str]  # PDDL object -> scene name (regions, containers, drawers, fixtures)
     predicates: Mapping[str, PredicateBinding]
     actions: Mapping[str, ActionBinding]
     constant_types: Mapping[str, str]
@@ -159,10 +161,12 @@ class Binding:
         if role == "region":
             return by["regions"]
         if role == "container":
-            return by["containers"]
+            return by["containers"] + by["drawers"]
+        if role == "drawer":
+            return by["drawers"]
         if role == "support":
-            return objs + by["regions"] + by["containers"] + by["tables"]
-        return objs + by["regions"] + by["containers"] + by["tables"] + by["fixtures"]
+            return objs + by["regions"] + by["containers"] + by["drawers"] + by["tables"]
+        return objs + by["regions"] + by["containers"] + by["drawers"] + by["tables"] + by["fixtures"]
 
     def abstract(self, world: World) -> frozenset[str]:
         """The geometric atoms that the world's continuous state makes true."""
@@ -189,7 +193,7 @@ class Binding:
         for a in task.actions:
             act = Atom.parse(a.name)
             b = self.actions.get(act.pred)
-            if b is None or b.function or b.obj is None or b.primitive not in ("pick", "place"):
+            if b is None or b.function or b.obj is None or b.primitive not in ("pick", "place", "push"):
                 continue
             other = b.support if b.primitive == "pick" else b.target
             if isinstance(other, int) and act.args[other] == act.args[b.obj]:

@@ -10,13 +10,16 @@ Object shapes: ``box`` (default), ``cylinder`` (upright, along z) and ``mesh`` (
 file, relative to the scene file or absolute; MuJoCo collides it through its convex hull).
 Containers and shelves are fixtures made of boxes (floor and walls; side panels, back and boards)
 whose parts are named ``NAME_floor``, ``NAME_wall_{n,s,e,w}``, ``NAME_side_{l,r}``, ``NAME_back``,
-``NAME_board_K``; both stand axis-aligned on the table.
+``NAME_board_K``; both stand axis-aligned on the table. A drawer is a cabinet of fixed panels
+(``NAME_bottom``, ``NAME_top``, ``NAME_side_{l,r}``, ``NAME_back``) and a drawer body on a slide
+joint ``NAME_slide`` (``NAME_floor``, ``NAME_front``, ``NAME_wall_{l,r,b}``, ``NAME_handle``,
+``NAME_post_{l,r}``).
 
 The modules: the values a scene holds (:mod:`~kinotamp.world.scene.parts`: :class:`Box`,
-:class:`Region`, :class:`Container`, :class:`Shelf`, :class:`SupportArea`, :class:`Camera`), the
-:class:`Scene` and its file (:mod:`~kinotamp.world.scene.description`: :func:`load_scene`), the
-checks of a scene file's fields (:mod:`~kinotamp.world.scene.fields`) and of its layout
-(:mod:`~kinotamp.world.scene.layout`: upright, on the table, supported, no overlaps).
+:class:`Region`, :class:`Container`, :class:`Shelf`, :class:`Drawer`, :class:`SupportArea`,
+:class:`Camera`), the :class:`Scene` and its file (:mod:`~kinotamp.world.scene.description`:
+:func:`load_scene`), the checks of a scene file's fields (:mod:`~kinotamp.world.scene.fields`) and
+of its layout (:mod:`~kinotamp.world.scene.layout`: upright, on the table, supported, no overlaps).
 """
 
 from kinotamp.world.scene.description import GRIP_CLEARANCE as GRIP_CLEARANCE
@@ -29,6 +32,7 @@ from kinotamp.world.scene.parts import (
     Box,
     Camera,
     Container,
+    Drawer,
     Region,
     SceneObject,
     Shelf,
@@ -46,6 +50,7 @@ __all__ = [
     "Region",
     "Container",
     "Shelf",
+    "Drawer",
     "SupportArea",
     "Camera",
     "Scene",

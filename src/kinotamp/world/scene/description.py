@@ -16,7 +16,7 @@ from kinotamp.world.robot_registry import find_robot
 from kinotamp.world.scene import fields
 from kinotamp.world.scene.fields import SCENE_VERSION
 from kinotamp.world.scene.layout import check_layout
-from kinotamp.world.scene.parts import Box, Camera, Container, Region, Shelf, default_cameras
+from kinotamp.world.scene.parts import Box, Camera, Container, Drawer, Region, Shelf, default_cameras
 
 __all__ = ["Scene", "load_scene"]
 
@@ -39,6 +39,7 @@ class Scene:
     source: str = field(default="", compare=False)
     containers: tuple[Container, ...] = ()
     shelves: tuple[Shelf, ...] = ()
+    drawers: tuple[Drawer, ...] = ()
 
     def __post_init__(self) -> None:
         try:
@@ -55,14 +56,15 @@ class Scene:
                     f"make it at most {widest:.3f} m wide in x or y, or use a robot with a wider hand"
                 )
         names: set[str] = set()
-        everything: tuple[Box | Region | Container | Shelf, ...] = (
+        everything: tuple[Box | Region | Container | Shelf | Drawer, ...] = (
             *self.objects,
             *self.fixtures,
             *self.regions,
             *self.containers,
             *self.shelves,
+            *self.drawers,
         )
-        for b in (*everything, *self.fixture_parts()):
+        for b in (*everything, *self.fixture_parts(), *self.moving_parts()):
             if b.name in names:
                 raise SceneError(f"{self.where('objects')}: name '{b.name}' is used twice")
             names.add(b.name)
@@ -78,10 +80,15 @@ class Scene:
         return self.table.pos[2] + self.table.size[2] / 2
 
     def fixture_parts(self) -> tuple[Box, ...]:
-        """The boxes the containers and shelves are made of."""
+        """The fixed boxes the containers, shelves and drawers' cabinets are made of."""
         top = self.table_top
-        holders: tuple[Container | Shelf, ...] = (*self.containers, *self.shelves)
+        holders: tuple[Container | Shelf | Drawer, ...] = (*self.containers, *self.shelves, *self.drawers)
         return tuple(p for f in holders for p in f.parts(top))
+
+    def moving_parts(self) -> tuple[Box, ...]:
+        """The boxes of the drawers themselves (each a body on its slide joint), where they start."""
+        top = self.table_top
+        return tuple(p for d in self.drawers for p in d.drawer_parts(top))
 
     @property
     def all_fixtures(self) -> tuple[Box, ...]:
@@ -95,6 +102,10 @@ class Scene:
     def shelf(self, name: str) -> Shelf:
         """The shelf called ``name``; ``KeyError`` if there is none."""
         return _named(self.shelves, name)
+
+    def drawer(self, name: str) -> Drawer:
+        """The drawer called ``name``; ``KeyError`` if there is none."""
+        return _named(self.drawers, name)
 
     def object(self, name: str) -> Box:
         """The free object called ``name``; ``KeyError`` if there is none."""
@@ -131,6 +142,8 @@ class Scene:
             extra["containers"] = [asdict(c) for c in self.containers]
         if self.shelves:
             extra["shelves"] = [asdict(c) for c in self.shelves]
+        if self.drawers:
+            extra["drawers"] = [asdict(c) for c in self.drawers]
         return {
             "version": SCENE_VERSION,
             "domain": self.domain,
@@ -161,6 +174,7 @@ class Scene:
         base_dir = Path(source).parent if source else Path(".")
         table, objects, fixtures = fields.boxes(data, pre, base_dir)
         containers, shelves = fields.holders(data, pre)
+        drawers = fields.drawers(data, pre)
         regions = tuple(
             fields.region(r, f"{pre}regions[{i}]")
             for i, r in enumerate(fields.as_list(data.get("regions", []), f"{pre}regions"))
@@ -184,6 +198,7 @@ class Scene:
             source=source,
             containers=containers,
             shelves=shelves,
+            drawers=drawers,
         )
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 from kinotamp.errors import SceneError
 from kinotamp.world.meshes import mesh_bounds
 from kinotamp.world.robot_registry import is_robot_path, robot_names
-from kinotamp.world.scene.parts import SHAPES, Box, Camera, Container, Region, Shelf
+from kinotamp.world.scene.parts import DIRECTIONS, SHAPES, Box, Camera, Container, Drawer, Region, Shelf
 
 __all__ = [
     "SCENE_VERSION",
@@ -103,6 +103,7 @@ _SCENE_FIELDS = frozenset(
         "cameras",
         "containers",
         "shelves",
+        "drawers",
     }
 )
 
@@ -153,6 +154,57 @@ def holders(data: Mapping, pre: str) -> tuple[tuple[Container, ...], tuple[Shelf
         for i, c in enumerate(as_list(data.get("shelves", []), f"{pre}shelves"))
     )
     return containers, shelves
+
+
+def drawers(data: Mapping, pre: str) -> tuple[Drawer, ...]:
+    """The scene's drawers (each a cabinet with one drawer on a slide joint)."""
+    return tuple(
+        _drawer(c, f"{pre}drawers[{i}]")
+        for i, c in enumerate(as_list(data.get("drawers", []), f"{pre}drawers"))
+    )
+
+
+_DRAWER_NUMBERS = {
+    "travel": 0.2,
+    "opening": 0.0,
+    "open_at": -1.0,
+    "closed_at": 0.01,
+    "board": 0.012,
+    "wall": 0.05,
+    "handle": 0.8,
+}
+
+
+def _drawer(d, where: str) -> Drawer:
+    if not isinstance(d, Mapping):
+        raise SceneError(f"{where}: expected an object with name, center, size")
+    _no_unknown(d, {"name", "center", "size", "front", "rgba", *_DRAWER_NUMBERS}, where)
+    for req in ("name", "center", "size"):
+        if req not in d:
+            raise SceneError(f"{where}: missing field '{req}'")
+    size = vec(d["size"], 3, f"{where}.size")
+    if not all(v > 0 for v in size):
+        raise SceneError(f"{where}.size: must be positive, got {size}")
+    front = d.get("front", "-x")
+    if front not in DIRECTIONS:
+        raise SceneError(
+            f"{where}.front: expected one of {', '.join(map(repr, DIRECTIONS))}, got {_show(front)}"
+        )
+    center = vec(d["center"], 2, f"{where}.center")
+    nums = {k: _number(d, k, v, where, -math.inf) for k, v in _DRAWER_NUMBERS.items()}
+    if "open_at" not in d:
+        nums["open_at"] = -1.0  # Drawer's default: 0.75 of the travel
+    rgba = _rgba(d, [0.62, 0.5, 0.38, 1], where)
+    name = _name(d, where)
+    try:
+        drawer = Drawer(name, center, size, front, rgba=rgba, **nums)  # type: ignore[arg-type]
+    except SceneError as exc:  # "drawer 'NAME'.FIELD: ..." -> "WHERE.FIELD: ..."
+        raise SceneError(str(exc).replace(f"drawer '{name}'", where, 1)) from None
+    try:
+        drawer.parts(0.0), drawer.drawer_parts(0.0)
+    except SceneError as exc:  # a part its numbers cannot make
+        raise SceneError(f"{where}: {exc}") from None
+    return drawer
 
 
 def domain_ref(domain: str, source: str) -> str:
@@ -283,12 +335,17 @@ def region(d: object, where: str) -> Region:
     size = vec(d["size"], 2, f"{where}.size")
     if not all(v > 0 for v in size):
         raise SceneError(f"{where}.size: must be positive, got {size}")
+    height = _number(d, "height", 0.01, where, -math.inf)
+    if height < 0:
+        raise SceneError(
+            f"{where}.height: must be 0 (a flat marking on the table) or positive, got {height:g}"
+        )
     return Region(
         _name(d, where),
         vec(d["center"], 2, f"{where}.center"),  # type: ignore[arg-type]
         size,  # type: ignore[arg-type]
         _rgba(d, [0.8, 0.2, 0.2, 1], where),  # type: ignore[arg-type]
-        _number(d, "height", 0.01, where),
+        height,
     )
 
 

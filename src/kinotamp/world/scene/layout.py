@@ -7,7 +7,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from kinotamp.errors import SceneError
-from kinotamp.world.scene.parts import Box, Container, Shelf
+from kinotamp.world.scene.parts import Box, Container, Drawer, Shelf
 
 if TYPE_CHECKING:
     from kinotamp.world.scene.description import Scene
@@ -26,9 +26,10 @@ def check_layout(scene: Scene) -> None:
     hx, hy = scene.table.size[0] / 2, scene.table.size[1] / 2
     top = scene.table_top
     top_z = scene.table_top
-    holders: tuple[Container | Shelf, ...] = (*scene.containers, *scene.shelves)
+    holders: tuple[Container | Shelf | Drawer, ...] = (*scene.containers, *scene.shelves, *scene.drawers)
     owner = {p.name: f.name for f in holders for p in f.parts(top_z)}
-    boxes = [*scene.objects, *scene.fixtures, *scene.fixture_parts()]
+    owner |= {p.name: d.name for d in scene.drawers for p in d.drawer_parts(top_z)}
+    boxes = [*scene.objects, *scene.fixtures, *scene.fixture_parts(), *scene.moving_parts()]
     for i, a in enumerate(boxes):
         for b in boxes[i + 1 :]:
             if a.name in owner and owner[a.name] == owner.get(b.name):
@@ -40,7 +41,11 @@ def check_layout(scene: Scene) -> None:
         kind = "objects" if i < n_obj else "fixtures" if i < n_obj + n_fix else "parts"
         where = scene.where(f"{kind}[{b.name}]")
         if kind == "parts":  # name the container or shelf, which the scene file holds
-            group = "containers" if any(c.name == owner[b.name] for c in scene.containers) else "shelves"
+            group = next(
+                g
+                for g in ("containers", "shelves", "drawers")
+                if any(c.name == owner[b.name] for c in getattr(scene, g))
+            )
             where = scene.where(f"{group}[{owner[b.name]}]")
         if not b.upright:
             raise SceneError(

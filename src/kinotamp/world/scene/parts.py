@@ -20,6 +20,8 @@ __all__ = [
     "Region",
     "Container",
     "Shelf",
+    "Drawer",
+    "DIRECTIONS",
     "SupportArea",
     "Camera",
     "default_cameras",
@@ -27,6 +29,7 @@ __all__ = [
 ]
 
 SHAPES = ("box", "cylinder", "mesh")
+DIRECTIONS = ("+x", "-x", "+y", "-y")  # the sides a shelf's back or a drawer's front may face
 
 
 def default_cameras(table: Box) -> tuple[Camera, ...]:
@@ -115,7 +118,8 @@ class Box:
 
 @dataclass(frozen=True, slots=True)
 class Region:
-    """A flat area on the table (a sink, a stove): a thin coloured slab."""
+    """A flat area on the table (a sink, a stove): a thin coloured slab, or with ``height`` 0 a
+    marking on the table top itself (nothing to collide with: objects can be pushed onto it)."""
 
     name: str
     center: tuple[float, float]
@@ -282,3 +286,186 @@ class Camera:
         for f in ("pos", "lookat"):
             object.__setattr__(self, f, tuple(float(v) for v in getattr(self, f)))
         object.__setattr__(self, "fovy", float(self.fovy))
+
+
+@dataclass(frozen=True, slots=True)
+class Drawer:
+    """A cabinet standing on the table with one drawer that slides out of its front on a slide
+    joint (``{name}_slide``, 0 closed, ``travel`` fully out). The cabinet (bottom, top, sides,
+    back) is fixed; the drawer (floor, front panel, low walls and a bar handle in front of the
+    panel) moves. ``open_at`` and ``closed_at`` are the joint values past which the drawer counts as
+    open and below which as closed (the ``open`` and ``closed`` tests); ``opening``, where it starts.
+
+    Directions in the cabinet's frame: ``u`` points out of the front (the side ``front`` names),
+    ``v`` across it (``u`` turned +90 degrees about z)."""
+
+    name: str
+    center: tuple[float, float]
+    size: tuple[float, float, float]  # outer extents: depth along u, width along v, height
+    front: str = "-x"
+    travel: float = 0.2
+    opening: float = 0.0
+    open_at: float = -1.0  # < 0: 0.75 of the travel
+    closed_at: float = 0.01
+    board: float = 0.012  # panel thickness
+    wall: float = 0.05  # how high the drawer's own walls stand above its floor
+    handle: float = 0.8  # the handle's height on the front panel, as a fraction of the panel's
+    rgba: tuple[float, float, float, float] = (0.62, 0.5, 0.38, 1.0)
+
+    GAP = 0.003  # m between the drawer and the cabinet, each side
+    STANDOFF = 0.035  # m from the front panel to the handle bar's axis
+    BAR = 0.012  # m, the handle bar's square section
+
+    def __post_init__(self) -> None:
+        for f in ("center", "size", "rgba"):
+            object.__setattr__(self, f, tuple(float(v) for v in getattr(self, f)))
+        for f in ("travel", "opening", "open_at", "closed_at", "board", "wall", "handle"):
+            object.__setattr__(self, f, float(getattr(self, f)))
+        if self.open_at < 0:
+            object.__setattr__(self, "open_at", round(0.75 * self.travel, 6))
+        where = f"drawer '{self.name}'"
+        if self.front not in DIRECTIONS:
+            raise SceneError(f"{where}.front: must be one of {', '.join(DIRECTIONS)}, got {self.front!r}")
+        d, w, h = self.size
+        b = self.board
+        if not b > 0:
+            raise SceneError(f"{where}.board: must be positive, got {b:g}")
+        if min(d, w, h) <= 4 * b + 2 * self.GAP:
+            raise SceneError(f"{where}.size: {list(self.size)} leaves no room inside panels of {b:g}")
+        if not 0 < self.travel <= d - 2 * b:
+            raise SceneError(
+                f"{where}.travel: must be in (0, {d - 2 * b:.3f}] (the cabinet's inner depth), "
+                f"got {self.travel:g}"
+            )
+        for f in ("opening", "open_at", "closed_at"):
+            v = getattr(self, f)
+            if not 0 <= v <= self.travel:
+                raise SceneError(
+                    f"{where}.{f}: {v:g} is outside the slide joint's range [0, {self.travel:g}]"
+                )
+        if self.closed_at >= self.open_at:
+            raise SceneError(
+                f"{where}.closed_at: {self.closed_at:g} must be below open_at ({self.open_at:g})"
+            )
+        if not 0 < self.wall <= self.inner_height:
+            raise SceneError(f"{where}.wall: must be in (0, {self.inner_height:.3f}], got {self.wall:g}")
+        if not 0.2 <= self.handle <= 0.9:
+            raise SceneError(f"{where}.handle: must be between 0.2 and 0.9 of the panel, got {self.handle:g}")
+
+    # -- the frame ----------------------------------------------------------------------------
+
+    @property
+    def u(self) -> tuple[float, float]:
+        """The unit vector out of the front, in the table plane."""
+        s = 1.0 if self.front[0] == "+" else -1.0
+        return (s, 0.0) if self.front[1] == "x" else (0.0, s)
+
+    @property
+    def v(self) -> tuple[float, float]:
+        """The unit vector across the front."""
+        ux, uy = self.u
+        return (-uy, ux)
+
+    def at(self, along: float, across: float) -> tuple[float, float]:
+        """The table point ``along`` u and ``across`` v from the cabinet's centre."""
+        (ux, uy), (vx, vy) = self.u, self.v
+        return (self.center[0] + along * ux + across * vx, self.center[1] + along * uy + across * vy)
+
+    def _box(self, name: str, along: float, across: float, du: float, dv: float, z: float, h: float) -> Box:
+        x, y = self.at(along, across)
+        sx, sy = (du, dv) if self.front[1] == "x" else (dv, du)
+        return Box(f"{self.name}_{name}", (sx, sy, h), (x, y, z), rgba=self.rgba)
+
+    @property
+    def inner_height(self) -> float:
+        """The height of the drawer's front panel (the cabinet's opening less the gaps)."""
+        return self.size[2] - 2 * self.board - 2 * self.GAP
+
+    # -- the parts ----------------------------------------------------------------------------
+
+    def parts(self, table_top: float) -> tuple[Box, ...]:
+        """The cabinet's fixed panels: bottom, top, the two sides and the back."""
+        d, w, h = self.size
+        b = self.board
+        inner = h - 2 * b
+        return (
+            self._box("bottom", 0.0, 0.0, d, w, table_top + b / 2, b),
+            self._box("top", 0.0, 0.0, d, w, table_top + h - b / 2, b),
+            self._box("side_l", 0.0, w / 2 - b / 2, d, b, table_top + b + inner / 2, inner),
+            self._box("side_r", 0.0, -(w / 2 - b / 2), d, b, table_top + b + inner / 2, inner),
+            self._box("back", -(d / 2 - b / 2), 0.0, b, w - 2 * b, table_top + b + inner / 2, inner),
+        )
+
+    def drawer_parts(self, table_top: float, q: float | None = None) -> tuple[Box, ...]:
+        """The drawer's boxes at joint value ``q`` (default: ``opening``): the floor (``_floor``, what
+        things stand on), the front panel, the two side walls, the back wall, the handle bar and
+        its two posts."""
+        q = self.opening if q is None else q
+        d, w, _ = self.size
+        b, g = self.board, self.GAP
+        dw = w - 2 * b - 2 * g  # the drawer's width
+        front = d / 2 - b / 2 + q  # the front panel's centre along u
+        back = -(d / 2 - b - g) + q  # the drawer's back face along u
+        length = (front - b / 2) - back  # the floor behind the panel
+        z0 = table_top + b + g  # the drawer's underside
+        ph = self.inner_height
+        bar_z = z0 + self.handle * ph
+        bar_len = min(0.12, 0.6 * dw)
+        stand = front + b / 2 + self.STANDOFF
+        post = self.STANDOFF - self.BAR / 2
+        return (
+            self._box("floor", back + length / 2, 0.0, length, dw, z0 + b / 2, b),
+            self._box("front", front, 0.0, b, dw, z0 + ph / 2, ph),
+            self._box(
+                "wall_l", back + length / 2, dw / 2 - b / 2, length, b, z0 + b + self.wall / 2, self.wall
+            ),
+            self._box(
+                "wall_r", back + length / 2, -(dw / 2 - b / 2), length, b, z0 + b + self.wall / 2, self.wall
+            ),
+            self._box("wall_b", back + b / 2, 0.0, b, dw - 2 * b, z0 + b + self.wall / 2, self.wall),
+            self._box("handle", stand, 0.0, self.BAR, bar_len, bar_z, self.BAR),
+            self._box(
+                "post_l",
+                front + b / 2 + post / 2,
+                bar_len / 2 - self.BAR / 2,
+                post,
+                self.BAR,
+                bar_z,
+                self.BAR,
+            ),
+            self._box(
+                "post_r",
+                front + b / 2 + post / 2,
+                -(bar_len / 2 - self.BAR / 2),
+                post,
+                self.BAR,
+                bar_z,
+                self.BAR,
+            ),
+        )
+
+    def area(self, table_top: float, q: float | None = None, exposed: bool = False) -> SupportArea:
+        """The free floor inside the drawer's walls at joint value ``q``; with ``exposed``, only the
+        part of it outside the cabinet (where a hand from above can reach)."""
+        q = self.opening if q is None else q
+        d, w, _ = self.size
+        b, g = self.board, self.GAP
+        lo = -(d / 2 - b - g) + q + b  # inside the back wall
+        hi = d / 2 - b + q  # behind the front panel
+        if exposed:
+            lo = max(lo, d / 2)
+        half_v = (w - 2 * b - 2 * g) / 2 - b
+        mid = (lo + hi) / 2
+        half = (max(0.0, hi - lo) / 2, half_v)
+        if self.front[1] == "y":
+            half = (half[1], half[0])
+        return SupportArea(f"{self.name}_floor", self.at(mid, 0.0), half, table_top + b + g + b)
+
+    def contains(self, x: float, y: float, q: float | None = None, margin: float = 0.0) -> bool:
+        """Whether (x, y) is over the drawer's floor inside its walls at joint value ``q``."""
+        a = self.area(0.0, q)
+        return abs(x - a.center[0]) <= a.half[0] - margin and abs(y - a.center[1]) <= a.half[1] - margin
+
+    def handle_axis(self) -> tuple[float, float, float]:
+        """The handle bar's long axis (v, horizontal)."""
+        return (*self.v, 0.0)
