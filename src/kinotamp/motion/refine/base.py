@@ -16,6 +16,7 @@ from kinotamp.model.refinement import Refinement
 from kinotamp.model.violations import Violation, ViolationKind
 from kinotamp.motion.carry import CarryLimits, carry_limits
 from kinotamp.motion.collision import CollisionChecker
+from kinotamp.motion.grasps import HandFit
 from kinotamp.motion.ik import IKSolver
 from kinotamp.motion.rrt import RRTQuery, plan_path
 from kinotamp.motion.timing import Caps, time_parameterise
@@ -72,6 +73,18 @@ class RefinerBase:
         self.acc = np.array(world.robot.acc_limits)
         self.travel = world.robot.finger_travel
         self._kinematics: mujoco.MjData | None = None  # scratch data for the carry limits' Jacobians
+
+    def _hand_fit(self) -> HandFit:
+        """The hand's measurements that decide how low it may grasp (from the world's model)."""
+        ext = self.world.hand_extent()
+        return HandFit(
+            pad_reach=float(ext.pads[1][2]),
+            pad_back=float(ext.pads[0][2]),
+            pad_half_x=float(max(-ext.pads[0][0], ext.pads[1][0])),
+            hand_half_x=float(max(-ext.hand[0][0], ext.hand[1][0])),
+            palm_front=float(ext.palm[1][2]),
+            palm_half_x=float(max(-ext.palm[0][0], ext.palm[1][0])),
+        )
 
     def _timed(self, path, slow: bool = False, caps: Caps | None = None):
         c = self.config

@@ -13,7 +13,7 @@ from kinotamp.model.refinement import Refinement, Segment
 from kinotamp.model.violations import Violation
 from kinotamp.motion.collision import Carry, Contact
 from kinotamp.motion.execute import Watch, check_pick, run
-from kinotamp.motion.grasps import Grasp, HandFit, pre_opening, sample_grasp
+from kinotamp.motion.grasps import Grasp, pre_opening, sample_grasp
 from kinotamp.motion.refine.base import GoalFailures, RefinerBase, path_length
 from kinotamp.motion.timing import hold
 from kinotamp.stopwatch import Stopwatch
@@ -80,18 +80,6 @@ class PickRefiner(RefinerBase):
             )
             if g is not None:
                 yield g.tcp, g.pregrasp, {"grasp": g, "opening": pre_opening(g.width, self.travel)}
-
-    def _hand_fit(self) -> HandFit:
-        """The hand's measurements that decide how low it may grasp (from the world's model)."""
-        ext = self.world.hand_extent()
-        return HandFit(
-            pad_reach=float(ext.pads[1][2]),
-            pad_back=float(ext.pads[0][2]),
-            pad_half_x=float(max(-ext.pads[0][0], ext.pads[1][0])),
-            hand_half_x=float(max(-ext.hand[0][0], ext.hand[1][0])),
-            palm_front=float(ext.palm[1][2]),
-            palm_half_x=float(max(-ext.palm[0][0], ext.palm[1][0])),
-        )
 
     def _lift_contact(
         self,
