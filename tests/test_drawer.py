@@ -54,6 +54,11 @@ def test_a_drawer_is_part_of_the_scene_file_and_of_the_world_state(tmp_path):
     w.set_drawer("drawer", 0.0)
     w.restore(snap)
     assert w.drawer_q("drawer") == pytest.approx(0.2)
+    from kinotamp.viz.state import pose_world  # how a report poses a node's views
+
+    state = {"objects": {}, "robot": w.arm_q.tolist(), "gripper": 0.02, "fixtures": {"drawer": 0.05}}
+    pose_world(w, state)
+    assert w.drawer_q("drawer") == pytest.approx(0.05)
 
 
 @pytest.mark.parametrize(

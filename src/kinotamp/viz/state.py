@@ -18,5 +18,8 @@ def pose_world(world: World, continuous_state: dict) -> None:
         d.qpos[a : a + 7] = pose
     world.set_arm(np.asarray(continuous_state["robot"], float))
     d.qpos[world.finger_qpos] = float(continuous_state["gripper"])
+    for name, q in continuous_state.get("fixtures", {}).items():  # the drawers' joints
+        if name in world.drawer_qpos:
+            d.qpos[world.drawer_qpos[name]] = float(q)
     d.qvel[:] = 0
     mujoco.mj_forward(world.model, d)

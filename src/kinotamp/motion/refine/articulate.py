@@ -51,21 +51,25 @@ def default_target(travel: float, open_at: float, opening: bool) -> float:
 class ArticulateRefiner(RefinerBase):
     """Refines opens and closes of drawers (:meth:`articulate`) in one world."""
 
-    def articulate(self, drawer: str, to: float, rng: np.random.Generator) -> Refinement:
-        """Grasp ``drawer``'s handle, move it to joint value ``to`` (m out), let go and back off."""
+    def articulate(
+        self, drawer: str, to: float, rng: np.random.Generator, opening: bool | None = None
+    ) -> Refinement:
+        """Grasp ``drawer``'s handle, move it to joint value ``to`` (m out), let go and back off: an
+        open (``opening``; None: an open when ``to`` is further out than the drawer is now) or a
+        close, judged by the drawer's threshold of that kind."""
         w = self.world
         q0 = w.drawer_q(drawer)
-        kind = "open" if to > q0 else "close"
+        kind = "open" if (to > q0 if opening is None else opening) else "close"
         ref = Refinement(kind, drawer)
         ref.params.update(joint_start=round(q0, 6), joint_target=round(float(to), 6))
         clock = Stopwatch(ref.times)
         self.checker.sync()
         dr = w.scene.drawer(drawer)
         samples = self._handle_samples(drawer, rng)
-        opening = min(self.travel, dr.BAR / 2 + HANDLE_CLEARANCE)
+        fingers = min(self.travel, dr.BAR / 2 + HANDLE_CLEARANCE)  # each finger's opening
 
         def pull(q_grasp: np.ndarray, q_pre: np.ndarray, payload: dict) -> Contact | None:
-            return self._pull_contact(drawer, to - q0, opening, rng, q_grasp, payload)
+            return self._pull_contact(drawer, to - q0, fingers, rng, q_grasp, payload)
 
         start = w.arm_q
         failures = GoalFailures()
@@ -76,12 +80,12 @@ class ArticulateRefiner(RefinerBase):
             ref,
             clock,
             int(rng.integers(1 << 30)),
-            lambda payload: (None, opening),
+            lambda payload: (None, fingers),
         )
         if isinstance(got, Violation):
             ref.violation = got
             return ref
-        self._execute(ref, clock, drawer, to, opening, *got)
+        self._execute(ref, clock, drawer, fingers, *got)
         return ref
 
     def _handle_samples(self, drawer: str, rng: np.random.Generator) -> Iterator[tuple[Pose, Pose, dict]]:
@@ -183,7 +187,6 @@ class ArticulateRefiner(RefinerBase):
         ref: Refinement,
         clock: Stopwatch,
         drawer: str,
-        to: float,
         opening: float,
         path: np.ndarray,
         q_grasp: np.ndarray,

@@ -28,5 +28,6 @@ class Refiner(PickRefiner, PlaceRefiner, PushRefiner, ArticulateRefiner):
         if primitive.kind is PrimitiveKind.PUSH and primitive.target is not None:
             return self.push(primitive.obj, primitive.target, rng, primitive.support or "table")
         if primitive.kind in (PrimitiveKind.OPEN, PrimitiveKind.CLOSE) and primitive.joint_target is not None:
-            return self.articulate(primitive.obj, primitive.joint_target, rng)
+            opening = primitive.kind is PrimitiveKind.OPEN
+            return self.articulate(primitive.obj, primitive.joint_target, rng, opening)
         return Refinement("none", primitive.obj)
