@@ -155,8 +155,9 @@ def test_a_drawer_opens_and_closes_by_its_handle_and_what_stands_in_it_rides_alo
     q = w.drawer_q("drawer")
     assert q >= CABINET.open_at and r.params["joint_end"] == pytest.approx(q, abs=1e-6)
     assert [s.label for s in r.segments] == [
-        "transit", "approach", "grasp", "pull", "release", "retreat", "settle"
+        "transit", "approach", "grasp", "pull", "release", "retreat", "transit", "settle"
     ]  # fmt: skip
+    assert np.allclose(w.arm_q, w.robot.home, atol=0.05)  # the arm back at home
     assert r.margins is not None and r.margins.slip < 0.003
     jar = w.object_pose("jar")[0]
     assert np.linalg.norm(jar - (jar0 + np.array([-q, 0.0, 0.0]))) < 0.005  # it moved with the drawer

@@ -4,7 +4,9 @@ pull or push of the tool frame along the drawer's slide that follows it (IK at e
 ``PULL_STEP``, the drawer moved along in the collision checker) and the back-off after the release;
 the transit planned to the first reachable grasp, then transit, approach, grasp, pull (or push),
 release, retreat and settle executed in the simulator, where the drawer moves only because the
-fingers hold its handle by friction.
+fingers hold its handle by friction, then the arm back to its home posture (a grasp whose pull
+ends where the arm cannot plan its way home is refused: a pull can leave the arm folded against
+its own joint limits, a poor start for whatever comes next).
 
 The monitors watch it like a carry: the drawer must stay within the slip bound of where it sat in
 the hand when the fingers closed (a hand that opens mid-pull loses it), the robot may touch the
@@ -24,6 +26,7 @@ from kinotamp.model.violations import ExecutionCause, Violation, ViolationKind
 from kinotamp.motion.collision import Contact, segment_states
 from kinotamp.motion.execute import ExecutionLog, Watch, run
 from kinotamp.motion.refine.base import GoalFailures, RefinerBase, path_length
+from kinotamp.motion.rrt import RRTQuery, plan_path
 from kinotamp.motion.timing import hold
 from kinotamp.stopwatch import Stopwatch
 from kinotamp.world.abstraction import rests_in_drawer
@@ -124,7 +127,8 @@ class ArticulateRefiner(RefinerBase):
     ) -> Contact | None:
         """IK along the straight pull of ``dist`` m (signed, out of the front positive) from the grasp
         and along the back-off after it, each checked with the drawer where it will then be; the
-        waypoints go into ``payload["pull"]``, the back-off's end into ``payload["q_retreat"]``."""
+        waypoints go into ``payload["pull"]``, the back-off's (and the lift above it, where the arm
+        can) into ``payload["retreat"]``."""
         w, c, ck = self.world, self.config, self.checker
         dr = w.scene.drawer(drawer)
         u = np.array([*dr.u, 0.0])
@@ -156,17 +160,32 @@ class ArticulateRefiner(RefinerBase):
                     if hit is not None:
                         return hit
                 path.append(r.q)
-            end = tcp.translated(u * dist)
-            r = self.ik.solve(end.translated(payload["back"] * c.retreat), path[-1], rng, 0)
+            back = tcp.translated(u * dist + payload["back"] * c.retreat)
+            r = self.ik.solve(back, path[-1], rng, 0)
             if not r.converged:
                 return Contact(drawer, "the back-off (no IK solution)", 0.0)
             hit = ck.segment_contact(path[-1], r.q)
             if hit is not None:
                 return hit
+            retreat = [r.q]
+            # then up, where the arm can: the next transit starts clear above the fixture
+            up = self.ik.solve(back.translated([0.0, 0.0, c.retreat]), r.q, rng, 0)
+            if (
+                up.converged
+                and np.abs(up.q - r.q).max() <= MAX_JOINT_STEP
+                and ck.segment_contact(r.q, up.q) is None
+            ):
+                retreat.append(up.q)
+            # a pull can end with the arm folded against its own limits: keep only ends it can leave
+            home = np.asarray(w.robot.home, float)
+            way = plan_path(RRTQuery(retreat[-1], home, w.arm_limits, int(rng.integers(1 << 30))), ck)
+            if way.path is None:
+                return Contact(drawer, "the way back from it (no path to the arm's home posture)", 0.0)
         finally:
             ck.sync()
         payload["pull"] = np.stack(path)
-        payload["q_retreat"] = r.q
+        payload["retreat"] = np.stack(retreat)
+        payload["home"] = way.path
         return None
 
     def _riders(self, drawer: str, u: np.ndarray) -> tuple[list[int], np.ndarray]:
@@ -198,7 +217,7 @@ class ArticulateRefiner(RefinerBase):
         c = self.config
         dt = c.control_dt
         pull: np.ndarray = payload["pull"]
-        q_end, q_back = pull[-1], payload["q_retreat"]
+        q_end, retreat = pull[-1], payload["retreat"]
         label = "pull" if ref.primitive == "open" else "push"
         ref.params.update(
             handle_grasp={"approach": payload["approach"], "tcp": payload["tcp"].to_dict()},
@@ -211,11 +230,17 @@ class ArticulateRefiner(RefinerBase):
             Segment("grasp", hold(q_grasp, c.close_time, dt), 0.0),
             Segment(label, self._timed(pull, slow=True), 0.0, drawer),
             Segment("release", hold(q_end, c.close_time, dt), opening),
-            Segment("retreat", self._timed(np.stack([q_end, q_back]), slow=True), opening),
-            Segment("settle", hold(q_back, c.settle_time, dt), opening),
+            Segment("retreat", self._timed(np.vstack([q_end[None], retreat]), slow=True), opening),
+            Segment("transit", self._timed(payload["home"]), opening),  # back to the home posture
+            Segment("settle", hold(payload["home"][-1], c.settle_time, dt), opening),
         ]
         ref.segments = [s.as_written() for s in ref.segments]
-        ref.motion_cost = path_length(path) + 2 * path_length(np.stack([q_pre, q_grasp])) + path_length(pull)
+        ref.motion_cost = (
+            path_length(path)
+            + 2 * path_length(np.stack([q_pre, q_grasp]))
+            + path_length(pull)
+            + path_length(payload["home"])
+        )
         clock.lap("timing")
         log = run(self.world, ref.segments, Watch(fixture=drawer))
         ref.sim_seconds = log.sim_seconds
