@@ -128,8 +128,8 @@ class ArticulateRefiner(RefinerBase):
         """IK along the straight pull of ``dist`` m (signed, out of the front positive) from the grasp
         and along the back-off after it, each checked with the drawer where it will then be; the
         waypoints go into ``payload["pull"]``, the back-off's (and the lift above it, where the arm
-        can) into ``payload["retreat"]``."""
-        w, c, ck = self.world, self.config, self.checker
+        can) into ``payload["retreat"]`` and the way home into ``payload["home"]`` (:meth:`_leave`)."""
+        w, ck = self.world, self.checker
         dr = w.scene.drawer(drawer)
         u = np.array([*dr.u, 0.0])
         tcp: Pose = payload["tcp"]
@@ -160,32 +160,43 @@ class ArticulateRefiner(RefinerBase):
                     if hit is not None:
                         return hit
                 path.append(r.q)
-            back = tcp.translated(u * dist + payload["back"] * c.retreat)
-            r = self.ik.solve(back, path[-1], rng, 0)
-            if not r.converged:
-                return Contact(drawer, "the back-off (no IK solution)", 0.0)
-            hit = ck.segment_contact(path[-1], r.q)
+            hit = self._leave(drawer, tcp.translated(u * dist), path[-1], rng, payload)
             if hit is not None:
                 return hit
-            retreat = [r.q]
-            # then up, where the arm can: the next transit starts clear above the fixture
-            up = self.ik.solve(back.translated([0.0, 0.0, c.retreat]), r.q, rng, 0)
-            if (
-                up.converged
-                and np.abs(up.q - r.q).max() <= MAX_JOINT_STEP
-                and ck.segment_contact(r.q, up.q) is None
-            ):
-                retreat.append(up.q)
-            # a pull can end with the arm folded against its own limits: keep only ends it can leave
-            home = np.asarray(w.robot.home, float)
-            way = plan_path(RRTQuery(retreat[-1], home, w.arm_limits, int(rng.integers(1 << 30))), ck)
-            if way.path is None:
-                return Contact(drawer, "the way back from it (no path to the arm's home posture)", 0.0)
         finally:
             ck.sync()
         payload["pull"] = np.stack(path)
-        payload["retreat"] = np.stack(retreat)
-        payload["home"] = way.path
+        return None
+
+    def _leave(
+        self, drawer: str, end: Pose, q_end: np.ndarray, rng: np.random.Generator, payload: dict
+    ) -> Contact | None:
+        """The back-off from the hand's pose ``end`` at the pull's end (and a lift above it, where the
+        arm can), then a path to the arm's home posture, in the checker's state as the pull leaves
+        it; into ``payload["retreat"]`` and ``payload["home"]``."""
+        w, c, ck = self.world, self.config, self.checker
+        back = end.translated(payload["back"] * c.retreat)
+        r = self.ik.solve(back, q_end, rng, 0)
+        if not r.converged:
+            return Contact(drawer, "the back-off (no IK solution)", 0.0)
+        hit = ck.segment_contact(q_end, r.q)
+        if hit is not None:
+            return hit
+        retreat = [r.q]
+        # then up, where the arm can: the next transit starts clear above the fixture
+        up = self.ik.solve(back.translated([0.0, 0.0, c.retreat]), r.q, rng, 0)
+        if (
+            up.converged
+            and np.abs(up.q - r.q).max() <= MAX_JOINT_STEP
+            and ck.segment_contact(r.q, up.q) is None
+        ):
+            retreat.append(up.q)
+        # a pull can end with the arm folded against its own limits: keep only ends it can leave
+        home = np.asarray(w.robot.home, float)
+        way = plan_path(RRTQuery(retreat[-1], home, w.arm_limits, int(rng.integers(1 << 30))), ck)
+        if way.path is None:
+            return Contact(drawer, "the way back from it (no path to the arm's home posture)", 0.0)
+        payload["retreat"], payload["home"] = np.stack(retreat), way.path
         return None
 
     def _riders(self, drawer: str, u: np.ndarray) -> tuple[list[int], np.ndarray]:
