@@ -274,7 +274,7 @@ def check_scene_against(scene: Scene, task: Task, domain: str | DomainSpec | Non
     if extra:
         raise SceneError(f"{where}: objects: {', '.join(extra)} is not an object of the problem")
     if spec is not None:
-        _check_articulated(scene, task, spec)  # first: a binding that opens a non-drawer is the culprit
+        _check_motion_targets(scene, task, spec)  # first: a binding that opens a non-drawer is the culprit
         _check_bound_parts(scene, task, spec)
 
 
@@ -327,7 +327,7 @@ def _check_bound_parts(scene: Scene, task: Task, spec: DomainSpec) -> None:
             )
 
 
-def _check_articulated(scene: Scene, task: Task, spec: DomainSpec) -> None:
+def _check_motion_targets(scene: Scene, task: Task, spec: DomainSpec) -> None:
     """Every drawer an open or a close of the task moves is a declared drawer of the scene, and the
     joint value the binding moves it to is in its slide's range and past its threshold; every push
     goes to a table."""

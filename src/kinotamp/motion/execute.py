@@ -61,7 +61,7 @@ from kinotamp.model.margins import Margins
 from kinotamp.model.refinement import Segment
 from kinotamp.model.state import CarryRef
 from kinotamp.model.violations import ExecutionCause, Violation, ViolationKind
-from kinotamp.world.abstraction import TILT_TOL
+from kinotamp.world.abstraction import TILT_TOL, in_drawer
 from kinotamp.world.mujoco_world import World
 from kinotamp.world.robots import ROBOT_GROUP
 
@@ -198,18 +198,16 @@ class _Monitor:
             self.clear_carry: str | None = None
 
     def _riders(self, world: World, drawer: str | None) -> None:
-        """The objects standing in the drawer being moved: they are to move with it (each row of
-        ``other_idx`` shifts by the drawer's travel times ``ride_dir``)."""
+        """The objects standing in the drawer being moved: they are to move with it (their entries
+        of ``other_idx`` shift by the drawer's travel times ``ride``, its direction)."""
         self.drawer_adr, self.drawer_q0 = -1, 0.0
         self.ride = np.zeros(len(self.other_idx))
         if drawer is None:
             return
-        from kinotamp.world.abstraction import rests_in_drawer
-
-        held = world.held_objects()
+        riders = set(in_drawer(world, drawer))
         u = np.array([*world.scene.drawer(drawer).u, 0.0])
         for k, n in enumerate(self.other_names):
-            if rests_in_drawer(world, n, drawer, held):
+            if n in riders:
                 self.ride[3 * k : 3 * k + 3] = u
         if self.ride.any():
             self.drawer_adr = world.drawer_qpos[drawer]

@@ -333,7 +333,13 @@ def action_watch(
         t = prim.target
         assert t is not None  # a push primitive always has its target
         return (
-            Watch(prim.obj, pick_support="table", place_support=t.support_geom, slip_tol=slip_tol, push=True),
+            Watch(
+                prim.obj,
+                pick_support=prim.support,
+                place_support=t.support_geom,
+                slip_tol=slip_tol,
+                push=True,
+            ),
             lambda log: check_push(world, log, prim.obj),
         )
     if prim.kind in (PrimitiveKind.OPEN, PrimitiveKind.CLOSE):

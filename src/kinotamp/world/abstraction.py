@@ -33,6 +33,7 @@ __all__ = [
     "rests_on_table",
     "rests_in_region",
     "rests_in_drawer",
+    "in_drawer",
     "drawer_open",
     "drawer_closed",
     "held_objects",
@@ -126,6 +127,12 @@ def rests_in_drawer(world: World, a: str, drawer: str, held: Iterable[str] = ())
         return False
     pos, _ = world.object_pose(a)
     return d.contains(float(pos[0]), float(pos[1]), q)
+
+
+def in_drawer(world: World, drawer: str) -> list[str]:
+    """The objects standing in the drawer now (what rides along when it moves)."""
+    held = world.held_objects()
+    return [n for n in world.object_names if rests_in_drawer(world, n, drawer, held)]
 
 
 def drawer_open(world: World, drawer: str) -> bool:

@@ -25,18 +25,17 @@ from kinotamp.model.refinement import Refinement, Segment
 from kinotamp.model.violations import ExecutionCause, Violation, ViolationKind
 from kinotamp.motion.collision import Contact, segment_states
 from kinotamp.motion.execute import ExecutionLog, Watch, run
-from kinotamp.motion.refine.base import GoalFailures, RefinerBase, path_length
+from kinotamp.motion.refine.base import MAX_JOINT_STEP, GoalFailures, RefinerBase, path_length
 from kinotamp.motion.rrt import RRTQuery, plan_path
 from kinotamp.motion.timing import hold
 from kinotamp.stopwatch import Stopwatch
-from kinotamp.world.abstraction import rests_in_drawer
+from kinotamp.world.abstraction import in_drawer
 from kinotamp.world.mujoco_world import World
 
 __all__ = ["ArticulateRefiner", "PULL_STEP", "default_target", "check_articulate"]
 
 HANDLE_CLEARANCE = 0.008  # m each pad stays from the handle bar until the hand closes (the panel is near)
 PULL_STEP = 0.02  # m of the tool frame's straight pull between two IK waypoints
-MAX_JOINT_STEP = 0.25  # rad any joint may turn between two waypoints (more: IK jumped branches)
 HANDLE_BACK = 0.004  # m the tool frame stays short of the bar's axis, back along the approach
 # degrees below the horizontal the approach to a handle may dip (each drawn as often as listed,
 # jittered by 5): straight at the panel most often, straight down where the panel leaves room
@@ -100,11 +99,10 @@ class ArticulateRefiner(RefinerBase):
         dr = w.scene.drawer(drawer)
         gid = w.model.geom(f"{drawer}_handle").id
         bar = w.data.geom_xpos[gid].copy()
-        half_len = float(w.model.geom_size[gid][0 if dr.front[1] == "y" else 1])
         u = np.array([*dr.u, 0.0])
         v = np.array([*dr.v, 0.0])
         z = np.array([0.0, 0.0, 1.0])
-        room = max(0.0, half_len - 0.025)
+        room = max(0.0, dr.handle_length / 2 - 0.025)
         for _ in range(c.goal_samples):
             pitch = float(np.clip(np.radians(rng.choice(PITCHES) + rng.uniform(-5.0, 5.0)), 0.0, np.pi / 2))
             s = float(rng.uniform(-room, room))
@@ -203,13 +201,7 @@ class ArticulateRefiner(RefinerBase):
         """The qpos entries (x, y) of what stands in the drawer, and the direction each moves with
         it (what stands in the drawer moves with it in the collision checker too)."""
         w = self.world
-        held = w.held_objects()
-        riders = [
-            a
-            for n in w.object_names
-            if rests_in_drawer(w, n, drawer, held)
-            for a in range(w.object_qpos[n], w.object_qpos[n] + 2)
-        ]
+        riders = [a for n in in_drawer(w, drawer) for a in range(w.object_qpos[n], w.object_qpos[n] + 2)]
         return riders, np.tile(u[:2], len(riders) // 2)
 
     def _execute(

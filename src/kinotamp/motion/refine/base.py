@@ -23,9 +23,12 @@ from kinotamp.motion.timing import Caps, time_parameterise
 from kinotamp.stopwatch import Stopwatch
 from kinotamp.world.mujoco_world import World
 
-__all__ = ["PICK_CLEARANCE", "GoalFailures", "RefinerBase", "path_length"]
+__all__ = ["PICK_CLEARANCE", "MAX_JOINT_STEP", "GoalFailures", "RefinerBase", "path_length"]
 
 PICK_CLEARANCE = 0.01  # m the transit to a grasp keeps from the object to be grasped
+# rad any joint may turn between two IK waypoints of a straight tool motion (a pull, a push); more:
+# the solver jumped to another branch of the arm's solutions
+MAX_JOINT_STEP = 0.25
 
 
 def path_length(path: np.ndarray) -> float:

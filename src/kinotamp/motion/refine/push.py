@@ -26,7 +26,7 @@ from kinotamp.model.violations import ExecutionCause, Violation, ViolationKind
 from kinotamp.motion.collision import Contact
 from kinotamp.motion.execute import ExecutionLog, Watch, run
 from kinotamp.motion.placements import PlaceTarget
-from kinotamp.motion.refine.base import GoalFailures, RefinerBase, path_length
+from kinotamp.motion.refine.base import MAX_JOINT_STEP, GoalFailures, RefinerBase, path_length
 from kinotamp.motion.timing import hold
 from kinotamp.stopwatch import Stopwatch
 from kinotamp.world.abstraction import TILT_TOL
@@ -38,7 +38,6 @@ PUSH_STEP = 0.02  # m of the hand's straight push between two IK waypoints
 PUSH_GAP = 0.015  # m between the fingers and the object's face where the push starts
 PUSH_LOW = 0.005  # m the fingertips stay above the surface the object slides on
 PALM_CLEAR = 0.006  # m the palm's underside stays above the object's top (it overhangs the face)
-OVERSHOOT = 0.0  # m the hand pushes past the spot (the object stops when the fingers do)
 BACK_OFF = 0.02  # m the hand draws back along the push before it lifts (off the object's face)
 
 
@@ -115,7 +114,7 @@ class PushRefiner(RefinerBase):
         hand along its straight line) and of the lift after it; the waypoints go into
         ``payload["push"]``, the lift's end into ``payload["q_lift"]``."""
         w, c, ck = self.world, self.config, self.checker
-        d, dist = payload["dir"], payload["dist"] + PUSH_GAP + OVERSHOOT
+        d, dist = payload["dir"], payload["dist"] + PUSH_GAP
         tcp: Pose = payload["tcp"]
         pos, quat = w.object_pose(obj)
         rot = quat_to_mat(quat)
@@ -131,7 +130,7 @@ class PushRefiner(RefinerBase):
         try:
             for k in range(1, n + 1):
                 r = self.ik.solve(tcp.translated(d * dist * k / n), path[-1], rng, 0)
-                if not r.converged or np.abs(r.q - path[-1]).max() > 0.25:
+                if not r.converged or np.abs(r.q - path[-1]).max() > MAX_JOINT_STEP:
                     return Contact(
                         obj, f"the push (no IK solution {dist * k / n * 100:.0f} cm along it)", 0.0
                     )

@@ -8,9 +8,11 @@ with :func:`check_header`, its boxes with :func:`boxes`, its containers and shel
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from pathlib import Path
+from typing import cast
 
 from kinotamp.errors import SceneError
 from kinotamp.world.meshes import mesh_bounds
@@ -164,27 +166,17 @@ def drawers(data: Mapping, pre: str) -> tuple[Drawer, ...]:
     )
 
 
-_DRAWER_NUMBERS = {
-    "travel": 0.2,
-    "opening": 0.0,
-    "open_at": -1.0,
-    "closed_at": 0.01,
-    "board": 0.012,
-    "wall": 0.05,
-    "handle": 0.8,
+# a drawer's numeric fields and their defaults, as the Drawer class has them (open_at < 0: 0.75 of
+# the travel)
+_DRAWER_NUMBERS: dict[str, float] = {
+    f.name: cast(float, f.default)
+    for f in dataclasses.fields(Drawer)
+    if f.name in ("travel", "opening", "open_at", "closed_at", "board", "wall", "handle")
 }
 
 
 def _drawer(d, where: str) -> Drawer:
-    if not isinstance(d, Mapping):
-        raise SceneError(f"{where}: expected an object with name, center, size")
-    _no_unknown(d, {"name", "center", "size", "front", "rgba", *_DRAWER_NUMBERS}, where)
-    for req in ("name", "center", "size"):
-        if req not in d:
-            raise SceneError(f"{where}: missing field '{req}'")
-    size = vec(d["size"], 3, f"{where}.size")
-    if not all(v > 0 for v in size):
-        raise SceneError(f"{where}.size: must be positive, got {size}")
+    size = _holder_size(d, {"name", "center", "size", "front", "rgba", *_DRAWER_NUMBERS}, where)
     front = d.get("front", "-x")
     if front not in DIRECTIONS:
         raise SceneError(
@@ -192,8 +184,6 @@ def _drawer(d, where: str) -> Drawer:
         )
     center = vec(d["center"], 2, f"{where}.center")
     nums = {k: _number(d, k, v, where, -math.inf) for k, v in _DRAWER_NUMBERS.items()}
-    if "open_at" not in d:
-        nums["open_at"] = -1.0  # Drawer's default: 0.75 of the travel
     rgba = _rgba(d, [0.62, 0.5, 0.38, 1], where)
     name = _name(d, where)
     try:
@@ -349,16 +339,23 @@ def region(d: object, where: str) -> Region:
     )
 
 
-def _container(d, where: str) -> Container:
+def _holder_size(d: object, allowed: set[str], where: str) -> tuple[float, ...]:
+    """The outer ``size`` of a container, shelf or drawer ``d``: an object of the ``allowed``
+    fields with a name, a centre and three positive extents."""
     if not isinstance(d, Mapping):
         raise SceneError(f"{where}: expected an object with name, center, size")
-    _no_unknown(d, {"name", "center", "size", "wall", "floor", "rgba"}, where)
+    _no_unknown(d, allowed, where)
     for req in ("name", "center", "size"):
         if req not in d:
             raise SceneError(f"{where}: missing field '{req}'")
     size = vec(d["size"], 3, f"{where}.size")
     if not all(v > 0 for v in size):
         raise SceneError(f"{where}.size: must be positive, got {size}")
+    return size
+
+
+def _container(d, where: str) -> Container:
+    size = _holder_size(d, {"name", "center", "size", "wall", "floor", "rgba"}, where)
     try:
         center = vec(d["center"], 2, f"{where}.center")
         wall, floor = _number(d, "wall", 0.01, where), _number(d, "floor", 0.01, where)
@@ -369,15 +366,7 @@ def _container(d, where: str) -> Container:
 
 
 def _shelf(d, where: str) -> Shelf:
-    if not isinstance(d, Mapping):
-        raise SceneError(f"{where}: expected an object with name, center, size")
-    _no_unknown(d, {"name", "center", "size", "levels", "board", "back", "rgba"}, where)
-    for req in ("name", "center", "size"):
-        if req not in d:
-            raise SceneError(f"{where}: missing field '{req}'")
-    size = vec(d["size"], 3, f"{where}.size")
-    if not all(v > 0 for v in size):
-        raise SceneError(f"{where}.size: must be positive, got {size}")
+    size = _holder_size(d, {"name", "center", "size", "levels", "board", "back", "rgba"}, where)
     levels = d.get("levels", 2)
     if not isinstance(levels, int) or isinstance(levels, bool) or levels < 1:
         raise SceneError(f"{where}.levels: expected a whole number of at least 1, got {_show(levels)}")

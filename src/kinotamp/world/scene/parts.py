@@ -377,6 +377,11 @@ class Drawer:
         return Box(f"{self.name}_{name}", (sx, sy, h), (x, y, z), rgba=self.rgba)
 
     @property
+    def handle_length(self) -> float:
+        """The handle bar's length along v: 12 cm, or 0.6 of the drawer's width if that is less."""
+        return min(0.12, 0.6 * (self.size[1] - 2 * self.board - 2 * self.GAP))
+
+    @property
     def inner_height(self) -> float:
         """The height of the drawer's front panel (the cabinet's opening less the gaps)."""
         return self.size[2] - 2 * self.board - 2 * self.GAP
@@ -410,7 +415,7 @@ class Drawer:
         z0 = table_top + b + g  # the drawer's underside
         ph = self.inner_height
         bar_z = z0 + self.handle * ph
-        bar_len = min(0.12, 0.6 * dw)
+        bar_len = self.handle_length
         stand = front + b / 2 + self.STANDOFF
         post = self.STANDOFF - self.BAR / 2
         return (
