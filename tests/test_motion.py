@@ -23,6 +23,7 @@ from kinotamp.motion.refine import Primitive, PrimitiveKind, Refiner
 from kinotamp.motion.rrt import RRTQuery, plan_path
 from kinotamp.motion.timing import time_parameterise
 from kinotamp.world import Box, build_world
+from kinotamp.world.scene import Scene
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -441,3 +442,69 @@ def test_a_carry_timed_under_the_grasp_limits_keeps_its_centre_of_mass_within_th
     a_held = _com_accel(world, held, lim.com_in_tcp).max()
     assert a_free > lim.accel  # the joint limits alone would shake the object harder than it can take
     assert a_held <= lim.accel * 1.1  # the carry keeps within the grasp's limit (sampling tolerance)
+
+
+def test_a_grasp_and_a_placement_turned_half_a_turn_hold_the_object_alike():
+    from kinotamp.motion.grasps import half_turn, sample_grasp
+    from kinotamp.motion.placements import half_turn_placement
+
+    world = _world("blocksworld", 3, 0)
+    name = world.object_names[0]
+    pos, quat = world.object_pose(name)
+    obj = Pose.from_pos_quat(pos, quat)
+    rng = np.random.default_rng(3)
+    g = sample_grasp(name, obj, world.object_size(name), rng, 0.08)
+    t = half_turn(g)
+    assert np.allclose(t.tcp.pos, g.tcp.pos) and np.allclose(t.pregrasp.pos, g.pregrasp.pos)
+    assert math.isclose(rotation_angle(t.tcp.rot, g.tcp.rot), math.pi, abs_tol=1e-6)
+    assert np.allclose(t.tcp.rot[:, 2], g.tcp.rot[:, 2])  # the same approach axis
+    assert np.allclose((obj @ t.obj_T_tcp).pos, t.tcp.pos) and np.allclose((obj @ t.obj_T_tcp).rot, t.tcp.rot)
+    target = table_area(world, (0.55, 0.33), (0.15, 0.26))
+    pl = sample_placement(name, world.object_size(name), g.obj_T_tcp.inverse(), 0.3, target, rng)
+    tp = half_turn_placement(pl)
+    assert np.allclose(tp.obj_pose.pos, pl.obj_pose.pos)
+    assert math.isclose(rotation_angle(tp.obj_pose.rot, pl.obj_pose.rot), math.pi, abs_tol=1e-6)
+    held = pl.tcp.inverse() @ pl.obj_pose  # the object in the hand is held the same way
+    assert np.allclose((tp.tcp @ held).pos, tp.obj_pose.pos, atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_of_a_grasp_and_its_half_turn_the_twin_is_taken_only_where_it_spares_the_long_way(seed):
+    from kinotamp.motion.grasps import half_turn, sample_grasp
+    from kinotamp.motion.refine.base import TWIN_GAIN
+
+    # a Panda (its wrist turns 5.8 rad, not a whole turn) before a cube: one of each pair of twins
+    # is reached in under half the time of the other
+    top = 0.7
+    cube = Box("cube", (0.05, 0.05, 0.05), (0.45, 0.1, top + 0.025))
+    table = Box("table", (1.2, 1.2, top), (0.35, 0.0, top / 2))
+    world = build_world(Scene(robot="panda", table=table, objects=(cube,), robot_base=(0.0, 0.0, top)))
+    refiner = Refiner(world)
+    start = world.arm_q.copy()
+    pos, quat = world.object_pose("cube")
+    g = sample_grasp(
+        "cube", Pose.from_pos_quat(pos, quat), (0.05, 0.05, 0.05), np.random.default_rng(seed), 0.07
+    )
+
+    def twin(payload):
+        t = half_turn(payload["grasp"])
+        return t.tcp, t.pregrasp, {"grasp": t}
+
+    def reach_time(grasp):  # the slowest joint's time from the start to the pre-grasp's IK solution
+        r = refiner.ik.solve(grasp.pregrasp, start, np.random.default_rng(0), refiner.config.ik_restarts)
+        assert r.converged
+        return float(np.max(np.abs(r.q - start) / refiner.vel))
+
+    swapped = 0
+    for first, other in ((g, half_turn(g)), (half_turn(g), g)):
+        kept = other if reach_time(other) < TWIN_GAIN * reach_time(first) else first
+        swapped += kept is other
+        *_, payload, r = refiner._pre_solution(
+            (first.tcp, first.pregrasp, {"grasp": first}), start, np.random.default_rng(0), twin
+        )
+        assert r.converged and np.allclose(payload["grasp"].tcp.rot, kept.tcp.rot)
+        took = float(np.max(np.abs(r.q - start) / refiner.vel))
+        assert math.isclose(took, reach_time(kept), rel_tol=1e-3)
+        # never the long way round: what is kept is reached in under 1 / TWIN_GAIN of the other
+        assert took <= reach_time(other) / TWIN_GAIN + 1e-9
+    assert swapped == 1  # sampled the long way round, the twin was taken; sampled the short, kept

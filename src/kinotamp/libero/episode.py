@@ -1,14 +1,13 @@
 """A plan's joint trajectory as an episode for LIBERO's judge: one target per 20 Hz control step
 (the 7 arm joints and the gripper command) from the timed segments of a solution.
 
-robosuite's ``JOINT_POSITION`` controller moves a joint at most 0.05 rad a step (1 rad/s), so a
-segment faster than :data:`MAX_SPEED` is slowed down as a whole (its path unchanged, its
-accelerations lower too) and followed by :data:`DWELL_STEPS` steps at its end, where the arm
-catches up with it (the controller commands a delta from the measured joints, so a fast arm
-lags). Timing such a segment again along its waypoints with the robot's accelerations
-(:func:`episode_targets` given ``acc_limits``) is about a fifth shorter, but on libero_object task
-7 (initial states 0 and 1) the lag then knocked the milk carton over or swung it out of the drop;
-a segment
+Plans for LIBERO are made with ``panda-robosuite``, whose joints are capped at :data:`MAX_SPEED`,
+the speed robosuite's ``JOINT_POSITION`` controller follows within 0.03 rad at the judge's kp 3000
+(``benchmarks/results/libero-tracking/``), so their segments are sent as timed. A segment that is
+faster all the same (a plan made with another robot file) is slowed down as a whole (its path
+unchanged, its accelerations lower too) and followed by :data:`DWELL_STEPS` steps at its end,
+where the arm catches up with it; timing such a segment again along its waypoints with the
+robot's accelerations (:func:`episode_targets` given ``acc_limits``) is the other way. A segment
 that closes or opens the hand lasts at least :data:`GRIP_SECONDS`, the time LIBERO's gripper takes
 to close on an object. The gripper command is 1 (close) while the segment's commanded finger
 opening is under half the hand's travel, else -1 (open).
@@ -26,7 +25,7 @@ from kinotamp.model.refinement import Segment
 __all__ = ["CONTROL_DT", "MAX_SPEED", "GRIP_SECONDS", "DWELL_STEPS", "episode_targets"]
 
 CONTROL_DT = 0.05  # s: LIBERO's 20 Hz
-MAX_SPEED = 0.95  # rad/s: the fastest a joint is asked to move (the controller's ceiling is 1 rad/s)
+MAX_SPEED = 0.7  # rad/s: the fastest a joint is asked to move (what kp 3000 follows within 0.03 rad)
 GRIP_SECONDS = 0.6  # s: a grasp or a release lasts at least this long
 DWELL_STEPS = 3  # control steps at the end of a slowed segment, for the arm to catch up
 

@@ -27,6 +27,7 @@ from kinotamp.libero.scene import ROBOT, scene_from_export
 
 __all__ = [
     "JUDGE_KP",
+    "JUDGE_LEAD",
     "SETTLE_STEPS",
     "HOLD_STEPS",
     "EXPORT_FILES",
@@ -37,11 +38,16 @@ __all__ = [
     "list_tasks",
 ]
 
-# The judge's controller: robosuite's JOINT_POSITION at 20 Hz with kp 400 on every arm joint and
-# kd = 2 sqrt(kp) (critical damping); robosuite's default kp 50 leaves 0.08 rad 1 s after a move
-# (shared/design/DEPENDENCIES.md). An episode starts after SETTLE_STEPS zero actions with the hand
-# open (as the published evaluations do) and is judged again HOLD_STEPS (1 s) after its end.
-JUDGE_KP = 400.0
+# The judge's controller: robosuite's JOINT_POSITION at 20 Hz with kp 3000 on every arm joint and
+# kd = 2 sqrt(kp) (critical damping), each step's action the delta from the measured joints to the
+# step's target plus JUDGE_LEAD times the target's velocity. The controller's goal is the measured
+# joints plus at most 0.05 rad, so how fast it can follow depends on kp: on a libero_90 ramp
+# (benchmarks/results/libero-tracking/) kp 400 follows 0.4 rad/s and falls 0.35 rad behind at 0.7,
+# kp 3000 with the lead follows 0.7 rad/s within 0.03 rad. An episode starts after SETTLE_STEPS zero
+# actions with the hand open (as the published evaluations do) and is judged again HOLD_STEPS (1 s)
+# after its end.
+JUDGE_KP = 3000.0
+JUDGE_LEAD = 0.02  # s
 SETTLE_STEPS = 10
 # ... and then, while an object still moves (faster than 2 cm/s: one LIBERO's initial state put into
 # the table, popping out), up to WAIT_MAX more: those are the episode's first steps, counted in it
@@ -198,7 +204,13 @@ def _write_export(
     doc["robot"] = str(final / robot.name)  # where it will be
     (stage / "scene.json").write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
     meta = {k: v for k, v in answer.items() if k not in ("bddl", "mjcf")}
-    meta["controller"] = {"name": "JOINT_POSITION", "kp": JUDGE_KP, "kd": "2*sqrt(kp)", "control_hz": 20}
+    meta["controller"] = {
+        "name": "JOINT_POSITION",
+        "kp": JUDGE_KP,
+        "kd": "2*sqrt(kp)",
+        "lead_s": JUDGE_LEAD,
+        "control_hz": 20,
+    }
     meta["bodies_of_scene_objects"] = ls.bodies
     meta["containers"] = sorted(containers.values())
     (stage / "export.json").write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")

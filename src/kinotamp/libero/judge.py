@@ -10,7 +10,7 @@ import numpy as np
 
 from kinotamp.libero.bddl_task import LiberoError
 from kinotamp.libero.environment import call_worker, ensure_environment
-from kinotamp.libero.export import HOLD_STEPS, JUDGE_KP, SETTLE_STEPS
+from kinotamp.libero.export import HOLD_STEPS, JUDGE_KP, JUDGE_LEAD, SETTLE_STEPS
 
 __all__ = ["BUDGETS", "Verdict", "judge_episode"]
 
@@ -41,6 +41,8 @@ class Verdict:
     versions: dict
     final_bodies: dict = field(default_factory=dict)  # each object's body position at the end, m
     max_rise: dict = field(default_factory=dict)  # each object's highest rise above its start, m
+    kp: float = JUDGE_KP  # the controller's gain the episode ran with
+    lead: float = JUDGE_LEAD  # s: the velocity lead its targets were tracked with (0 for a re-run)
 
     @property
     def success(self) -> bool:
@@ -59,8 +61,9 @@ class Verdict:
             "controller": {
                 "name": "JOINT_POSITION",
                 "control_hz": 20,
-                "kp": JUDGE_KP,
+                "kp": self.kp,
                 "kd": "2*sqrt(kp)",
+                "lead_s": self.lead,
                 "settle_steps": SETTLE_STEPS,
                 "hold_steps": HOLD_STEPS,
             },
@@ -83,11 +86,14 @@ def judge_episode(
     init: int,
     targets: np.ndarray | None = None,
     actions: list[list[float]] | None = None,
+    kp: float = JUDGE_KP,
+    lead: float = JUDGE_LEAD,
 ) -> Verdict:
     """LIBERO's verdict on an episode: ``targets`` (N, 8): per control step the 7 arm joints'
     target and the gripper command (-1 open, 1 closed), tracked by the delta from the measured
-    joints; or ``actions``: a recorded episode's actions (settling and hold included), re-sent as
-    they are."""
+    joints plus :data:`JUDGE_LEAD` times their velocity; or ``actions``: a recorded episode's
+    actions (settling and hold included), re-sent as they are, under the gain ``kp`` they were
+    recorded with (and ``lead``, the lead they were made with, reported)."""
     if (targets is None) == (actions is None):
         raise LiberoError("judge an episode by its targets or by its recorded actions, one of the two")
     req: dict = {
@@ -95,7 +101,8 @@ def judge_episode(
         "suite": suite,
         "task": task,
         "init": init,
-        "kp": JUDGE_KP,
+        "kp": kp,
+        "lead": lead,
         "settle": SETTLE_STEPS,
         "hold": HOLD_STEPS,
     }
@@ -120,4 +127,6 @@ def judge_episode(
         a["versions"],
         a.get("final_bodies", {}),
         a.get("max_rise", {}),
+        kp,
+        req["lead"],
     )

@@ -39,9 +39,11 @@ __all__ = ["LiberoScene", "scene_from_export", "collision_points", "arm_frame_er
 
 ROBOT = "panda-robosuite"  # the Panda with robosuite's finger mount (robot_files/panda-robosuite.toml)
 _FLOOR_TOP = 0.0
-_DROP_ABOVE = (
-    0.02  # m: the drop region's top above the container block's (more than a placement's 1 cm clearance)
-)
+# m: the drop region's top above the container block's (more than a placement's 1 cm clearance)
+_DROP_ABOVE = 0.02
+# m: a container's wall and rim, kept clear of a dropped object's footprint (the basket's walls are
+# about 1 cm thick: on libero_object task 8, tuning state 1, the pudding was left on the rim)
+_RIM = 0.015
 
 
 @dataclass(frozen=True, slots=True)
@@ -132,7 +134,8 @@ def _drop_target(
     up to its walls' top) and the region on it where things are released: LIBERO's contain region
     of it widened by ``slack`` on every side (the least half-width of the objects, so that an
     object whose footprint is on the region has its centre in LIBERO's contain region, which is
-    all LIBERO's ``In`` asks), within the container's footprint."""
+    all LIBERO's ``In`` asks), within the container's footprint less its rim (:data:`_RIM`: an
+    object whose edge is over the rim when it is let go rests on the rim, not in the container)."""
     top = bottom + float(size[2])
     h = top - support
     block = Box(
@@ -148,7 +151,7 @@ def _drop_target(
     mat = np.array(site["mat"]).reshape(3, 3)
     half = np.abs(mat[:2, :2]) @ np.array(site["size"][:2])  # its footprint's half-extents in x, y
     outer = np.array(turned_extents(float(size[0]), float(size[1]), yaw)) / 2  # the block's, in x, y
-    half = np.minimum(half + slack, outer)
+    half = np.minimum(half + slack, outer - _RIM)
     region = Region(
         name=name,
         center=(float(site["pos"][0]), float(site["pos"][1])),

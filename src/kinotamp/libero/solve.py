@@ -25,7 +25,7 @@ import numpy as np
 
 from kinotamp.libero.bddl_task import LiberoError
 from kinotamp.libero.episode import CONTROL_DT, GRIP_SECONDS, MAX_SPEED, episode_targets
-from kinotamp.libero.export import CAMERAS, export_task
+from kinotamp.libero.export import CAMERAS, JUDGE_KP, export_task
 from kinotamp.libero.judge import Verdict, judge_episode
 
 if TYPE_CHECKING:
@@ -212,4 +212,12 @@ def rerun(folder: Path) -> Verdict:
     if not path.is_file():
         raise LiberoError(f"{path}: no recorded actions; run 'kinotamp libero solve' into {folder} first")
     doc = json.loads(path.read_text(encoding="utf-8"))
-    return judge_episode(doc["suite"], int(doc["task"]), int(doc["init"]), actions=doc["actions"])
+    ctrl = doc.get("controller", {})
+    return judge_episode(
+        doc["suite"],
+        int(doc["task"]),
+        int(doc["init"]),
+        actions=doc["actions"],
+        kp=float(ctrl.get("kp", JUDGE_KP)),
+        lead=float(ctrl.get("lead_s", 0.0)),
+    )

@@ -15,7 +15,8 @@ One request as JSON on stdin, one answer as JSON on stdout (``{"error": ...}`` f
   one episode in LIBERO's own ``ControlEnv`` with robosuite's ``JOINT_POSITION`` controller at
   20 Hz (gains ``kp``, ``kd = 2 sqrt(kp)``). ``targets`` (per control step: 7 joint positions and
   a gripper command, -1 open, 1 closed) are tracked, each step's action being the delta from the
-  measured joints to the step's target over the controller's 0.05 rad scale, clipped to +-1;
+  measured joints to the step's target, plus ``lead`` seconds of the targets' velocity, over the
+  controller's 0.05 rad scale, clipped to +-1;
   ``actions`` are sent as they are (a recorded episode re-run). ``settle`` zero actions with the
   hand open come first, ``hold`` zero actions with the last gripper command after. The answer
   has every action sent and ``check_success()`` at the end and after the hold.
@@ -32,6 +33,7 @@ import os
 import sys
 
 _STEP_SCALE = 0.05  # rad per unit action of robosuite's JOINT_POSITION controller (output_max)
+_CONTROL_DT = 0.05  # s: LIBERO's 20 Hz
 
 
 def _suites():
@@ -317,13 +319,17 @@ def _cmd_judge(req) -> dict:
     n_settle, n_hold = int(req["settle"]), int(req["hold"])
     first_success = None
     body, hold = _episode(req, n_settle, n_hold)
+    lead, before = float(req.get("lead", 0.0)), None
     for k, item in enumerate(body):
         if "actions" in req or k < n_settle:
             send(item)
         else:
             q = np.asarray(_sim_q(env, qidx))
-            delta = np.clip((np.asarray(item[:7]) - q) / _STEP_SCALE, -1.0, 1.0)
+            target = np.asarray(item[:7], float)
+            speed = (target - (q if before is None else before)) / _CONTROL_DT
+            delta = np.clip((target - q + lead * speed) / _STEP_SCALE, -1.0, 1.0)
             send([*delta.tolist(), float(item[7])])
+            before = target
         if k >= n_settle and first_success is None and env.check_success():
             first_success = k + 1 - n_settle
     steps = len(body) - n_settle

@@ -31,7 +31,7 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from kinotamp.geometry import Pose
+from kinotamp.geometry import Pose, rot_z
 
 __all__ = [
     "Grasp",
@@ -45,6 +45,7 @@ __all__ = [
     "top_depth",
     "sample_grasp",
     "pre_opening",
+    "half_turn",
 ]
 
 APPROACHES = ("top", "side")  # the grasp families, by name
@@ -116,6 +117,17 @@ class Grasp:
             "pregrasp": self.pregrasp.to_dict(),
             "width": round(self.width, 6),
         }
+
+
+_HALF_TURN = Pose(np.zeros(3), rot_z(np.pi))
+
+
+def half_turn(g: Grasp) -> Grasp:
+    """The same grasp with the hand turned half a turn about its approach axis: the fingers swap
+    sides and hold the object across the same faces, but the wrist stands half a turn apart."""
+    return Grasp(
+        g.obj, g.approach, g.tcp @ _HALF_TURN, g.pregrasp @ _HALF_TURN, g.obj_T_tcp @ _HALF_TURN, g.width
+    )
 
 
 def pre_opening(width: float, travel: float) -> float:

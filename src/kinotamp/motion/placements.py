@@ -35,6 +35,7 @@ __all__ = [
     "PlaceTarget",
     "Placement",
     "sample_placement",
+    "half_turn_placement",
     "place_headings",
     "held_footprint",
     "turned_extents",
@@ -239,6 +240,19 @@ def sample_placement(
     tcp = Pose(shift, tcp_rot)
     pre = tcp.translated([0.0, 0.0, retreat])
     return Placement(obj, target, obj_pose, tcp, pre)
+
+
+def half_turn_placement(pl: Placement) -> Placement:
+    """The same placement with the object (and the hand holding it) turned half a turn about the
+    vertical through the object's centre: a box's or a cylinder's footprint is the same, the
+    wrist stands half a turn apart."""
+    turn = rot_z(math.pi)
+    c = pl.obj_pose.pos
+
+    def about(p: Pose) -> Pose:
+        return Pose(c + turn @ (p.pos - c), turn @ p.rot)
+
+    return Placement(pl.obj, pl.target, about(pl.obj_pose), about(pl.tcp), about(pl.preplace))
 
 
 def place_headings(tcp_T_obj: Pose, hand_yaw: float, target: PlaceTarget, hand: str = "top") -> list[float]:

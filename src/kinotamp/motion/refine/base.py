@@ -23,12 +23,16 @@ from kinotamp.motion.timing import Caps, time_parameterise
 from kinotamp.stopwatch import Stopwatch
 from kinotamp.world.mujoco_world import World
 
-__all__ = ["PICK_CLEARANCE", "MAX_JOINT_STEP", "GoalFailures", "RefinerBase", "path_length"]
+__all__ = ["PICK_CLEARANCE", "MAX_JOINT_STEP", "TWIN_GAIN", "GoalFailures", "RefinerBase", "path_length"]
 
 PICK_CLEARANCE = 0.01  # m the transit to a grasp keeps from the object to be grasped
 # rad any joint may turn between two IK waypoints of a straight tool motion (a pull, a push); more:
 # the solver jumped to another branch of the arm's solutions
 MAX_JOINT_STEP = 0.25
+# the twin of a sample (a grasp or a placement turned half a turn) is taken instead when the arm
+# reaches it in under this share of the time: only to spare the long way round, since always taking
+# the sooner one narrowed the samples (an egg of the paper's Kitchen then slipped on every retry)
+TWIN_GAIN = 0.5
 
 
 def path_length(path: np.ndarray) -> float:
@@ -113,28 +117,24 @@ class RefinerBase:
         carry=None,
         allow=(),
         after=None,
+        twin=None,
     ):
         """IK and collision checks of (pose, pre-pose, payload) samples, in order; yields the
         (q_goal, q_pre, payload) that pass, and adds why the others failed to ``failures``.
         ``after(q_goal, q_pre, payload)`` checks what follows the goal (the lift, the back-off) and
-        returns the offending contact or None."""
-        for pose, pre, payload in samples:
+        returns the offending contact or None; ``twin(payload)``: an equivalent sample or None
+        (:meth:`_pre_solution`)."""
+        for sample in samples:
             clock.lap("sampling")
-            r_pre = self.ik.solve(pre, seed_q, rng, self.config.ik_restarts)
+            pose, pre, payload, r_pre = self._pre_solution(sample, seed_q, rng, twin)
             r_goal = self.ik.solve(pose, r_pre.q, rng, 1) if r_pre.converged else None
             clock.lap("ik")
             if r_goal is None or not r_goal.converged:
                 which = "pre-pose" if r_goal is None else "pose"
-                err = r_pre.pos_error if r_goal is None else r_goal.pos_error
-                failures.add(
-                    Violation(
-                        ViolationKind.NO_IK,
-                        f"no IK solution for the {which} at "
-                        f"{np.round((pre if r_goal is None else pose).pos, 3).tolist()} "
-                        f"(closest {err * 100:.1f} cm away)",
-                        (ref.obj,),
-                    )
-                )
+                err, at = (r_pre.pos_error, pre) if r_goal is None else (r_goal.pos_error, pose)
+                why = f"no IK solution for the {which} at {np.round(at.pos, 3).tolist()} "
+                why += f"(closest {err * 100:.1f} cm away)"
+                failures.add(Violation(ViolationKind.NO_IK, why, (ref.obj,)))
                 continue
             hit = self._goal_contact(r_goal.q, r_pre.q, payload, carry, allow, after)
             clock.lap("collision")
@@ -162,6 +162,25 @@ class RefinerBase:
                 continue
             yield r_goal.q, r_pre.q, payload
         ref.params.setdefault("goal_failures", {k.value: v for k, v in failures.counts.items()})
+
+    def _pre_solution(self, sample, seed_q, rng, twin):
+        """``sample`` (pose, pre-pose, payload) and the IK solution of its pre-pose from ``seed_q``,
+        or its twin's where that is reached in under :data:`TWIN_GAIN` of the time (the slowest
+        joint's at the arm's speed limits): a top grasp and the same grasp turned half a turn hold
+        alike, but one may turn the wrist the long way round, against its limit."""
+        r_pre = self.ik.solve(sample[1], seed_q, rng, self.config.ik_restarts)
+        alt = None if twin is None else twin(sample[2])
+        if alt is None:
+            return (*sample, r_pre)
+        r_alt = self.ik.solve(alt[1], seed_q, rng, self.config.ik_restarts)
+        if not r_alt.converged:
+            return (*sample, r_pre)
+        if r_pre.converged:
+            seed = np.asarray(seed_q, float)
+            took = np.max(np.abs(r_pre.q - seed) / self.vel)
+            if np.max(np.abs(r_alt.q - seed) / self.vel) >= TWIN_GAIN * took:
+                return (*sample, r_pre)
+        return (*alt, r_alt)
 
     def _goal_contact(self, q_goal, q_pre, payload, carry, allow, after):
         self.checker.set_query(carry, None if carry else payload.get("opening"), allow)

@@ -13,7 +13,7 @@ from kinotamp.model.refinement import Refinement, Segment
 from kinotamp.model.violations import Violation
 from kinotamp.motion.collision import Carry, Contact
 from kinotamp.motion.execute import Watch, check_pick, run
-from kinotamp.motion.grasps import Grasp, pre_opening, sample_grasp
+from kinotamp.motion.grasps import Grasp, half_turn, pre_opening, sample_grasp
 from kinotamp.motion.refine.base import GoalFailures, RefinerBase, path_length
 from kinotamp.motion.timing import hold
 from kinotamp.stopwatch import Stopwatch
@@ -49,7 +49,7 @@ class PickRefiner(RefinerBase):
         failures = GoalFailures()
         got = self._plan(
             start,
-            self._goal_configs(samples, start, rng, ref, clock, failures, after=lift),
+            self._goal_configs(samples, start, rng, ref, clock, failures, after=lift, twin=_turned_grasp),
             failures,
             ref,
             clock,
@@ -140,6 +140,16 @@ class PickRefiner(RefinerBase):
         ref.margins = log.margins()
         ref.violation = check_pick(self.world, log, obj)
         clock.lap("simulation")
+
+
+def _turned_grasp(payload: dict) -> tuple[Pose, Pose, dict] | None:
+    """A top grasp's twin, turned half a turn about the approach (:func:`half_turn`); side grasps
+    have none (the hand would hang upside down)."""
+    g = payload["grasp"]
+    if g.approach != "top":
+        return None
+    t = half_turn(g)
+    return t.tcp, t.pregrasp, {**payload, "grasp": t}
 
 
 def _pick_hand(payload: dict) -> tuple[None, float]:

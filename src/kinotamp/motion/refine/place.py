@@ -29,6 +29,7 @@ from kinotamp.motion.layout import (
 from kinotamp.motion.placements import (
     Placement,
     PlaceTarget,
+    half_turn_placement,
     hand_heading,
     hand_pose_kind,
     heading,
@@ -76,6 +77,12 @@ class PlaceRefiner(RefinerBase):
         def back_off(q_place: np.ndarray, q_pre: np.ndarray, payload: dict) -> Contact | None:
             return self._back_off_contact(obj, opening, q_place, q_pre, payload)
 
+        def turned(payload: dict) -> tuple[Pose, Pose, dict] | None:
+            pl = half_turn_placement(payload["placement"])
+            if self.checker.object_contact(obj, pl.obj_pose, target.clearance, allow=(target.support_geom,)):
+                return None
+            return pl.tcp, pl.preplace, {"placement": pl}
+
         start = w.arm_q
         failures = GoalFailures()
         got = self._plan(
@@ -90,6 +97,7 @@ class PlaceRefiner(RefinerBase):
                 carry=carry,
                 allow=((obj, target.support_geom),),
                 after=back_off,
+                twin=turned,
             ),
             failures,
             ref,
