@@ -455,3 +455,44 @@ def test_a_living_room_task_stands_its_objects_on_the_living_room_table(tmp_path
     (basket,) = scene.regions
     assert min(basket.size) > 2 * 0.063  # two 6.3 cm cans side by side
     assert 0 <= json.loads((out / "export.json").read_text())["wait"] <= 100
+
+
+def test_the_opening_inside_a_containers_walls_is_read_from_its_collision_geoms() -> None:
+    import mujoco
+
+    from kinotamp.libero.scene import _inner_half
+
+    # a basket of four walls 1 cm thick around a 12 x 16 cm opening, on a floor that spans it
+    xml = """<mujoco><worldbody><body name="basket" pos="0.3 0.1 0.05">
+      <geom type="box" size="0.07 0.09 0.005" pos="0 0 -0.04"/>
+      <geom type="box" size="0.005 0.09 0.04" pos="0.065 0 0"/>
+      <geom type="box" size="0.005 0.09 0.04" pos="-0.065 0 0"/>
+      <geom type="box" size="0.06 0.005 0.04" pos="0 0.085 0"/>
+      <geom type="box" size="0.06 0.005 0.04" pos="0 -0.085 0"/>
+      <geom type="box" size="0.005 0.005 0.005" pos="0 0 0.2" contype="0" conaffinity="0"/>
+    </body></worldbody></mujoco>"""
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    root = m.body("basket").id
+    assert np.allclose(_inner_half(m, d, root, np.array([0.3, 0.1, 0.05])), [0.06, 0.08], atol=1e-9)
+    # off the middle, the nearer wall bounds each axis
+    assert np.allclose(_inner_half(m, d, root, np.array([0.32, 0.09, 0.05])), [0.04, 0.07], atol=1e-9)
+
+
+def test_a_regions_gap_is_read_and_checked() -> None:
+    from kinotamp.errors import SceneError
+    from kinotamp.world import Box
+    from kinotamp.world.scene import Scene
+
+    table = Box("table", (1.0, 1.0, 0.7), (0.4, 0.0, 0.35))
+    cube = Box("cube", (0.05, 0.05, 0.05), (0.45, 0.1, 0.725))
+    base = json.loads(
+        Scene(robot="panda", table=table, objects=(cube,), robot_base=(0.0, 0.0, 0.7)).to_json()
+    )
+    base["regions"] = [{"name": "tray", "center": [0.5, 0.0], "size": [0.2, 0.2], "gap": 0.002}]
+    assert Scene.from_dict(base).region("tray").gap == 0.002
+    assert Scene.from_dict(json.loads(Scene.from_dict(base).to_json())).region("tray").gap == 0.002
+    base["regions"][0]["gap"] = -0.01
+    with pytest.raises(SceneError, match=r"regions\[0\]: gap must be positive, got -0.01"):
+        Scene.from_dict(base)

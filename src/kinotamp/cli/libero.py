@@ -182,6 +182,11 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def _verdict_line(v) -> str:
     d = v.to_dict()
     budget = "" if d["budget"] is None else f" of {d['budget']}"
+    if d["ended_at_horizon"] is not None:
+        return (
+            f"LIBERO: failure (its environment ended the episode at its horizon of "
+            f"{d['ended_at_horizon']} control steps, settling included, after {d['steps']} steps)"
+        )
     return (
         f"LIBERO: {'success' if d['success'] else 'failure'} ({d['steps']} steps{budget}; "
         f"at the end {d['success_end']}, 1 s later {d['success_after_hold']})"

@@ -179,7 +179,9 @@ def _write_export(
     will be); the scene objects' names."""
     try:
         places = frozenset(goal_places(bddl, set(answer["objects"])) - set(containers.values()))
-        ls = scene_from_export(answer, stage / "meshes", frozenset(containers.values()), places)
+        into = [bddl_region for a in bddl.goal if a.pred == "in" for bddl_region in a.args[1:2]]
+        single = frozenset(c for r, c in containers.items() if into.count(r) == 1)
+        ls = scene_from_export(answer, stage / "meshes", frozenset(containers.values()), places, single)
     except SceneError as exc:  # an object the hand cannot hold (a bowl wants a rim grasp, not yet)
         raise LiberoError(
             f"{answer['suite']} task {answer['task']}: kinotamp cannot plan this scene yet: {exc}"

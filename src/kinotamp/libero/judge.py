@@ -43,6 +43,7 @@ class Verdict:
     max_rise: dict = field(default_factory=dict)  # each object's highest rise above its start, m
     kp: float = JUDGE_KP  # the controller's gain the episode ran with
     lead: float = JUDGE_LEAD  # s: the velocity lead its targets were tracked with (0 for a re-run)
+    horizon: int | None = None  # the environment's horizon, where it ended the episode (a failure)
 
     @property
     def success(self) -> bool:
@@ -58,6 +59,7 @@ class Verdict:
             "steps": self.steps,
             "budget": self.budget,
             "within_budget": None if self.budget is None else self.steps <= self.budget,
+            "ended_at_horizon": self.horizon,
             "controller": {
                 "name": "JOINT_POSITION",
                 "control_hz": 20,
@@ -129,4 +131,5 @@ def judge_episode(
         a.get("max_rise", {}),
         kp,
         req["lead"],
+        a.get("horizon_reached"),
     )

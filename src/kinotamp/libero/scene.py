@@ -41,9 +41,13 @@ ROBOT = "panda-robosuite"  # the Panda with robosuite's finger mount (robot_file
 _FLOOR_TOP = 0.0
 # m: the drop region's top above the container block's (more than a placement's 1 cm clearance)
 _DROP_ABOVE = 0.02
-# m: a container's wall and rim, kept clear of a dropped object's footprint (the basket's walls are
-# about 1 cm thick: on libero_object task 8, tuning state 1, the pudding was left on the rim)
-_RIM = 0.015
+# m of free room between things dropped into a container (they fall in and may touch there; a
+# region's default is 1 cm, and two of LIBERO's 6.3 cm cans then do not fit its basket's 13.5 cm)
+_DROP_GAP = 0.003
+# m a dropped object's footprint may reach over a container's inner wall face: about half the
+# basket's 1.3 cm walls, so it tips in (on libero_object task 8, tuning state 1, the pudding was let
+# go 1.3 cm over the wall and rested on it); none, and two of the cans no longer fit
+_OVERHANG = 0.006
 
 
 @dataclass(frozen=True, slots=True)
@@ -120,6 +124,24 @@ def lo_z(centre: np.ndarray, size: np.ndarray) -> float:
     return float(centre[2] - size[2] / 2)
 
 
+def _inner_half(m: mujoco.MjModel, d: mujoco.MjData, root: int, at: np.ndarray) -> np.ndarray:
+    """The half-extents, in x and y about ``at``, of the opening inside a container's walls: each
+    of the container's collision geoms that lies wholly to one side of ``at`` (a wall; the floor
+    spans it) bounds the opening on that side. inf where nothing does."""
+    half = np.full(2, np.inf)
+    for g in range(m.ngeom):
+        if m.geom_bodyid[g] not in _subtree(m, root) or not _collides(m, g):
+            continue
+        pts = collision_points(m, d, [g])[:, :2] - at[:2]
+        lo, hi = pts.min(0), pts.max(0)
+        for k in range(2):
+            if lo[k] > 0:
+                half[k] = min(half[k], lo[k])
+            elif hi[k] < 0:
+                half[k] = min(half[k], -hi[k])
+    return half
+
+
 def _drop_target(
     name: str,
     export: dict,
@@ -129,13 +151,18 @@ def _drop_target(
     bottom: float,
     support: float,
     slack: float,
+    inner=None,
 ) -> tuple[Box, Region]:
     """The block standing for container ``name`` (its footprint, from the table's top ``support``
     up to its walls' top) and the region on it where things are released: LIBERO's contain region
     of it widened by ``slack`` on every side (the least half-width of the objects, so that an
     object whose footprint is on the region has its centre in LIBERO's contain region, which is
-    all LIBERO's ``In`` asks), within the container's footprint less its rim (:data:`_RIM`: an
-    object whose edge is over the rim when it is let go rests on the rim, not in the container)."""
+    all LIBERO's ``In`` asks), within the opening inside its walls (``inner(site position)``, the
+    half-extents) and :data:`_OVERHANG` (an object let go with its edge well over a wall rests on
+    the rim, not in the container); things dropped there keep :data:`_DROP_GAP` apart. Without
+    ``inner`` (a container the goal puts several things into) the region is not kept inside the
+    walls: in kinotamp's copy things stand side by side on the block, where in LIBERO they fall in
+    and lean together, so two of its 6.3 cm cans need more room than the basket's 13 cm opening."""
     top = bottom + float(size[2])
     h = top - support
     block = Box(
@@ -151,13 +178,16 @@ def _drop_target(
     mat = np.array(site["mat"]).reshape(3, 3)
     half = np.abs(mat[:2, :2]) @ np.array(site["size"][:2])  # its footprint's half-extents in x, y
     outer = np.array(turned_extents(float(size[0]), float(size[1]), yaw)) / 2  # the block's, in x, y
-    half = np.minimum(half + slack, outer - _RIM)
+    half = np.minimum(half + slack, outer)
+    if inner is not None:
+        half = np.minimum(half, inner(np.asarray(site["pos"], float)) + _OVERHANG)
     region = Region(
         name=name,
         center=(float(site["pos"][0]), float(site["pos"][1])),
         size=(float(2 * half[0]), float(2 * half[1])),
         rgba=(0.3, 0.7, 0.3, 0.6),
         height=h + _DROP_ABOVE,
+        gap=_DROP_GAP,
     )
     return block, region
 
@@ -220,12 +250,14 @@ def _mesh_object(
 
 def _scene_things(
     m: mujoco.MjModel,
+    d: mujoco.MjData,
     export: dict,
     shapes: dict,
     containers: frozenset[str],
     places: frozenset[str],
     support: float,
     mesh_dir: Path,
+    single: frozenset[str] = frozenset(),
 ) -> tuple[list[Box], list[Box], list[Region], dict[str, str], dict[str, str]]:
     """What each LIBERO object is in kinotamp's scene: a movable mesh object, a container's block
     and drop region, or a place's region. Returns the objects, the blocks, the regions, each
@@ -245,7 +277,15 @@ def _scene_things(
             held_by[name] = name
         elif name in containers:
             block, region = _drop_target(
-                name, export, centre, size, yaw, float(lo_z(centre, size)), support, float(slack)
+                name,
+                export,
+                centre,
+                size,
+                yaw,
+                float(lo_z(centre, size)),
+                support,
+                float(slack),
+                (lambda at, root=root: _inner_half(m, d, root, at)) if name in single else None,
             )
             blocks.append(block)
             regions.append(region)
@@ -263,12 +303,14 @@ def scene_from_export(
     mesh_dir: Path,
     containers: frozenset[str] = frozenset(),
     places: frozenset[str] = frozenset(),
+    single: frozenset[str] = frozenset(),
 ) -> LiberoScene:
     """The planner's scene of an exported LIBERO task (:func:`kinotamp.libero.worker.cmd_export`);
     the objects' hull files are written into ``mesh_dir``. ``containers``: the LIBERO objects that
     are planned as drops (those an ``In`` goal puts something into); ``places``: those the plan
     never moves and something stands on (:func:`~kinotamp.libero.problem.goal_places`), planned
-    as regions at their tops."""
+    as regions at their tops; ``single``: the containers the goal puts one object into, whose drop
+    region is kept inside their walls (:func:`_drop_target`)."""
     m, d = _model(export)
     mesh_dir.mkdir(parents=True, exist_ok=True)
     shapes, owned = _object_shapes(m, d, export)
@@ -281,7 +323,7 @@ def scene_from_export(
     base = d.xpos[m.body("robot0_link0").id]
     support = float(table.pos[2] + table.size[2] / 2)
     objects, drops, regions, bodies, held_by = _scene_things(
-        m, export, shapes, containers, places, support, mesh_dir
+        m, d, export, shapes, containers, places, support, mesh_dir, single
     )
     blocks = [*_fixtures(m, d, statics, table, parts, base), *drops]
     # the four views frame the objects (a 0.8 m square of the table around them), not the whole

@@ -311,14 +311,61 @@ def _cmd_judge(req) -> dict:
     rise = _Rise(env)
 
     def send(a):
+        if env.env.done:  # robosuite refuses steps past its horizon: the episode ends there
+            raise _Horizon()
         a = [float(x) for x in a]
         env.step(np.array(a))
         sent.append(a)
         rise.update()
 
     n_settle, n_hold = int(req["settle"]), int(req["hold"])
-    first_success = None
     body, hold = _episode(req, n_settle, n_hold)
+    try:
+        first_success = _run_body(env, req, body, n_settle, send, qidx)
+        horizon = None
+    except _Horizon:
+        first_success, horizon = None, int(env.env.horizon)
+    steps = max(0, len(sent) - n_settle)
+    success_end = horizon is None and bool(env.check_success())
+    if hold is None:
+        grip = sent[-1][7] if sent else -1.0
+        hold = [[0.0] * 7 + [grip]] * n_hold
+    if horizon is None:
+        try:
+            for item in hold:
+                send(item)
+        except _Horizon:
+            horizon = int(env.env.horizon)
+    success_hold = horizon is None and bool(env.check_success())
+    final_q = _sim_q(env, qidx)
+    xpos = env.sim.data.body_xpos
+    bodies = {n: [round(float(x), 4) for x in xpos[int(i)]] for n, i in env.env.obj_body_id.items()}
+    env.close()
+    return {
+        "success_end": success_end,
+        "success_hold": success_hold,
+        "first_success_step": first_success,
+        "steps": steps,
+        "settle": n_settle,
+        "hold": n_hold,
+        "horizon_reached": horizon,
+        "actions": sent,
+        "final_q": [float(x) for x in final_q],
+        "final_bodies": bodies,
+        "max_rise": {n: round(r, 4) for n, r in rise.most.items()},
+        "versions": _versions(),
+    }
+
+
+class _Horizon(Exception):
+    """The environment's episode ended at its horizon."""
+
+
+def _run_body(env, req, body, n_settle: int, send, qidx):
+    """The settling steps and the episode's actions (or targets, tracked); the first step at
+    which LIBERO's check held, or None."""
+    np = _np()
+    first_success = None
     lead, before = float(req.get("lead", 0.0)), None
     for k, item in enumerate(body):
         if "actions" in req or k < n_settle:
@@ -332,31 +379,7 @@ def _cmd_judge(req) -> dict:
             before = target
         if k >= n_settle and first_success is None and env.check_success():
             first_success = k + 1 - n_settle
-    steps = len(body) - n_settle
-    success_end = bool(env.check_success())
-    if hold is None:
-        grip = sent[-1][7] if sent else -1.0
-        hold = [[0.0] * 7 + [grip]] * n_hold
-    for item in hold:
-        send(item)
-    success_hold = bool(env.check_success())
-    final_q = _sim_q(env, qidx)
-    xpos = env.sim.data.body_xpos
-    bodies = {n: [round(float(x), 4) for x in xpos[int(i)]] for n, i in env.env.obj_body_id.items()}
-    env.close()
-    return {
-        "success_end": success_end,
-        "success_hold": success_hold,
-        "first_success_step": first_success,
-        "steps": steps,
-        "settle": n_settle,
-        "hold": n_hold,
-        "actions": sent,
-        "final_q": [float(x) for x in final_q],
-        "final_bodies": bodies,
-        "max_rise": {n: round(r, 4) for n, r in rise.most.items()},
-        "versions": _versions(),
-    }
+    return first_success
 
 
 def _sim_q(env, qidx):

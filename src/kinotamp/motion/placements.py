@@ -313,7 +313,7 @@ def region_top(world: World, name: str) -> PlaceTarget:
         (r.size[0] / 2, r.size[1] / 2),
         0.0,
         world.scene.table_top + r.height,
-        clearance=0.01,
+        clearance=r.gap,
         pack="corner",
     )
 

@@ -314,11 +314,14 @@ def _made_box(d: Mapping, where: str, name: str, size: tuple[float, ...], kw: di
         raise SceneError(f"{where}: {exc}") from None
 
 
+_REGION_GAP = next(float(f.default) for f in dataclasses.fields(Region) if f.name == "gap")  # type: ignore[arg-type]
+
+
 def region(d: object, where: str) -> Region:
-    """The region ``d`` describes at ``where`` (name, center, size, rgba, height)."""
+    """The region ``d`` describes at ``where`` (name, center, size, rgba, height, gap)."""
     if not isinstance(d, Mapping):
         raise SceneError(f"{where}: expected an object with name, center, size")
-    _no_unknown(d, {"name", "center", "size", "rgba", "height"}, where)
+    _no_unknown(d, {"name", "center", "size", "rgba", "height", "gap"}, where)
     for req in ("name", "center", "size"):
         if req not in d:
             raise SceneError(f"{where}: missing field '{req}'")
@@ -330,12 +333,14 @@ def region(d: object, where: str) -> Region:
         raise SceneError(
             f"{where}.height: must be 0 (a flat marking on the table) or positive, got {height:g}"
         )
+    gap = _number(d, "gap", _REGION_GAP, where)
     return Region(
         _name(d, where),
         vec(d["center"], 2, f"{where}.center"),  # type: ignore[arg-type]
         size,  # type: ignore[arg-type]
         _rgba(d, [0.8, 0.2, 0.2, 1], where),  # type: ignore[arg-type]
         height,
+        gap,
     )
 
 

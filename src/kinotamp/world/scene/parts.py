@@ -126,11 +126,13 @@ class Region:
     size: tuple[float, float]
     rgba: tuple[float, float, float, float] = (0.8, 0.2, 0.2, 1.0)
     height: float = 0.01
+    gap: float = 0.01  # m of free room kept between things put on it
 
     def __post_init__(self) -> None:
         for f in ("center", "size", "rgba"):
             object.__setattr__(self, f, tuple(float(v) for v in getattr(self, f)))
         object.__setattr__(self, "height", float(self.height))
+        object.__setattr__(self, "gap", float(self.gap))
 
     def contains(self, x: float, y: float, margin: float = 0.0) -> bool:
         """Whether (x, y) is on the region (``margin`` in from its edges)."""
