@@ -398,6 +398,8 @@ def test_a_libero_task_planned_by_kinotamp_succeeds_by_libero_s_own_check(tmp_pa
     assert verdict["success"] and verdict["within_budget"] and verdict["kinotamp_replay_ok"]
     assert verdict["plan"] == ["pick alphabet_soup_1 table", "put-in alphabet_soup_1 basket_1"]
     assert verdict["max_rise"]["alphabet_soup_1"] > 0.05  # LIBERO's hand lifted the soup
+    assert json.loads((folder / "stats.json").read_text())["status"] == "solved"
+    assert len(json.loads((folder / "tree.json").read_text())["nodes"]) >= 3  # root, pick, put-in
     actions = json.loads((folder / "actions.json").read_text())["actions"]
     assert len(actions) == 10 + verdict["steps"] + 20
     with (out / "libero.csv").open() as f:

@@ -4,7 +4,8 @@ kinotamp's copy of its scene, replayed open loop in a fresh kinotamp world, and 
 trajectory sent to LIBERO's own environment (:mod:`.episode`, :mod:`.judge`).
 
 What the folder holds after the export's files: ``solution.json`` (the plan), ``replay.json``
-(kinotamp's own verdict), ``actions.json`` (every action sent to LIBERO, one per control step,
+(kinotamp's own verdict), ``tree.json`` and ``stats.json`` (the search, however far it got),
+``actions.json`` (every action sent to LIBERO, one per control step,
 with the controller's settings: :func:`rerun` sends them again) and ``libero.json`` (LIBERO's
 verdict, kinotamp's, the planning time and the robot time, and how far LIBERO's episode got: each
 object's final position and its highest rise above its start, ``final_positions`` and
@@ -89,6 +90,9 @@ def solve_task(
     planning = time.perf_counter() - t0
     doc = sol.to_dict()
     _write(out / "solution.json", doc)
+    # how far the search got, solved or not (``kinotamp report`` draws it)
+    (out / "tree.json").write_text(sol.tree.to_json(), encoding="utf-8")
+    _write(out / "stats.json", {"status": sol.status.value, **sol.stats.to_dict()})
     base = {
         "suite": suite,
         "task": task,
