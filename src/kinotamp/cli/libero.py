@@ -86,11 +86,10 @@ def _add_solve(lib: argparse._SubParsersAction) -> None:
         help="plan a task in its own scene and let LIBERO's own environment judge the plan",
         description="Export the task (as 'export' does), plan it with kinotamp's search, replay the plan in "
         "kinotamp's world, then send its joint trajectory to LIBERO's own environment (robosuite's "
-        "JOINT_POSITION controller at 20 Hz, kp 3000): DIR/libero.json holds LIBERO's verdict (success at "
-        "the "
-        "end and 1 s later), the steps against the suite's budget and kinotamp's replay verdict; "
-        "DIR/actions.json every action sent. Exit 0: LIBERO says success; 8: it says failure; 5 or 7: "
-        "no plan was found.",
+        "JOINT_POSITION controller at 20 Hz, kp 3000): DIR/libero.json holds LIBERO's verdict "
+        "(success at the end and 1 s later), the steps against the suite's budget and kinotamp's replay "
+        "verdict; DIR/actions.json every action sent. Exit 0: LIBERO says success; 8: it says failure; "
+        "5 or 7: no plan was found.",
         epilog="example:\n  kinotamp libero solve libero_object 0 --init 2 --out out/lo-0-2\n\n",
     )
     so.add_argument("suite", metavar="SUITE", help="a suite of 'kinotamp libero list'")

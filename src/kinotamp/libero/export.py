@@ -14,6 +14,7 @@ import os
 import re
 import shutil
 import tempfile
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from importlib import resources
@@ -179,8 +180,8 @@ def _write_export(
     will be); the scene objects' names."""
     try:
         places = frozenset(goal_places(bddl, set(answer["objects"])) - set(containers.values()))
-        into = [bddl_region for a in bddl.goal if a.pred == "in" for bddl_region in a.args[1:2]]
-        single = frozenset(c for r, c in containers.items() if into.count(r) == 1)
+        into = Counter(a.args[1] for a in bddl.goal if a.pred == "in" and len(a.args) == 2)
+        single = frozenset(c for r, c in containers.items() if into[r] == 1)
         ls = scene_from_export(answer, stage / "meshes", frozenset(containers.values()), places, single)
     except SceneError as exc:  # an object the hand cannot hold (a bowl wants a rim grasp, not yet)
         raise LiberoError(

@@ -130,6 +130,6 @@ def judge_episode(
         a.get("final_bodies", {}),
         a.get("max_rise", {}),
         kp,
-        req["lead"],
+        lead,
         a.get("horizon_reached"),
     )

@@ -25,7 +25,9 @@ exports), so that kinotamp plans in the scene LIBERO simulates.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import mujoco
@@ -124,14 +126,18 @@ def lo_z(centre: np.ndarray, size: np.ndarray) -> float:
     return float(centre[2] - size[2] / 2)
 
 
+def _collision_geoms(m: mujoco.MjModel, root: int) -> list[int]:
+    """The geoms that collide of body ``root`` and the bodies below it."""
+    subtree = _subtree(m, root)
+    return [g for g in range(m.ngeom) if m.geom_bodyid[g] in subtree and _collides(m, g)]
+
+
 def _inner_half(m: mujoco.MjModel, d: mujoco.MjData, root: int, at: np.ndarray) -> np.ndarray:
     """The half-extents, in x and y about ``at``, of the opening inside a container's walls: each
     of the container's collision geoms that lies wholly to one side of ``at`` (a wall; the floor
     spans it) bounds the opening on that side. inf where nothing does."""
     half = np.full(2, np.inf)
-    for g in range(m.ngeom):
-        if m.geom_bodyid[g] not in _subtree(m, root) or not _collides(m, g):
-            continue
+    for g in _collision_geoms(m, root):
         pts = collision_points(m, d, [g])[:, :2] - at[:2]
         lo, hi = pts.min(0), pts.max(0)
         for k in range(2):
@@ -151,7 +157,7 @@ def _drop_target(
     bottom: float,
     support: float,
     slack: float,
-    inner=None,
+    inner: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> tuple[Box, Region]:
     """The block standing for container ``name`` (its footprint, from the table's top ``support``
     up to its walls' top) and the region on it where things are released: LIBERO's contain region
@@ -203,9 +209,8 @@ def _object_shapes(m: mujoco.MjModel, d: mujoco.MjData, export: dict) -> tuple[d
     shapes = {}
     for name in export["objects"]:
         root = m.body(export["bodies"][name]).id
-        subtree = _subtree(m, root)
-        owned.update(subtree)
-        geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in subtree and _collides(m, g)]
+        owned.update(_subtree(m, root))
+        geoms = _collision_geoms(m, root)
         shapes[name] = (
             root,
             _heading_frame(collision_points(m, d, geoms), _yaw_of(d.xmat[root].reshape(3, 3))),
@@ -285,7 +290,7 @@ def _scene_things(
                 float(lo_z(centre, size)),
                 support,
                 float(slack),
-                (lambda at, root=root: _inner_half(m, d, root, at)) if name in single else None,
+                partial(_inner_half, m, d, root) if name in single else None,
             )
             blocks.append(block)
             regions.append(region)

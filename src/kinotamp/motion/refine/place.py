@@ -79,7 +79,7 @@ class PlaceRefiner(RefinerBase):
 
         def turned(payload: dict) -> tuple[Pose, Pose, dict] | None:
             pl = half_turn_placement(payload["placement"])
-            if self.checker.object_contact(obj, pl.obj_pose, target.clearance, allow=(target.support_geom,)):
+            if self._spot_contact(obj, pl.obj_pose, target):
                 return None
             return pl.tcp, pl.preplace, {"placement": pl}
 
@@ -145,9 +145,7 @@ class PlaceRefiner(RefinerBase):
             )
             if pl is None:
                 continue
-            hit = self.checker.object_contact(
-                obj, pl.obj_pose, target.clearance, allow=(target.support_geom,)
-            )
+            hit = self._spot_contact(obj, pl.obj_pose, target)
             if hit is not None:
                 blocked[hit.b] += 1
                 continue
@@ -162,6 +160,10 @@ class PlaceRefiner(RefinerBase):
             ordered = self._leaving_room(obj, carry, held, target, ordered, ref)
         for pl in ordered[: c.goal_samples]:
             yield pl.tcp, pl.preplace, {"placement": pl}
+
+    def _spot_contact(self, obj: str, pose: Pose, target: PlaceTarget) -> Contact | None:
+        """What ``obj`` put down at ``pose`` on ``target`` would touch, within its clearance."""
+        return self.checker.object_contact(obj, pose, target.clearance, allow=(target.support_geom,))
 
     def _hand_band(self) -> tuple[HandBand, float]:
         """The open hand's band beside an object it puts down, and how far its pads reach below

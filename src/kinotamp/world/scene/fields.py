@@ -314,7 +314,7 @@ def _made_box(d: Mapping, where: str, name: str, size: tuple[float, ...], kw: di
         raise SceneError(f"{where}: {exc}") from None
 
 
-_REGION_GAP = next(float(f.default) for f in dataclasses.fields(Region) if f.name == "gap")  # type: ignore[arg-type]
+_REGION_GAP = next(cast(float, f.default) for f in dataclasses.fields(Region) if f.name == "gap")
 
 
 def region(d: object, where: str) -> Region:
