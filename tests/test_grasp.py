@@ -24,7 +24,7 @@ def ik(world, pos, rot, q0, restarts=20):
 
     checker = CollisionChecker(world)
     m = checker.model
-    for g in checker.object_geom.values():  # the hand is meant to reach around the objects here
+    for g in np.concatenate(list(checker.object_geoms.values())):  # the hand reaches around them here
         m.geom_contype[g] = m.geom_conaffinity[g] = 0
         m.body_contype[m.geom_bodyid[g]] = m.body_conaffinity[m.geom_bodyid[g]] = 0
     rng = np.random.default_rng(0)

@@ -313,8 +313,9 @@ def test_libero_lists_its_suites_and_the_tasks_of_one() -> None:
         (("libero_spatial", "0", "--init", "50"), "initial state 50 is out of range: valid 0-49"),
         (("libero_goal", "0"), "goal predicate 'open'"),
         (
-            ("libero_spatial", "0"),
-            "kinotamp cannot plan this scene yet: objects[0].size: 'akita_black_bowl_1'",
+            ("libero_10", "5"),
+            "(in black_book_1 desk_caddy_1_back_contain_region): 'desk_caddy_1_back_contain_region' is no "
+            "contain region of an object",
         ),
     ],
 )

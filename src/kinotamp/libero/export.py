@@ -23,7 +23,7 @@ from pathlib import Path
 from kinotamp.errors import SceneError
 from kinotamp.libero.bddl_task import BddlTask, LiberoError, check_goal, parse_bddl
 from kinotamp.libero.environment import call_worker, ensure_environment
-from kinotamp.libero.problem import goal_containers, goal_places, write_problem
+from kinotamp.libero.problem import fixture_perches, goal_containers, goal_places, write_problem
 from kinotamp.libero.scene import ROBOT, scene_from_export
 
 __all__ = [
@@ -182,29 +182,36 @@ def _write_export(
         places = frozenset(goal_places(bddl, set(answer["objects"])) - set(containers.values()))
         into = Counter(a.args[1] for a in bddl.goal if a.pred == "in" and len(a.args) == 2)
         single = frozenset(c for r, c in containers.items() if into[r] == 1)
-        ls = scene_from_export(answer, stage / "meshes", frozenset(containers.values()), places, single)
+        onto = {
+            p: frozenset(
+                a.args[0] for a in bddl.goal if a.pred == "on" and len(a.args) == 2 and a.args[1] == p
+            )
+            for p in places
+        }
+        perches = fixture_perches(bddl, set(answer["objects"]) - places - set(containers.values()))
+        ls = scene_from_export(
+            answer, stage / "meshes", frozenset(containers.values()), places, single, onto, perches
+        )
     except SceneError as exc:  # an object the hand cannot hold (a bowl wants a rim grasp, not yet)
         raise LiberoError(
             f"{answer['suite']} task {answer['task']}: kinotamp cannot plan this scene yet: {exc}"
         ) from None
     final = out.resolve()
-    scene = dataclasses.replace(
-        ls.scene,
-        objects=tuple(
-            dataclasses.replace(o, mesh=str(final / "meshes" / Path(o.mesh).name)) if o.mesh else o
-            for o in ls.scene.objects
-        ),
-        domain=str(final / "domain"),
-    )
     robot = _write_robot(stage / "robot.toml", answer)
-    scene = dataclasses.replace(scene, robot=str(robot))
+    # checked here, where its files are; scene.json names them where they will be
+    scene = dataclasses.replace(ls.scene, robot=str(robot), domain=str(final / "domain"))
     items = [o.name for o in scene.objects]
     # the binding names the robot file's name
-    write_problem(bddl, items, containers, stage, robot=ROBOT, static_places=tuple(sorted(places)))
+    write_problem(
+        bddl, items, containers, stage, robot=ROBOT, static_places=tuple(sorted(places | set(perches)))
+    )
     (stage / "task.bddl").write_text(answer["bddl"], encoding="utf-8")
     (stage / "scene.xml").write_text(answer["mjcf"], encoding="utf-8")
     doc = scene.to_dict()
     doc["robot"] = str(final / robot.name)  # where it will be
+    for o in doc["objects"]:
+        if o.get("mesh"):
+            o["mesh"] = str(final / "meshes" / Path(o["mesh"]).name)
     (stage / "scene.json").write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
     meta = {k: v for k, v in answer.items() if k not in ("bddl", "mjcf")}
     meta["controller"] = {

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from kinotamp.libero.bddl_task import BddlTask, LiberoError, check_goal
 
-__all__ = ["DOMAIN_PDDL", "goal_containers", "goal_places", "write_problem"]
+__all__ = ["DOMAIN_PDDL", "fixture_perches", "goal_containers", "goal_places", "write_problem"]
 
 DOMAIN_PDDL = """; kinotamp's view of a LIBERO pick-and-place task: move items onto places (the table,
 ; the objects a goal puts something on) and into containers, one at a time. A place is not moved.
@@ -109,6 +109,29 @@ def goal_places(task: BddlTask, objects: set[str]) -> set[str]:
     return (under & objects) - moved
 
 
+def fixture_perches(task: BddlTask, items: set[str]) -> dict[str, str]:
+    """The regions of fixtures other than the table that the ``:init`` stands one of ``items`` on
+    (a bowl on the stove's cook region, on the cabinet's top): region -> that item. Each becomes a
+    place of its own under the item (:func:`kinotamp.libero.scene.scene_from_export`), which the
+    goal never names."""
+    regions = {r.site: r for r in task.regions}
+    out = {}
+    for a in task.init:
+        if a.pred != "on" or len(a.args) != 2 or a.args[0] not in items or a.args[1] in items:
+            continue
+        target = regions[a.args[1]].target if a.args[1] in regions else a.args[1]
+        if target in task.fixtures and not _is_table(task, a.args[1], target):
+            out[a.args[1]] = a.args[0]
+    return out
+
+
+def _is_table(task: BddlTask, name: str, target: str) -> bool:
+    """Whether region (or fixture) ``name`` of fixture ``target`` is the table kinotamp plans on:
+    a table fixture (table, kitchen_table, living_room_table, ...) or the floor."""
+    kind = task.fixtures.get(target, "")
+    return kind == "table" or kind.endswith("_table") or target == "floor" or name.startswith("floor_")
+
+
 def _place(task: BddlTask, name: str, items: set[str], line: int) -> str:
     """The PDDL place an On atom's second argument names: an object, or the table (a table
     region or the table itself)."""
@@ -116,10 +139,7 @@ def _place(task: BddlTask, name: str, items: set[str], line: int) -> str:
         return name
     regions = {r.site: r for r in task.regions}
     target = regions[name].target if name in regions else name
-    kind = task.fixtures.get(target, "")
-    if kind == "table" or kind.endswith("_table"):  # table, kitchen_table, living_room_table, ...
-        return "table"
-    if target in ("floor",) or name.startswith("floor_"):
+    if _is_table(task, name, target):
         return "table"
     raise LiberoError(
         f"{task.source}:{line}: (On ... {name}): kinotamp places on the table and on objects only; "

@@ -24,6 +24,7 @@ exports), so that kinotamp plans in the scene LIBERO simulates.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -35,7 +36,9 @@ import numpy as np
 
 from kinotamp.libero.bddl_task import LiberoError
 from kinotamp.motion.placements import turned_extents
+from kinotamp.world.robot_registry import find_robot
 from kinotamp.world.scene import Box, Region, Scene, default_cameras
+from kinotamp.world.scene.description import GRIP_CLEARANCE
 
 __all__ = ["LiberoScene", "scene_from_export", "collision_points", "arm_frame_error", "ROBOT"]
 
@@ -198,33 +201,60 @@ def _drop_target(
     return block, region
 
 
-def _write_obj(path: Path, pts: np.ndarray) -> None:
-    path.write_text("".join(f"v {x:.6f} {y:.6f} {z:.6f}\n" for x, y, z in pts), encoding="utf-8")
+def _write_obj(path: Path, pts: np.ndarray, counts: list[int] | None = None) -> None:
+    """The points as an OBJ file of vertices; with ``counts``, one ``o`` group (a convex part, see
+    :mod:`kinotamp.world.meshes`) of each so many points in turn."""
+    rows = [f"v {x:.6f} {y:.6f} {z:.6f}\n" for x, y, z in pts]
+    if counts:
+        starts = np.cumsum([0, *counts[:-1]])
+        for k, i in reversed(list(enumerate(starts))):
+            rows.insert(int(i), f"o part{k}\n")
+    path.write_text("".join(rows), encoding="utf-8")
 
 
-def _object_shapes(m: mujoco.MjModel, d: mujoco.MjData, export: dict) -> tuple[dict, set[int]]:
+def _object_shapes(m: mujoco.MjModel, d: mujoco.MjData, export: dict) -> tuple[dict, set[int], dict]:
     """Each movable object's root body and its collision points in its heading frame
-    (:func:`_heading_frame`), and every body of the movable objects."""
+    (:func:`_heading_frame`), every body of the movable objects, and how many of each object's
+    points each of its collision geoms gave, in turn."""
     owned: set[int] = set()
-    shapes = {}
+    shapes, counts = {}, {}
     for name in export["objects"]:
         root = m.body(export["bodies"][name]).id
         owned.update(_subtree(m, root))
         geoms = _collision_geoms(m, root)
+        pts = [collision_points(m, d, [g]) for g in geoms]
+        counts[name] = [len(p) for p in pts]
         shapes[name] = (
             root,
-            _heading_frame(collision_points(m, d, geoms), _yaw_of(d.xmat[root].reshape(3, 3))),
+            _heading_frame(np.concatenate(pts), _yaw_of(d.xmat[root].reshape(3, 3))),
         )
-    return shapes, owned
+    return shapes, owned, counts
 
 
-def _place_region(name: str, centre: np.ndarray, size: np.ndarray, yaw: float, support: float) -> Region:
-    """A place the plan never moves (a plate) as a region: its footprint (in the world's axes),
-    up to its top."""
+# m: LIBERO's On(a, b) asks that a's body origin be within 3 cm of b's in the plane
+# (ObjectState.check_ontop); a place's region keeps the centre of what the goal puts on it within
+# this of b's origin along each axis (3 cm / sqrt 2, 2 mm to spare)
+_ON_REACH = 0.03 / math.sqrt(2) - 0.002
+
+
+def _place_region(
+    name: str, centre: np.ndarray, size: np.ndarray, yaw: float, support: float, near: tuple | None = None
+) -> Region:
+    """A place the plan never moves (a plate) as a region: its footprint (in the world's axes), up
+    to its top. ``near``: (the place's LIBERO body origin, the largest half-width of what the goal
+    puts on it): the region is then kept around that origin, so that the centre of a thing put on
+    it stands within :data:`_ON_REACH` of it along each axis (what LIBERO's ``On`` asks)."""
+    half = np.array(turned_extents(float(size[0]), float(size[1]), yaw)) / 2
+    at = np.asarray(centre[:2], float)
+    if near is not None:
+        origin, reach = np.asarray(near[0][:2], float), float(near[1]) + _ON_REACH
+        lo = np.maximum(at - half, origin - reach)  # within the footprint, about the origin
+        hi = np.minimum(at + half, origin + reach)
+        at, half = (lo + hi) / 2, (hi - lo) / 2
     return Region(
         name=name,
-        center=(float(centre[0]), float(centre[1])),
-        size=turned_extents(float(size[0]), float(size[1]), yaw),
+        center=(float(at[0]), float(at[1])),
+        size=(float(2 * half[0]), float(2 * half[1])),
         rgba=(0.85, 0.85, 0.8, 1.0),
         height=float(lo_z(centre, size) + size[2] - support),
     )
@@ -238,10 +268,12 @@ def _mesh_object(
     yaw: float,
     mass: float,
     mesh_dir: Path,
+    counts: list[int] | None = None,
 ) -> Box:
-    """A movable object: its collision points written as ``mesh_dir/NAME.obj``, its hull's box."""
+    """A movable object: its collision points written as ``mesh_dir/NAME.obj``, its hull's box;
+    with ``counts`` (how many of the points each collision geom gave), one part a geom."""
     f = mesh_dir / f"{name}.obj"
-    _write_obj(f, local)
+    _write_obj(f, local, counts)
     return Box(
         name=name,
         size=tuple(size),
@@ -253,54 +285,125 @@ def _mesh_object(
     )
 
 
+@dataclass(frozen=True, slots=True)
+class _Roles:
+    """What the goal makes of the LIBERO objects (see :func:`scene_from_export`) and the widest a
+    thing may be across for the hand to hold it whole."""
+
+    containers: frozenset[str]
+    places: frozenset[str]
+    single: frozenset[str]
+    onto: dict[str, frozenset[str]]
+    widest: float
+
+
 def _scene_things(
     m: mujoco.MjModel,
     d: mujoco.MjData,
     export: dict,
-    shapes: dict,
-    containers: frozenset[str],
-    places: frozenset[str],
+    shapes: tuple[dict, dict],
+    roles: _Roles,
     support: float,
     mesh_dir: Path,
-    single: frozenset[str] = frozenset(),
 ) -> tuple[list[Box], list[Box], list[Region], dict[str, str], dict[str, str]]:
-    """What each LIBERO object is in kinotamp's scene: a movable mesh object, a container's block
-    and drop region, or a place's region. Returns the objects, the blocks, the regions, each
-    scene object's LIBERO body and each region's LIBERO object."""
+    """What each LIBERO object is in kinotamp's scene: a movable mesh object (``shapes``: the
+    objects' shapes and point counts, :func:`_object_shapes`), a container's block and drop region,
+    or a place's region. Returns the objects, the blocks, the regions, each scene object's LIBERO
+    body and each region's LIBERO object."""
     objects: list[Box] = []
     blocks: list[Box] = []
     regions: list[Region] = []
     bodies: dict[str, str] = {}
     held_by: dict[str, str] = {}
+    forms, counts = shapes
+    still = roles.containers | roles.places
     slack = min(
-        (min(s[0], s[1]) / 2 for n, (_, (_, _, _, s)) in shapes.items() if n not in containers | places),
-        default=0.0,
+        (min(s[0], s[1]) / 2 for n, (_, (_, _, _, s)) in forms.items() if n not in still), default=0.0
     )
-    for name, (root, (yaw, local, centre, size)) in shapes.items():
-        if name in places and name not in containers:
-            regions.append(_place_region(name, centre, size, yaw, support))
-            held_by[name] = name
-        elif name in containers:
-            block, region = _drop_target(
-                name,
-                export,
-                centre,
-                size,
-                yaw,
-                float(lo_z(centre, size)),
-                support,
-                float(slack),
-                partial(_inner_half, m, d, root) if name in single else None,
+    for name, (root, (yaw, local, centre, size)) in forms.items():
+        if name in roles.places and name not in roles.containers:
+            regions.append(
+                _place_region(name, centre, size, yaw, support, _on_reach(m, d, name, forms, roles))
             )
+            held_by[name] = name
+        elif name in roles.containers:
+            inner = partial(_inner_half, m, d, root) if name in roles.single else None
+            c, sz, lo = centre, size, float(lo_z(centre, size))
+            block, region = _drop_target(name, export, c, sz, yaw, lo, support, float(slack), inner)
             blocks.append(block)
             regions.append(region)
             held_by[name] = name
         else:
+            whole = min(size[0], size[1]) <= roles.widest  # else held by a part (a bowl by its rim)
+            mass = float(m.body_subtreemass[root])
             objects.append(
-                _mesh_object(name, local, centre, size, yaw, float(m.body_subtreemass[root]), mesh_dir)
+                _mesh_object(name, local, centre, size, yaw, mass, mesh_dir, None if whole else counts[name])
             )
             bodies[name] = export["bodies"][name]
     return objects, blocks, regions, bodies, held_by
+
+
+def _under_feet(box: Box, feet: list[tuple]) -> Box | None:
+    """A fixture's box cut down to the bottom of each movable object standing on it (``feet``:
+    each one's centre, extents and heading) whose bottom its top is less than :data:`_INTO` above:
+    the object rests on the fixture's real shape, which its box (a burner's bounding box) may
+    overreach by a few millimetres. None where nothing of the box is left."""
+    top, bottom = box.pos[2] + box.size[2] / 2, box.pos[2] - box.size[2] / 2
+    hx, hy = box.footprint()
+    cut = top
+    for c, size, yaw in feet:
+        fx, fy = (v / 2 for v in turned_extents(float(size[0]), float(size[1]), yaw))
+        foot = float(lo_z(c, size))
+        if (
+            abs(c[0] - box.pos[0]) < hx + fx
+            and abs(c[1] - box.pos[1]) < hy + fy
+            and foot < top < foot + _INTO
+        ):
+            cut = min(cut, foot)
+    if cut >= top:
+        return box
+    if cut <= bottom:  # all of it in the bottom of what stands there (a burner's plate): nothing left
+        return None
+    return dataclasses.replace(
+        box, size=(box.size[0], box.size[1], cut - bottom), pos=(box.pos[0], box.pos[1], (cut + bottom) / 2)
+    )
+
+
+_PERCH_MARGIN = 0.01  # m a perch's region reaches past the footprint of the thing on it, each side
+
+
+def _perch(name: str, shape: tuple, support: float) -> Region:
+    """The region ``name`` of a fixture (a stove's cook region, a cabinet's top) that something
+    of ``shape`` (its :func:`_heading_frame`) stands on at the start: under its footprint, widened
+    by :data:`_PERCH_MARGIN`, up to its bottom. It stands for the part of the fixture under it, so
+    that the thing rests on a place the plan knows and can be picked from there."""
+    yaw, _, centre, size = shape
+    ex, ey = turned_extents(float(size[0]), float(size[1]), yaw)
+    height = float(lo_z(centre, size)) - support
+    if height <= 0:
+        raise LiberoError(f"'{name}': the thing standing on it stands on the table, not above it")
+    return Region(
+        name=name,
+        center=(float(centre[0]), float(centre[1])),
+        size=(ex + 2 * _PERCH_MARGIN, ey + 2 * _PERCH_MARGIN),
+        rgba=(0.5, 0.45, 0.4, 0.6),
+        height=height,
+    )
+
+
+def _on_reach(m: mujoco.MjModel, d: mujoco.MjData, place: str, forms: dict, roles: _Roles) -> tuple | None:
+    """For :func:`_place_region`: the place's LIBERO body origin and the largest half-width of what
+    the goal puts on it, less how far each one's body origin is from its centre; None when the goal
+    puts nothing on it."""
+    things = roles.onto.get(place, frozenset())
+    if not things:
+        return None
+    half = 0.0
+    for n in things:
+        root, (_, _, centre, size) = forms[n]
+        off = float(np.abs(d.xpos[root][:2] - centre[:2]).max())
+        half = max(half, max(size[0], size[1]) / 2 - off)
+    return d.xpos[forms[place][0]].copy(), half
 
 
 def scene_from_export(
@@ -309,16 +412,23 @@ def scene_from_export(
     containers: frozenset[str] = frozenset(),
     places: frozenset[str] = frozenset(),
     single: frozenset[str] = frozenset(),
+    onto: dict[str, frozenset[str]] | None = None,
+    perches: dict[str, str] | None = None,
 ) -> LiberoScene:
     """The planner's scene of an exported LIBERO task (:func:`kinotamp.libero.worker.cmd_export`);
     the objects' hull files are written into ``mesh_dir``. ``containers``: the LIBERO objects that
     are planned as drops (those an ``In`` goal puts something into); ``places``: those the plan
     never moves and something stands on (:func:`~kinotamp.libero.problem.goal_places`), planned
     as regions at their tops; ``single``: the containers the goal puts one object into, whose drop
-    region is kept inside their walls (:func:`_drop_target`)."""
+    region is kept inside their walls (:func:`_drop_target`); ``onto``: the objects the goal puts on
+    each place (kept near its origin, :func:`_place_region`); ``perches``: the regions of fixtures
+    things stand on at the start (region -> the thing, :func:`~kinotamp.libero.problem.fixture_perches`),
+    each a region of its own under that thing (:func:`_perch`). An object wider across than the
+    robot's hand opens is written as its collision geoms, one convex part each (held by one of
+    them: a bowl by its rim); any other as the hull of them."""
     m, d = _model(export)
     mesh_dir.mkdir(parents=True, exist_ok=True)
-    shapes, owned = _object_shapes(m, d, export)
+    shapes, owned, counts = _object_shapes(m, d, export)
     statics = _static_geoms(m, owned)
     feet = [
         (c[0], c[1], lo_z(c, s)) for n, (_, (_, _, c, s)) in shapes.items() if n not in containers | places
@@ -327,10 +437,15 @@ def scene_from_export(
     table = _table(m, d, parts)
     base = d.xpos[m.body("robot0_link0").id]
     support = float(table.pos[2] + table.size[2] / 2)
+    robot = find_robot(ROBOT)
+    roles = _Roles(containers, places, single, dict(onto or {}), robot.open_width - GRIP_CLEARANCE)
     objects, drops, regions, bodies, held_by = _scene_things(
-        m, d, export, shapes, containers, places, support, mesh_dir, single
+        m, d, export, (shapes, counts), roles, support, mesh_dir
     )
-    blocks = [*_fixtures(m, d, statics, table, parts, base), *drops]
+    feet_of = [(c, s, yaw) for n, (_, (yaw, _, c, s)) in shapes.items() if n in bodies]
+    cut = (_under_feet(f, feet_of) for f in _fixtures(m, d, statics, table, parts, base))
+    blocks = [*(f for f in cut if f is not None), *drops]
+    regions += [_perch(r, shapes[o][1], support) for r, o in sorted((perches or {}).items())]
     # the four views frame the objects (a 0.8 m square of the table around them), not the whole
     # floor of a floor scene
     xy = np.mean([c[:2] for _, (_, (_, _, c, _)) in shapes.items()], axis=0) if shapes else base[:2]
@@ -435,7 +550,8 @@ def _fixtures(
     m: mujoco.MjModel, d: mujoco.MjData, statics: list[int], table: Box, parts: list[int], base
 ) -> list[Box]:
     """Every other static collision geom within reach that stands above the table's top, as a
-    static box: a box geom as itself, any other shape as its bounding box (cabinets, a stove);
+    static box: an upright box geom (turned about z only) as itself, any other shape or box as its
+    bounding box (cabinets, a stove);
     what is under the table's top (its legs and base) is left out."""
     out = []
     top = table.pos[2] + table.size[2] / 2
@@ -448,21 +564,32 @@ def _fixtures(
         if math.hypot(c[0] - base[0], c[1] - base[1]) - math.hypot(h[0], h[1]) > _REACH:
             continue
         name = f"fixture_{m.geom(g).name or f'{m.body(int(m.geom_bodyid[g])).name}_{g}'}"
-        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
-            q = np.zeros(4)
-            mujoco.mju_mat2Quat(q, d.geom_xmat[g])
-            out.append(
-                Box(
-                    name,
-                    tuple(2 * m.geom_size[g]),
-                    tuple(d.geom_xpos[g]),
-                    (float(q[0]), float(q[1]), float(q[2]), float(q[3])),
-                    (0.5, 0.45, 0.4, 1),
-                )
-            )
-        else:
-            out.append(Box(name, tuple(2 * h), tuple(c), rgba=(0.5, 0.45, 0.4, 1)))
+        out.append(_fixture_box(m, d, g, name, top))
     return out
+
+
+def _fixture_box(m: mujoco.MjModel, d: mujoco.MjData, g: int, name: str, top: float) -> Box:
+    """Static geom ``g`` as a box: an upright box geom (turned about z only, or upside down) as
+    itself, anything else as its world bounding box; what of it is below the table's ``top`` (a
+    stove sunk into the table) cut off."""
+    quat = (1.0, 0.0, 0.0, 0.0)
+    if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX and abs(d.geom_xmat[g][8]) > 1 - 1e-6:
+        q = np.zeros(4)
+        # a box upside down is the same box half a turn about its own x: upright
+        flip = np.diag([1.0, np.sign(d.geom_xmat[g][8]), np.sign(d.geom_xmat[g][8])])
+        mujoco.mju_mat2Quat(q, (d.geom_xmat[g].reshape(3, 3) @ flip).ravel())
+        size, pos, quat = (
+            2 * m.geom_size[g],
+            d.geom_xpos[g].copy(),
+            (float(q[0]), float(q[1]), float(q[2]), float(q[3])),
+        )
+    else:
+        c, h = _world_aabb(m, d, g)
+        size, pos = 2 * h, c.copy()
+    bottom, high = pos[2] - size[2] / 2, pos[2] + size[2] / 2
+    if bottom < top:
+        size[2], pos[2] = high - top, (high + top) / 2
+    return Box(name, tuple(size), tuple(pos), quat, (0.5, 0.45, 0.4, 1))
 
 
 def arm_frame_error(export: dict, scene: Scene, q: np.ndarray) -> float:

@@ -53,6 +53,7 @@ class Carry:
     name: str
     tcp_T_obj: Pose
     opening: float
+    margin: float = CARRY_MARGIN  # how far the carried object keeps from everything
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,7 +100,8 @@ class CollisionChecker:
         if m.nq != world.model.nq:  # pragma: no cover - the two builds share one builder
             raise RuntimeError("collision model does not mirror the world model")
         # geom ids differ from the world's (the world discards the robot's non-colliding parts)
-        self.object_geom = {n: m.geom(n).id for n in world.object_names}
+        # every geom of each object (a mesh of several parts has one a part)
+        self.object_geoms = {n: np.flatnonzero(m.geom_bodyid == m.body(n).id) for n in world.object_names}
         self._changed: list[int] = []  # object geoms whose bits the current query changed
         self._allowed: frozenset[frozenset[int]] = frozenset()
         self.checks = 0
@@ -133,6 +135,12 @@ class CollisionChecker:
         """The id of the geom named ``name``."""
         return self.model.geom(name).id
 
+    def geom_ids(self, name: str) -> list[int]:
+        """The geoms of the object ``name`` (all its parts), or the one geom of that name."""
+        if name in self.object_geoms:
+            return [int(g) for g in self.object_geoms[name]]
+        return [self.geom_id(name)]
+
     # -- queries ------------------------------------------------------------------------------
 
     def set_query(
@@ -150,30 +158,32 @@ class CollisionChecker:
             self._set_bits(g, OB, A | H | C, 0.0)
         self._changed = []
         if clear is not None:
-            g = self.object_geom[clear[0]]
-            self._set_bits(g, OB, A | H | C, clear[1])
-            self._changed.append(g)
+            for g in self.geom_ids(clear[0]):
+                self._set_bits(g, OB, A | H | C, clear[1])
+                self._changed.append(g)
         self._carry = carry
         if carry is not None:
-            g = self.object_geom[carry.name]
-            self._set_bits(g, C, W | OB | A, CARRY_MARGIN)
-            self._changed.append(g)
+            geoms = self.geom_ids(carry.name)
+            for g in geoms:
+                self._set_bits(g, C, W | OB | A, carry.margin)
+                self._changed.append(g)
             opening = carry.opening
             # the carried body's frames in the tool frame: each query sets their world poses
             # straight from the tool frame's, with no second kinematics pass (the broad phase
-            # reads the body's inertial frame, the narrow phase the geom's)
-            d, b, t = self.data, int(m.geom_bodyid[g]), carry.tcp_T_obj
+            # reads the body's inertial frame, the narrow phase the geoms')
+            d, b, t = self.data, int(m.geom_bodyid[geoms[0]]), carry.tcp_T_obj
             inertial = t @ Pose(m.body_ipos[b].copy(), quat_to_mat(m.body_iquat[b]))
-            geom = t @ Pose(m.geom_pos[g].copy(), quat_to_mat(m.geom_quat[g]))
-            self._carried_frames = (
-                (d.xpos, d.xmat, b, t.pos, t.rot),
-                (d.xipos, d.ximat, b, inertial.pos, inertial.rot),
-                (d.geom_xpos, d.geom_xmat, g, geom.pos, geom.rot),
-            )
+            frames = [(d.xpos, d.xmat, b, t.pos, t.rot), (d.xipos, d.ximat, b, inertial.pos, inertial.rot)]
+            for g in geoms:
+                geom = t @ Pose(m.geom_pos[g].copy(), quat_to_mat(m.geom_quat[g]))
+                frames.append((d.geom_xpos, d.geom_xmat, g, geom.pos, geom.rot))
+            self._carried_frames = tuple(frames)
         if opening is None:
             opening = float(m.actuator_ctrlrange[self.world.grip_act][1])
         self.data.qpos[self.world.finger_qpos] = opening
-        self._allowed = frozenset(frozenset((self.geom_id(a), self.geom_id(b))) for a, b in allow)
+        self._allowed = frozenset(
+            frozenset((ga, gb)) for a, b in allow for ga in self.geom_ids(a) for gb in self.geom_ids(b)
+        )
 
     def contact(self, q: npt.ArrayLike) -> Contact | None:
         """The first offending contact at arm configuration ``q``, or None when it is free."""
@@ -221,26 +231,62 @@ class CollisionChecker:
     ) -> Contact | None:
         """Would the free object ``name`` at ``pose`` touch another object or a fixture (within
         ``clearance``)? The robot is left where it is and ignored; ``allow`` names geoms it may touch."""
+        for other, dist in self._object_contacts(name, pose, clearance, allow):
+            return Contact(name, self.name_of(other), float(clearance - dist))
+        return None
+
+    def object_clearance(self, name: str, pose: Pose, upto: float, allow: tuple[str, ...] = ()) -> float:
+        """How far the free object ``name`` at ``pose`` is from the nearest other object or
+        fixture (the robot ignored, ``allow``'s geoms too), up to ``upto``; negative when it
+        penetrates one."""
+        return min((dist for _, dist in self._object_contacts(name, pose, upto, allow)), default=upto)
+
+    def resting_on(self, name: str, pose: Pose, bottom: float, tol: float = 0.005) -> list[str]:
+        """The names of what the free object ``name`` at ``pose`` touches from above: every geom it
+        comes within ``tol`` of whose top is within ``tol`` of its ``bottom`` (the height of its
+        lowest point), the robot ignored. A thing standing on a stove's burner and the region
+        kinotamp keeps under it rests on both."""
+        m, d = self.model, self.data
+        out = []
+        for other, _ in self._object_contacts(name, pose, tol, ()):
+            top = d.geom_xpos[other][2] + float(
+                np.abs(d.geom_xmat[other].reshape(3, 3)[2]) @ m.geom_aabb[other, 3:]
+            )
+            if top <= bottom + tol:
+                out.append(self.name_of(other))
+        return sorted(set(out))
+
+    def _object_contacts(
+        self, name: str, pose: Pose, clearance: float, allow: tuple[str, ...]
+    ) -> list[tuple[int, float]]:
+        """The geoms that the free object ``name`` at ``pose`` comes within ``clearance`` of (other
+        than ``allow``'s), with their distances, in MuJoCo's contact order."""
         m, d, w = self.model, self.data, self.world
-        g = self.object_geom[name]
+        geoms = self.geom_ids(name)
         a = w.object_qpos[name]
         saved = d.qpos[a : a + 7].copy()
-        ct, ca, mg = m.geom_contype[g], m.geom_conaffinity[g], m.geom_margin[g]
-        self._set_bits(g, P, W | OB, clearance)
+        bits = [(g, m.geom_contype[g], m.geom_conaffinity[g], m.geom_margin[g]) for g in geoms]
+        for g in geoms:
+            self._set_bits(g, P, W | OB, clearance)
         try:
             d.qpos[a : a + 3] = pose.pos
             d.qpos[a + 3 : a + 7] = pose.quat
             mujoco.mj_kinematics(m, d)
             mujoco.mj_collision(m, d)
-            allowed = {self.geom_id(x) for x in allow}
+            allowed = {g for x in allow for g in self.geom_ids(x)}
+            mine = set(geoms)
+            out = []
             for i in range(d.ncon):
                 c = d.contact[i]
-                other = c.geom2 if c.geom1 == g else c.geom1
-                if (c.geom1 == g or c.geom2 == g) and other not in allowed:
-                    return Contact(name, self.name_of(other), float(clearance - c.dist))
-            return None
+                if c.geom1 not in mine and c.geom2 not in mine:
+                    continue
+                other = int(c.geom2 if c.geom1 in mine else c.geom1)
+                if other not in allowed:
+                    out.append((other, float(c.dist)))
+            return out
         finally:
-            self._set_bits(g, ct, ca, mg)
+            for g, ct, ca, mg in bits:
+                self._set_bits(g, ct, ca, mg)
             d.qpos[a : a + 7] = saved
 
 

@@ -15,8 +15,10 @@ simulated time and, for a contact, the two geoms and the depth:
 - **object disturbed**: an object the primitive does not handle moves more than ``DISTURB_TOL`` =
   5 mm from where it was when the primitive started, at any moment;
 - **slip**: from the moment the fingers closed (the pick) to the moment they open (the place) the
-  carried object stays within ``SLIP_TOL`` = 3 mm and ``SLIP_ROT_TOL`` = 0.35 rad (20 degrees) of
-  how it sat in the hand then (the reference travels with the world's snapshots, so it holds
+  point of the carried object that was at the tool frame then (between the pads) stays within
+  ``SLIP_TOL`` = 3 mm of it, and the object within ``SLIP_ROT_TOL`` = 0.35 rad (20 degrees) of how
+  it sat in the hand (an object held off its centre, a bowl by its rim, turns a little about the
+  pads without slipping under them; the reference travels with the world's snapshots, so it holds
   across actions and tree nodes), and between both pads; 3 mm is the margin a plan must keep (a
   grasp that creeps further under fast motion would lose the object on a real robot, whose
   friction and timing are not the model's);
@@ -158,9 +160,9 @@ class _Monitor:
         cls[list(world.pad_geoms)] = _PAD
         for name, c in ((watch.pick_support, _PICK_SUPPORT), (watch.place_support, _PLACE_SUPPORT)):
             if name is not None:
-                cls[m.geom(name).id] = c
+                cls[world.geoms_named(name)] = c
         if watch.obj is not None:
-            cls[world.object_geom[watch.obj]] = _HANDLED
+            cls[world.object_geoms[watch.obj]] = _HANDLED
         if watch.fixture is not None:
             cls[world.handle_geom[watch.fixture]] = _HANDLED
         self.cls = cls  # _PASSIVE is 0: a contact of two passive geoms has class codes (0, 0)
@@ -191,8 +193,14 @@ class _Monitor:
         self.clearance = clearance
         if clearance:
             self.robot_geoms = np.flatnonzero((cls == _ROBOT) | (cls == _PAD))
-            self.other_geoms = np.array([world.object_geom[n] for n in others], int)
-            supports = [m.geom(n).id for n in (watch.pick_support, watch.place_support) if n is not None]
+            parts = [world.object_geoms[n] for n in others]
+            self.other_geoms = np.concatenate(parts).astype(int) if parts else np.zeros(0, int)
+            supports = [
+                g
+                for n in (watch.pick_support, watch.place_support)
+                if n is not None
+                for g in world.geoms_named(n)
+            ]
             self.support_cols = np.isin(self.other_geoms, supports)  # the carried object stands on these
             self.clear_after = -math.inf  # no pair can be nearer than the smallest so far before this time
             self.clear_carry: str | None = None
@@ -332,13 +340,17 @@ class _Monitor:
         straight from the constraint forces, vectorised."""
         w = self.world
         ref, d = w.carry, w.data
-        if ref is None or d.ncon == 0 or ref.name not in w.object_geom:  # (a drawer's handle: not measured)
+        if ref is None or d.ncon == 0 or ref.name not in w.object_geoms:  # (a drawer's handle: not measured)
             return
         con = d.contact
         g = con.geom
-        og = w.object_geom[ref.name]
+        ogs = w.object_geoms[ref.name]
         pad = self.is_pad
-        hit = np.flatnonzero(((g[:, 0] == og) & pad[g[:, 1]]) | ((g[:, 1] == og) & pad[g[:, 0]]))
+        if len(ogs) == 1:
+            a, b = g[:, 0] == ogs[0], g[:, 1] == ogs[0]
+        else:
+            a, b = np.isin(g[:, 0], ogs), np.isin(g[:, 1], ogs)
+        hit = np.flatnonzero((a & pad[g[:, 1]]) | (b & pad[g[:, 0]]))
         if not len(hit):
             return
         mu = con.friction[hit, 0]
@@ -364,19 +376,21 @@ class _Monitor:
         so far (bounding spheres first: only the pairs that could be nearer are measured)."""
         w = self.world
         m, d = w.model, w.data
-        carry = w.carry.name if w.carry is not None and w.carry.name in w.object_geom else None
+        carry = w.carry.name if w.carry is not None and w.carry.name in w.object_geoms else None
         if d.time < self.clear_after and carry == self.clear_carry:
             return
         self.clear_carry = carry
         mine = self.robot_geoms
+        carried = 0
         if carry is not None:
-            mine = np.append(mine, w.object_geom[carry])
+            carried = len(w.object_geoms[carry])
+            mine = np.append(mine, w.object_geoms[carry])
         other = self.other_geoms
         rb = m.geom_rbound
         gap = np.linalg.norm(d.geom_xpos[mine][:, None] - d.geom_xpos[other][None], axis=2)
         gap -= rb[mine][:, None] + rb[other][None]
         if carry is not None:
-            gap[-1, self.support_cols] = np.inf  # lifted off it, put down on it: no clearance to keep
+            gap[-carried:, self.support_cols] = np.inf  # lifted off it, put down on it: no clearance to keep
         best = min(self.log.clearance, CLEARANCE_RANGE)
         # the objects not handled stand still: the nearest pair of spheres closes no faster than
         # CLEARANCE_SPEED, and the smallest clearance so far only shrinks
@@ -441,7 +455,8 @@ class _Monitor:
         ref = w.carry
         if ref is not None:
             pos, rot = w.in_hand(ref.name)
-            slip = float(np.linalg.norm(pos - ref.pos))
+            # where the point of the object that was at the tool frame (between the pads) is now
+            slip = float(np.linalg.norm(pos - rot @ (ref.rot.T @ ref.pos)))
             cosang = (float(np.vdot(ref.rot, rot)) - 1.0) / 2.0  # trace(ref.rot^T rot)
             turn = math.acos(min(1.0, max(-1.0, cosang)))
             peaks["slip"], peaks["slip_rot"] = max(peaks["slip"], slip), max(peaks["slip_rot"], turn)

@@ -13,6 +13,11 @@ The hand approaches along its tool frame's +z axis and closes along the tool fra
 
 A small random offset of the grasp point along the pads is added to both.
 
+An object of several convex parts (a mesh file with ``o`` groups, :mod:`kinotamp.world.meshes`)
+too wide for the hand across its bounding box is grasped from the top by one of its parts: a part
+whose top is near the object's top, closed across that part's thinnest horizontal width (a bowl
+by its rim: one pad inside the wall, one outside).
+
 Small objects: given the hand's measurements (:class:`HandFit`), a top grasp goes no deeper than
 keeps the fingertips ``FLOOR_GAP`` above the object's bottom (the support), and a side grasp no
 lower than keeps the hand ``FLOOR_GAP`` above it, gripping the object's upper part instead. A top
@@ -32,6 +37,7 @@ import numpy as np
 import numpy.typing as npt
 
 from kinotamp.geometry import Pose, rot_z
+from kinotamp.world.meshes import TOP_BAND, horizontal_width
 
 __all__ = [
     "Grasp",
@@ -147,6 +153,7 @@ def sample_grasp(
     jitter: float = 0.005,
     shape: str = "box",
     hand: HandFit | None = None,
+    parts: list[np.ndarray] | None = None,
 ) -> Grasp | None:
     """One random grasp of an object of bounding box ``size`` (3,) at ``obj_pose``; None when no
     face pair of the box (or the cylinder's diameter) fits ``max_width`` for this approach, or
@@ -155,7 +162,8 @@ def sample_grasp(
     ``depth``: how far below the top face (top grasp) or into the side face (side grasp) the tool
     frame goes; ``retreat``: the pre-grasp stands this far back along the approach axis; ``shape``:
     one of :data:`GRASP_SHAPES`; ``hand``: the hand's measurements (None: grasp as if the object
-    were tall enough).
+    were tall enough); ``parts``: the convex parts of an object of several, their vertices in its
+    frame (a top grasp then holds one of them where the whole does not fit, :func:`_part_top`).
     """
     if approach not in APPROACHES:
         raise ValueError(f"unknown approach '{approach}'; valid: {', '.join(APPROACHES)}")
@@ -177,6 +185,8 @@ def sample_grasp(
         if approach == "top"
         else _box_side(dims, rng, max_width, depth, jitter, side)
     )
+    if frame is None and approach == "top" and parts:
+        frame = _part_top(parts, dims, rng, max_width, depth, jitter)
     if frame is None:
         return None
     return _grasp(obj, approach, obj_pose, frame, retreat)
@@ -278,6 +288,53 @@ def _box_top(
     rot = np.stack([x, y, z], axis=1)
     pos = np.array([0.0, 0.0, size[2] / 2 - depth]) + x * rng.uniform(-jitter, jitter)
     return _Frame(pos, rot, float(size[k % 2]))
+
+
+PART_TILT = np.radians(45.0)  # the most a part grasp's closing axis may tilt from the horizontal
+
+
+def _part_top(
+    parts: list[np.ndarray],
+    size: np.ndarray,
+    rng: np.random.Generator,
+    max_width: float,
+    depth: float,
+    jitter: float,
+) -> _Frame | None:
+    """A top grasp of one part of an object of several: a part drawn among those whose top is
+    within :data:`~kinotamp.world.meshes.TOP_BAND` of the object's top (``size[2] / 2`` in its
+    frame), closed across its thinnest width (which must fit ``max_width``): the horizontal
+    direction across which it is thinnest, tilted up or down by up to :data:`PART_TILT` to where
+    it is thinnest still, so that the pads lie flat on a sloping wall (a bowl's, which would
+    otherwise turn in the hand until it stood straight between them). The hand comes down
+    square to that axis, the pads centred on the part across and along them, the tool frame
+    ``depth`` below the part's top. None when no such part fits."""
+    top = size[2] / 2
+    options = [p for p in parts if float(p[:, 2].max()) >= top - TOP_BAND]
+    if not options:
+        return None
+    part = options[int(rng.integers(len(options)))]
+    _, ang = horizontal_width(part)
+    if rng.random() < 0.5:  # either pad may be the inner one
+        ang += np.pi
+    u = np.array([np.cos(ang), np.sin(ang), 0.0])
+    tilts = np.linspace(-PART_TILT, PART_TILT, 37)
+    dirs = np.cos(tilts)[:, None] * u + np.sin(tilts)[:, None] * _UP
+    proj = part @ dirs.T
+    widths = proj.max(axis=0) - proj.min(axis=0)
+    k = int(np.argmin(widths))
+    if widths[k] > max_width:
+        return None
+    y = dirs[k]
+    x = np.cross(u, np.array([0.0, 0.0, -1.0]))  # along the part, level
+    z = np.cross(x, y)  # the approach: down, square to the closing axis
+    across, along, ahead = part @ y, part @ x, part @ z
+    pos = (
+        y * (across.max() + across.min()) / 2
+        + x * ((along.max() + along.min()) / 2 + rng.uniform(-jitter, jitter))
+        + z * (ahead.min() + depth)
+    )
+    return _Frame(pos, np.stack([x, y, z], axis=1), float(widths[k]))
 
 
 def _box_side(

@@ -135,6 +135,25 @@ HAND_DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 HAND_SIDE = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
 
 
+LEVEL_TILT = 0.1  # rad: an object the canonical hand would hold tilted by more is levelled
+
+
+def level_hand(down: np.ndarray, tcp_T_obj: Pose) -> np.ndarray:
+    """The hand rotation ``down`` turned so that the object it holds at ``tcp_T_obj`` (its pose in
+    the tool frame) stands upright, where ``down`` would hold it tilted by more than
+    :data:`LEVEL_TILT` (a bowl held by its sloping rim, the hand tilted with the wall); ``down``
+    itself otherwise (a small tilt in the hand, which the object settles off on its own)."""
+    up = (down @ tcp_T_obj.rot)[:, 2]  # the object's z axis in the world with the hand at ``down``
+    tilt = math.acos(max(-1.0, min(1.0, float(up[2]))))
+    if tilt <= LEVEL_TILT:
+        return down
+    axis = np.cross(up, [0.0, 0.0, 1.0])
+    axis /= np.linalg.norm(axis)
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    turn = np.eye(3) + math.sin(tilt) * k + (1 - math.cos(tilt)) * (k @ k)  # Rodrigues: up onto z
+    return turn @ down
+
+
 def hand_pose_kind(rot: np.ndarray) -> str:
     """'side' when the hand's approach axis is closer to horizontal than to vertical, else 'top'."""
     return "side" if abs(float(rot[2, 2])) < math.sqrt(0.5) else "top"
@@ -212,7 +231,7 @@ def sample_placement(
     horizontal with its x axis up; ``hand_yaw`` is the heading of its approach axis, see
     :func:`hand_heading`); ``yaw``: one of :func:`place_headings` to use (default: one at random)."""
     size = np.asarray(size, float)
-    down = HAND_DOWN if hand == "top" else HAND_SIDE
+    down = level_hand(HAND_DOWN if hand == "top" else HAND_SIDE, tcp_T_obj)
     offset = heading((Pose(np.zeros(3), down) @ tcp_T_obj).rot)
     if yaw is None:
         options = place_headings(tcp_T_obj, hand_yaw, target, hand)

@@ -1,8 +1,11 @@
-"""Mesh files of scene objects (OBJ or STL): their vertices and bounds, read without MuJoCo.
+"""Mesh files of scene objects (OBJ or STL): their vertices, parts and bounds, read without MuJoCo.
 
 MuJoCo collides a mesh geom through its convex hull, so a mesh object's contact shape is the
-convex hull of its vertices; its bounding box (centred on the object's position) is what grasps
-and placements are sampled from.
+convex hull of its vertices; its bounding box (centred on the object's position) is what
+placements are sampled from. An OBJ file whose vertices are grouped by ``o`` (or ``g``) lines,
+as convex decompositions (V-HACD, CoACD) write them, is an object of several convex parts: it
+collides as the union of their hulls, and its parts are what a hand too small for the whole
+object grasps (a bowl by its rim, :func:`thinnest_top_part`).
 """
 
 from __future__ import annotations
@@ -14,17 +17,35 @@ import numpy as np
 
 from kinotamp.errors import SceneError
 
-__all__ = ["MESH_SUFFIXES", "mesh_vertices", "mesh_bounds"]
+__all__ = [
+    "MESH_SUFFIXES",
+    "TOP_BAND",
+    "mesh_vertices",
+    "mesh_parts",
+    "mesh_bounds",
+    "horizontal_width",
+    "thinnest_top_part",
+]
 
 MESH_SUFFIXES = (".obj", ".stl")
+# m: a part whose top is within this of its object's top is one a hand coming from above can hold
+TOP_BAND = 0.01
+
+
+def _obj_parts(data: bytes) -> list[np.ndarray]:
+    """The vertices of an OBJ file, one array per ``o``/``g`` group (the vertices before the
+    first group are a part of their own; empty groups are dropped)."""
+    parts: list[list[list[float]]] = [[]]
+    for line in data.decode("utf-8", errors="replace").splitlines():
+        if line.startswith("v "):
+            parts[-1].append([float(x) for x in line.split()[1:4]])
+        elif line.startswith(("o ", "g ")) and parts[-1]:
+            parts.append([])
+    return [np.array(p, float).reshape(-1, 3) for p in parts if p]
 
 
 def _obj(data: bytes) -> np.ndarray:
-    rows = []
-    for line in data.decode("utf-8", errors="replace").splitlines():
-        if line.startswith("v "):
-            rows.append([float(x) for x in line.split()[1:4]])
-    return np.array(rows, float).reshape(-1, 3)
+    return np.concatenate(_obj_parts(data) or [np.zeros((0, 3))])
 
 
 def _stl(data: bytes) -> np.ndarray:
@@ -69,6 +90,46 @@ def mesh_vertices(path: str | Path, where: str = "mesh") -> np.ndarray:
             f"{where}: mesh file '{path}' has no volume ({len(verts)} vertices); give a closed 3-D mesh"
         )
     return verts
+
+
+def mesh_parts(path: str | Path, where: str = "mesh") -> list[np.ndarray]:
+    """The convex parts of a mesh file, each as its (N, 3) vertices: one per ``o``/``g`` group of
+    an OBJ file, the whole file for an STL or an OBJ without groups. Raises :class:`SceneError`
+    as :func:`mesh_vertices` does, and when a part has no volume."""
+    verts = mesh_vertices(path, where)
+    path = Path(path)
+    if path.suffix.lower() != ".obj":
+        return [verts]
+    parts = _obj_parts(path.read_bytes())
+    for i, p in enumerate(parts):
+        if len(p) < 4 or np.any(np.ptp(p, axis=0) <= 0):
+            raise SceneError(
+                f"{where}: part {i} of mesh file '{path}' has no volume ({len(p)} vertices); "
+                "give each 'o' group of the file a closed 3-D hull"
+            )
+    return parts
+
+
+def horizontal_width(points: np.ndarray, steps: int = 36) -> tuple[float, float]:
+    """The least horizontal width of a set of points, over ``steps`` directions in a half turn:
+    (the width, the direction's angle about z, rad)."""
+    xy = np.asarray(points, float)[:, :2]
+    ang = np.arange(steps) * (np.pi / steps)
+    dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    proj = xy @ dirs.T
+    widths = proj.max(axis=0) - proj.min(axis=0)
+    k = int(np.argmin(widths))
+    return float(widths[k]), float(ang[k])
+
+
+def thinnest_top_part(parts: list[np.ndarray]) -> float:
+    """The least horizontal width (:func:`horizontal_width`) of the parts whose top is within
+    :data:`TOP_BAND` of the highest part's: how narrow a hand coming from above may be to hold the
+    object by one of them (a bowl's rim, a wall of a crate). inf without parts."""
+    if not parts:
+        return float("inf")
+    top = max(float(p[:, 2].max()) for p in parts)
+    return min(horizontal_width(p)[0] for p in parts if float(p[:, 2].max()) >= top - TOP_BAND)
 
 
 def mesh_bounds(path: str | Path, scale: float = 1.0, where: str = "mesh") -> tuple[np.ndarray, np.ndarray]:

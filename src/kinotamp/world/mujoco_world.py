@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from kinotamp.model.state import CarryRef, SleepState, Snapshot
-from kinotamp.world.meshes import mesh_bounds
+from kinotamp.world.meshes import mesh_parts
 from kinotamp.world.robots import (
     OBJECT_GROUP,
     ROBOT_GROUP,
@@ -166,15 +166,9 @@ def _add_fixtures(spec: mujoco.MjSpec, world: Any, scene: Scene) -> None:
                 conaffinity=OBJECT_GROUP | ROBOT_GROUP,
             )
         else:
-            g = world.add_geom(
-                name=f.name,
-                pos=list(f.pos),
-                quat=list(f.quat),
-                rgba=list(f.rgba),
-                contype=WORLD_GROUP,
-                conaffinity=OBJECT_GROUP | ROBOT_GROUP,
-            )
-            _shape(spec, g, f)
+            kw = dict(rgba=list(f.rgba), contype=WORLD_GROUP, conaffinity=OBJECT_GROUP | ROBOT_GROUP)
+            g = world.add_geom(name=f.name, pos=list(f.pos), quat=list(f.quat), **kw)
+            _shape(spec, g, f, world, dict(kw, quat=list(f.quat)))
 
 
 MARK_GROUP = 128  # the collision bit of a region marked on the table (height 0): kept, never touched
@@ -219,14 +213,12 @@ def _add_drawers(world: Any, scene: Scene) -> None:
 
 
 def _add_objects(spec: mujoco.MjSpec, world: Any, scene: Scene) -> None:
-    """The movable objects, each a free body with one frictional geom."""
+    """The movable objects, each a free body with one frictional geom (a mesh of several parts:
+    one geom a part, the first named after the object)."""
     for o in scene.objects:
         b = world.add_body(name=o.name, pos=list(o.pos), quat=list(o.quat))
         b.add_freejoint(name=f"{o.name}_free")
-        g = b.add_geom(
-            name=o.name,
-            type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[s / 2 for s in o.size],
+        kw = dict(
             rgba=list(o.rgba),
             mass=o.mass,
             friction=[o.friction, 0.005, 0.0001],
@@ -236,23 +228,37 @@ def _add_objects(spec: mujoco.MjSpec, world: Any, scene: Scene) -> None:
             contype=OBJECT_GROUP,
             conaffinity=WORLD_GROUP | OBJECT_GROUP | ROBOT_GROUP,
         )
+        g = b.add_geom(name=o.name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in o.size], **kw)
         if o.shape != "box":
-            _shape(spec, g, o)
+            _shape(spec, g, o, b, kw)
 
 
-def _shape(spec: mujoco.MjSpec, g: mujoco.MjsGeom, b: Box) -> None:
+def _shape(spec: mujoco.MjSpec, g: mujoco.MjsGeom, b: Box, parent: Any, kw: dict) -> None:
     """Make geom ``g`` the cylinder or mesh ``b`` describes, its bounding box centred on its frame.
-    A mesh collides through its convex hull (MuJoCo's rule); its inertia is the hull's, for ``mass``."""
+    A mesh collides through its convex hull (MuJoCo's rule); its inertia is the hull's, for ``mass``.
+    A mesh of several parts (:func:`~kinotamp.world.meshes.mesh_parts`) is ``g`` for its first and
+    one more unnamed geom on ``parent`` (made with ``kw``, as ``g`` was) for each other part;
+    ``kw``'s mass, if any, is shared among the parts by the volumes of their bounding boxes."""
     if b.shape == "cylinder":
         g.type = mujoco.mjtGeom.mjGEOM_CYLINDER
         g.size = [b.size[0] / 2, b.size[2] / 2, 0.0]
         return
-    lo, hi = mesh_bounds(b.mesh, b.scale, f"{b.name}.mesh")
-    mesh = spec.add_mesh(name=f"{b.name}_mesh", file=b.mesh, scale=[b.scale] * 3)
-    mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_CONVEX
-    g.type = mujoco.mjtGeom.mjGEOM_MESH
-    g.meshname = mesh.name
-    g.pos = list(np.asarray(g.pos) - (lo + hi) / 2)
+    parts = [p * b.scale for p in mesh_parts(b.mesh, f"{b.name}.mesh")]
+    allp = np.concatenate(parts)
+    offset = np.asarray(g.pos) - (allp.min(axis=0) + allp.max(axis=0)) / 2
+    if len(parts) == 1:
+        mesh = spec.add_mesh(name=f"{b.name}_mesh", file=b.mesh, scale=[b.scale] * 3)
+        mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_CONVEX
+        g.type, g.meshname, g.pos = mujoco.mjtGeom.mjGEOM_MESH, mesh.name, list(offset)
+        return
+    vols = np.array([np.prod(np.ptp(p, axis=0)) for p in parts])
+    for i, p in enumerate(parts):
+        mesh = spec.add_mesh(name=f"{b.name}_mesh{i}", uservert=p.ravel().tolist())
+        mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_CONVEX
+        geom = g if i == 0 else parent.add_geom(**kw)
+        geom.type, geom.meshname, geom.pos = mujoco.mjtGeom.mjGEOM_MESH, mesh.name, list(offset)
+        if "mass" in kw:
+            geom.mass = float(kw["mass"] * vols[i] / vols.sum())
 
 
 @dataclass(frozen=True, slots=True)
@@ -303,7 +309,10 @@ class World:
         self.pad_geoms = (m.geom(self.robot.pad_geoms[0]).id, m.geom(self.robot.pad_geoms[1]).id)
         self.object_sizes = {o.name: np.array(o.size, float) for o in scene.objects}
         self.object_shapes = {o.name: o.shape for o in scene.objects}
-        self.object_geom = {n: m.geom(n).id for n in self.object_names}
+        self.object_geom = {n: m.geom(n).id for n in self.object_names}  # its first (or only) geom
+        # every geom of each object (a mesh of several parts has one a part)
+        self.object_geoms = {n: np.flatnonzero(m.geom_bodyid == b) for n, b in self.object_body.items()}
+        self._parts: dict[str, list[np.ndarray]] = {}
         self.hand_bodies = frozenset(
             i for i in range(m.nbody) if self._under(i, m.body(self.robot.hand_body).id)
         )
@@ -485,17 +494,38 @@ class World:
         """'box', 'cylinder' or 'mesh'."""
         return self.object_shapes[name]
 
-    def contacts_of(self, geom: int) -> set[int]:
-        """Geoms in contact with ``geom`` now."""
+    def contacts_of(self, geom: int | npt.ArrayLike) -> set[int]:
+        """Geoms in contact with ``geom`` (or with any of several geoms: an object's parts) now."""
         d = self.data
+        mine = {int(g) for g in np.ravel(np.asarray(geom, int))}
         out = set()
         for i in range(d.ncon):
             c = d.contact[i]
-            if c.geom1 == geom:
+            if c.geom1 in mine:
                 out.add(int(c.geom2))
-            elif c.geom2 == geom:
+            elif c.geom2 in mine:
                 out.add(int(c.geom1))
         return out
+
+    def geoms_named(self, name: str) -> np.ndarray:
+        """The geoms of the object ``name`` (all its parts), or the one geom of that name."""
+        if name in self.object_geoms:
+            return self.object_geoms[name]
+        return np.array([self.model.geom(name).id])
+
+    def object_parts(self, name: str) -> list[np.ndarray]:
+        """The convex parts of a mesh object of several parts, each as its vertices in the object's
+        frame (:func:`~kinotamp.world.meshes.mesh_parts`, centred as the world centres them);
+        empty for any other object."""
+        if name not in self._parts:
+            o = self.scene.object(name)
+            parts = mesh_parts(o.mesh, f"{name}.mesh") if o.shape == "mesh" else []
+            if len(parts) > 1:
+                allp = np.concatenate(parts) * o.scale
+                centre = (allp.min(axis=0) + allp.max(axis=0)) / 2
+                parts = [p * o.scale - centre for p in parts]
+            self._parts[name] = parts if len(parts) > 1 else []
+        return self._parts[name]
 
     def hand_extent(self) -> HandExtent:
         """The hand's bounding boxes in its tool frame (``tcp``: +z the approach, y the closing
@@ -537,7 +567,7 @@ class World:
             raise KeyError(
                 f"'{support}' is no geom or holder of the scene; holders: {', '.join(holders) or 'none'}"
             )
-        touching = self.contacts_of(self.object_geom[obj]) if obj in self.object_geom else set()
+        touching = self.contacts_of(self.object_geoms[obj]) if obj in self.object_geoms else set()
         for name in parts:
             if m.geom(name).id in touching:
                 return name
@@ -547,7 +577,11 @@ class World:
         """Objects that both finger pads touch, then the drawers whose handle both pads touch."""
         left = self.contacts_of(self.pad_geoms[0])
         right = self.contacts_of(self.pad_geoms[1])
-        held = [n for n, g in self.object_geom.items() if g in left and g in right]
+        held = [
+            n
+            for n, gs in self.object_geoms.items()
+            if any(int(g) in left for g in gs) and any(int(g) in right for g in gs)
+        ]
         return held + [n for n, g in self.handle_geom.items() if g in left and g in right]
 
     def tilt(self, name: str) -> float:

@@ -11,7 +11,7 @@ import numpy as np
 from kinotamp.geometry import Pose
 from kinotamp.model.refinement import Refinement, Segment
 from kinotamp.model.violations import Violation
-from kinotamp.motion.collision import Carry, Contact
+from kinotamp.motion.collision import CARRY_MARGIN, Carry, Contact
 from kinotamp.motion.execute import Watch, check_pick, run
 from kinotamp.motion.grasps import Grasp, half_turn, pre_opening, sample_grasp
 from kinotamp.motion.refine.base import GoalFailures, RefinerBase, path_length
@@ -19,6 +19,8 @@ from kinotamp.motion.timing import hold
 from kinotamp.stopwatch import Stopwatch
 
 __all__ = ["PickRefiner"]
+
+LIFT_SPARE = 0.0005  # m: a lift keeps this less than the object's clearance at the start, at most
 
 
 class PickRefiner(RefinerBase):
@@ -40,10 +42,18 @@ class PickRefiner(RefinerBase):
         samples = self._grasp_samples(obj, Pose.from_pos_quat(pos, quat), rng, approaches)
         if support:  # a container or a shelf names the part the object stands on
             support = self.world.support_geom(support, obj)
-        allow = ((obj, support),) if support else ()
+        # the lift leaves its support and whatever else the object stands on (a burner under a
+        # bowl on a stove), and keeps the object as far from its neighbours as it stands now, up
+        # to CARRY_MARGIN (a bowl standing 2 mm from a plate is lifted from there), never nearer
+        here = Pose.from_pos_quat(pos, quat)
+        under = self.checker.resting_on(obj, here, float(pos[2] - w.object_size(obj)[2] / 2))
+        below = tuple(dict.fromkeys([*([support] if support else []), *under]))
+        allow = tuple((obj, s) for s in below)
+        now = self.checker.object_clearance(obj, here, CARRY_MARGIN, below)
+        margin = max(0.0, min(CARRY_MARGIN, now - LIFT_SPARE))
 
         def lift(q_grasp: np.ndarray, q_pre: np.ndarray, payload: dict) -> Contact | None:
-            return self._lift_contact(obj, allow, rng, q_grasp, q_pre, payload)
+            return self._lift_contact(obj, allow, rng, q_grasp, q_pre, payload, margin)
 
         start = w.arm_q
         failures = GoalFailures()
@@ -73,10 +83,20 @@ class PickRefiner(RefinerBase):
         shape = w.object_shape(obj)
         max_width = 2 * (self.travel - 0.005)
         hand = self._hand_fit()
+        parts = w.object_parts(obj)
         for _ in range(c.goal_samples):
             approach = str(rng.choice(approaches))
             g = sample_grasp(
-                obj, obj_pose, size, rng, max_width, approach, retreat=c.retreat, shape=shape, hand=hand
+                obj,
+                obj_pose,
+                size,
+                rng,
+                max_width,
+                approach,
+                retreat=c.retreat,
+                shape=shape,
+                hand=hand,
+                parts=parts,
             )
             if g is not None:
                 yield g.tcp, g.pregrasp, {"grasp": g, "opening": pre_opening(g.width, self.travel)}
@@ -89,9 +109,11 @@ class PickRefiner(RefinerBase):
         q_grasp: np.ndarray,
         q_pre: np.ndarray,
         payload: dict,
+        margin: float = CARRY_MARGIN,
     ) -> Contact | None:
         """The first contact of the lift from ``q_grasp`` carrying ``obj`` (off its support: that
-        contact is expected); the lift's end goes into ``payload["q_lift"]``."""
+        contact is expected) kept ``margin`` from everything; the lift's end goes into
+        ``payload["q_lift"]``."""
         c = self.config
         g = payload["grasp"]
         q_up = q_pre
@@ -101,7 +123,7 @@ class PickRefiner(RefinerBase):
                 return Contact(obj, "the lift (no IK solution above the grasp)", 0.0)
             q_up = up.q
         payload["q_lift"] = q_up
-        self.checker.set_query(Carry(obj, g.obj_T_tcp.inverse(), g.width / 2), allow=allow)
+        self.checker.set_query(Carry(obj, g.obj_T_tcp.inverse(), g.width / 2, margin), allow=allow)
         return self.checker.segment_contact(q_grasp, q_up)
 
     def _execute_pick(

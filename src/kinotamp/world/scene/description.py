@@ -12,6 +12,7 @@ from typing import Protocol, TypeVar
 
 from kinotamp.errors import RobotModelError, SceneError
 from kinotamp.fileio import write_text_atomic
+from kinotamp.world.meshes import mesh_parts, thinnest_top_part
 from kinotamp.world.robot_registry import find_robot
 from kinotamp.world.scene import fields
 from kinotamp.world.scene.fields import SCENE_VERSION
@@ -48,12 +49,15 @@ class Scene:
             raise SceneError(f"{self.where('robot')}: {exc}") from None
         widest = robot.open_width - GRIP_CLEARANCE
         for i, o in enumerate(self.objects):
-            if min(o.size[0], o.size[1]) > widest:
+            narrow = min(o.size[0], o.size[1])
+            if narrow > widest and not _held_by_a_part(o, widest, self.where(f"objects[{i}]")):
                 raise SceneError(
-                    f"{self.where(f'objects[{i}]')}.size: '{o.name}' is {min(o.size[0], o.size[1]):.3f} m "
+                    f"{self.where(f'objects[{i}]')}.size: '{o.name}' is {narrow:.3f} m "
                     f"across at its narrowest, wider than the hand of robot '{robot.name}' grasps "
                     f"({widest:.3f} m); "
-                    f"make it at most {widest:.3f} m wide in x or y, or use a robot with a wider hand"
+                    f"make it at most {widest:.3f} m wide in x or y, give it as a mesh of convex parts "
+                    "('o' groups of an OBJ file) with one near its top the hand can hold (a bowl's "
+                    "rim), or use a robot with a wider hand"
                 )
         names: set[str] = set()
         everything: tuple[Box | Region | Container | Shelf | Drawer, ...] = (
@@ -208,6 +212,15 @@ class _HasName(Protocol):
 
 
 _T = TypeVar("_T", bound=_HasName)
+
+
+def _held_by_a_part(o: Box, widest: float, where: str) -> bool:
+    """Whether a hand ``widest`` across can hold object ``o`` by one of its parts from above: a
+    mesh of several parts with one near its top no wider than that (a bowl's rim)."""
+    if o.shape != "mesh":
+        return False
+    parts = mesh_parts(o.mesh, f"{where}.mesh")
+    return len(parts) > 1 and thinnest_top_part([p * o.scale for p in parts]) <= widest
 
 
 def _named(items: Iterable[_T], name: str) -> _T:

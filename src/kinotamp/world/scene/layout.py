@@ -30,12 +30,7 @@ def check_layout(scene: Scene) -> None:
     owner = {p.name: f.name for f in holders for p in f.parts(top_z)}
     owner |= {p.name: d.name for d in scene.drawers for p in d.drawer_parts(top_z)}
     boxes = [*scene.objects, *scene.fixtures, *scene.fixture_parts(), *scene.moving_parts()]
-    for i, a in enumerate(boxes):
-        for b in boxes[i + 1 :]:
-            if a.name in owner and owner[a.name] == owner.get(b.name):
-                continue  # the parts of one container or shelf meet by construction
-            if penetration(a, b) > OVERLAP_TOL:
-                raise SceneError(f"{scene.where('objects')}: '{a.name}' and '{b.name}' overlap")
+    _check_overlaps(scene, boxes, owner)
     for i, b in enumerate(boxes):
         n_obj, n_fix = len(scene.objects), len(scene.fixtures)
         kind = "objects" if i < n_obj else "fixtures" if i < n_obj + n_fix else "parts"
@@ -61,7 +56,7 @@ def check_layout(scene: Scene) -> None:
         if bottom < top - OVERLAP_TOL:
             raise SceneError(f"{where}.pos: bottom z={bottom:.4f} is below the table top z={top:.4f}")
         supported = (
-            kind == "parts"
+            kind != "objects"  # a fixture is fixed where it is: built into a cabinet, or hung
             or abs(bottom - top) <= SUPPORT_TOL
             or any(
                 o is not b
@@ -96,3 +91,17 @@ def penetration(a: Box, b: Box) -> float:
         a.pos[2] - a.size[2] / 2, b.pos[2] - b.size[2] / 2
     )
     return min(overlap_xy(a, b), oz)
+
+
+def _check_overlaps(scene: Scene, boxes: list[Box], owner: dict[str, str]) -> None:
+    """No two boxes interpenetrating by more than :data:`OVERLAP_TOL`, but for the parts of one
+    holder (``owner``: part -> holder) and two fixtures."""
+    fixed = {f.name for f in scene.fixtures}
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1 :]:
+            if a.name in owner and owner[a.name] == owner.get(b.name):
+                continue  # the parts of one container or shelf meet by construction
+            if a.name in fixed and b.name in fixed:
+                continue  # two fixtures never move: one may be built into another (a cabinet's boxes)
+            if penetration(a, b) > OVERLAP_TOL:
+                raise SceneError(f"{scene.where('objects')}: '{a.name}' and '{b.name}' overlap")

@@ -1,0 +1,139 @@
+"""Objects of several convex parts (an OBJ file of ``o`` groups): one geom a part in the world, a
+bowl too wide for the hand held by its rim, put down upright."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kinotamp.errors import SceneError
+from kinotamp.geometry import Pose
+from kinotamp.motion.grasps import sample_grasp
+from kinotamp.motion.placements import level_hand, table_area
+from kinotamp.motion.refine import Primitive, PrimitiveKind, Refiner
+from kinotamp.world import Box, Scene, build_world
+from kinotamp.world.meshes import mesh_parts, thinnest_top_part
+
+TOP = 0.40
+TILT = math.radians(20.0)  # the bowl's walls lean out by this
+
+
+def _box_corners(centre, half, rot) -> np.ndarray:
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+    return np.asarray(centre) + (signs * half) @ np.asarray(rot).T
+
+
+def _bowl(
+    path: Path, radius: float = 0.05, height: float = 0.05, walls: int = 16, groups: bool = True
+) -> Path:
+    """An OBJ file of a bowl: a floor slab and ``walls`` boxes 3 mm thick leaning out by TILT, each
+    its own ``o`` group (or all one hull, ``groups=False``); its bottom at z = 0."""
+    parts = [_box_corners((0.0, 0.0, 0.002), (0.03, 0.03, 0.002), np.eye(3))]
+    length = (height - 0.004) / math.cos(TILT)
+    for k in range(walls):
+        a = 2 * math.pi * k / walls
+        out = np.array([math.cos(a), math.sin(a), 0.0])
+        along = np.array([-math.sin(a), math.cos(a), 0.0])
+        up = math.cos(TILT) * np.array([0.0, 0.0, 1.0]) + math.sin(TILT) * out  # the wall's slope
+        thick = np.cross(along, up)  # outward, square to the wall
+        base = (radius - 0.5 * length * math.sin(TILT)) * out
+        centre = base + np.array([0.0, 0.0, 0.004 + 0.5 * height - 0.002])
+        rot = np.stack([thick, along, up], axis=1)
+        parts.append(_box_corners(centre, (0.0015, math.pi * radius / walls, length / 2), rot))
+    rows = []
+    for i, p in enumerate(parts):
+        if groups:
+            rows.append(f"o part{i}\n")
+        rows += [f"v {x:.6f} {y:.6f} {z:.6f}\n" for x, y, z in p]
+    path.write_text("".join(rows))
+    return path
+
+
+def _scene(objects, robot="panda") -> Scene:
+    table = Box("table", (1.2, 1.2, TOP), (0.35, 0.0, TOP / 2))
+    return Scene(robot=robot, table=table, objects=tuple(objects), robot_base=(0.0, 0.0, TOP))
+
+
+def _bowl_object(tmp_path: Path, groups: bool = True, pos=(0.5, -0.1)) -> Box:
+    f = _bowl(tmp_path / "bowl.obj", groups=groups)
+    v = np.concatenate(mesh_parts(f))
+    size = tuple(float(x) for x in np.ptp(v, axis=0))
+    return Box("bowl", size, (pos[0], pos[1], TOP + size[2] / 2), mass=0.05, shape="mesh", mesh=str(f))
+
+
+def test_an_obj_file_of_groups_is_an_object_of_one_geom_a_part(tmp_path):
+    bowl = _bowl_object(tmp_path)
+    assert len(mesh_parts(bowl.mesh)) == 17
+    world = build_world(_scene([bowl]))
+    geoms = world.object_geoms["bowl"]
+    assert len(geoms) == 17 and world.object_geom["bowl"] == geoms[0]
+    assert float(world.model.body_mass[world.object_body["bowl"]]) == pytest.approx(0.05)
+    assert len(world.object_parts("bowl")) == 17
+    world.step(200)
+    pos, _ = world.object_pose("bowl")
+    assert pos[2] == pytest.approx(TOP + bowl.size[2] / 2, abs=0.002) and world.tilt("bowl") < 0.01
+
+
+def test_a_bowl_wider_than_the_hand_is_refused_as_one_hull_and_held_by_a_part(tmp_path):
+    whole = _bowl_object(tmp_path, groups=False)
+    with pytest.raises(SceneError, match=r"objects\[0\]\.size: 'bowl' is 0\.10\d m across.*convex parts"):
+        _scene([whole])
+    bowl = _bowl_object(tmp_path)
+    assert thinnest_top_part(mesh_parts(bowl.mesh)) < 0.02
+    assert _scene([bowl]).objects[0].name == "bowl"
+
+
+def test_a_rim_grasp_closes_square_across_a_leaning_wall(tmp_path):
+    bowl = _bowl_object(tmp_path)
+    world = build_world(_scene([bowl]))
+    pose = Pose.from_pos_quat(*world.object_pose("bowl"))
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        g = sample_grasp("bowl", pose, bowl.size, rng, 0.07, parts=world.object_parts("bowl"))
+        assert g is not None and g.width < 0.008  # the wall's 3 mm (and the step of the tilt search)
+        y = g.tcp.rot[:, 1]  # the closing axis: square to the wall, leaning with it
+        assert abs(math.asin(abs(y[2])) - TILT) < math.radians(4)
+        rim = math.hypot(*(g.tcp.pos[:2] - pose.pos[:2]))
+        assert 0.035 < rim < 0.055  # at the wall, not across the bowl
+    assert sample_grasp("bowl", pose, bowl.size, rng, 0.07) is None  # without its parts: too wide
+
+
+def test_a_hand_holding_its_object_tilted_is_turned_to_stand_it_upright():
+    down = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+    c, s = math.cos(0.35), math.sin(0.35)
+    tilted = Pose(np.zeros(3), down.T @ np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]))
+    hand = level_hand(down, tilted)
+    assert (hand @ tilted.rot)[2, 2] == pytest.approx(1.0)  # the object's z axis is the world's
+    slight = Pose(np.zeros(3), down.T @ np.array([[1.0, 0.0, 0.0], [0.0, 1.0, -0.05], [0.0, 0.05, 1.0]]))
+    assert np.array_equal(level_hand(down, slight), down)  # a small tilt is left to settle
+
+
+def test_a_panda_lifts_a_bowl_by_its_rim_and_puts_it_down_upright(tmp_path):
+    bowl = _bowl_object(tmp_path)
+    world = build_world(_scene([bowl]))
+    refiner = Refiner(world)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        snap = world.snapshot()
+        ref = refiner.refine(Primitive(PrimitiveKind.PICK, "bowl", support="table"), rng)
+        if ref.ok:
+            break
+        world.restore(snap)
+    assert ref.ok, ref.violation
+    assert world.held_objects() == ["bowl"] and world.tilt("bowl") < 0.1
+    assert world.object_pose("bowl")[0][2] > TOP + bowl.size[2] / 2 + 0.03  # lifted
+    for _ in range(5):
+        snap = world.snapshot()
+        ref = refiner.refine(
+            Primitive(PrimitiveKind.PLACE, "bowl", target=table_area(world, (0.45, 0.15), (0.1, 0.1))), rng
+        )
+        if ref.ok:
+            break
+        world.restore(snap)
+    assert ref.ok, ref.violation
+    pos, _ = world.object_pose("bowl")
+    assert world.held_objects() == [] and world.tilt("bowl") < 0.05
+    assert abs(pos[0] - 0.45) <= 0.1 and abs(pos[1] - 0.15) <= 0.1
