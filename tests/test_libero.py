@@ -499,3 +499,61 @@ def test_a_regions_gap_is_read_and_checked() -> None:
     base["regions"][0]["gap"] = -0.01
     with pytest.raises(SceneError, match=r"regions\[0\]: gap must be positive, got -0.01"):
         Scene.from_dict(base)
+
+
+def test_a_success_is_counted_to_the_step_libero_s_check_first_held() -> None:
+    """The published evaluations end an episode at its first success: a plan whose last moves
+    (the hand backing off) run past the budget after the check held is within it; a failure is
+    counted to its end."""
+    from kinotamp.libero.judge import Verdict
+
+    def verdict(end: bool, first: int | None) -> dict:
+        return Verdict("libero_spatial", 0, 2, end, end, 233, 220, [], [], {}, first_success=first).to_dict()
+
+    won = verdict(True, 181)
+    assert won["steps"] == 233 and won["steps_to_success"] == 181 and won["within_budget"] is True
+    late = verdict(True, 221)
+    assert late["within_budget"] is False
+    lost = verdict(False, 181)  # held once, not at the end: a failure, counted to its end
+    assert lost["steps_to_success"] == 233 and lost["within_budget"] is False
+
+
+def test_things_on_or_in_a_fixture_s_region_and_things_put_nowhere_get_a_place_of_their_own(
+    tmp_path: Path,
+) -> None:
+    """A bowl on a stove's cook region (a fixture's region) is on a place named after it; a bowl
+    the BDDL puts in a drawer's region likewise; one it puts nowhere is found in the scene."""
+    from kinotamp.libero.problem import fixture_perches, unplaced
+
+    text = (
+        BDDL.replace(
+            "(:fixtures)", "(:fixtures\n    stove_1 - flat_stove\n    cabinet_1 - wooden_cabinet\n  )"
+        )
+        .replace(
+            "(contain_region (:target basket_1))",
+            "(contain_region (:target basket_1))\n    (cook_region (:target stove_1))\n"
+            "    (top_region (:target cabinet_1))",
+        )
+        .replace("(On milk_1 floor_target_object_region)", "(On milk_1 stove_1_cook_region)")
+        .replace("(On soup_1 floor_target_object_region)", "(In soup_1 cabinet_1_top_region)")
+    )
+    task = parse_bddl(text, "t.bddl")
+    items = {"soup_1", "milk_1", "bowl_1"}
+    assert fixture_perches(task, items) == {"stove_1_cook_region": "milk_1", "cabinet_1_top_region": "soup_1"}
+    assert unplaced(task, items) == ["bowl_1"]
+    write_problem(
+        task,
+        ["soup_1", "milk_1", "bowl_1"],
+        {"basket_1_contain_region": "basket_1"},
+        tmp_path,
+        static_places=("cabinet_1_top_region", "stove_1_cook_region", "bowl_1_support"),
+        found={"bowl_1": "bowl_1_support"},
+    )
+    text = (tmp_path / "problem.pddl").read_text()
+    for atom in (
+        "(on milk_1 stove_1_cook_region)",
+        "(on soup_1 cabinet_1_top_region)",
+        "(on bowl_1 bowl_1_support)",
+    ):
+        assert atom in text
+    load_task(tmp_path / "domain" / "domain.pddl", tmp_path / "problem.pddl")

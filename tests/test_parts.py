@@ -137,3 +137,44 @@ def test_a_panda_lifts_a_bowl_by_its_rim_and_puts_it_down_upright(tmp_path):
     pos, _ = world.object_pose("bowl")
     assert world.held_objects() == [] and world.tilt("bowl") < 0.05
     assert abs(pos[0] - 0.45) <= 0.1 and abs(pos[1] - 0.15) <= 0.1
+
+
+def test_turned_boxes_overlap_only_where_their_footprints_do():
+    """Footprints compared on the edge directions of both (separating axes): a thin panel turned
+    by 65 degrees beside a box does not touch it, though their axis-aligned bounds overlap; two
+    boxes squared with the world compare as before."""
+    from kinotamp.world.scene.layout import overlap_xy, penetration
+    from kinotamp.world.scene.parts import yaw_quat
+
+    panel = Box("panel", (0.005, 0.2, 0.1), (0.0, 0.0, 0.05), yaw_quat(math.radians(65)))
+    n = (math.cos(math.radians(65)), math.sin(math.radians(65)))  # square to the panel
+    beside = Box("beside", (0.06, 0.06, 0.1), (0.06 * n[0], 0.06 * n[1], 0.05))
+    assert penetration(panel, beside) < 0
+    fx, fy = panel.footprint()  # its bounds squared with the world reach over the box
+    assert fx > beside.pos[0] - 0.03 and fy > beside.pos[1] - 0.03
+    a = Box("a", (0.1, 0.1, 0.1), (0.0, 0.0, 0.05))
+    b = Box("b", (0.1, 0.1, 0.1), (0.08, 0.03, 0.05))
+    assert overlap_xy(a, b) == pytest.approx(0.02)
+
+
+def test_a_region_slab_may_be_thin_with_room_under_it(tmp_path):
+    from kinotamp.world.scene import Region
+
+    ledge = Region("ledge", (0.6, 0.3), (0.1, 0.1), height=0.2, thickness=0.01)
+    world = build_world(
+        Scene(
+            robot="panda",
+            table=Box("table", (1.2, 1.2, TOP), (0.35, 0.0, TOP / 2)),
+            objects=(),
+            regions=(ledge,),
+            robot_base=(0.0, 0.0, TOP),
+        )
+    )
+    g = world.model.geom("ledge").id
+    assert world.model.geom_size[g][2] == pytest.approx(0.005)
+    assert world.data.geom_xpos[g][2] == pytest.approx(TOP + 0.195)
+    doc = world.scene.to_dict()
+    assert doc["regions"][0]["thickness"] == 0.01
+    assert Scene.from_dict(doc).regions[0] == ledge
+    with pytest.raises(SceneError, match=r"regions\[0\]\.thickness: must be 0"):
+        Scene.from_dict({**doc, "regions": [{**doc["regions"][0], "thickness": -0.01}]})

@@ -186,8 +186,9 @@ def _verdict_line(v) -> str:
             f"LIBERO: failure (its environment ended the episode at its horizon of "
             f"{d['ended_at_horizon']} control steps, settling included, after {d['steps']} steps)"
         )
+    reached = f", succeeded at step {d['steps_to_success']}{budget}" if d["success"] else budget
     return (
-        f"LIBERO: {'success' if d['success'] else 'failure'} ({d['steps']} steps{budget}; "
+        f"LIBERO: {'success' if d['success'] else 'failure'} ({d['steps']} steps{reached}; "
         f"at the end {d['success_end']}, 1 s later {d['success_after_hold']})"
     )
 

@@ -48,6 +48,7 @@ FIELDS = [
     "success_end",
     "success_after_hold",
     "steps",
+    "steps_to_success",
     "budget",
     "within_budget",
     "replay_ok",

@@ -44,6 +44,16 @@ class Verdict:
     kp: float = JUDGE_KP  # the controller's gain the episode ran with
     lead: float = JUDGE_LEAD  # s: the velocity lead its targets were tracked with (0 for a re-run)
     horizon: int | None = None  # the environment's horizon, where it ended the episode (a failure)
+    first_success: int | None = None  # the first step (after settling) at which LIBERO's check held
+
+    @property
+    def steps_to_success(self) -> int:
+        """The steps the episode took to succeed: to the first step at which LIBERO's check held,
+        for a success (the published evaluations end an episode there, so that is what their
+        budgets count); all of them otherwise."""
+        if self.success and self.first_success is not None:
+            return self.first_success
+        return self.steps
 
     @property
     def success(self) -> bool:
@@ -57,8 +67,9 @@ class Verdict:
             "success_end": self.success_end,
             "success_after_hold": self.success_hold,
             "steps": self.steps,
+            "steps_to_success": self.steps_to_success,
             "budget": self.budget,
-            "within_budget": None if self.budget is None else self.steps <= self.budget,
+            "within_budget": None if self.budget is None else self.steps_to_success <= self.budget,
             "ended_at_horizon": self.horizon,
             "controller": {
                 "name": "JOINT_POSITION",
@@ -132,4 +143,5 @@ def judge_episode(
         kp,
         lead,
         a.get("horizon_reached"),
+        a.get("first_success_step"),
     )

@@ -370,24 +370,27 @@ def _under_feet(box: Box, feet: list[tuple]) -> Box | None:
 
 
 _PERCH_MARGIN = 0.01  # m a perch's region reaches past the footprint of the thing on it, each side
+_PERCH_THICKNESS = 0.01  # m: a perch's slab, with room under it (an open drawer under a cabinet's top)
 
 
-def _perch(name: str, shape: tuple, support: float) -> Region:
+def _perch(name: str, shape: tuple, support: float) -> Region | None:
     """The region ``name`` of a fixture (a stove's cook region, a cabinet's top) that something
     of ``shape`` (its :func:`_heading_frame`) stands on at the start: under its footprint, widened
-    by :data:`_PERCH_MARGIN`, up to its bottom. It stands for the part of the fixture under it, so
-    that the thing rests on a place the plan knows and can be picked from there."""
+    by :data:`_PERCH_MARGIN`, up to its bottom, :data:`_PERCH_THICKNESS` thick. It stands for the
+    part of the fixture under it, so that the thing rests on a place the plan knows and can be
+    picked from there. None where the thing stands on the table (within :data:`_INTO`)."""
     yaw, _, centre, size = shape
     ex, ey = turned_extents(float(size[0]), float(size[1]), yaw)
     height = float(lo_z(centre, size)) - support
-    if height <= 0:
-        raise LiberoError(f"'{name}': the thing standing on it stands on the table, not above it")
+    if height <= _INTO:
+        return None
     return Region(
         name=name,
         center=(float(centre[0]), float(centre[1])),
         size=(ex + 2 * _PERCH_MARGIN, ey + 2 * _PERCH_MARGIN),
         rgba=(0.5, 0.45, 0.4, 0.6),
         height=height,
+        thickness=min(height, _PERCH_THICKNESS),
     )
 
 
@@ -445,7 +448,8 @@ def scene_from_export(
     feet_of = [(c, s, yaw) for n, (_, (yaw, _, c, s)) in shapes.items() if n in bodies]
     cut = (_under_feet(f, feet_of) for f in _fixtures(m, d, statics, table, parts, base))
     blocks = [*(f for f in cut if f is not None), *drops]
-    regions += [_perch(r, shapes[o][1], support) for r, o in sorted((perches or {}).items())]
+    perched = (_perch(r, shapes[o][1], support) for r, o in sorted((perches or {}).items()))
+    regions += [r for r in perched if r is not None]
     # the four views frame the objects (a 0.8 m square of the table around them), not the whole
     # floor of a floor scene
     xy = np.mean([c[:2] for _, (_, (_, _, c, _)) in shapes.items()], axis=0) if shapes else base[:2]
@@ -569,20 +573,19 @@ def _fixtures(
 
 
 def _fixture_box(m: mujoco.MjModel, d: mujoco.MjData, g: int, name: str, top: float) -> Box:
-    """Static geom ``g`` as a box: an upright box geom (turned about z only, or upside down) as
-    itself, anything else as its world bounding box; what of it is below the table's ``top`` (a
-    stove sunk into the table) cut off."""
+    """Static geom ``g`` as a box: a box geom with one of its axes vertical (a panel of a cabinet,
+    however its axes are named, upside down or not) as itself, turned about z; anything else as its
+    world bounding box; what of it is below the table's ``top`` (a stove sunk into the table) cut
+    off."""
     quat = (1.0, 0.0, 0.0, 0.0)
-    if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX and abs(d.geom_xmat[g][8]) > 1 - 1e-6:
-        q = np.zeros(4)
-        # a box upside down is the same box half a turn about its own x: upright
-        flip = np.diag([1.0, np.sign(d.geom_xmat[g][8]), np.sign(d.geom_xmat[g][8])])
-        mujoco.mju_mat2Quat(q, (d.geom_xmat[g].reshape(3, 3) @ flip).ravel())
-        size, pos, quat = (
-            2 * m.geom_size[g],
-            d.geom_xpos[g].copy(),
-            (float(q[0]), float(q[1]), float(q[2]), float(q[3])),
-        )
+    rot = d.geom_xmat[g].reshape(3, 3)
+    up = int(np.argmax(np.abs(rot[2])))  # the local axis nearest the vertical
+    if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX and abs(rot[2, up]) > 1 - 1e-6:
+        i, j = [k for k in range(3) if k != up]
+        yaw = math.atan2(rot[1, i], rot[0, i])
+        half = m.geom_size[g]
+        size = np.array([2 * half[i], 2 * half[j], 2 * half[up]])
+        pos, quat = d.geom_xpos[g].copy(), (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
     else:
         c, h = _world_aabb(m, d, g)
         size, pos = 2 * h, c.copy()

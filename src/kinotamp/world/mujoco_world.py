@@ -142,8 +142,8 @@ def _add_surfaces(world: Any, scene: Scene) -> None:
         world.add_geom(
             name=r.name,
             type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[r.size[0] / 2, r.size[1] / 2, r.height / 2],
-            pos=[r.center[0], r.center[1], scene.table_top + r.height / 2],
+            size=[r.size[0] / 2, r.size[1] / 2, r.slab / 2],
+            pos=[r.center[0], r.center[1], scene.table_top + r.height - r.slab / 2],
             rgba=list(r.rgba),
             contype=WORLD_GROUP,
             conaffinity=OBJECT_GROUP | ROBOT_GROUP,

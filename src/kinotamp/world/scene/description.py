@@ -156,7 +156,7 @@ class Scene:
             "table": box(self.table, False),
             "objects": [box(o, True) for o in self.objects],
             "fixtures": [box(f, False) for f in self.fixtures],
-            "regions": [asdict(r) for r in self.regions],
+            "regions": [{k: v for k, v in asdict(r).items() if k != "thickness" or v} for r in self.regions],
             "cameras": [asdict(c) for c in self.cameras],
             **extra,
         }

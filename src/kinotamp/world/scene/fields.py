@@ -318,10 +318,10 @@ _REGION_GAP = next(cast(float, f.default) for f in dataclasses.fields(Region) if
 
 
 def region(d: object, where: str) -> Region:
-    """The region ``d`` describes at ``where`` (name, center, size, rgba, height, gap)."""
+    """The region ``d`` describes at ``where`` (name, center, size, rgba, height, gap, thickness)."""
     if not isinstance(d, Mapping):
         raise SceneError(f"{where}: expected an object with name, center, size")
-    _no_unknown(d, {"name", "center", "size", "rgba", "height", "gap"}, where)
+    _no_unknown(d, {"name", "center", "size", "rgba", "height", "gap", "thickness"}, where)
     for req in ("name", "center", "size"):
         if req not in d:
             raise SceneError(f"{where}: missing field '{req}'")
@@ -334,6 +334,9 @@ def region(d: object, where: str) -> Region:
             f"{where}.height: must be 0 (a flat marking on the table) or positive, got {height:g}"
         )
     gap = _number(d, "gap", _REGION_GAP, where)
+    thickness = _number(d, "thickness", 0.0, where, -math.inf)
+    if thickness < 0:
+        raise SceneError(f"{where}.thickness: must be 0 (down to the table) or positive, got {thickness:g}")
     return Region(
         _name(d, where),
         vec(d["center"], 2, f"{where}.center"),  # type: ignore[arg-type]
@@ -341,6 +344,7 @@ def region(d: object, where: str) -> Region:
         _rgba(d, [0.8, 0.2, 0.2, 1], where),  # type: ignore[arg-type]
         height,
         gap,
+        thickness,
     )
 
 

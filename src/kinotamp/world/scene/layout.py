@@ -1,9 +1,10 @@
 """The layout checks of a scene: every box upright, on the table, resting on a support (the table,
-a region's slab or another box), and no two interpenetrating; boxes compared by their axis-aligned
-bounds."""
+a region's slab or another box), and no two interpenetrating; footprints compared along the edges
+of both boxes, heights as they are."""
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 from kinotamp.errors import SceneError
@@ -77,16 +78,24 @@ def check_layout(scene: Scene) -> None:
 
 
 def overlap_xy(a: Box, b: Box) -> float:
-    """How far the two boxes' footprints overlap, the lesser of x and y (<= 0: apart or touching)."""
-    ax, ay = a.footprint()
-    bx, by = b.footprint()
-    ox = min(a.pos[0] + ax, b.pos[0] + bx) - max(a.pos[0] - ax, b.pos[0] - bx)
-    oy = min(a.pos[1] + ay, b.pos[1] + by) - max(a.pos[1] - ay, b.pos[1] - by)
-    return min(ox, oy)
+    """How far the two boxes' footprints overlap (<= 0: apart or touching): the least overlap of
+    their projections on the four edge directions of the two footprints (separating axes); for
+    two boxes squared with the world, the lesser of the overlaps in x and in y."""
+    axes = [(math.cos(t), math.sin(t)) for t in (a.yaw, a.yaw + math.pi / 2, b.yaw, b.yaw + math.pi / 2)]
+    dx, dy = b.pos[0] - a.pos[0], b.pos[1] - a.pos[1]
+    out = math.inf
+    for ux, uy in axes:
+        reach = 0.0
+        for box in (a, b):
+            c, s = math.cos(box.yaw), math.sin(box.yaw)
+            reach += abs(ux * c + uy * s) * box.size[0] / 2 + abs(-ux * s + uy * c) * box.size[1] / 2
+        out = min(out, reach - abs(ux * dx + uy * dy))
+    return out
 
 
 def penetration(a: Box, b: Box) -> float:
-    """Depth of overlap of the two boxes' axis-aligned bounds (<= 0: apart or touching)."""
+    """Depth of overlap of the two upright boxes (<= 0: apart or touching): the lesser of their
+    footprints' (:func:`overlap_xy`) and their heights' overlaps."""
     oz = min(a.pos[2] + a.size[2] / 2, b.pos[2] + b.size[2] / 2) - max(
         a.pos[2] - a.size[2] / 2, b.pos[2] - b.size[2] / 2
     )

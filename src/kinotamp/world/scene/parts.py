@@ -127,12 +127,23 @@ class Region:
     rgba: tuple[float, float, float, float] = (0.8, 0.2, 0.2, 1.0)
     height: float = 0.01
     gap: float = 0.01  # m of free room kept between things put on it
+    # m: how thick the slab is under its top; 0: down to the table (a shelf-like ledge of a
+    # fixture, a cabinet's top, is thin, with room under it)
+    thickness: float = 0.0
 
     def __post_init__(self) -> None:
         for f in ("center", "size", "rgba"):
             object.__setattr__(self, f, tuple(float(v) for v in getattr(self, f)))
         object.__setattr__(self, "height", float(self.height))
         object.__setattr__(self, "gap", float(self.gap))
+        object.__setattr__(self, "thickness", float(self.thickness))
+        if self.thickness < 0:
+            raise SceneError(f"region '{self.name}': thickness must be 0 (down to the table) or positive")
+
+    @property
+    def slab(self) -> float:
+        """How thick its slab is: ``thickness``, or its ``height`` (down to the table)."""
+        return min(self.thickness, self.height) if self.thickness > 0 else self.height
 
     def contains(self, x: float, y: float, margin: float = 0.0) -> bool:
         """Whether (x, y) is on the region (``margin`` in from its edges)."""
