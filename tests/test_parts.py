@@ -178,3 +178,19 @@ def test_a_region_slab_may_be_thin_with_room_under_it(tmp_path):
     assert Scene.from_dict(doc).regions[0] == ledge
     with pytest.raises(SceneError, match=r"regions\[0\]\.thickness: must be 0"):
         Scene.from_dict({**doc, "regions": [{**doc["regions"][0], "thickness": -0.01}]})
+
+
+def test_a_rim_grasp_turns_the_hand_little_from_where_it_points(tmp_path):
+    """Given the heading the hand's x axis has now, rim grasps are drawn among the parts it turns
+    least to, the pads the way round that turns it least: within a quarter turn of it."""
+    bowl = _bowl_object(tmp_path)
+    world = build_world(_scene([bowl]))
+    pose = Pose.from_pos_quat(*world.object_pose("bowl"))
+    rng = np.random.default_rng(5)
+    parts = world.object_parts("bowl")
+    for toward in (0.0, 1.0, -2.5):
+        for _ in range(5):
+            g = sample_grasp("bowl", pose, bowl.size, rng, 0.07, parts=parts, toward=toward)
+            x = g.obj_T_tcp.rot[:, 0]
+            off = (math.atan2(x[1], x[0]) - toward + math.pi) % (2 * math.pi) - math.pi
+            assert abs(off) < math.radians(50)

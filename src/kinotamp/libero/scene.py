@@ -231,6 +231,29 @@ def _object_shapes(m: mujoco.MjModel, d: mujoco.MjData, export: dict) -> tuple[d
     return shapes, owned, counts
 
 
+def _cut_back(
+    lo: np.ndarray, hi: np.ndarray, beside: list[tuple[np.ndarray, np.ndarray]]
+) -> tuple[np.ndarray, np.ndarray]:
+    """The rectangle ``lo``..``hi`` with each footprint of ``beside`` that reaches into it cut
+    off, on the side of it that loses the least (a plate's slab would stand in the wall of a bowl
+    beside it, whose rim reaches over the real plate's edge; nothing is moved at the start)."""
+    lo, hi = lo.copy(), hi.copy()
+    for flo, fhi in beside:
+        if np.any(fhi <= lo) or np.any(flo >= hi):
+            continue
+        cuts = []  # (area kept, axis, side, new edge): keep what is past it, or what is before it
+        for k in range(2):
+            other = hi[1 - k] - lo[1 - k]
+            cuts.append((float((hi[k] - fhi[k]) * other), k, 0, float(fhi[k]) + 0.001))
+            cuts.append((float((flo[k] - lo[k]) * other), k, 1, float(flo[k]) - 0.001))
+        _, k, side, edge = max(cuts)
+        if side == 0:
+            lo[k] = min(edge, hi[k])
+        else:
+            hi[k] = max(edge, lo[k])
+    return lo, hi
+
+
 # m: LIBERO's On(a, b) asks that a's body origin be within 3 cm of b's in the plane
 # (ObjectState.check_ontop); a place's region keeps the centre of what the goal puts on it within
 # this of b's origin along each axis (3 cm / sqrt 2, 2 mm to spare)
@@ -238,19 +261,29 @@ _ON_REACH = 0.03 / math.sqrt(2) - 0.002
 
 
 def _place_region(
-    name: str, centre: np.ndarray, size: np.ndarray, yaw: float, support: float, near: tuple | None = None
+    name: str,
+    centre: np.ndarray,
+    size: np.ndarray,
+    yaw: float,
+    support: float,
+    near: tuple | None = None,
+    beside: list[tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> Region:
     """A place the plan never moves (a plate) as a region: its footprint (in the world's axes), up
     to its top. ``near``: (the place's LIBERO body origin, the largest half-width of what the goal
     puts on it): the region is then kept around that origin, so that the centre of a thing put on
-    it stands within :data:`_ON_REACH` of it along each axis (what LIBERO's ``On`` asks)."""
+    it stands within :data:`_ON_REACH` of it along each axis (what LIBERO's ``On`` asks).
+    ``beside``: the footprints (lower and upper corners) of the things standing on the table around
+    it, which the region is cut back from (:func:`_cut_back`)."""
     half = np.array(turned_extents(float(size[0]), float(size[1]), yaw)) / 2
     at = np.asarray(centre[:2], float)
+    lo, hi = at - half, at + half
     if near is not None:
         origin, reach = np.asarray(near[0][:2], float), float(near[1]) + _ON_REACH
-        lo = np.maximum(at - half, origin - reach)  # within the footprint, about the origin
-        hi = np.minimum(at + half, origin + reach)
-        at, half = (lo + hi) / 2, (hi - lo) / 2
+        lo = np.maximum(lo, origin - reach)  # within the footprint, about the origin
+        hi = np.minimum(hi, origin + reach)
+    lo, hi = _cut_back(lo, hi, beside or [])
+    at, half = (lo + hi) / 2, (hi - lo) / 2
     return Region(
         name=name,
         center=(float(at[0]), float(at[1])),
@@ -322,9 +355,8 @@ def _scene_things(
     )
     for name, (root, (yaw, local, centre, size)) in forms.items():
         if name in roles.places and name not in roles.containers:
-            regions.append(
-                _place_region(name, centre, size, yaw, support, _on_reach(m, d, name, forms, roles))
-            )
+            near, beside = _on_reach(m, d, name, forms, roles), _beside(forms, still, support)
+            regions.append(_place_region(name, centre, size, yaw, support, near, beside))
             held_by[name] = name
         elif name in roles.containers:
             inner = partial(_inner_half, m, d, root) if name in roles.single else None
@@ -392,6 +424,18 @@ def _perch(name: str, shape: tuple, support: float) -> Region | None:
         height=height,
         thickness=min(height, _PERCH_THICKNESS),
     )
+
+
+def _beside(forms: dict, still: frozenset[str], support: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The footprints (lower and upper corners, in the world's axes) of the movable things that
+    stand on the table (``support``), not on a place."""
+    out = []
+    for n, (_, (yaw, _, centre, size)) in forms.items():
+        if n in still or float(lo_z(centre, size)) - support > _INTO:
+            continue
+        half = np.array(turned_extents(float(size[0]), float(size[1]), yaw)) / 2
+        out.append((centre[:2] - half, centre[:2] + half))
+    return out
 
 
 def _on_reach(m: mujoco.MjModel, d: mujoco.MjData, place: str, forms: dict, roles: _Roles) -> tuple | None:

@@ -154,6 +154,7 @@ def sample_grasp(
     shape: str = "box",
     hand: HandFit | None = None,
     parts: list[np.ndarray] | None = None,
+    toward: float | None = None,
 ) -> Grasp | None:
     """One random grasp of an object of bounding box ``size`` (3,) at ``obj_pose``; None when no
     face pair of the box (or the cylinder's diameter) fits ``max_width`` for this approach, or
@@ -163,7 +164,8 @@ def sample_grasp(
     frame goes; ``retreat``: the pre-grasp stands this far back along the approach axis; ``shape``:
     one of :data:`GRASP_SHAPES`; ``hand``: the hand's measurements (None: grasp as if the object
     were tall enough); ``parts``: the convex parts of an object of several, their vertices in its
-    frame (a top grasp then holds one of them where the whole does not fit, :func:`_part_top`).
+    frame (a top grasp then holds one of them where the whole does not fit, :func:`_part_top`,
+    turning the hand little from ``toward``, the heading of its x axis now in the object's frame).
     """
     if approach not in APPROACHES:
         raise ValueError(f"unknown approach '{approach}'; valid: {', '.join(APPROACHES)}")
@@ -186,7 +188,7 @@ def sample_grasp(
         else _box_side(dims, rng, max_width, depth, jitter, side)
     )
     if frame is None and approach == "top" and parts:
-        frame = _part_top(parts, dims, rng, max_width, depth, jitter)
+        frame = _part_top(parts, dims, rng, max_width, depth, jitter, toward)
     if frame is None:
         return None
     return _grasp(obj, approach, obj_pose, frame, retreat)
@@ -293,6 +295,11 @@ def _box_top(
 PART_TILT = np.radians(45.0)  # the most a part grasp's closing axis may tilt from the horizontal
 
 
+def _wrap(angle: float, period: float) -> float:
+    """``angle`` wrapped into [-period / 2, period / 2)."""
+    return float((angle + period / 2) % period - period / 2)
+
+
 def _part_top(
     parts: list[np.ndarray],
     size: np.ndarray,
@@ -300,6 +307,7 @@ def _part_top(
     max_width: float,
     depth: float,
     jitter: float,
+    toward: float | None = None,
 ) -> _Frame | None:
     """A top grasp of one part of an object of several: a part drawn among those whose top is
     within :data:`~kinotamp.world.meshes.TOP_BAND` of the object's top (``size[2] / 2`` in its
@@ -308,15 +316,25 @@ def _part_top(
     it is thinnest still, so that the pads lie flat on a sloping wall (a bowl's, which would
     otherwise turn in the hand until it stood straight between them). The hand comes down
     square to that axis, the pads centred on the part across and along them, the tool frame
-    ``depth`` below the part's top. None when no such part fits."""
+    ``depth`` below the part's top; with ``toward`` (the heading of the tool's x axis now, in the
+    object's frame), among the quarter of those parts that turn the hand least from it, the pads
+    the way round that turns it least (the wrist is the arm's slowest turn). None when no such part
+    fits."""
     top = size[2] / 2
     options = [p for p in parts if float(p[:, 2].max()) >= top - TOP_BAND]
     if not options:
         return None
-    part = options[int(rng.integers(len(options)))]
-    _, ang = horizontal_width(part)
-    if rng.random() < 0.5:  # either pad may be the inner one
-        ang += np.pi
+    angles = [horizontal_width(p)[1] for p in options]  # of the closing axis, modulo a half turn
+    if toward is None:
+        k = int(rng.integers(len(options)))
+        ang = angles[k] + (np.pi if rng.random() < 0.5 else 0.0)  # either pad may be the inner one
+    else:  # among the quarter of the parts the wrist turns least to, from ``toward``
+        turn = [abs(_wrap(a + np.pi / 2 - toward, np.pi)) for a in angles]
+        best = sorted(range(len(options)), key=turn.__getitem__)[: max(1, len(options) // 4)]
+        k = best[int(rng.integers(len(best)))]
+        behind = abs(_wrap(angles[k] + np.pi / 2 - toward, 2 * np.pi)) > np.pi / 2
+        ang = angles[k] + (np.pi if behind else 0.0)
+    part = options[k]
     u = np.array([np.cos(ang), np.sin(ang), 0.0])
     tilts = np.linspace(-PART_TILT, PART_TILT, 37)
     dirs = np.cos(tilts)[:, None] * u + np.sin(tilts)[:, None] * _UP

@@ -14,6 +14,7 @@ from kinotamp.model.violations import Violation
 from kinotamp.motion.collision import CARRY_MARGIN, Carry, Contact
 from kinotamp.motion.execute import Watch, check_pick, run
 from kinotamp.motion.grasps import Grasp, half_turn, pre_opening, sample_grasp
+from kinotamp.motion.placements import heading
 from kinotamp.motion.refine.base import GoalFailures, RefinerBase, path_length
 from kinotamp.motion.timing import hold
 from kinotamp.stopwatch import Stopwatch
@@ -84,6 +85,9 @@ class PickRefiner(RefinerBase):
         max_width = 2 * (self.travel - 0.005)
         hand = self._hand_fit()
         parts = w.object_parts(obj)
+        toward = None
+        if parts:  # a part grasp turns the hand little from where it points now
+            toward = heading(w.tcp_pose()[1]) - heading(obj_pose.rot)
         for _ in range(c.goal_samples):
             approach = str(rng.choice(approaches))
             g = sample_grasp(
@@ -97,6 +101,7 @@ class PickRefiner(RefinerBase):
                 shape=shape,
                 hand=hand,
                 parts=parts,
+                toward=toward,
             )
             if g is not None:
                 yield g.tcp, g.pregrasp, {"grasp": g, "opening": pre_opening(g.width, self.travel)}
