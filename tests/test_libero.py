@@ -557,3 +557,24 @@ def test_things_on_or_in_a_fixture_s_region_and_things_put_nowhere_get_a_place_o
     ):
         assert atom in text
     load_task(tmp_path / "domain" / "domain.pddl", tmp_path / "problem.pddl")
+
+
+@pytest.mark.slow
+@needs_libero
+def test_a_libero_spatial_bowl_is_held_by_its_rim_and_put_on_the_plate(tmp_path: Path) -> None:
+    """libero_spatial task 0 in initial state 1 (a tuning state): the 10.7 cm black bowls, wider
+    than the Panda's hand, are exported as their collision boxes, one convex part each; the plan
+    holds the bowl by its rim, puts it on the plate, and LIBERO's own check says so within the
+    suite's budget of 220 steps (in LIBERO's world the bowl is pulled over onto the plate rather
+    than lifted: benchmarks/results/libero-spatial/)."""
+    out = tmp_path / "s"
+    r = _cli("libero", "solve", "libero_spatial", "0", "--init", "1", "--out", str(out))
+    assert r.returncode == 0, r.stdout + r.stderr
+    obj = (out / "meshes" / "akita_black_bowl_1.obj").read_text()
+    assert obj.count("\no part") + obj.startswith("o part") == 40  # LIBERO's 40 collision boxes
+    verdict = json.loads((out / "libero.json").read_text())
+    assert verdict["success"] and verdict["within_budget"] and verdict["kinotamp_replay_ok"]
+    assert verdict["plan"] == ["pick akita_black_bowl_1 table", "place akita_black_bowl_1 plate_1"]
+    assert verdict["steps_to_success"] < verdict["steps"] <= verdict["steps_to_success"] + 40
+    bowl, plate = (np.array(verdict["final_positions"][n][:2]) for n in ("akita_black_bowl_1", "plate_1"))
+    assert np.linalg.norm(bowl - plate) < 0.03  # LIBERO's On: within 3 cm of the plate's origin

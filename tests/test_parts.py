@@ -194,3 +194,16 @@ def test_a_rim_grasp_turns_the_hand_little_from_where_it_points(tmp_path):
             x = g.obj_T_tcp.rot[:, 0]
             off = (math.atan2(x[1], x[0]) - toward + math.pi) % (2 * math.pi) - math.pi
             assert abs(off) < math.radians(50)
+
+
+def test_round_things_whose_boxes_overlap_at_the_corners_stand_side_by_side(tmp_path):
+    """A bowl and a can set diagonally so that their bounding boxes overlap by a centimetre but
+    their round footprints are apart: a valid scene; pushed together, they overlap."""
+    bowl = _bowl_object(tmp_path, pos=(0.5, -0.1))
+    d = 0.055 + 0.03 + 0.004  # the bowl's radius, the can's, 4 mm between them
+    at = (0.5 + d / math.sqrt(2), -0.1 + d / math.sqrt(2))
+    can = Box("can", (0.06, 0.06, 0.1), (at[0], at[1], TOP + 0.05), shape="cylinder")
+    assert _scene([bowl, can]).objects[1].name == "can"
+    close = Box("can", (0.06, 0.06, 0.1), (0.5 + 0.07, -0.1, TOP + 0.05), shape="cylinder")
+    with pytest.raises(SceneError, match="'bowl' and 'can' overlap"):
+        _scene([bowl, close])

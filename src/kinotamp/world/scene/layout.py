@@ -4,16 +4,21 @@ of both boxes, heights as they are."""
 
 from __future__ import annotations
 
+import functools
 import math
+import os
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from kinotamp.errors import SceneError
+from kinotamp.world.meshes import mesh_vertices
 from kinotamp.world.scene.parts import Box, Container, Drawer, Shelf
 
 if TYPE_CHECKING:
     from kinotamp.world.scene.description import Scene
 
-__all__ = ["OVERLAP_TOL", "SUPPORT_TOL", "check_layout", "overlap_xy", "penetration"]
+__all__ = ["OVERLAP_TOL", "SUPPORT_TOL", "check_layout", "overlap_xy", "penetration", "shape_penetration"]
 
 # Objects may touch (a stack) but not interpenetrate by more than this.
 OVERLAP_TOL = 0.002
@@ -112,5 +117,69 @@ def _check_overlaps(scene: Scene, boxes: list[Box], owner: dict[str, str]) -> No
                 continue  # the parts of one container or shelf meet by construction
             if a.name in fixed and b.name in fixed:
                 continue  # two fixtures never move: one may be built into another (a cabinet's boxes)
-            if penetration(a, b) > OVERLAP_TOL:
+            if penetration(a, b) > OVERLAP_TOL and shape_penetration(a, b) > OVERLAP_TOL:
                 raise SceneError(f"{scene.where('objects')}: '{a.name}' and '{b.name}' overlap")
+
+
+def shape_penetration(a: Box, b: Box) -> float:
+    """Depth of overlap of the two upright things by their own footprints (<= 0: apart or
+    touching): a box's rectangle, a cylinder's circle (a 32-gon around it), a mesh's convex hull
+    seen from above, compared on the edge directions of both (separating axes); heights as
+    :func:`penetration` has them. Two round things whose boxes overlap at the corners (a bowl
+    beside a ramekin) do not."""
+    oz = min(a.pos[2] + a.size[2] / 2, b.pos[2] + b.size[2] / 2) - max(
+        a.pos[2] - a.size[2] / 2, b.pos[2] - b.size[2] / 2
+    )
+    pa, pb = _outline(a), _outline(b)
+    depth = math.inf
+    for poly in (pa, pb):
+        edges = np.roll(poly, -1, axis=0) - poly
+        normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
+        lengths = np.linalg.norm(normals, axis=1)
+        normals = normals[lengths > 1e-12] / lengths[lengths > 1e-12, None]
+        ra, rb = pa @ normals.T, pb @ normals.T
+        overlap = np.minimum(ra.max(0), rb.max(0)) - np.maximum(ra.min(0), rb.min(0))
+        depth = min(depth, float(overlap.min()))
+    return min(depth, oz)
+
+
+def _outline(b: Box) -> np.ndarray:
+    """The footprint of ``b`` as a convex polygon (counter-clockwise corners, world x and y)."""
+    if b.shape == "cylinder":
+        t = np.linspace(0, 2 * np.pi, 32, endpoint=False)
+        r = b.size[0] / 2 / math.cos(math.pi / 32)  # around the circle
+        local = np.stack([r * np.cos(t), r * np.sin(t)], axis=1)
+    elif b.shape == "mesh":
+        try:
+            stamp = os.stat(b.mesh).st_mtime_ns
+        except OSError:
+            raise SceneError(f"object '{b.name}': mesh file '{b.mesh}' not found") from None
+        local = _mesh_outline(b.mesh, b.scale, stamp)
+    else:
+        hx, hy = b.size[0] / 2, b.size[1] / 2
+        local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
+    c, s = math.cos(b.yaw), math.sin(b.yaw)
+    return local @ np.array([[c, s], [-s, c]]) + np.array(b.pos[:2])
+
+
+@functools.lru_cache(maxsize=256)
+def _mesh_outline(path: str, scale: float, stamp: int) -> np.ndarray:
+    """A mesh file's convex hull seen from above, centred on its bounding box (its object's
+    position), counter-clockwise (Andrew's monotone chain); ``stamp``, the file's modification
+    time, keys the cache."""
+    v = mesh_vertices(path) * scale
+    xy = v[:, :2] - (v[:, :2].min(0) + v[:, :2].max(0)) / 2
+    pts = sorted(set(map(tuple, np.round(xy, 9))))
+
+    def cross(o, a, b) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    hull: list = []
+    for seq in (pts, pts[::-1]):
+        start = len(hull)
+        for p in seq:
+            while len(hull) >= start + 2 and cross(hull[-2], hull[-1], p) <= 0:
+                hull.pop()
+            hull.append(p)
+        hull.pop()
+    return np.array(hull, float)
