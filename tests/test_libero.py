@@ -518,12 +518,10 @@ def test_a_success_is_counted_to_the_step_libero_s_check_first_held() -> None:
     assert lost["steps_to_success"] == 233 and lost["within_budget"] is False
 
 
-def test_things_on_or_in_a_fixture_s_region_and_things_put_nowhere_get_a_place_of_their_own(
-    tmp_path: Path,
-) -> None:
+def test_things_on_or_in_a_fixture_s_region_get_a_place_of_their_own(tmp_path: Path) -> None:
     """A bowl on a stove's cook region (a fixture's region) is on a place named after it; a bowl
-    the BDDL puts in a drawer's region likewise; one it puts nowhere is found in the scene."""
-    from kinotamp.libero.problem import fixture_perches, unplaced
+    the BDDL puts in a drawer's region likewise."""
+    from kinotamp.libero.problem import fixture_perches
 
     text = (
         BDDL.replace(
@@ -538,23 +536,17 @@ def test_things_on_or_in_a_fixture_s_region_and_things_put_nowhere_get_a_place_o
         .replace("(On soup_1 floor_target_object_region)", "(In soup_1 cabinet_1_top_region)")
     )
     task = parse_bddl(text, "t.bddl")
-    items = {"soup_1", "milk_1", "bowl_1"}
+    items = {"soup_1", "milk_1"}
     assert fixture_perches(task, items) == {"stove_1_cook_region": "milk_1", "cabinet_1_top_region": "soup_1"}
-    assert unplaced(task, items) == ["bowl_1"]
     write_problem(
         task,
-        ["soup_1", "milk_1", "bowl_1"],
+        ["soup_1", "milk_1"],
         {"basket_1_contain_region": "basket_1"},
         tmp_path,
-        static_places=("cabinet_1_top_region", "stove_1_cook_region", "bowl_1_support"),
-        found={"bowl_1": "bowl_1_support"},
+        static_places=("cabinet_1_top_region", "stove_1_cook_region"),
     )
     text = (tmp_path / "problem.pddl").read_text()
-    for atom in (
-        "(on milk_1 stove_1_cook_region)",
-        "(on soup_1 cabinet_1_top_region)",
-        "(on bowl_1 bowl_1_support)",
-    ):
+    for atom in ("(on milk_1 stove_1_cook_region)", "(on soup_1 cabinet_1_top_region)"):
         assert atom in text
     load_task(tmp_path / "domain" / "domain.pddl", tmp_path / "problem.pddl")
 

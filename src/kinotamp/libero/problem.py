@@ -15,7 +15,7 @@ from pathlib import Path
 
 from kinotamp.libero.bddl_task import BddlTask, LiberoError, check_goal
 
-__all__ = ["DOMAIN_PDDL", "fixture_perches", "goal_containers", "goal_places", "unplaced", "write_problem"]
+__all__ = ["DOMAIN_PDDL", "fixture_perches", "goal_containers", "goal_places", "write_problem"]
 
 DOMAIN_PDDL = """; kinotamp's view of a LIBERO pick-and-place task: move items onto places (the table,
 ; the objects a goal puts something on) and into containers, one at a time. A place is not moved.
@@ -126,13 +126,6 @@ def fixture_perches(task: BddlTask, items: set[str]) -> dict[str, str]:
     return out
 
 
-def unplaced(task: BddlTask, items: set[str]) -> list[str]:
-    """The ``items`` the ``:init`` puts nowhere (LIBERO places them by a region of a fixture's,
-    a bowl in an open drawer): where they stand is read from the scene."""
-    placed = {a.args[0] for a in task.init if a.pred in ("on", "in") and a.args}
-    return sorted(items - placed)
-
-
 def _is_table(task: BddlTask, name: str, target: str) -> bool:
     """Whether region (or fixture) ``name`` of fixture ``target`` is the table kinotamp plans on:
     a table fixture (table, kitchen_table, living_room_table, ...) or the floor."""
@@ -162,14 +155,12 @@ def write_problem(
     folder: Path,
     robot: str = "panda",
     static_places: tuple[str, ...] = (),
-    found: dict[str, str] | None = None,
 ) -> tuple[Path, Path]:
     """``folder/domain/`` (domain.pddl, binding.toml) and ``folder/problem.pddl`` for the task;
     ``items``: the movable scene objects, ``containers``: contain region -> container object,
     ``static_places``: places that are regions of the scene (:func:`goal_places`, planned as
-    static supports); ``found``: where the scene has the items the ``:init`` puts nowhere
-    (:func:`unplaced`), item -> place. ``robot``: the robot's name or robot file. Returns the
-    domain folder and the problem file."""
+    static supports). ``robot``: the robot's name or robot file. Returns the domain folder and
+    the problem file."""
     check_goal(task)
     # the objects something stands on, now or in the goal: places, not moved
     item_set = set(items) | set(static_places)
@@ -179,12 +170,11 @@ def write_problem(
             for a in (*task.goal, *task.init)
             if a.pred in ("on", "in") and a.args[1:2] and a.args[1] in item_set
         }
-        | set((found or {}).values()) - {"table"}
     )
     movable = [o for o in items if o not in places]
     cont = sorted(set(containers.values()))
     supports = [*cont, *sorted(static_places)]  # the binding's regions
-    init = _init(task, movable, item_set, places, found or {})
+    init = _init(task, movable, item_set, places)
     goal = []
     for a in task.goal:
         if a.pred == "in":
@@ -209,12 +199,10 @@ def write_problem(
     return dom, prob
 
 
-def _init(
-    task: BddlTask, movable: list[str], item_set: set[str], places: list[str], found: dict[str, str]
-) -> list[str]:
+def _init(task: BddlTask, movable: list[str], item_set: set[str], places: list[str]) -> list[str]:
     """The problem's ``:init`` atoms: where each movable item stands (on a place, or in a fixture's
-    region that is one, a drawer: :func:`fixture_perches`; ``found``: those the BDDL puts nowhere),
-    which places are clear, the empty hand."""
+    region that is one, a drawer: :func:`fixture_perches`), which places are clear, the empty
+    hand."""
     init = ["(hand-empty)"]
     below = set()
     for a in task.init:
@@ -222,7 +210,4 @@ def _init(
             s = _place(task, a.args[1], item_set, a.line)
             init.append(f"(on {a.args[0]} {s})")
             below.add(s)
-    for item, s in sorted(found.items()):
-        init.append(f"(on {item} {s})")
-        below.add(s)
     return [*init, *(f"(clear {p})" for p in places if p not in below), "(clear table)"]
