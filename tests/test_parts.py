@@ -64,6 +64,17 @@ def _bowl_object(tmp_path: Path, groups: bool = True, pos=(0.5, -0.1)) -> Box:
     return Box("bowl", size, (pos[0], pos[1], TOP + size[2] / 2), mass=0.05, shape="mesh", mesh=str(f))
 
 
+def _refined(world, refiner: Refiner, primitive: Primitive, rng: np.random.Generator):
+    """The primitive refined and run, tried again from the same state up to 5 times."""
+    for _ in range(5):
+        snap = world.snapshot()
+        ref = refiner.refine(primitive, rng)
+        if ref.ok:
+            break
+        world.restore(snap)
+    return ref
+
+
 def test_an_obj_file_of_groups_is_an_object_of_one_geom_a_part(tmp_path):
     bowl = _bowl_object(tmp_path)
     assert len(mesh_parts(bowl.mesh)) == 17
@@ -116,23 +127,12 @@ def test_a_panda_lifts_a_bowl_by_its_rim_and_puts_it_down_upright(tmp_path):
     world = build_world(_scene([bowl]))
     refiner = Refiner(world)
     rng = np.random.default_rng(0)
-    for _ in range(5):
-        snap = world.snapshot()
-        ref = refiner.refine(Primitive(PrimitiveKind.PICK, "bowl", support="table"), rng)
-        if ref.ok:
-            break
-        world.restore(snap)
+    ref = _refined(world, refiner, Primitive(PrimitiveKind.PICK, "bowl", support="table"), rng)
     assert ref.ok, ref.violation
     assert world.held_objects() == ["bowl"] and world.tilt("bowl") < 0.1
     assert world.object_pose("bowl")[0][2] > TOP + bowl.size[2] / 2 + 0.03  # lifted
-    for _ in range(5):
-        snap = world.snapshot()
-        ref = refiner.refine(
-            Primitive(PrimitiveKind.PLACE, "bowl", target=table_area(world, (0.45, 0.15), (0.1, 0.1))), rng
-        )
-        if ref.ok:
-            break
-        world.restore(snap)
+    target = table_area(world, (0.45, 0.15), (0.1, 0.1))
+    ref = _refined(world, refiner, Primitive(PrimitiveKind.PLACE, "bowl", target=target), rng)
     assert ref.ok, ref.violation
     pos, _ = world.object_pose("bowl")
     assert world.held_objects() == [] and world.tilt("bowl") < 0.05

@@ -37,7 +37,7 @@ import numpy as np
 import numpy.typing as npt
 
 from kinotamp.geometry import Pose, rot_z
-from kinotamp.world.meshes import TOP_BAND, horizontal_width
+from kinotamp.world.meshes import horizontal_width, top_parts
 
 __all__ = [
     "Grasp",
@@ -188,7 +188,7 @@ def sample_grasp(
         else _box_side(dims, rng, max_width, depth, jitter, side)
     )
     if frame is None and approach == "top" and parts:
-        frame = _part_top(parts, dims, rng, max_width, depth, jitter, toward)
+        frame = _part_top(parts, rng, max_width, depth, jitter, toward)
     if frame is None:
         return None
     return _grasp(obj, approach, obj_pose, frame, retreat)
@@ -302,7 +302,6 @@ def _wrap(angle: float, period: float) -> float:
 
 def _part_top(
     parts: list[np.ndarray],
-    size: np.ndarray,
     rng: np.random.Generator,
     max_width: float,
     depth: float,
@@ -310,18 +309,18 @@ def _part_top(
     toward: float | None = None,
 ) -> _Frame | None:
     """A top grasp of one part of an object of several: a part drawn among those whose top is
-    within :data:`~kinotamp.world.meshes.TOP_BAND` of the object's top (``size[2] / 2`` in its
-    frame), closed across its thinnest width (which must fit ``max_width``): the horizontal
-    direction across which it is thinnest, tilted up or down by up to :data:`PART_TILT` to where
-    it is thinnest still, so that the pads lie flat on a sloping wall (a bowl's, which would
-    otherwise turn in the hand until it stood straight between them). The hand comes down
+    within :data:`~kinotamp.world.meshes.TOP_BAND` of the object's top
+    (:func:`~kinotamp.world.meshes.top_parts`), closed across its thinnest width (which must fit
+    ``max_width``): the horizontal direction across which it is thinnest, tilted up or down by up
+    to :data:`PART_TILT` to where it is thinnest still, so that the pads lie flat on a sloping wall
+    (a bowl's, which would otherwise turn in the hand until it stood straight between them). The
+    hand comes down
     square to that axis, the pads centred on the part across and along them, the tool frame
     ``depth`` below the part's top; with ``toward`` (the heading of the tool's x axis now, in the
     object's frame), among the quarter of those parts that turn the hand least from it, the pads
     the way round that turns it least (the wrist is the arm's slowest turn). None when no such part
     fits."""
-    top = size[2] / 2
-    options = [p for p in parts if float(p[:, 2].max()) >= top - TOP_BAND]
+    options = top_parts(parts)
     if not options:
         return None
     angles = [horizontal_width(p)[1] for p in options]  # of the closing axis, modulo a half turn

@@ -24,6 +24,7 @@ __all__ = [
     "mesh_parts",
     "mesh_bounds",
     "horizontal_width",
+    "top_parts",
     "thinnest_top_part",
 ]
 
@@ -42,10 +43,6 @@ def _obj_parts(data: bytes) -> list[np.ndarray]:
         elif line.startswith(("o ", "g ")) and parts[-1]:
             parts.append([])
     return [np.array(p, float).reshape(-1, 3) for p in parts if p]
-
-
-def _obj(data: bytes) -> np.ndarray:
-    return np.concatenate(_obj_parts(data) or [np.zeros((0, 3))])
 
 
 def _stl(data: bytes) -> np.ndarray:
@@ -67,40 +64,52 @@ def _stl(data: bytes) -> np.ndarray:
     return np.array(rows, float).reshape(-1, 3)
 
 
-def mesh_vertices(path: str | Path, where: str = "mesh") -> np.ndarray:
-    """The (N, 3) vertices of an OBJ or STL file; raises :class:`SceneError` naming ``where`` when
-    the file is missing, unreadable, of another format or has fewer than 4 vertices (no volume)."""
-    path = Path(path)
+def _read(path: Path, where: str) -> bytes:
+    """The bytes of mesh file ``path``; :class:`SceneError` naming ``where`` when it is of another
+    format, missing or unreadable."""
     if path.suffix.lower() not in MESH_SUFFIXES:
         raise SceneError(f"{where}: '{path}' is not a mesh file; use an OBJ (.obj) or STL (.stl) file")
     try:
-        data = path.read_bytes()
+        return path.read_bytes()
     except FileNotFoundError:
         raise SceneError(f"{where}: mesh file '{path}' not found") from None
     except OSError as exc:
         raise SceneError(f"{where}: cannot read mesh file '{path}': {exc.strerror or exc}") from None
+
+
+def _parsed(path: Path, data: bytes, where: str) -> list[np.ndarray]:
+    """The vertices of mesh file ``path`` (its bytes ``data``), one array per ``o``/``g`` group of
+    an OBJ file, one in all for an STL; :class:`SceneError` naming ``where`` when it does not
+    parse or has fewer than 4 vertices (no volume)."""
     try:
-        verts = _obj(data) if path.suffix.lower() == ".obj" else _stl(data)
+        parts = _obj_parts(data) if path.suffix.lower() == ".obj" else [_stl(data)]
     except (ValueError, struct.error) as exc:
         raise SceneError(
             f"{where}: mesh file '{path}' is not a valid {path.suffix[1:].upper()} file: {exc}"
         ) from None
+    verts = np.concatenate(parts or [np.zeros((0, 3))])
     if len(verts) < 4 or not np.all(np.isfinite(verts)) or np.any(np.ptp(verts, axis=0) <= 0):
         raise SceneError(
             f"{where}: mesh file '{path}' has no volume ({len(verts)} vertices); give a closed 3-D mesh"
         )
-    return verts
+    return parts
+
+
+def mesh_vertices(path: str | Path, where: str = "mesh") -> np.ndarray:
+    """The (N, 3) vertices of an OBJ or STL file; raises :class:`SceneError` naming ``where`` when
+    the file is missing, unreadable, of another format or has fewer than 4 vertices (no volume)."""
+    path = Path(path)
+    return np.concatenate(_parsed(path, _read(path, where), where))
 
 
 def mesh_parts(path: str | Path, where: str = "mesh") -> list[np.ndarray]:
     """The convex parts of a mesh file, each as its (N, 3) vertices: one per ``o``/``g`` group of
     an OBJ file, the whole file for an STL or an OBJ without groups. Raises :class:`SceneError`
     as :func:`mesh_vertices` does, and when a part has no volume."""
-    verts = mesh_vertices(path, where)
     path = Path(path)
-    if path.suffix.lower() != ".obj":
-        return [verts]
-    parts = _obj_parts(path.read_bytes())
+    parts = _parsed(path, _read(path, where), where)
+    if len(parts) == 1:
+        return parts
     for i, p in enumerate(parts):
         if len(p) < 4 or np.any(np.ptp(p, axis=0) <= 0):
             raise SceneError(
@@ -108,6 +117,15 @@ def mesh_parts(path: str | Path, where: str = "mesh") -> list[np.ndarray]:
                 "give each 'o' group of the file a closed 3-D hull"
             )
     return parts
+
+
+def top_parts(parts: list[np.ndarray]) -> list[np.ndarray]:
+    """The parts whose top is within :data:`TOP_BAND` of the highest part's: those a hand coming
+    from above may hold the object by."""
+    if not parts:
+        return []
+    top = max(float(p[:, 2].max()) for p in parts)
+    return [p for p in parts if float(p[:, 2].max()) >= top - TOP_BAND]
 
 
 def horizontal_width(points: np.ndarray, steps: int = 36) -> tuple[float, float]:
@@ -126,10 +144,7 @@ def thinnest_top_part(parts: list[np.ndarray]) -> float:
     """The least horizontal width (:func:`horizontal_width`) of the parts whose top is within
     :data:`TOP_BAND` of the highest part's: how narrow a hand coming from above may be to hold the
     object by one of them (a bowl's rim, a wall of a crate). inf without parts."""
-    if not parts:
-        return float("inf")
-    top = max(float(p[:, 2].max()) for p in parts)
-    return min(horizontal_width(p)[0] for p in parts if float(p[:, 2].max()) >= top - TOP_BAND)
+    return min((horizontal_width(p)[0] for p in top_parts(parts)), default=float("inf"))
 
 
 def mesh_bounds(path: str | Path, scale: float = 1.0, where: str = "mesh") -> tuple[np.ndarray, np.ndarray]:

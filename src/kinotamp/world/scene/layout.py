@@ -98,13 +98,17 @@ def overlap_xy(a: Box, b: Box) -> float:
     return out
 
 
+def _overlap_z(a: Box, b: Box) -> float:
+    """How far the two boxes' heights overlap (<= 0: apart or touching)."""
+    return min(a.pos[2] + a.size[2] / 2, b.pos[2] + b.size[2] / 2) - max(
+        a.pos[2] - a.size[2] / 2, b.pos[2] - b.size[2] / 2
+    )
+
+
 def penetration(a: Box, b: Box) -> float:
     """Depth of overlap of the two upright boxes (<= 0: apart or touching): the lesser of their
     footprints' (:func:`overlap_xy`) and their heights' overlaps."""
-    oz = min(a.pos[2] + a.size[2] / 2, b.pos[2] + b.size[2] / 2) - max(
-        a.pos[2] - a.size[2] / 2, b.pos[2] - b.size[2] / 2
-    )
-    return min(overlap_xy(a, b), oz)
+    return min(overlap_xy(a, b), _overlap_z(a, b))
 
 
 def _check_overlaps(scene: Scene, boxes: list[Box], owner: dict[str, str]) -> None:
@@ -127,9 +131,6 @@ def shape_penetration(a: Box, b: Box) -> float:
     seen from above, compared on the edge directions of both (separating axes); heights as
     :func:`penetration` has them. Two round things whose boxes overlap at the corners (a bowl
     beside a ramekin) do not."""
-    oz = min(a.pos[2] + a.size[2] / 2, b.pos[2] + b.size[2] / 2) - max(
-        a.pos[2] - a.size[2] / 2, b.pos[2] - b.size[2] / 2
-    )
     pa, pb = _outline(a), _outline(b)
     depth = math.inf
     for poly in (pa, pb):
@@ -140,7 +141,7 @@ def shape_penetration(a: Box, b: Box) -> float:
         ra, rb = pa @ normals.T, pb @ normals.T
         overlap = np.minimum(ra.max(0), rb.max(0)) - np.maximum(ra.min(0), rb.min(0))
         depth = min(depth, float(overlap.min()))
-    return min(depth, oz)
+    return min(depth, _overlap_z(a, b))
 
 
 def _outline(b: Box) -> np.ndarray:
