@@ -406,6 +406,8 @@ def test_a_libero_task_planned_by_kinotamp_succeeds_by_libero_s_own_check(tmp_pa
     with (out / "libero.csv").open() as f:
         (row,) = list(csv.DictReader(f))
     assert row["success"] == "True" and int(row["steps"]) == verdict["steps"]
+    name, mm = row["picked_rise_mm"].split("=")
+    assert name == "alphabet_soup_1" and int(mm) > 50 and row["held_down"] == ""
     assert "| libero_object | 1 (1 x 1) | 1/1 (100 %) | 1/1 |" in (out / "libero.md").read_text()
     again = _cli("libero", "rerun", str(folder))
     assert again.returncode == 0 and "LIBERO: success" in again.stdout
@@ -557,8 +559,7 @@ def test_a_libero_spatial_bowl_is_held_by_its_rim_and_put_on_the_plate(tmp_path:
     """libero_spatial task 0 in initial state 1 (a tuning state): the 10.7 cm black bowls, wider
     than the Panda's hand, are exported as their collision boxes, one convex part each; the plan
     holds the bowl by its rim, puts it on the plate, and LIBERO's own check says so within the
-    suite's budget of 220 steps (in LIBERO's world the bowl is pulled over onto the plate rather
-    than lifted: benchmarks/results/libero-spatial/)."""
+    suite's budget of 220 steps, LIBERO's hand lifting the bowl off the table on the way."""
     out = tmp_path / "s"
     r = _cli("libero", "solve", "libero_spatial", "0", "--init", "1", "--out", str(out))
     assert r.returncode == 0, r.stdout + r.stderr
@@ -568,5 +569,23 @@ def test_a_libero_spatial_bowl_is_held_by_its_rim_and_put_on_the_plate(tmp_path:
     assert verdict["success"] and verdict["within_budget"] and verdict["kinotamp_replay_ok"]
     assert verdict["plan"] == ["pick akita_black_bowl_1 table", "place akita_black_bowl_1 plate_1"]
     assert verdict["steps_to_success"] < verdict["steps"] <= verdict["steps_to_success"] + 40
+    assert verdict["max_rise"]["akita_black_bowl_1"] > 0.04  # carried, not dragged
+    assert verdict["held_down_at_start"] == {}
     bowl, plate = (np.array(verdict["final_positions"][n][:2]) for n in ("akita_black_bowl_1", "plate_1"))
     assert np.linalg.norm(bowl - plate) < 0.03  # LIBERO's On: within 3 cm of the plate's origin
+
+
+@pytest.mark.slow
+@needs_libero
+def test_an_object_libero_s_start_holds_down_is_named_by_the_export(tmp_path: Path) -> None:
+    """libero_spatial task 7 in initial state 0 (a tuning state): while LIBERO's settling steps
+    drop the black bowl onto the stove, its floor closes around the stove's 1 mm burner plate, and
+    a lift of 5 N beyond its 5.6 g weight no longer raises it; the export names it and what holds
+    it, and nothing else in the scene (every other object rests free)."""
+    out = tmp_path / "e"
+    r = _cli("libero", "export", "libero_spatial", "7", "--init", "0", "--out", str(out))
+    assert r.returncode == 0, r.stdout + r.stderr
+    held = json.loads((out / "export.json").read_text())["held_down"]
+    assert list(held) == ["akita_black_bowl_1"]
+    assert held["akita_black_bowl_1"]["touching"][0] == "flat_stove_1_collision_burner"
+    assert held["akita_black_bowl_1"]["rise_mm"] < 2

@@ -98,18 +98,75 @@ def test_a_bowl_wider_than_the_hand_is_refused_as_one_hull_and_held_by_a_part(tm
 
 
 def test_a_rim_grasp_closes_square_across_a_leaning_wall(tmp_path):
+    """Most rim grasps close square across the wall, leaning with it; the share PART_LESS_TILT
+    leans by a random part of the wall's slope (the hand's outer end higher), never more."""
     bowl = _bowl_object(tmp_path)
     world = build_world(_scene([bowl]))
     pose = Pose.from_pos_quat(*world.object_pose("bowl"))
     rng = np.random.default_rng(3)
-    for _ in range(10):
+    square = less = 0
+    for _ in range(40):
         g = sample_grasp("bowl", pose, bowl.size, rng, 0.07, parts=world.object_parts("bowl"))
-        assert g is not None and g.width < 0.008  # the wall's 3 mm (and the step of the tilt search)
-        y = g.tcp.rot[:, 1]  # the closing axis: square to the wall, leaning with it
-        assert abs(math.asin(abs(y[2])) - TILT) < math.radians(4)
+        assert g is not None
+        y = g.tcp.rot[:, 1]  # the closing axis
+        lean = math.asin(abs(y[2]))
+        assert lean < TILT + math.radians(4)
+        if abs(lean - TILT) < math.radians(4):
+            square += 1
+            assert g.width < 0.008  # the wall's 3 mm (and the step of the tilt search)
+        else:
+            less += 1
         rim = math.hypot(*(g.tcp.pos[:2] - pose.pos[:2]))
         assert 0.035 < rim < 0.055  # at the wall, not across the bowl
+    assert square >= 20 and less >= 4
     assert sample_grasp("bowl", pose, bowl.size, rng, 0.07) is None  # without its parts: too wide
+
+
+def test_a_rim_grasp_holds_the_wall_from_just_under_the_rim(tmp_path):
+    """With the hand's measurements, a part grasp puts the pads' top edge PAD_BELOW_PART under
+    the part's top (the hand as high as it can stand), shallower than a box's top grasp."""
+    from kinotamp.motion.grasps import PAD_BELOW_PART, TOP_DEPTH, HandFit
+
+    bowl = _bowl_object(tmp_path)
+    world = build_world(_scene([bowl]))
+    pose = Pose.from_pos_quat(*world.object_pose("bowl"))
+    parts = world.object_parts("bowl")
+    hand = HandFit(pad_reach=0.0096, pad_back=-0.0094, pad_half_x=0.01, hand_half_x=0.03)
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        g = sample_grasp("bowl", pose, bowl.size, rng, 0.07, hand=hand, parts=parts)
+        z = g.obj_T_tcp.rot[:, 2]  # the approach, in the bowl's frame
+        near = [p for p in parts if np.linalg.norm(p.mean(axis=0)[:2] - g.obj_T_tcp.pos[:2]) < 0.012]
+        top = min(float(((p - g.obj_T_tcp.pos) @ z).min()) for p in near)  # the wall's top, ahead
+        assert -top == pytest.approx(PAD_BELOW_PART - hand.pad_back, abs=1e-3)
+        assert -top < TOP_DEPTH - 0.005
+
+
+def test_what_an_object_stands_on_is_what_its_lift_may_leave(tmp_path):
+    """World.resting_under: a bowl on a 1 cm plate stands on the plate, not the table under it;
+    a block beside it on the table; the robot's hand is never counted."""
+    plate = Box("plate", (0.2, 0.2, 0.01), (0.5, -0.1, TOP + 0.005))
+    bowl = _bowl_object(tmp_path)
+    bowl = Box(
+        bowl.name,
+        bowl.size,
+        (0.5, -0.1, TOP + 0.01 + bowl.size[2] / 2),
+        mass=0.05,
+        shape="mesh",
+        mesh=bowl.mesh,
+    )
+    block = Box("block", (0.04, 0.04, 0.04), (0.5, 0.2, TOP + 0.02))
+    world = build_world(
+        Scene(
+            robot="panda",
+            table=Box("table", (1.2, 1.2, TOP), (0.35, 0.0, TOP / 2)),
+            objects=(bowl, block),
+            fixtures=(plate,),
+            robot_base=(0.0, 0.0, TOP),
+        )
+    )
+    assert world.resting_under("bowl") == ["plate"]
+    assert world.resting_under("block") == ["table"]
 
 
 def test_a_hand_holding_its_object_tilted_is_turned_to_stand_it_upright():
@@ -182,18 +239,21 @@ def test_a_region_slab_may_be_thin_with_room_under_it(tmp_path):
 
 def test_a_rim_grasp_turns_the_hand_little_from_where_it_points(tmp_path):
     """Given the heading the hand's x axis has now, rim grasps are drawn among the parts it turns
-    least to, the pads the way round that turns it least: within a quarter turn of it."""
+    least to, the pads the way round that turns it least: within a quarter turn of it; a share
+    ANY_PART of them among all the parts (a bowl in a drawer may be held only from one side)."""
     bowl = _bowl_object(tmp_path)
     world = build_world(_scene([bowl]))
     pose = Pose.from_pos_quat(*world.object_pose("bowl"))
     rng = np.random.default_rng(5)
     parts = world.object_parts("bowl")
     for toward in (0.0, 1.0, -2.5):
-        for _ in range(5):
+        near = 0
+        for _ in range(40):
             g = sample_grasp("bowl", pose, bowl.size, rng, 0.07, parts=parts, toward=toward)
             x = g.obj_T_tcp.rot[:, 0]
             off = (math.atan2(x[1], x[0]) - toward + math.pi) % (2 * math.pi) - math.pi
-            assert abs(off) < math.radians(50)
+            near += abs(off) < math.radians(50)
+        assert 20 <= near <= 36  # about half and a share of the other half; never all
 
 
 def test_round_things_whose_boxes_overlap_at_the_corners_stand_side_by_side(tmp_path):

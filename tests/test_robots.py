@@ -445,3 +445,37 @@ def test_an_mjcf_arm_builds_from_a_robot_file_and_needs_velocity_limits(tmp_path
     assert robot.vel_limits == (2.0, 2.0, 3.0) and robot.moving_root == "link1"
     assert m.nu == 4 and m.site("tcp").id >= 0 and m.body("hand").id >= 0
     assert robot_spec(str(good)).arm_joints == ("j1", "j2", "j3")
+
+
+def test_a_gripper_commanded_only_open_or_closed_is_planned_fully_open(tmp_path):
+    """panda-robosuite's hand opens fully (LIBERO's gripper action is open or closed): a pick
+    plans its approach with the fingers all the way open, and so does a place its release;
+    panda's hand opens just clear of the object. A value that is not true or false names the
+    field."""
+    from kinotamp.motion.refine import Primitive, PrimitiveKind, Refiner
+
+    def world(robot):
+        table = Box("table", (1.2, 1.2, 0.4), (0.35, 0.0, 0.2))
+        block = Box("block", (0.04, 0.04, 0.04), (0.5, 0.0, 0.42))
+        return build_world(Scene(robot=robot, table=table, objects=(block,), robot_base=(0.0, 0.0, 0.4)))
+
+    assert robot_spec("panda-robosuite").opens_fully and not robot_spec("panda").opens_fully
+    assert Refiner(world("panda")).opening(0.04) < 0.04
+    w = world("panda-robosuite")
+    refiner = Refiner(w)
+    assert refiner.opening(0.04) == pytest.approx(0.04)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        ref = refiner.refine(Primitive(PrimitiveKind.PICK, "block", support="table"), rng)
+        if ref.ok:
+            break
+    assert ref.ok, ref.violation
+    assert [s.gripper for s in ref.segments[:2]] == pytest.approx([0.04, 0.04])  # transit, approach
+    path = tmp_path / "bad.toml"
+    path.write_text(
+        Path(find_robot("panda-robosuite").source)
+        .read_text()
+        .replace("opens_fully = true", 'opens_fully = "yes"')
+    )
+    with pytest.raises(RobotModelError, match=r"hand\.opens_fully: expected true or false, got 'yes'"):
+        build_robot(str(path))

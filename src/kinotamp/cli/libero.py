@@ -211,6 +211,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         f"{o.folder}: planned in {o.planning_s:.1f} s; kinotamp replay {'ok' if o.replay_ok else 'failed'}; "
         f"{_verdict_line(o.verdict)}"
     )
+    if o.held_down and not o.verdict.success:
+        print(
+            f"{o.folder}: the plan picks up {', '.join(o.held_down)}, which LIBERO's start holds down "
+            "(libero.json: held_down_at_start)"
+        )
     return ExitCode.OK if o.verdict.success else ExitCode.REPLAY_FAILED
 
 

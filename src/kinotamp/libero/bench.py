@@ -60,7 +60,9 @@ FIELDS = [
 ]
 # with --perceive: the sensor noise the plans were made through, and the pose errors of the perception
 PERCEPTION_FIELDS = ["perceived", "pose_err_median_mm", "pose_err_max_mm", "yaw_err_median_deg"]
-COLUMNS = FIELDS + PERCEPTION_FIELDS
+# the objects the plan picks up that LIBERO's start holds down (``libero.json``'s held_down_at_start),
+# and how high LIBERO's hand lifted each (``max_rise``), "name=mm" apart by spaces
+COLUMNS = FIELDS + PERCEPTION_FIELDS + ["held_down", "picked_rise_mm"]
 
 # Published success rates (%) per suite, each from 500 episodes (10 tasks x 50 initial states) of
 # the policy's own evaluation: Kim, Finn and Liang 2025, "Fine-Tuning Vision-Language-Action Models:
@@ -113,6 +115,10 @@ def _row(
     doc = json.loads((folder / "libero.json").read_text(encoding="utf-8"))
     row.update({k: doc.get(k) for k in FIELDS if k in doc})
     row.update(status=o.status, replay_ok=o.replay_ok, plan=" ; ".join(doc.get("plan", [])), error="")
+    row["held_down"] = " ".join(o.held_down)
+    picked = dict.fromkeys(a.split()[1] for a in doc.get("plan", []) if a.startswith("pick "))
+    rise = doc.get("max_rise", {})
+    row["picked_rise_mm"] = " ".join(f"{n}={1000 * rise[n]:.0f}" for n in picked if n in rise)
     seen = doc.get("perception")
     if seen:
         row.update(
@@ -250,6 +256,7 @@ def libero_table(rows: list[dict]) -> str:
                 f"{r['status']}"
                 if r["status"] != "solved"
                 else f"planned, LIBERO said no after {r['steps']} steps"
+                + (f"; LIBERO's start holds {r['held_down']} down" if r.get("held_down") else "")
             )
             why = re.sub(r"/\S*/([^/\s]+)", r"\1", why)  # a file by its name, not its whole path
             lines.append(f"- {r['suite']} task {r['task']} state {r['init']}: {why}")

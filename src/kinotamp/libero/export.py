@@ -31,6 +31,7 @@ __all__ = [
     "JUDGE_LEAD",
     "SETTLE_STEPS",
     "HOLD_STEPS",
+    "LIFT_PROBE_N",
     "EXPORT_FILES",
     "CAMERAS",
     "VIEW_SIZE",
@@ -54,6 +55,11 @@ SETTLE_STEPS = 10
 # the table, popping out), up to WAIT_MAX more: those are the episode's first steps, counted in it
 WAIT_MAX = 100
 HOLD_STEPS = 20
+# Each object is probed at the start with a lift of LIFT_PROBE_N beyond its weight: one it does
+# not raise is held down (``export.json``'s ``held_down``). 5 N is more than LIBERO's closed hand
+# holds by friction on a thin part: its fingers' servos (kp 1000, target 0) press a 2.6 mm bowl
+# wall with about 2 N a pad, friction 2 (benchmarks/results/libero-spatial/).
+LIFT_PROBE_N = 5.0
 EXPORT_FILES = (
     "export.json",
     "task.bddl",
@@ -125,6 +131,7 @@ def export_task(
             "kp": JUDGE_KP,
             "settle": SETTLE_STEPS,
             "wait_max": WAIT_MAX,
+            "probe_force": LIFT_PROBE_N,
         }
         if cameras:
             (stage / "camera").mkdir()

@@ -40,7 +40,7 @@ class Verdict:
     final_q: list[float]
     versions: dict
     final_bodies: dict = field(default_factory=dict)  # each object's body position at the end, m
-    max_rise: dict = field(default_factory=dict)  # each object's highest rise above its start, m
+    max_rise: dict = field(default_factory=dict)  # each one's highest rise after settling, m
     kp: float = JUDGE_KP  # the controller's gain the episode ran with
     lead: float = JUDGE_LEAD  # s: the velocity lead its targets were tracked with (0 for a re-run)
     horizon: int | None = None  # the environment's horizon, where it ended the episode (a failure)

@@ -8,8 +8,8 @@ What the folder holds after the export's files: ``solution.json`` (the plan), ``
 ``actions.json`` (every action sent to LIBERO, one per control step,
 with the controller's settings: :func:`rerun` sends them again) and ``libero.json`` (LIBERO's
 verdict, kinotamp's, the planning time and the robot time, and how far LIBERO's episode got: each
-object's final position and its highest rise above its start, ``final_positions`` and
-``max_rise``: a pick that never lifted its object shows as a rise of about 0).
+object's final position, ``final_positions``, and its highest rise above where it rested after
+the settling steps, ``max_rise``: a pick that never lifted its object shows as a rise of about 0).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import numpy as np
 
 from kinotamp.libero.bddl_task import LiberoError
 from kinotamp.libero.episode import CONTROL_DT, GRIP_SECONDS, MAX_SPEED, episode_targets
-from kinotamp.libero.export import CAMERAS, JUDGE_KP, export_task
+from kinotamp.libero.export import CAMERAS, JUDGE_KP, LIFT_PROBE_N, export_task
 from kinotamp.libero.judge import Verdict, judge_episode
 
 if TYPE_CHECKING:
@@ -47,6 +47,8 @@ class Outcome:
     replay_ok: bool | None
     verdict: Verdict | None
     perception: dict[str, dict[str, float]] | None = None  # with perceive: each object's pose error
+    # the objects LIBERO's start holds down (export.json's held_down) that the plan picks up
+    held_down: tuple[str, ...] = ()
 
 
 def _write(path: Path, doc: dict) -> None:
@@ -83,6 +85,7 @@ def solve_task(
     if perceive is not None:
         say(f"perceiving the scene from LIBERO's {' and '.join(CAMERAS)} views")
         scene, errors = perceived_scene(out, truth, perceive, seed)
+    held = _held_down(out, say)
     say(f"planning: {exported.language} (goal {' '.join(exported.goal)})")
     t0 = time.perf_counter()
     config = PlannerConfig(workers=1, timeout=timeout, seed=seed)
@@ -108,7 +111,19 @@ def solve_task(
         return Outcome(out, sol.status.value, planning, None, None, errors)
     say(f"plan found in {planning:.1f} s: {', '.join(sol.actions)}; replaying it in kinotamp's world")
     o = _replay_and_judge(out, sol, truth, planning, (suite, task, init), say, summary)
-    return dataclasses.replace(o, perception=errors)
+    picked = {a.split()[1] for a in sol.actions if len(a.split()) > 1}
+    return dataclasses.replace(o, perception=errors, held_down=tuple(sorted(picked & set(held))))
+
+
+def _held_down(out: Path, say) -> dict:
+    """The objects the export found held down at the start (``export.json``), each said."""
+    held = json.loads((out / "export.json").read_text(encoding="utf-8")).get("held_down", {})
+    for name, h in held.items():
+        say(
+            f"LIBERO's start holds {name} down: a straight lift of {LIFT_PROBE_N:g} N beyond its "
+            f"weight raises it {h['rise_mm']} mm (it touches {', '.join(h['touching'][:3]) or 'nothing'})"
+        )
+    return held
 
 
 def _perception_summary(errors: dict[str, dict[str, float]], noise: SensorNoise) -> dict:
@@ -204,6 +219,9 @@ def _replay_and_judge(
             "plan": sol.actions,
             "kinotamp_replay_ok": rep.ok,
             "kinotamp_goal_reached": rep.goal_reached,
+            "held_down_at_start": json.loads((out / "export.json").read_text(encoding="utf-8")).get(
+                "held_down", {}
+            ),
             **({"perception": perception} if perception is not None else {}),
         },
     )

@@ -173,8 +173,55 @@ def _cmd_export(req) -> dict:
     }
     if req.get("views"):
         answer["views"] = _render_views(env, req["views"])
+    if req.get("probe_force"):
+        answer["held_down"] = _held_down(env, float(req["probe_force"]))
     env.close()
     return answer
+
+
+def _held_down(env, extra: float) -> dict:
+    """The objects that a lift of ``extra`` N beyond their weight, held 0.1 s, raises less than 2
+    mm, each with what it touches (another body's geoms, the deepest first). The state is put
+    back after each probe. An object that fell into a fixture's thin plate while settling (its
+    bottom closed around it) shows here: no grip of LIBERO's hand can lift it."""
+    import mujoco
+
+    sim = env.sim
+    mm, dd = sim.model._model, sim.data._data
+    saved = sim.get_state().flatten()
+    found = {}
+    for name, idx in env.env.obj_body_id.items():
+        b = int(idx)
+        if mm.body_jntnum[b] == 0 or int(mm.jnt_type[mm.body_jntadr[b]]) != 0:
+            continue  # a fixture, or an articulated one: not lifted
+        z0 = float(dd.xpos[b][2])
+        lift = float(mm.body_subtreemass[b]) * 9.81 + extra
+        for _ in range(50):
+            dd.xfrc_applied[b, 2] = lift
+            mujoco.mj_step(mm, dd)
+        rise = float(dd.xpos[b][2]) - z0
+        dd.xfrc_applied[b] = 0.0
+        sim.set_state_from_flattened(saved)
+        sim.forward()
+        if rise < 0.002:
+            found[name] = {"rise_mm": round(1000 * rise, 2), "touching": _touching(mm, dd, b)}
+    return found
+
+
+def _touching(mm, dd, body: int) -> list:
+    """The geoms of other bodies in contact with ``body``'s tree now, the deepest first."""
+    import mujoco
+
+    depth: dict = {}
+    for i in range(dd.ncon):
+        c = dd.contact[i]
+        g1, g2 = int(c.geom1), int(c.geom2)
+        r1, r2 = int(mm.body_rootid[mm.geom_bodyid[g1]]), int(mm.body_rootid[mm.geom_bodyid[g2]])
+        if (r1 == body) == (r2 == body):
+            continue
+        other = mujoco.mj_id2name(mm, mujoco.mjtObj.mjOBJ_GEOM, g2 if r1 == body else g1) or "?"
+        depth[other] = max(depth.get(other, 0.0), -float(c.dist))
+    return sorted(depth, key=lambda n: -depth[n])
 
 
 def _wait_for_rest(env, req) -> int:
@@ -286,15 +333,23 @@ def _episode(req, n_settle: int, n_hold: int) -> tuple[list, list | None]:
 
 
 class _Rise:
-    """Each object's highest rise above where it stood when the episode began, m."""
+    """Each object's highest rise above where it stood when the settling steps ended, m. (An
+    initial state may hold an object centimetres above what it will rest on: it falls there
+    during the settling steps, which is what they are for.)"""
 
     def __init__(self, env) -> None:
         self.env = env
         self.ids = {n: int(i) for n, i in env.env.obj_body_id.items()}
-        self.start = {n: float(env.sim.data.body_xpos[i][2]) for n, i in self.ids.items()}
+        self.start: dict | None = None
         self.most = dict.fromkeys(self.ids, 0.0)
 
+    def begin(self) -> None:
+        """Measure from here: the objects' heights now."""
+        self.start = {n: float(self.env.sim.data.body_xpos[i][2]) for n, i in self.ids.items()}
+
     def update(self) -> None:
+        if self.start is None:
+            return
         z = self.env.sim.data.body_xpos
         for n, i in self.ids.items():
             self.most[n] = max(self.most[n], float(z[i][2]) - self.start[n])
@@ -316,9 +371,13 @@ def _cmd_judge(req) -> dict:
         a = [float(x) for x in a]
         env.step(np.array(a))
         sent.append(a)
+        if len(sent) == n_settle:
+            rise.begin()
         rise.update()
 
     n_settle, n_hold = int(req["settle"]), int(req["hold"])
+    if n_settle == 0:
+        rise.begin()
     body, hold = _episode(req, n_settle, n_hold)
     try:
         first_success = _run_body(env, req, body, n_settle, send, qidx)

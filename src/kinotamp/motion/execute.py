@@ -117,6 +117,7 @@ class Watch:
 
     obj: str | None = None
     pick_support: str | None = None  # the geom it is lifted off (contact allowed in the lift)
+    lift_off: tuple[str, ...] = ()  # whatever else it stands on (World.resting_under): the same
     place_support: str | None = None  # the geom it is put down on (contact allowed in the descent)
     slip_tol: float = SLIP_TOL  # m the carried object may slip in the hand
     # open, close: the drawer whose handle is grasped; what stands in it rides along
@@ -158,7 +159,8 @@ class _Monitor:
         cls = np.full(m.ngeom, _PASSIVE, np.int8)
         cls[(m.geom_contype & ROBOT_GROUP) != 0] = _ROBOT
         cls[list(world.pad_geoms)] = _PAD
-        for name, c in ((watch.pick_support, _PICK_SUPPORT), (watch.place_support, _PLACE_SUPPORT)):
+        named = [(watch.pick_support, _PICK_SUPPORT), (watch.place_support, _PLACE_SUPPORT)]
+        for name, c in [*named, *((n, _PICK_SUPPORT) for n in watch.lift_off)]:
             if name is not None:
                 cls[world.geoms_named(name)] = c
         if watch.obj is not None:
@@ -197,7 +199,7 @@ class _Monitor:
             self.other_geoms = np.concatenate(parts).astype(int) if parts else np.zeros(0, int)
             supports = [
                 g
-                for n in (watch.pick_support, watch.place_support)
+                for n in (watch.pick_support, watch.place_support, *watch.lift_off)
                 if n is not None
                 for g in world.geoms_named(n)
             ]

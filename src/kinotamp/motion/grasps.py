@@ -188,7 +188,8 @@ def sample_grasp(
         else _box_side(dims, rng, max_width, depth, jitter, side)
     )
     if frame is None and approach == "top" and parts:
-        frame = _part_top(parts, rng, max_width, depth, jitter, toward)
+        rim = depth if hand is None else min(depth, PAD_BELOW_PART - hand.pad_back)
+        frame = _part_top(parts, rng, max_width, rim, jitter, toward)
     if frame is None:
         return None
     return _grasp(obj, approach, obj_pose, frame, retreat)
@@ -293,6 +294,18 @@ def _box_top(
 
 
 PART_TILT = np.radians(45.0)  # the most a part grasp's closing axis may tilt from the horizontal
+# The share of part grasps drawn among all the parts near the top rather than among the quarter the
+# wrist turns least to: where those are all blocked (a bowl in a drawer, whose walls leave room for
+# the hand across the bowl one way only), the others are still tried.
+ANY_PART = 0.5
+# A part grasp puts the pads' top edge this far below the part's top, no deeper: the pads hold as
+# much of a bowl's wall as they can while the hand stands as high as it can over what is around.
+PAD_BELOW_PART = 0.002
+# The share of part grasps whose closing axis tilts by a random fraction of the part's slope rather
+# than all of it: the pads then meet a sloping wall at its edges and the object turns in the hand
+# (a bowl by up to the wall's slope, which the placement levels, motion/placements.level_hand), but
+# the hand's outer end stands higher, clear of a drawer's walls where the full tilt is not.
+PART_LESS_TILT = 0.3
 
 
 def _wrap(angle: float, period: float) -> float:
@@ -318,13 +331,13 @@ def _part_top(
     square to that axis, the pads centred on the part across and along them, the tool frame
     ``depth`` below the part's top; with ``toward`` (the heading of the tool's x axis now, in the
     object's frame), among the quarter of those parts that turn the hand least from it, the pads
-    the way round that turns it least (the wrist is the arm's slowest turn). None when no such part
-    fits."""
+    the way round that turns it least (the wrist is the arm's slowest turn), but for a share
+    :data:`ANY_PART` of the draws, made among them all. None when no such part fits."""
     options = top_parts(parts)
     if not options:
         return None
     angles = [horizontal_width(p)[1] for p in options]  # of the closing axis, modulo a half turn
-    if toward is None:
+    if toward is None or rng.random() < ANY_PART:
         k = int(rng.integers(len(options)))
         ang = angles[k] + (np.pi if rng.random() < 0.5 else 0.0)  # either pad may be the inner one
     else:  # among the quarter of the parts the wrist turns least to, from ``toward``
@@ -340,6 +353,8 @@ def _part_top(
     proj = part @ dirs.T
     widths = proj.max(axis=0) - proj.min(axis=0)
     k = int(np.argmin(widths))
+    if rng.random() < PART_LESS_TILT:  # tilted less than the wall: the hand's outer end higher
+        k = len(tilts) // 2 + int(round((k - len(tilts) // 2) * rng.uniform(0.0, 1.0)))
     if widths[k] > max_width:
         return None
     y = dirs[k]

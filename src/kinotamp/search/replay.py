@@ -317,7 +317,12 @@ def action_watch(
     if prim.kind is PrimitiveKind.PICK:
         support = world.support_geom(prim.support, prim.obj) if prim.support else None
         return (
-            Watch(prim.obj, pick_support=support, slip_tol=slip_tol),
+            Watch(
+                prim.obj,
+                pick_support=support,
+                lift_off=tuple(world.resting_under(prim.obj)),
+                slip_tol=slip_tol,
+            ),
             lambda log: check_pick(world, log, prim.obj),
         )
     if prim.kind is PrimitiveKind.PLACE:

@@ -513,6 +513,43 @@ class World:
             return self.object_geoms[name]
         return np.array([self.model.geom(name).id])
 
+    def resting_under(self, name: str, tol: float = 0.005) -> list[str]:
+        """The names of the world's and the other objects' geoms that object ``name`` stands on
+        now: within ``tol`` of it, their tops within ``tol`` of its lowest point. A bowl on a
+        stove stands on the burner and on the region kinotamp keeps under it; a lift may leave
+        them all (the robot is not counted)."""
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)  # the geoms where the joints are now
+        mine = self.object_geoms[name]
+        lo = self._aabb(mine)
+        bottom = float(lo[0][2])
+        owner = {int(g): n for n, gs in self.object_geoms.items() for g in gs}
+        out = []
+        for g in range(m.ngeom):
+            if g in mine or not m.geom_contype[g] & (WORLD_GROUP | OBJECT_GROUP):
+                continue
+            if m.geom_contype[g] & ROBOT_GROUP:
+                continue
+            (gmin, gmax) = self._aabb([g])
+            if gmax[2] > bottom + tol or gmax[2] < bottom - 2 * tol:
+                continue
+            if np.any(gmin[:2] > lo[1][:2] + tol) or np.any(gmax[:2] < lo[0][:2] - tol):
+                continue
+            named = owner.get(g) or m.geom(g).name
+            if named and any(mujoco.mj_geomDistance(m, d, int(a), g, tol, None) < tol for a in mine):
+                out.append(named)
+        return sorted(set(out))
+
+    def _aabb(self, geoms) -> tuple[np.ndarray, np.ndarray]:
+        """The world box around ``geoms`` now (their own boxes turned into the world)."""
+        m, d = self.model, self.data
+        lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+        for g in geoms:
+            c = d.geom_xpos[g] + d.geom_xmat[g].reshape(3, 3) @ m.geom_aabb[g, :3]
+            half = np.abs(d.geom_xmat[g].reshape(3, 3)) @ m.geom_aabb[g, 3:]
+            lo, hi = np.minimum(lo, c - half), np.maximum(hi, c + half)
+        return lo, hi
+
     def object_parts(self, name: str) -> list[np.ndarray]:
         """The convex parts of a mesh object of several parts, each as its vertices in the object's
         frame (:func:`~kinotamp.world.meshes.mesh_parts`, centred as the world centres them);

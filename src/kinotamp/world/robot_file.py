@@ -53,6 +53,9 @@ would be valid (:class:`~kinotamp.errors.RobotModelError`). The schema, with eve
                                        # geoms); they get the grasping friction and stiffness
     grip_force = 20.0                  # optional: N on the fingers' tendon (about half per finger)
     kp = 1000.0                        # optional: gain of the fingers' position servo
+    opens_fully = false                # optional: true for a gripper commanded only open or closed
+                                       # (LIBERO's): every opening before a grasp or after a release
+                                       # is then planned fully open, as it will be
 """
 
 from __future__ import annotations
@@ -162,6 +165,7 @@ class ModelHand:
     tcp_quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
     grip_force: float = 20.0
     kp: float = 1000.0
+    opens_fully: bool = False  # commanded only open or closed: every opening is the full travel
 
     @property
     def travel(self) -> float:
@@ -236,6 +240,12 @@ class _Reader:
         if n is not None and len(v) != n:
             raise RobotModelError(f"{self.where}.{key}: expected {n} numbers, got {len(v)}")
         return tuple(float(x) for x in v)
+
+    def boolean(self, key: str, default: bool) -> bool:
+        v = self._get(key, default, "true or false")
+        if not isinstance(v, bool):
+            raise RobotModelError(f"{self.where}.{key}: expected true or false, got {v!r}")
+        return v
 
     def strings(self, key: str, default=None) -> tuple[str, ...]:
         v = self._get(key, _REQUIRED if default is None else default, "a list of strings")
@@ -390,6 +400,7 @@ def _model_hand(hand_t: Mapping, source: str) -> ModelHand:
         "pads",
         "grip_force",
         "kp",
+        "opens_fully",
     }
     hr = _Reader(hand_t, f"{source}: hand", keys)
     fingers = hr.strings("fingers")
@@ -424,6 +435,7 @@ def _model_hand(hand_t: Mapping, source: str) -> ModelHand:
         tcp_quat=_unit_quat(hr.numbers("tcp_quat", 4, [1, 0, 0, 0]), f"{source}: hand.tcp_quat"),
         grip_force=hr.number("grip_force", 20.0, positive=True),
         kp=hr.number("kp", 1000.0, positive=True),
+        opens_fully=hr.boolean("opens_fully", False),
     )
 
 

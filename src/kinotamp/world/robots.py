@@ -83,6 +83,7 @@ class RobotSpec:
     finger_travel: float = BUILTIN_TRAVEL  # each finger's opening from closed, m
     pad_geoms: tuple[str, str] = ("pad_left", "pad_right")
     base_quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    opens_fully: bool = False  # the gripper is commanded only open or closed (robot file: hand.opens_fully)
 
     @property
     def open_width(self) -> float:
@@ -448,6 +449,7 @@ def robot_spec(key: str | RobotFile) -> RobotSpec:
         key=key if isinstance(key, str) else rf.source,
         finger_travel=travel,
         base_quat=rf.arm.base_quat,
+        opens_fully=isinstance(rf.hand, ModelHand) and rf.hand.opens_fully,
     )
 
 

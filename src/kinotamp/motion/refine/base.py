@@ -16,7 +16,7 @@ from kinotamp.model.refinement import Refinement
 from kinotamp.model.violations import Violation, ViolationKind
 from kinotamp.motion.carry import CarryLimits, carry_limits
 from kinotamp.motion.collision import CollisionChecker
-from kinotamp.motion.grasps import HandFit
+from kinotamp.motion.grasps import HandFit, pre_opening
 from kinotamp.motion.ik import IKSolver
 from kinotamp.motion.rrt import RRTQuery, plan_path
 from kinotamp.motion.timing import Caps, time_parameterise
@@ -80,6 +80,11 @@ class RefinerBase:
         self.acc = np.array(world.robot.acc_limits)
         self.travel = world.robot.finger_travel
         self._kinematics: mujoco.MjData | None = None  # scratch data for the carry limits' Jacobians
+
+    def opening(self, width: float) -> float:
+        """Each finger's opening before a grasp of (or after releasing) an object ``width`` wide:
+        just clear of it, or fully open for a gripper commanded only open or closed."""
+        return self.travel if self.world.robot.opens_fully else pre_opening(width, self.travel)
 
     def _hand_fit(self) -> HandFit:
         """The hand's measurements that decide how low it may grasp (from the world's model)."""

@@ -13,7 +13,7 @@ from kinotamp.model.refinement import Refinement, Segment
 from kinotamp.model.violations import Violation
 from kinotamp.motion.collision import CARRY_MARGIN, Carry, Contact
 from kinotamp.motion.execute import Watch, check_pick, run
-from kinotamp.motion.grasps import Grasp, half_turn, pre_opening, sample_grasp
+from kinotamp.motion.grasps import Grasp, half_turn, sample_grasp
 from kinotamp.motion.placements import heading
 from kinotamp.motion.refine.base import GoalFailures, RefinerBase, path_length
 from kinotamp.motion.timing import hold
@@ -47,7 +47,7 @@ class PickRefiner(RefinerBase):
         # bowl on a stove), and keeps the object as far from its neighbours as it stands now, up
         # to CARRY_MARGIN (a bowl standing 2 mm from a plate is lifted from there), never nearer
         here = Pose.from_pos_quat(pos, quat)
-        under = self.checker.resting_on(obj, here, float(pos[2] - w.object_size(obj)[2] / 2))
+        under = w.resting_under(obj)
         below = tuple(dict.fromkeys([*([support] if support else []), *under]))
         allow = tuple((obj, s) for s in below)
         now = self.checker.object_clearance(obj, here, CARRY_MARGIN, below)
@@ -71,7 +71,7 @@ class PickRefiner(RefinerBase):
         if isinstance(got, Violation):
             ref.violation = got
             return ref
-        self._execute_pick(ref, clock, support, *got)
+        self._execute_pick(ref, clock, support, under, *got)
         return ref
 
     def _grasp_samples(
@@ -104,7 +104,7 @@ class PickRefiner(RefinerBase):
                 toward=toward,
             )
             if g is not None:
-                yield g.tcp, g.pregrasp, {"grasp": g, "opening": pre_opening(g.width, self.travel)}
+                yield g.tcp, g.pregrasp, {"grasp": g, "opening": self.opening(g.width)}
 
     def _lift_contact(
         self,
@@ -136,6 +136,7 @@ class PickRefiner(RefinerBase):
         ref: Refinement,
         clock: Stopwatch,
         support: str | None,
+        under: list[str],
         path: np.ndarray,
         q_grasp: np.ndarray,
         q_pre: np.ndarray,
@@ -162,7 +163,7 @@ class PickRefiner(RefinerBase):
         ref.segments = [s.as_written() for s in ref.segments]  # what solution.json will hold
         ref.motion_cost = path_length(path) + 2 * path_length(np.stack([q_pre, q_grasp]))
         clock.lap("timing")
-        log = run(self.world, ref.segments, Watch(obj, pick_support=support))
+        log = run(self.world, ref.segments, Watch(obj, pick_support=support, lift_off=tuple(under)))
         ref.sim_seconds = log.sim_seconds
         ref.margins = log.margins()
         ref.violation = check_pick(self.world, log, obj)

@@ -16,7 +16,7 @@ from kinotamp.model.refinement import Refinement, Segment
 from kinotamp.model.violations import Violation, ViolationKind
 from kinotamp.motion.collision import CARRY_MARGIN, Carry, Contact
 from kinotamp.motion.execute import Watch, check_place, run
-from kinotamp.motion.grasps import CLEARANCE, pre_opening
+from kinotamp.motion.grasps import CLEARANCE
 from kinotamp.motion.layout import (
     Footprint,
     HandBand,
@@ -70,7 +70,7 @@ class PlaceRefiner(RefinerBase):
         self.checker.sync()
         carry = self.carried(obj)
         _, hand_rot = w.tcp_pose()
-        opening = pre_opening(2 * carry.opening, self.travel)
+        opening = self.opening(2 * carry.opening)
         blocked: Counter = Counter()
         samples = self._placement_samples(obj, carry, hand_rot, target, rng, jitter, ref, blocked)
 
