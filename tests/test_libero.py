@@ -589,3 +589,20 @@ def test_an_object_libero_s_start_holds_down_is_named_by_the_export(tmp_path: Pa
     assert list(held) == ["akita_black_bowl_1"]
     assert held["akita_black_bowl_1"]["touching"][0] == "flat_stove_1_collision_burner"
     assert held["akita_black_bowl_1"]["rise_mm"] < 2
+
+
+@pytest.mark.slow
+@needs_libero
+def test_a_start_that_libero_s_own_check_disagrees_with_too_is_said_so(tmp_path: Path) -> None:
+    """libero_spatial task 5 in initial state 0 (a tuning state): the bowl the BDDL puts on the
+    ramekin falls onto it while settling and comes to rest leaning off it; kinotamp refuses the
+    start (exit 3, naming the atom), and says that LIBERO's own predicate finds it false as well."""
+    out = tmp_path / "s"
+    r = _cli("libero", "solve", "libero_spatial", "5", "--init", "0", "--out", str(out))
+    assert r.returncode == 3, r.stdout + r.stderr
+    line = r.stderr.strip().splitlines()[-1]
+    assert "-(on akita_black_bowl_1 glazed_rim_porcelain_ramekin_1)" in line
+    atom = "(on akita_black_bowl_1 glazed_rim_porcelain_ramekin_1)"
+    assert line.endswith(f"LIBERO's own check of its settled start finds {atom} false too")
+    init = json.loads((out / "export.json").read_text())["init_in_libero"]
+    assert init["(on akita_black_bowl_2 cookies_1)"] is True  # what does hold, holds

@@ -73,7 +73,6 @@ def solve_task(
     replayed in kinotamp's true copy of the scene and judged by LIBERO."""
     from kinotamp.config import PlannerConfig
     from kinotamp.domains.registry import load_domain_dir, register
-    from kinotamp.search.planner import solve
     from kinotamp.world.scene import load_scene
 
     say = progress or (lambda _m: None)
@@ -89,7 +88,7 @@ def solve_task(
     say(f"planning: {exported.language} (goal {' '.join(exported.goal)})")
     t0 = time.perf_counter()
     config = PlannerConfig(workers=1, timeout=timeout, seed=seed)
-    sol = solve(out / "domain" / "domain.pddl", out / "problem.pddl", scene, config)
+    sol = _plan(out, scene, config)
     planning = time.perf_counter() - t0
     doc = sol.to_dict()
     _write(out / "solution.json", doc)
@@ -113,6 +112,25 @@ def solve_task(
     o = _replay_and_judge(out, sol, truth, planning, (suite, task, init), say, summary)
     picked = {a.split()[1] for a in sol.actions if len(a.split()) > 1}
     return dataclasses.replace(o, perception=errors, held_down=tuple(sorted(picked & set(held))))
+
+
+def _plan(out: Path, scene: Scene, config):
+    """The search's solution for the exported problem; a start that disagrees with the BDDL's
+    ``:init`` says which of its atoms LIBERO's own predicates find false in that start too."""
+    from kinotamp.errors import SceneError
+    from kinotamp.search.planner import solve
+
+    try:
+        return solve(out / "domain" / "domain.pddl", out / "problem.pddl", scene, config)
+    except SceneError as exc:
+        meta = json.loads((out / "export.json").read_text(encoding="utf-8"))
+        said = str(exc)  # the atoms the scene check names, those LIBERO finds false as well
+        false = [a for a, ok in meta.get("init_in_libero", {}).items() if not ok and a in said]
+        if not false:
+            raise
+        raise SceneError(
+            f"{exc}; LIBERO's own check of its settled start finds {', '.join(false)} false too"
+        ) from None
 
 
 def _held_down(out: Path, say) -> dict:

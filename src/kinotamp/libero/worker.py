@@ -173,10 +173,24 @@ def _cmd_export(req) -> dict:
     }
     if req.get("views"):
         answer["views"] = _render_views(env, req["views"])
+    answer["init_in_libero"] = _init_in_libero(env)
     if req.get("probe_force"):
         answer["held_down"] = _held_down(env, float(req["probe_force"]))
     env.close()
     return answer
+
+
+def _init_in_libero(env) -> dict:
+    """Each two-object ``On``/``In`` atom of the BDDL's ``:init``, as LIBERO's own predicate judges
+    it in the settled start: "(on a b)" -> True or False."""
+    from libero.libero.envs.predicates import eval_predicate_fn
+
+    states, out = env.env.object_states_dict, {}
+    for atom in env.env.parsed_problem["initial_state"]:
+        pred, args = str(atom[0]).lower(), [str(a) for a in atom[1:]]
+        if pred in ("on", "in") and len(args) == 2 and all(a in states for a in args):
+            out[f"({pred} {' '.join(args)})"] = bool(eval_predicate_fn(pred, *(states[a] for a in args)))
+    return out
 
 
 def _held_down(env, extra: float) -> dict:
