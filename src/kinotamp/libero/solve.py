@@ -210,7 +210,8 @@ def _replay_and_judge(
     segments = [s for step in sol.steps for s in step.refinement.segments]
     robot_s = sum((len(s.trajectory.q) - 1) * s.trajectory.dt for s in segments)
     targets = episode_targets(segments, max(s.gripper for s in segments))
-    wait = int(json.loads((out / "export.json").read_text(encoding="utf-8")).get("wait", 0))
+    meta = json.loads((out / "export.json").read_text(encoding="utf-8"))
+    wait = int(meta.get("wait", 0))
     if wait:  # the steps the export waited for the scene to come to rest: the episode's first
         targets = np.concatenate([np.repeat(targets[:1], wait, axis=0), targets])
     say(f"LIBERO judging {len(targets)} control steps" + (f" ({wait} waiting for rest)" if wait else ""))
@@ -237,9 +238,7 @@ def _replay_and_judge(
             "plan": sol.actions,
             "kinotamp_replay_ok": rep.ok,
             "kinotamp_goal_reached": rep.goal_reached,
-            "held_down_at_start": json.loads((out / "export.json").read_text(encoding="utf-8")).get(
-                "held_down", {}
-            ),
+            "held_down_at_start": meta.get("held_down", {}),
             **({"perception": perception} if perception is not None else {}),
         },
     )

@@ -241,21 +241,6 @@ class CollisionChecker:
         penetrates one."""
         return min((dist for _, dist in self._object_contacts(name, pose, upto, allow)), default=upto)
 
-    def resting_on(self, name: str, pose: Pose, bottom: float, tol: float = 0.005) -> list[str]:
-        """The names of what the free object ``name`` at ``pose`` touches from above: every geom it
-        comes within ``tol`` of whose top is within ``tol`` of its ``bottom`` (the height of its
-        lowest point), the robot ignored. A thing standing on a stove's burner and the region
-        kinotamp keeps under it rests on both."""
-        m, d = self.model, self.data
-        out = []
-        for other, _ in self._object_contacts(name, pose, tol, ()):
-            top = d.geom_xpos[other][2] + float(
-                np.abs(d.geom_xmat[other].reshape(3, 3)[2]) @ m.geom_aabb[other, 3:]
-            )
-            if top <= bottom + tol:
-                out.append(self.name_of(other))
-        return sorted(set(out))
-
     def _object_contacts(
         self, name: str, pose: Pose, clearance: float, allow: tuple[str, ...]
     ) -> list[tuple[int, float]]:

@@ -521,8 +521,8 @@ class World:
         m, d = self.model, self.data
         mujoco.mj_kinematics(m, d)  # the geoms where the joints are now
         mine = self.object_geoms[name]
-        lo = self._aabb(mine)
-        bottom = float(lo[0][2])
+        box = self._aabb(mine)
+        bottom = float(box[0][2])
         owner = {int(g): n for n, gs in self.object_geoms.items() for g in gs}
         out = []
         for g in range(m.ngeom):
@@ -533,7 +533,7 @@ class World:
             (gmin, gmax) = self._aabb([g])
             if gmax[2] > bottom + tol or gmax[2] < bottom - 2 * tol:
                 continue
-            if np.any(gmin[:2] > lo[1][:2] + tol) or np.any(gmax[:2] < lo[0][:2] - tol):
+            if np.any(gmin[:2] > box[1][:2] + tol) or np.any(gmax[:2] < box[0][:2] - tol):
                 continue
             named = owner.get(g) or m.geom(g).name
             if named and any(mujoco.mj_geomDistance(m, d, int(a), g, tol, None) < tol for a in mine):
