@@ -26,7 +26,7 @@ from kinotamp.libero import (
     venv_dir,
     write_problem,
 )
-from kinotamp.libero.episode import CONTROL_DT, GRIP_SECONDS, MAX_SPEED, episode_targets
+from kinotamp.libero.episode import CONTROL_DT, GRIP_SECONDS, MAX_SPEED, episode_targets, gripper_command
 from kinotamp.model.refinement import Segment, Trajectory
 from kinotamp.symbolic.pddl import load_task
 
@@ -254,6 +254,13 @@ def test_a_plan_becomes_20_hz_targets_no_faster_than_the_controller_follows() ->
     assert np.all(targets[: len(targets) - n_grasp, 7] == -1.0)
 
 
+def test_a_part_open_hand_is_robosuite_s_own_gripper_command_between_open_and_closed() -> None:
+    assert [gripper_command(o, 0.04) for o in (0.04, 0.0, 0.02, 0.015, 0.05)] == [-1.0, 1.0, 0.0, 0.25, -1.0]
+    q = np.zeros((11, 7))
+    targets = episode_targets([_segment("transit", q, 0.02), _segment("grasp", q, 0.0)], 0.04)
+    assert set(targets[:, 7]) == {0.0, 1.0} and targets[0, 7] == 0.0 and targets[-1, 7] == 1.0
+
+
 def test_the_judge_environment_goes_where_the_variable_says(monkeypatch, tmp_path: Path) -> None:
     monkeypatch.setenv("KINOTAMP_LIBERO_VENV", str(tmp_path / "v"))
     assert venv_dir() == tmp_path / "v"
@@ -373,11 +380,14 @@ def test_libero_judges_an_episode_and_its_recorded_actions_give_the_same_verdict
     meta = json.loads(exported.stdout.strip().splitlines()[-1])
     q0 = np.array(meta["qpos"])[[meta["joints"][j]["qpos"] for j in meta["robot_joints"]]]
     goal = q0 + np.array([0.2, 0, 0, 0, 0, 0, 0])
-    targets = [[*(q0 + (goal - q0) * min(1.0, k / 20)), -1.0] for k in range(40)]
+    # the hand open, then commanded half open (robosuite's gripper holds 5 mm steps): 2 cm a finger
+    targets = [[*(q0 + (goal - q0) * min(1.0, k / 20)), -1.0 if k < 20 else 0.0] for k in range(40)]
     v = judge_episode("libero_object", 0, 1, targets=np.array(targets))
     assert v.steps == 40 and v.budget == 280 and len(v.actions) == 10 + 40 + 20
     assert not v.success  # the arm only turned: the soup is not in the basket
     assert np.abs(np.array(v.final_q) - goal).max() < 2e-3
+    assert np.abs(np.abs(v.final_fingers) - 0.02).max() < 1e-3, v.final_fingers
+    assert {a[7] for a in v.actions[10 + 20 :]} == {1.0, 0.0}  # stepped toward closed, then held
     again = judge_episode("libero_object", 0, 1, actions=v.actions)
     assert again.actions == v.actions and again.final_q == v.final_q
     assert again.to_dict() == v.to_dict()

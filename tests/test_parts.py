@@ -3,6 +3,7 @@ bowl too wide for the hand held by its rim, put down upright."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -267,3 +268,31 @@ def test_round_things_whose_boxes_overlap_at_the_corners_stand_side_by_side(tmp_
     close = Box("can", (0.06, 0.06, 0.1), (0.5 + 0.07, -0.1, TOP + 0.05), shape="cylinder")
     with pytest.raises(SceneError, match="'bowl' and 'can' overlap"):
         _scene([bowl, close])
+
+
+def test_an_object_partly_under_a_slab_is_lifted_up_and_out_from_under_it(monkeypatch):
+    """A block whose far edge stands 4 mm under a slab 5 mm above its top: lifted straight back
+    along the approach it would strike the slab, so the pick lifts it up and away from the slab
+    (motion/refine/pick.LIFT_AWAY); with no such lift every grasp is refused, naming the slab."""
+    import kinotamp.motion.refine.pick as pick
+
+    block = Box("block", (0.04, 0.04, 0.06), (0.5, 0.0, TOP + 0.03), mass=0.05)
+    slab = Box("slab", (0.2, 0.3, 0.005), (0.5 + 0.02 - 0.004 + 0.1, 0.0, TOP + 0.06 + 0.0075))
+
+    def pick_block():
+        world = build_world(dataclasses.replace(_scene([block]), fixtures=(slab,)))
+        ref = _refined(
+            world,
+            Refiner(world),
+            Primitive(PrimitiveKind.PICK, "block", support="table"),
+            np.random.default_rng(0),
+        )
+        return world, ref
+
+    world, ref = pick_block()
+    assert ref.ok, ref.violation
+    pos, _ = world.object_pose("block")
+    assert pos[0] < 0.5 - 0.03 and pos[2] > TOP + 0.03 + 0.05  # up, and out from under the slab
+    monkeypatch.setattr(pick, "LIFT_AWAY", ())
+    _, ref = pick_block()
+    assert not ref.ok and "slab" in ref.violation.objects

@@ -447,11 +447,11 @@ def test_an_mjcf_arm_builds_from_a_robot_file_and_needs_velocity_limits(tmp_path
     assert robot_spec(str(good)).arm_joints == ("j1", "j2", "j3")
 
 
-def test_a_gripper_commanded_only_open_or_closed_is_planned_fully_open(tmp_path):
-    """panda-robosuite's hand opens fully (LIBERO's gripper action is open or closed): a pick
-    plans its approach with the fingers all the way open, and so does a place its release;
-    panda's hand opens just clear of the object. A value that is not true or false names the
-    field."""
+def test_a_gripper_holding_few_openings_is_planned_at_one_of_them(tmp_path):
+    """panda-robosuite's fingers hold openings in 8 steps of 5 mm (robosuite's gripper command at
+    20 Hz: hand.opening_steps): a pick plans its approach at the next step up from just clear of
+    the block; the same hand commanded only open or closed (hand.opens_fully) plans it fully open;
+    panda's opens just clear. Bad values name the field."""
     from kinotamp.motion.refine import Primitive, PrimitiveKind, Refiner
 
     def world(robot):
@@ -459,23 +459,34 @@ def test_a_gripper_commanded_only_open_or_closed_is_planned_fully_open(tmp_path)
         block = Box("block", (0.04, 0.04, 0.04), (0.5, 0.0, 0.42))
         return build_world(Scene(robot=robot, table=table, objects=(block,), robot_base=(0.0, 0.0, 0.4)))
 
-    assert robot_spec("panda-robosuite").opens_fully and not robot_spec("panda").opens_fully
-    assert Refiner(world("panda")).opening(0.04) < 0.04
-    w = world("panda-robosuite")
-    refiner = Refiner(w)
-    assert refiner.opening(0.04) == pytest.approx(0.04)
-    rng = np.random.default_rng(0)
-    for _ in range(5):
-        ref = refiner.refine(Primitive(PrimitiveKind.PICK, "block", support="table"), rng)
-        if ref.ok:
-            break
-    assert ref.ok, ref.violation
-    assert [s.gripper for s in ref.segments[:2]] == pytest.approx([0.04, 0.04])  # transit, approach
-    path = tmp_path / "bad.toml"
-    path.write_text(
-        Path(find_robot("panda-robosuite").source)
-        .read_text()
-        .replace("opens_fully = true", 'opens_fully = "yes"')
-    )
-    with pytest.raises(RobotModelError, match=r"hand\.opens_fully: expected true or false, got 'yes'"):
-        build_robot(str(path))
+    def approach_opening(robot):
+        refiner, rng = Refiner(world(robot)), np.random.default_rng(0)
+        for _ in range(5):
+            ref = refiner.refine(Primitive(PrimitiveKind.PICK, "block", support="table"), rng)
+            if ref.ok:
+                break
+        assert ref.ok, ref.violation
+        transit, approach = (s.gripper for s in ref.segments[:2])
+        assert transit == pytest.approx(approach)
+        return approach
+
+    text = Path(find_robot("panda-robosuite").source).read_text()
+    assert robot_spec("panda-robosuite").opening_steps == 8 and not robot_spec("panda").opening_steps
+    assert Refiner(world("panda")).opening(0.04) == pytest.approx(0.035)  # 2 cm + 1.5 cm clear
+    assert Refiner(world("panda-robosuite")).opening(0.04) == pytest.approx(0.035)  # on a step
+    assert Refiner(world("panda-robosuite")).opening(0.0026) == pytest.approx(0.02)  # 16.3 mm: up
+    assert approach_opening("panda-robosuite") == pytest.approx(0.035)
+    fully = tmp_path / "fully.toml"
+    fully.write_text(text.replace("opening_steps = 8", "opens_fully = true"))
+    assert robot_spec(str(fully)).opens_fully and Refiner(world(str(fully))).opening(0.0026) == 0.04
+    assert approach_opening(str(fully)) == pytest.approx(0.04)
+    for bad, match in (
+        ('opens_fully = "yes"', r"hand\.opens_fully: expected true or false, got 'yes'"),
+        ("opening_steps = 0", r"hand\.opening_steps: expected a whole number >= 1, got 0"),
+        ("opening_steps = 2.5", r"hand\.opening_steps: expected a whole number >= 1, got 2\.5"),
+        ("opening_steps = 8\nopens_fully = true", r"hand: give opens_fully or opening_steps, not both"),
+    ):
+        path = tmp_path / "bad.toml"
+        path.write_text(text.replace("opening_steps = 8", bad))
+        with pytest.raises(RobotModelError, match=match):
+            build_robot(str(path))

@@ -9,8 +9,9 @@ unchanged, its accelerations lower too) and followed by :data:`DWELL_STEPS` step
 where the arm catches up with it; timing such a segment again along its waypoints with the
 robot's accelerations (:func:`episode_targets` given ``acc_limits``) is the other way. A segment
 that closes or opens the hand lasts at least :data:`GRIP_SECONDS`, the time LIBERO's gripper takes
-to close on an object. The gripper command is 1 (close) while the segment's commanded finger
-opening is under half the hand's travel, else -1 (open).
+to close on an object. The gripper column is robosuite's own gripper command for the segment's
+commanded finger opening: 1 closed, -1 fully open, ``1 - 2 opening / travel`` between (the judge
+steps the gripper there and holds it: :mod:`kinotamp.libero.worker`).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 
 from kinotamp.model.refinement import Segment
 
-__all__ = ["CONTROL_DT", "MAX_SPEED", "GRIP_SECONDS", "DWELL_STEPS", "episode_targets"]
+__all__ = ["CONTROL_DT", "MAX_SPEED", "GRIP_SECONDS", "DWELL_STEPS", "episode_targets", "gripper_command"]
 
 CONTROL_DT = 0.05  # s: LIBERO's 20 Hz
 MAX_SPEED = 0.7  # rad/s: the fastest a joint is asked to move (what kp 3000 follows within 0.03 rad)
@@ -61,6 +62,13 @@ def _slowed(s: Segment, acc_limits: np.ndarray) -> tuple[np.ndarray, float, floa
     return q, dt, peak / MAX_SPEED  # no waypoints to follow: the same samples, slowed uniformly
 
 
+def gripper_command(opening: float, finger_travel: float) -> float:
+    """robosuite's gripper command that holds each finger ``opening`` m open (of ``finger_travel``):
+    1 closed, -1 fully open, rounded to 1e-6."""
+    frac = min(1.0, max(0.0, opening / finger_travel))
+    return round(1.0 - 2.0 * frac, 6)
+
+
 def episode_targets(
     segments: Sequence[Segment], finger_travel: float, acc_limits: Sequence[float] | None = None
 ) -> np.ndarray:
@@ -76,7 +84,7 @@ def episode_targets(
         else:
             q, dt, slow = _slowed(s, np.asarray(acc_limits, float))
         duration = (len(q) - 1) * dt
-        grip = 1.0 if s.gripper < finger_travel / 2 else -1.0
+        grip = gripper_command(s.gripper, finger_travel)
         length = duration * slow
         if s.label in ("grasp", "release"):
             length = max(length, GRIP_SECONDS)

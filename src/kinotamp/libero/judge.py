@@ -45,6 +45,7 @@ class Verdict:
     lead: float = JUDGE_LEAD  # s: the velocity lead its targets were tracked with (0 for a re-run)
     horizon: int | None = None  # the environment's horizon, where it ended the episode (a failure)
     first_success: int | None = None  # the first step (after settling) at which LIBERO's check held
+    final_fingers: list[float] = field(default_factory=list)  # the finger joints' positions at the end, m
 
     @property
     def steps_to_success(self) -> int:
@@ -84,6 +85,7 @@ class Verdict:
             "task": self.task,
             "init": self.init,
             "final_positions": self.final_bodies,
+            "final_fingers": self.final_fingers,
             "max_rise": self.max_rise,
             "versions": self.versions,
         }
@@ -144,4 +146,5 @@ def judge_episode(
         lead,
         a.get("horizon_reached"),
         a.get("first_success_step"),
+        a.get("final_fingers", []),
     )

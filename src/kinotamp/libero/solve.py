@@ -28,6 +28,7 @@ from kinotamp.libero.bddl_task import LiberoError
 from kinotamp.libero.episode import CONTROL_DT, GRIP_SECONDS, MAX_SPEED, episode_targets
 from kinotamp.libero.export import CAMERAS, JUDGE_KP, LIFT_PROBE_N, export_task
 from kinotamp.libero.judge import Verdict, judge_episode
+from kinotamp.world.robots import robot_spec
 
 if TYPE_CHECKING:
     from kinotamp.perception import SensorNoise, View
@@ -209,7 +210,7 @@ def _replay_and_judge(
     _write(out / "replay.json", rep.to_dict())
     segments = [s for step in sol.steps for s in step.refinement.segments]
     robot_s = sum((len(s.trajectory.q) - 1) * s.trajectory.dt for s in segments)
-    targets = episode_targets(segments, max(s.gripper for s in segments))
+    targets = episode_targets(segments, robot_spec(scene.robot).finger_travel)
     meta = json.loads((out / "export.json").read_text(encoding="utf-8"))
     wait = int(meta.get("wait", 0))
     if wait:  # the steps the export waited for the scene to come to rest: the episode's first

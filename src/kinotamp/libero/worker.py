@@ -14,9 +14,9 @@ One request as JSON on stdin, one answer as JSON on stdout (``{"error": ...}`` f
 - ``{"cmd": "judge", "suite", "task", "init", "kp", "settle", "hold", "targets" | "actions"}``:
   one episode in LIBERO's own ``ControlEnv`` with robosuite's ``JOINT_POSITION`` controller at
   20 Hz (gains ``kp``, ``kd = 2 sqrt(kp)``). ``targets`` (per control step: 7 joint positions and
-  a gripper command, -1 open, 1 closed) are tracked, each step's action being the delta from the
-  measured joints to the step's target, plus ``lead`` seconds of the targets' velocity, over the
-  controller's 0.05 rad scale, clipped to +-1;
+  a gripper command, -1 open, 1 closed, a value between held part-open: :func:`_grip_action`) are
+  tracked, each step's action being the delta from the measured joints to the step's target, plus
+  ``lead`` seconds of the targets' velocity, over the controller's 0.05 rad scale, clipped to +-1;
   ``actions`` are sent as they are (a recorded episode re-run). ``settle`` zero actions with the
   hand open come first, ``hold`` zero actions with the last gripper command after. The answer
   has every action sent and ``check_success()`` at the end and after the hold.
@@ -410,9 +410,7 @@ def _cmd_judge(req) -> dict:
         except _Horizon:
             horizon = int(env.env.horizon)
     success_hold = horizon is None and bool(env.check_success())
-    final_q = _sim_q(env, qidx)
-    xpos = env.sim.data.body_xpos
-    bodies = {n: [round(float(x), 4) for x in xpos[int(i)]] for n, i in env.env.obj_body_id.items()}
+    final = _final_state(env, qidx)
     env.close()
     return {
         "success_end": success_end,
@@ -423,10 +421,20 @@ def _cmd_judge(req) -> dict:
         "hold": n_hold,
         "horizon_reached": horizon,
         "actions": sent,
-        "final_q": [float(x) for x in final_q],
-        "final_bodies": bodies,
+        **final,
         "max_rise": {n: round(r, 4) for n, r in rise.most.items()},
         "versions": _versions(),
+    }
+
+
+def _final_state(env, qidx) -> dict:
+    """The arm's joints, the fingers' and each object's body position at the end of an episode."""
+    xpos, bodies = env.sim.data.body_xpos, env.env.obj_body_id.items()
+    fingers = _sim_q(env, env.env.robots[0]._ref_gripper_joint_pos_indexes)
+    return {
+        "final_q": [float(x) for x in _sim_q(env, qidx)],
+        "final_fingers": [round(float(x), 5) for x in fingers],
+        "final_bodies": {n: [round(float(v), 4) for v in xpos[int(i)]] for n, i in bodies},
     }
 
 
@@ -448,11 +456,27 @@ def _run_body(env, req, body, n_settle: int, send, qidx):
             target = np.asarray(item[:7], float)
             speed = (target - (q if before is None else before)) / _CONTROL_DT
             delta = np.clip((target - q + lead * speed) / _STEP_SCALE, -1.0, 1.0)
-            send([*delta.tolist(), float(item[7])])
+            send([*delta.tolist(), _grip_action(env, float(item[7]))])
             before = target
         if k >= n_settle and first_success is None and env.check_success():
             first_success = k + 1 - n_settle
     return first_success
+
+
+_GRIP_STEP = 0.25  # robosuite's Panda gripper command moves 0.01 in each of a step's 25 physics steps
+
+
+def _grip_action(env, target: float) -> float:
+    """The gripper action toward the command ``target``: -1 or 1 as they are (robosuite saturates
+    them: fully open, closed); between, the sign that steps the gripper's own command toward it
+    (it moves by its speed in each physics step, the sign of the action's direction) and 0, which
+    holds it, once it is within half a step."""
+    if abs(target) >= 1.0:
+        return target
+    now = float(env.env.robots[0].gripper.current_action[-1])  # +1 closed, as the action
+    if abs(target - now) < _GRIP_STEP / 2:
+        return 0.0
+    return 1.0 if target > now else -1.0
 
 
 def _sim_q(env, qidx):

@@ -53,9 +53,12 @@ would be valid (:class:`~kinotamp.errors.RobotModelError`). The schema, with eve
                                        # geoms); they get the grasping friction and stiffness
     grip_force = 20.0                  # optional: N on the fingers' tendon (about half per finger)
     kp = 1000.0                        # optional: gain of the fingers' position servo
-    opens_fully = false                # optional: true for a gripper commanded only open or closed
-                                       # (LIBERO's): every opening before a grasp or after a release
-                                       # is then planned fully open, as it will be
+    opens_fully = false                # optional: true for a gripper commanded only open or closed:
+                                       # every opening before a grasp or after a release is then
+                                       # planned fully open, as it will be
+    opening_steps = 8                  # optional: a gripper that holds only this many equal steps
+                                       # of its travel (robosuite's Panda at 20 Hz): each opening
+                                       # is planned at the next step up
 """
 
 from __future__ import annotations
@@ -166,6 +169,7 @@ class ModelHand:
     grip_force: float = 20.0
     kp: float = 1000.0
     opens_fully: bool = False  # commanded only open or closed: every opening is the full travel
+    opening_steps: int = 0  # > 0: the fingers hold only multiples of travel / opening_steps (0: any)
 
     @property
     def travel(self) -> float:
@@ -401,6 +405,7 @@ def _model_hand(hand_t: Mapping, source: str) -> ModelHand:
         "grip_force",
         "kp",
         "opens_fully",
+        "opening_steps",
     }
     hr = _Reader(hand_t, f"{source}: hand", keys)
     fingers = hr.strings("fingers")
@@ -425,6 +430,14 @@ def _model_hand(hand_t: Mapping, source: str) -> ModelHand:
         raise RobotModelError(
             f"{source}: hand.closed_width: must be from 0 to open_width ({open_w:g}), got {closed_w:g}"
         )
+    steps = hr.number("opening_steps", 0)
+    if steps != int(steps) or steps < 0 or ("opening_steps" in hand_t and steps < 1):
+        raise RobotModelError(f"{source}: hand.opening_steps: expected a whole number >= 1, got {steps:g}")
+    fully = hr.boolean("opens_fully", False)
+    if fully and steps:
+        raise RobotModelError(
+            f"{source}: hand: give opens_fully or opening_steps, not both (opens_fully is opening_steps = 1)"
+        )
     return ModelHand(
         body=hr.string("body"),
         fingers=(fingers[0], fingers[1]),
@@ -435,7 +448,8 @@ def _model_hand(hand_t: Mapping, source: str) -> ModelHand:
         tcp_quat=_unit_quat(hr.numbers("tcp_quat", 4, [1, 0, 0, 0]), f"{source}: hand.tcp_quat"),
         grip_force=hr.number("grip_force", 20.0, positive=True),
         kp=hr.number("kp", 1000.0, positive=True),
-        opens_fully=hr.boolean("opens_fully", False),
+        opens_fully=fully,
+        opening_steps=int(steps),
     )
 
 

@@ -84,6 +84,7 @@ class RobotSpec:
     pad_geoms: tuple[str, str] = ("pad_left", "pad_right")
     base_quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
     opens_fully: bool = False  # the gripper is commanded only open or closed (robot file: hand.opens_fully)
+    opening_steps: int = 0  # the fingers hold only multiples of finger_travel / this (0: any opening)
 
     @property
     def open_width(self) -> float:
@@ -450,6 +451,7 @@ def robot_spec(key: str | RobotFile) -> RobotSpec:
         finger_travel=travel,
         base_quat=rf.arm.base_quat,
         opens_fully=isinstance(rf.hand, ModelHand) and rf.hand.opens_fully,
+        opening_steps=rf.hand.opening_steps if isinstance(rf.hand, ModelHand) else 0,
     )
 
 

@@ -4,6 +4,7 @@ samples were refused (:class:`GoalFailures`)."""
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -83,8 +84,16 @@ class RefinerBase:
 
     def opening(self, width: float) -> float:
         """Each finger's opening before a grasp of (or after releasing) an object ``width`` wide:
-        just clear of it, or fully open for a gripper commanded only open or closed."""
-        return self.travel if self.world.robot.opens_fully else pre_opening(width, self.travel)
+        just clear of it, at the next opening up that the gripper holds (robot file:
+        ``hand.opening_steps``), or fully open for a gripper commanded only open or closed."""
+        robot = self.world.robot
+        if robot.opens_fully:
+            return self.travel
+        clear = pre_opening(width, self.travel)
+        if robot.opening_steps:
+            step = self.travel / robot.opening_steps
+            clear = min(self.travel, math.ceil(clear / step - 1e-9) * step)
+        return clear
 
     def _hand_fit(self) -> HandFit:
         """The hand's measurements that decide how low it may grasp (from the world's model)."""

@@ -22,6 +22,10 @@ from kinotamp.stopwatch import Stopwatch
 __all__ = ["PickRefiner"]
 
 LIFT_SPARE = 0.0005  # m: a lift keeps this less than the object's clearance at the start, at most
+# m a lift is moved sideways, away from what the object stands under, when lifting it straight back
+# along the approach would strike that (a bowl in an open drawer whose back is under the cabinet's
+# top): the lift ends this far out, tried in turn
+LIFT_AWAY = (0.04, 0.08)
 
 
 class PickRefiner(RefinerBase):
@@ -129,7 +133,29 @@ class PickRefiner(RefinerBase):
             q_up = up.q
         payload["q_lift"] = q_up
         self.checker.set_query(Carry(obj, g.obj_T_tcp.inverse(), g.width / 2, margin), allow=allow)
-        return self.checker.segment_contact(q_grasp, q_up)
+        hit = self.checker.segment_contact(q_grasp, q_up)
+        away = None if hit is None or g.approach == "side" else self._away(obj, hit)
+        if away is None:
+            return hit
+        for d in LIFT_AWAY:  # lifted up and out from under it, as far as the straight lift rises
+            end = Pose(g.tcp.pos + np.array([0.0, 0.0, c.retreat]) + d * away, g.tcp.rot)
+            up = self.ik.solve(end, q_grasp, rng, 1)
+            if up.converged and self.checker.segment_contact(q_grasp, up.q) is None:
+                payload["q_lift"] = up.q
+                return None
+        return hit
+
+    def _away(self, obj: str, hit: Contact) -> np.ndarray | None:
+        """The level direction from the nearest point of what ``hit`` names (other than ``obj``
+        and the robot) to ``obj``'s centre; None when that is the robot or the centre is under it."""
+        centre = np.asarray(self.world.object_pose(obj)[0], float)
+        for name in (hit.a, hit.b):
+            near = None if name == obj else self.checker.nearest_point(name, centre)
+            if near is not None:
+                out = (centre - near)[:2]
+                size = float(np.linalg.norm(out))
+                return np.array([out[0] / size, out[1] / size, 0.0]) if size > 1e-6 else None
+        return None
 
     def _execute_pick(
         self,
