@@ -356,6 +356,7 @@ KEYS = [
     "guide",
     "expansion",
     "lazy_batch",
+    "lazy_patience",
     "motion",
     "vlm",
     "timeout",

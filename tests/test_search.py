@@ -93,6 +93,31 @@ def test_lazy_expansion_refines_the_nearest_candidates_first_and_still_solves(tm
     }
 
 
+def test_lazy_patience_retries_the_nearest_action_before_a_farther_one(tmp_path):
+    """Blocksworld n=2 with the block the goal puts on the other beyond the arm's reach: its pick
+    (nearest to the goal) fails in every round. With lazy_patience 1 the farther pick is tried in
+    the same round; with 3, only in the third round at the node, after two of the nearest alone."""
+    dom, prob, scene = _instance(tmp_path, "blocksworld", 2, 0)  # goal: (on magenta navy)
+    far = tuple(
+        dataclasses.replace(o, pos=(1.0, *o.pos[1:])) if o.name == "magenta" else o for o in scene.objects
+    )
+    scene = dataclasses.replace(scene, objects=far)
+
+    def root_rounds(patience):
+        cfg = PlannerConfig(seed=0, workers=1, lazy_patience=patience, timeout=6)
+        root = solve(dom, prob, scene=scene, config=cfg).tree[0]
+        return [[(a.action, a.feasible) for a in root.attempts if a.round == r] for r in range(3)]
+
+    assert root_rounds(1)[0] == [("pickup magenta", False), ("pickup navy", True)]
+    assert root_rounds(3) == [
+        [("pickup magenta", False)],
+        [("pickup magenta", False)],
+        [("pickup magenta", False), ("pickup navy", True)],
+    ]
+    with pytest.raises(ConfigError, match="lazy_patience must be"):
+        PlannerConfig(lazy_patience=0)
+
+
 def test_expansion_options_are_validated():
     with pytest.raises(ConfigError, match="expansion must be one of auto, all, lazy"):
         PlannerConfig(expansion="greedy")

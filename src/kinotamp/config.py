@@ -98,6 +98,7 @@ _PLANNER_RANGES: dict[str, _Range] = {
     ),
     "expansion": _one_of(EXPANSIONS),
     "lazy_batch": _at_least(0, "0 (a whole distance level) or more"),
+    "lazy_patience": _at_least(1),
     "replans": _at_least(0, "0 (never replan) or more"),
     "replan_timeout": _POSITIVE,
 }
@@ -335,6 +336,11 @@ class PlannerConfig:
     # here, not taken from the worker count, so that the result does not depend on how many
     # processes refine
     lazy_batch: int = 1
+    # lazy: the rounds at a node (since it was last resumed) in which only the candidates nearest
+    # to a goal are refined; in later rounds, as in the first with 1, a farther level is refined
+    # when the nearest gives no consistent successor. More: an action whose refinements rarely
+    # succeed is tried again before a longer plan is taken (the robot's time a judge counts)
+    lazy_patience: int = 1
     # Replanning from failure: plans asked of the symbolic layer from a discrete state the tree
     # reached, with the actions already tried there forbidden as first steps, when a node has
     # used up its retries (once per node) and when the whole tree is exhausted. 0: never.

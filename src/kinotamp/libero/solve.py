@@ -34,7 +34,13 @@ if TYPE_CHECKING:
     from kinotamp.perception import SensorNoise, View
     from kinotamp.world.scene import Scene
 
-__all__ = ["Outcome", "solve_task", "rerun", "camera_views", "perceived_scene"]
+__all__ = ["LAZY_PATIENCE", "Outcome", "solve_task", "rerun", "camera_views", "perceived_scene"]
+
+# rounds at a node in which the search refines only the actions nearest to the goal
+# (PlannerConfig.lazy_patience): LIBERO counts the robot's steps against a budget, and a rim grasp
+# of a bowl in a drawer is found in about half the refinements, so the plan that first moves the
+# other bowl out of the way (twice the steps) is taken only after three rounds have failed
+LAZY_PATIENCE = 3
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,7 +94,7 @@ def solve_task(
     held = _held_down(out, say)
     say(f"planning: {exported.language} (goal {' '.join(exported.goal)})")
     t0 = time.perf_counter()
-    config = PlannerConfig(workers=1, timeout=timeout, seed=seed)
+    config = PlannerConfig(workers=1, timeout=timeout, seed=seed, lazy_patience=LAZY_PATIENCE)
     sol = _plan(out, scene, config)
     planning = time.perf_counter() - t0
     doc = sol.to_dict()

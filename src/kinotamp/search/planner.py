@@ -241,11 +241,9 @@ class Planner(Replanning):
         edges = [e for e in self.graph.out_edges(node.state) if e.target not in closed]
         if not self.config.lazy:
             return [edges] if edges else []
-        far = 10**9
         levels: dict[tuple[bool, int], list] = {}
         for e in edges:
-            d = self.graph.distance[e.target]
-            levels.setdefault((e.action in node.deferred, far if d is None else d), []).append(e)
+            levels.setdefault(self._level(node, e), []).append(e)
         batches = []
         for key in sorted(levels):
             level = levels[key]
@@ -253,11 +251,20 @@ class Planner(Replanning):
             batches += [level[i : i + size] for i in range(0, len(level), size)]
         return batches
 
+    def _level(self, node: HybridNode, edge) -> tuple[bool, int]:
+        """An out-edge's place in a lazy expansion at ``node``: (deferred there, its target's
+        distance to a goal; unreachable ones last)."""
+        d = self.graph.distance[edge.target]
+        return edge.action in node.deferred, 10**9 if d is None else d
+
     def _expand(self, node: HybridNode, batches: list[list]) -> list[HybridNode]:
         """One expansion round at ``node``: refine the candidate actions batch by batch until a
         batch gives a consistent successor; the children made."""
         cfg = self.config
         round_ = node.total_rounds
+        # the nearest level alone this round, while the node has rounds left to try a farther one
+        if cfg.lazy and node.rounds < min(cfg.lazy_patience - 1, cfg.retries):
+            batches = [b for b in batches if self._level(node, b[0]) == self._level(node, batches[0][0])]
         node.rounds += 1
         node.total_rounds += 1
         self.stats.expansions += 1
