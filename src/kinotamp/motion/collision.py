@@ -131,10 +131,11 @@ class CollisionChecker:
             return g.name
         return m.body(m.geom_bodyid[geom]).name
 
-    def nearest_point(self, name: str, point: np.ndarray) -> np.ndarray | None:
+    def nearest_point(self, name: str, point: np.ndarray, other_than: str = "") -> np.ndarray | None:
         """The point nearest ``point`` of the thing named ``name`` as a contact names it (a geom,
         else a body's geoms), from their bounding boxes in their own frames, where the checker
-        last posed them; None for a part of the robot or a name not in the model."""
+        last posed them; None for a part of the robot or of the body ``other_than``, or a name
+        not in the model."""
         m, d = self.model, self.data
         gid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name)
         if gid >= 0:
@@ -144,8 +145,8 @@ class CollisionChecker:
             geoms = [] if bid < 0 else [int(g) for g in np.flatnonzero(m.geom_bodyid == bid)]
         best = None
         for g in geoms:
-            if m.geom_contype[g] & (A | H):  # the arm or the hand
-                return None
+            if m.geom_contype[g] & (A | H) or m.body(m.geom_bodyid[g]).name == other_than:
+                return None  # the arm, the hand, or the body left out
             rot, box = d.geom_xmat[g].reshape(3, 3), m.geom_aabb[g]  # centre, half sizes (own frame)
             local = np.clip(rot.T @ (point - d.geom_xpos[g]), box[:3] - box[3:], box[:3] + box[3:])
             near = d.geom_xpos[g] + rot @ local

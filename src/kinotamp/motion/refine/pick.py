@@ -150,7 +150,7 @@ class PickRefiner(RefinerBase):
         and the robot) to ``obj``'s centre; None when that is the robot or the centre is under it."""
         centre = np.asarray(self.world.object_pose(obj)[0], float)
         for name in (hit.a, hit.b):
-            near = None if name == obj else self.checker.nearest_point(name, centre)
+            near = self.checker.nearest_point(name, centre, other_than=obj)
             if near is not None:
                 out = (centre - near)[:2]
                 size = float(np.linalg.norm(out))
