@@ -1,12 +1,13 @@
 """How many of a pick's sampled grasps pass the planner's checks, and what the others strike.
 
 Draws grasps of one object of a scene as a pick draws them (``motion/grasps.sample_grasp`` with
-the robot's hand, any part near the object's top), and for each runs what the pick runs before
-planning a path to it: IK of the pre-grasp and the grasp, the collision checks of both and of
-the approach between them, and the lift (straight back, or out from under what it strikes:
-``PickRefiner._lift_contact``), each grasp or its half-turned twin as the pick takes them. Prints the count of each outcome, the contacts met most often,
-and where around the object the free grasps are (the bearing of the tool from the object's
-centre, deg, and the tilt of the approach from straight down, deg).
+the robot's hand, any part near the object's top), each one or its half-turned twin as the pick
+takes them, and for each runs what the pick runs before planning a path to it: IK of the
+pre-grasp and the grasp, the collision checks of both and of the approach between them, and the
+lift (straight back, or out from under what it strikes: ``PickRefiner._lift_contact``). Prints
+the count of each outcome, the contacts met most often, and where around the object the free
+grasps are (the bearing of the tool from the object's centre, deg, and the tilt of the approach
+from straight down, deg).
 
     .venv/bin/python benchmarks/grasp_census.py RUN/scene.json OBJECT [--samples 300] [--seed 0]
 
