@@ -581,6 +581,10 @@ def test_a_libero_spatial_bowl_is_held_by_its_rim_and_put_on_the_plate(tmp_path:
     assert verdict["steps_to_success"] < verdict["steps"] <= verdict["steps_to_success"] + 40
     assert verdict["max_rise"]["akita_black_bowl_1"] > 0.04  # carried, not dragged
     assert verdict["held_down_at_start"] == {}
+    # the fingers stepped to the planned opening, 2 cm a finger across the 2.6 mm rim, and held
+    # there (a zero gripper action), not opened all the way; open again at the end
+    grips = [a[7] for a in json.loads((out / "actions.json").read_text())["actions"]]
+    assert 0.0 in grips and abs(max(verdict["final_fingers"]) - 0.02) < 2e-3
     bowl, plate = (np.array(verdict["final_positions"][n][:2]) for n in ("akita_black_bowl_1", "plate_1"))
     assert np.linalg.norm(bowl - plate) < 0.03  # LIBERO's On: within 3 cm of the plate's origin
 
