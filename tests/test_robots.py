@@ -478,7 +478,7 @@ def test_a_gripper_holding_few_openings_is_planned_at_one_of_them(tmp_path):
     assert approach_opening("panda-robosuite") == pytest.approx(0.035)
     fully = tmp_path / "fully.toml"
     fully.write_text(text.replace("opening_steps = 8", "opens_fully = true"))
-    assert robot_spec(str(fully)).opens_fully and Refiner(world(str(fully))).opening(0.0026) == 0.04
+    assert robot_spec(str(fully)).opening_steps == 1 and Refiner(world(str(fully))).opening(0.0026) == 0.04
     assert approach_opening(str(fully)) == pytest.approx(0.04)
     for bad, match in (
         ('opens_fully = "yes"', r"hand\.opens_fully: expected true or false, got 'yes'"),

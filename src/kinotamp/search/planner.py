@@ -264,7 +264,8 @@ class Planner(Replanning):
         round_ = node.total_rounds
         # the nearest level alone this round, while the node has rounds left to try a farther one
         if cfg.lazy and node.rounds < min(cfg.lazy_patience - 1, cfg.retries):
-            batches = [b for b in batches if self._level(node, b[0]) == self._level(node, batches[0][0])]
+            nearest = self._level(node, batches[0][0])
+            batches = [b for b in batches if self._level(node, b[0]) == nearest]
         node.rounds += 1
         node.total_rounds += 1
         self.stats.expansions += 1

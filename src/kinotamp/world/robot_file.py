@@ -168,8 +168,9 @@ class ModelHand:
     tcp_quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
     grip_force: float = 20.0
     kp: float = 1000.0
-    opens_fully: bool = False  # commanded only open or closed: every opening is the full travel
-    opening_steps: int = 0  # > 0: the fingers hold only multiples of travel / opening_steps (0: any)
+    # > 0: the fingers hold only multiples of travel / opening_steps (0: any; opens_fully = true
+    # in the file, a gripper commanded only open or closed, is 1: every opening the full travel)
+    opening_steps: int = 0
 
     @property
     def travel(self) -> float:
@@ -448,8 +449,7 @@ def _model_hand(hand_t: Mapping, source: str) -> ModelHand:
         tcp_quat=_unit_quat(hr.numbers("tcp_quat", 4, [1, 0, 0, 0]), f"{source}: hand.tcp_quat"),
         grip_force=hr.number("grip_force", 20.0, positive=True),
         kp=hr.number("kp", 1000.0, positive=True),
-        opens_fully=fully,
-        opening_steps=int(steps),
+        opening_steps=1 if fully else int(steps),
     )
 
 

@@ -83,8 +83,9 @@ class RobotSpec:
     finger_travel: float = BUILTIN_TRAVEL  # each finger's opening from closed, m
     pad_geoms: tuple[str, str] = ("pad_left", "pad_right")
     base_quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
-    opens_fully: bool = False  # the gripper is commanded only open or closed (robot file: hand.opens_fully)
-    opening_steps: int = 0  # the fingers hold only multiples of finger_travel / this (0: any opening)
+    # the fingers hold only multiples of finger_travel / this (0: any opening; 1: a gripper
+    # commanded only open or closed, robot file: hand.opens_fully)
+    opening_steps: int = 0
 
     @property
     def open_width(self) -> float:
@@ -450,7 +451,6 @@ def robot_spec(key: str | RobotFile) -> RobotSpec:
         key=key if isinstance(key, str) else rf.source,
         finger_travel=travel,
         base_quat=rf.arm.base_quat,
-        opens_fully=isinstance(rf.hand, ModelHand) and rf.hand.opens_fully,
         opening_steps=rf.hand.opening_steps if isinstance(rf.hand, ModelHand) else 0,
     )
 

@@ -85,13 +85,11 @@ class RefinerBase:
     def opening(self, width: float) -> float:
         """Each finger's opening before a grasp of (or after releasing) an object ``width`` wide:
         just clear of it, at the next opening up that the gripper holds (robot file:
-        ``hand.opening_steps``), or fully open for a gripper commanded only open or closed."""
-        robot = self.world.robot
-        if robot.opens_fully:
-            return self.travel
+        ``hand.opening_steps``; fully open for a gripper commanded only open or closed, one step)."""
         clear = pre_opening(width, self.travel)
-        if robot.opening_steps:
-            step = self.travel / robot.opening_steps
+        steps = self.world.robot.opening_steps
+        if steps:
+            step = self.travel / steps
             clear = min(self.travel, math.ceil(clear / step - 1e-9) * step)
         return clear
 
