@@ -1,7 +1,7 @@
 """How many of a pick's sampled grasps pass the planner's checks, and what the others strike.
 
-Draws grasps of one object of a scene as a pick draws them (``motion/grasps.sample_grasp`` with
-the robot's hand, any part near the object's top), each one or its half-turned twin as the pick
+Draws grasps of one object of a scene with the pick's own sampler (``PickRefiner._grasp_samples``:
+the robot's hand, the parts near the object's top), each one or its half-turned twin as the pick
 takes them, and for each runs what the pick runs before planning a path to it: IK of the
 pre-grasp and the grasp, the collision checks of both and of the approach between them, and the
 lift (straight back, or out from under what it strikes: ``PickRefiner._lift_contact``). Prints
@@ -23,11 +23,24 @@ import numpy as np
 
 import kinotamp  # noqa: F401  (sets MUJOCO_GL before anything imports MuJoCo)
 from kinotamp.geometry import Pose
-from kinotamp.motion.grasps import sample_grasp
 from kinotamp.motion.refine import Refiner
 from kinotamp.motion.refine.pick import _turned_grasp
 from kinotamp.world import build_world
 from kinotamp.world.scene import load_scene
+
+
+def _draws(refiner: Refiner, obj: str, here: Pose, rng: np.random.Generator, n: int):
+    """``n`` top-grasp samples (grasp pose, pre-grasp pose, payload) drawn by the pick's own
+    sampler (``PickRefiner._grasp_samples``, a round's worth at a time); fewer where none fits."""
+    while n > 0:
+        got = 0
+        for sample in refiner._grasp_samples(obj, here, rng, ("top",)):
+            yield sample
+            got, n = got + 1, n - 1
+            if n == 0:
+                return
+        if got == 0:
+            return
 
 
 def census(scene_path: str, obj: str, samples: int, seed: int) -> tuple[Counter, Counter, list]:
@@ -36,34 +49,17 @@ def census(scene_path: str, obj: str, samples: int, seed: int) -> tuple[Counter,
     refiner = Refiner(world)
     pos, quat = world.object_pose(obj)
     here = Pose.from_pos_quat(pos, quat)
-    hand, max_width = refiner._hand_fit(), 2 * (refiner.travel - 0.005)
     allow = tuple((obj, s) for s in world.resting_under(obj))
     rng = np.random.default_rng(seed)
     outcomes, contacts, free = Counter(), Counter(), []
-    for _ in range(samples):
-        g = sample_grasp(
-            obj,
-            here,
-            world.object_size(obj),
-            rng,
-            max_width,
-            "top",
-            retreat=refiner.config.retreat,
-            shape=world.object_shape(obj),
-            hand=hand,
-            parts=world.object_parts(obj),
-        )
-        if g is None:
-            outcomes["no grasp fits"] += 1
-            continue
-        sample = (g.tcp, g.pregrasp, {"grasp": g, "opening": refiner.opening(g.width)})
+    for sample in _draws(refiner, obj, here, rng, samples):
         _, _, payload, pre = refiner._pre_solution(sample, world.arm_q, rng, _turned_grasp)
         g = payload["grasp"]  # the grasp turned half a turn where the arm reaches that sooner
         at = refiner.ik.solve(g.tcp, pre.q, rng, 1) if pre.converged else None
         if at is None or not at.converged:
             outcomes["no IK"] += 1
             continue
-        refiner.checker.set_query(None, refiner.opening(g.width), allow)
+        refiner.checker.set_query(None, payload["opening"], allow)
         c = refiner.checker
         hit = c.contact(at.q) or c.contact(pre.q) or c.segment_contact(pre.q, at.q)
         kind = "grasp or approach in collision"
@@ -93,7 +89,10 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args()
     outcomes, contacts, free = census(a.scene, a.object, a.samples, a.seed)
-    print(f"{a.samples} grasps of {a.object}: " + ", ".join(f"{k} {v}" for k, v in outcomes.most_common()))
+    print(
+        f"{sum(outcomes.values())} grasps of {a.object}: "
+        + ", ".join(f"{k} {v}" for k, v in outcomes.most_common())
+    )
     for (x, y), n in contacts.most_common(8):
         print(f"  {n:4d}  {x} - {y}")
     print("free (bearing deg, tilt deg):", sorted(free))
